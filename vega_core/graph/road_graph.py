@@ -1,0 +1,251 @@
+"""The road graph every VEGA component shares: a directed graph in compact CSR numpy arrays.
+
+Conventions
+-----------
+- Nodes ``0..N-1`` with WGS84 coordinates ``lat_deg``/``lon_deg``.
+- Out-edges of node ``i`` are ``indptr[i]:indptr[i+1]``; ``indices[e]`` is the head node of edge ``e``.
+- Per-edge ``length_km`` (haversine along the geometry, km) and ``speed_kmh`` (speed limit, km/h);
+  ``road_class[e]`` indexes ``meta["road_classes"]`` (names such as ``"motorway"``).
+- Chargers are *sites* (one row per snapped site) with ``charger_node`` the graph node they sit on;
+  :attr:`is_charger` is the per-node boolean view.
+- SI conversion happens in :mod:`vega_core.energy`; this container stores km and km/h as sources do.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+#: arrays saved with a graph, with their dtypes
+ARRAY_FIELDS: dict[str, str] = {
+    "lat_deg": "float64",
+    "lon_deg": "float64",
+    "indptr": "int64",
+    "indices": "int32",
+    "length_km": "float64",
+    "speed_kmh": "float32",
+    "road_class": "int8",
+    "charger_node": "int32",
+    "charger_lat_deg": "float64",
+    "charger_lon_deg": "float64",
+    "charger_stalls": "int32",
+    "charger_kw": "float32",
+}
+
+
+class GraphCacheError(RuntimeError):
+    """A cached graph is missing, incomplete or fails its content hash."""
+
+
+@dataclass
+class RoadGraph:
+    """Directed road graph in CSR form with charger sites.
+
+    Attributes
+    ----------
+    region : str
+        Region key (``"us"``, ``"fr"``, ``"jp"``, ``"osm:..."``).
+    lat_deg, lon_deg : (N,) float64
+        Node coordinates, degrees.
+    indptr : (N+1,) int64
+        CSR row pointer.
+    indices : (E,) int32
+        Edge head nodes.
+    length_km : (E,) float64
+        Edge length, km (> 0).
+    speed_kmh : (E,) float32
+        Edge speed limit, km/h.
+    road_class : (E,) int8
+        Index into ``meta["road_classes"]``.
+    charger_node : (C,) int32
+        Node of each charger site.
+    charger_lat_deg, charger_lon_deg : (C,) float64
+        Original site coordinates.
+    charger_stalls : (C,) int32
+        Stall count (0 when unknown).
+    charger_kw : (C,) float32
+        Peak power, kW (0 when unknown).
+    charger_name : list[str]
+        Site names, length C.
+    meta : dict
+        Provenance and statistics (source, commit, region, counts, bbox, build time, hash, ...).
+    """
+
+    region: str
+    lat_deg: np.ndarray
+    lon_deg: np.ndarray
+    indptr: np.ndarray
+    indices: np.ndarray
+    length_km: np.ndarray
+    speed_kmh: np.ndarray
+    road_class: np.ndarray
+    charger_node: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
+    charger_lat_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    charger_lon_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    charger_stalls: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
+    charger_kw: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
+    charger_name: list[str] = field(default_factory=list)
+    meta: dict = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ basic views
+    @property
+    def n_nodes(self) -> int:
+        return int(self.lat_deg.shape[0])
+
+    @property
+    def n_edges(self) -> int:
+        return int(self.indices.shape[0])
+
+    @cached_property
+    def edge_source(self) -> np.ndarray:
+        """(E,) int32 tail node of each edge."""
+        return np.repeat(np.arange(self.n_nodes, dtype=np.int32), np.diff(self.indptr)).astype(np.int32)
+
+    @cached_property
+    def is_charger(self) -> np.ndarray:
+        """(N,) bool: node hosts at least one charger site."""
+        m = np.zeros(self.n_nodes, dtype=bool)
+        m[self.charger_node] = True
+        return m
+
+    @cached_property
+    def charger_site_of_node(self) -> dict[int, int]:
+        """node -> index of the (first, largest) charger site snapped to it."""
+        out: dict[int, int] = {}
+        order = np.argsort(-self.charger_stalls.astype(np.int64), kind="stable")
+        for s in order:
+            out.setdefault(int(self.charger_node[s]), int(s))
+        return out
+
+    def charger_label(self, node: int) -> str:
+        """Name of the charger site at ``node`` ('' when none)."""
+        s = self.charger_site_of_node.get(int(node))
+        return self.charger_name[s] if s is not None else ""
+
+    @property
+    def travel_time_h(self) -> np.ndarray:
+        """(E,) float64 edge travel time at the speed limit, hours."""
+        return self.length_km / self.speed_kmh.astype(np.float64)
+
+    @property
+    def bbox(self) -> list[float]:
+        """``[min_lat, min_lon, max_lat, max_lon]`` in degrees."""
+        return [float(self.lat_deg.min()), float(self.lon_deg.min()),
+                float(self.lat_deg.max()), float(self.lon_deg.max())]
+
+    def to_scipy(self, weight: np.ndarray | None = None):
+        """scipy.sparse CSR matrix with ``weight`` (default ``length_km``) as data.
+
+        Note: scipy merges parallel edges by summing; graphs are built without duplicates.
+        """
+        from scipy.sparse import csr_matrix
+
+        w = self.length_km if weight is None else weight
+        return csr_matrix((w, self.indices, self.indptr), shape=(self.n_nodes, self.n_nodes))
+
+    # ------------------------------------------------------------------ spatial index
+    @cached_property
+    def _kdtree(self):
+        from scipy.spatial import cKDTree
+
+        return cKDTree(_unit_xyz(self.lat_deg, self.lon_deg))
+
+    def nearest_node(self, lat_deg, lon_deg, max_km: float | None = None):
+        """Nearest graph node(s) to the given coordinates.
+
+        Parameters
+        ----------
+        lat_deg, lon_deg : float or array
+            Query coordinates, degrees.
+        max_km : float, optional
+            Raise ``ValueError`` when the nearest node is farther than this (km).
+
+        Returns
+        -------
+        (node, distance_km) : ints/floats or arrays matching the input shape.
+        """
+        from vega_core.geo import EARTH_RADIUS_KM
+
+        scalar = np.ndim(lat_deg) == 0
+        q = _unit_xyz(np.atleast_1d(lat_deg), np.atleast_1d(lon_deg))
+        chord, idx = self._kdtree.query(q)
+        dist_km = 2.0 * EARTH_RADIUS_KM * np.arcsin(np.clip(chord / 2.0, 0.0, 1.0))
+        if max_km is not None and np.any(dist_km > max_km):
+            worst = int(np.argmax(dist_km))
+            raise ValueError(
+                f"point ({np.atleast_1d(lat_deg)[worst]:.4f}, {np.atleast_1d(lon_deg)[worst]:.4f}) is "
+                f"{dist_km[worst]:.1f} km from the nearest road of region {self.region!r} "
+                f"(limit {max_km:g} km): is it inside the region?"
+            )
+        if scalar:
+            return int(idx[0]), float(dist_km[0])
+        return idx.astype(np.int64), dist_km
+
+    # ------------------------------------------------------------------ persistence
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {k: np.ascontiguousarray(getattr(self, k), dtype=v) for k, v in ARRAY_FIELDS.items()}
+
+    def content_hash(self) -> str:
+        """sha256 over all arrays and charger names (hex)."""
+        h = hashlib.sha256()
+        for k, a in self.arrays().items():
+            h.update(k.encode())
+            h.update(a.tobytes())
+        h.update("\x00".join(self.charger_name).encode())
+        return h.hexdigest()
+
+    def save(self, path: str | Path) -> Path:
+        """Write ``path`` (a ``.npz``, uncompressed for fast loads) atomically, meta inside as JSON."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        meta = dict(self.meta)
+        meta["region"] = self.region
+        meta["content_hash"] = self.content_hash()
+        meta.setdefault("nodes", self.n_nodes)
+        meta.setdefault("edges", self.n_edges)
+        meta.setdefault("chargers", int(self.charger_node.shape[0]))
+        meta.setdefault("bbox", self.bbox)
+        meta.setdefault("total_km", float(self.length_km.sum()))
+        self.meta = meta
+        tmp = path.with_name(path.name + ".tmp")
+        with open(tmp, "wb") as f:
+            np.savez(f, **self.arrays(),
+                     charger_name=np.array(self.charger_name, dtype=object).astype(str) if self.charger_name
+                     else np.zeros(0, dtype="<U1"),
+                     meta_json=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8))
+        tmp.replace(path)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, verify: bool = True) -> RoadGraph:
+        """Load a graph written by :meth:`save`; ``verify`` checks the content hash."""
+        path = Path(path)
+        if not path.is_file():
+            raise GraphCacheError(f"no cached graph at {path}")
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                arrays = {k: z[k] for k in ARRAY_FIELDS}
+                names = [str(s) for s in z["charger_name"]]
+                meta = json.loads(bytes(z["meta_json"]).decode())
+        except Exception as exc:  # zip/np errors: corrupt or truncated file
+            raise GraphCacheError(f"cached graph {path} is unreadable ({exc}); rebuild it with "
+                                  f"'vega data build'") from exc
+        g = cls(region=meta.get("region", "?"), charger_name=names, meta=meta, **arrays)
+        if verify:
+            h = g.content_hash()
+            if h != meta.get("content_hash"):
+                raise GraphCacheError(f"cached graph {path} fails its content hash "
+                                      f"({h[:12]} != {str(meta.get('content_hash'))[:12]}); rebuild it")
+        return g
+
+
+def _unit_xyz(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
+    lat = np.radians(np.asarray(lat_deg, dtype=np.float64))
+    lon = np.radians(np.asarray(lon_deg, dtype=np.float64))
+    c = np.cos(lat)
+    return np.stack([c * np.cos(lon), c * np.sin(lon), np.sin(lat)], axis=-1)

@@ -1,0 +1,187 @@
+"""The trip result every planner returns (paper Table III metrics), with JSON / GeoJSON / GPX export.
+
+A :class:`Trip` is an ordered list of :class:`Step` (moves along edges and 5 % charge actions). Metrics
+are *derived* from the steps, never stored separately, so they always add up.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from vega_core.energy.physics import VehicleParams
+    from vega_core.graph.road_graph import RoadGraph
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """Options every planner honours.
+
+    Attributes
+    ----------
+    initial_soc_pct : float   SoC at the start, % (0-100)
+    reserve_pct : float       minimum SoC allowed anywhere along the trip, % (paper: 0)
+    charge_cap_pct : float    charge actions never exceed this SoC, % (paper: 80)
+    stop_overhead_min : float fixed minutes added per charging stop (paper: 0)
+    """
+
+    initial_soc_pct: float = 80.0
+    reserve_pct: float = 0.0
+    charge_cap_pct: float = 80.0
+    stop_overhead_min: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.initial_soc_pct <= 100.0:
+            raise ValueError(f"initial SoC {self.initial_soc_pct}% is outside 0-100 %")
+        if not 0.0 <= self.reserve_pct < 100.0:
+            raise ValueError(f"reserve {self.reserve_pct}% is outside 0-100 %")
+        if not 0.0 < self.charge_cap_pct <= 100.0:
+            raise ValueError(f"charge cap {self.charge_cap_pct}% is outside (0, 100] %")
+        if self.reserve_pct >= self.charge_cap_pct:
+            raise ValueError(f"reserve {self.reserve_pct}% must be below the charge cap {self.charge_cap_pct}%")
+        if self.initial_soc_pct < self.reserve_pct:
+            raise ValueError(f"initial SoC {self.initial_soc_pct}% is below the reserve {self.reserve_pct}%")
+        if self.stop_overhead_min < 0:
+            raise ValueError("stop overhead must be >= 0 minutes")
+
+
+@dataclass
+class Step:
+    """One action. For moves, the edge just traversed; SoC is the value *after* the step."""
+
+    action: str  # "move" | "charge"
+    node: int  # node after the step
+    lat: float
+    lon: float
+    length_km: float  # 0 for charge
+    speed_kmh: float  # 0 for charge
+    energy_kwh: float  # energy used (charge: 0)
+    dt_h: float  # elapsed hours (charge: T_chg/60, plus the stop overhead on a stop's first action)
+    soc_pct: float
+
+
+@dataclass
+class Trip:
+    """Result of one planner run."""
+
+    planner: str
+    region: str
+    vehicle: dict
+    feasible: bool
+    start: dict  # {"lat","lon","node"}
+    goal: dict
+    initial_soc_pct: float
+    steps: list[Step] = field(default_factory=list)
+    planning_s: float = 0.0
+    reason: str = ""  # why infeasible (empty when feasible)
+    charger_names: dict[int, str] = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def nodes(self) -> list[int]:
+        """Visited nodes in order, starting with the start node (charge steps do not repeat nodes)."""
+        out = [int(self.start["node"])]
+        out += [s.node for s in self.steps if s.action == "move"]
+        return out
+
+    def charges(self) -> list[dict]:
+        """Charging stops: consecutive charge actions at one node; dwell = their summed time."""
+        stops: list[dict] = []
+        prev_soc = self.initial_soc_pct
+        prev_action = None
+        for s in self.steps:
+            if s.action == "charge":
+                if prev_action == "charge" and stops and stops[-1]["node"] == s.node:
+                    stops[-1]["soc_out_pct"] = s.soc_pct
+                    stops[-1]["dwell_min"] += s.dt_h * 60.0
+                else:
+                    stops.append({"node": s.node, "lat": s.lat, "lon": s.lon,
+                                  "name": self.charger_names.get(s.node, ""),
+                                  "soc_in_pct": prev_soc, "soc_out_pct": s.soc_pct,
+                                  "dwell_min": s.dt_h * 60.0})
+            prev_soc = s.soc_pct
+            prev_action = s.action
+        return stops
+
+    def metrics(self) -> dict:
+        mv = [s for s in self.steps if s.action == "move"]
+        ch = [s for s in self.steps if s.action == "charge"]
+        dist = float(sum(s.length_km for s in mv))
+        drive_h = float(sum(s.dt_h for s in mv))
+        chg_h = float(sum(s.dt_h for s in ch))
+        energy = float(sum(s.energy_kwh for s in mv))
+        stops = self.charges()
+        socs = [self.initial_soc_pct] + [s.soc_pct for s in self.steps]
+        return {
+            "distance_km": dist,
+            "driving_h": drive_h,
+            "charging_h": chg_h,
+            "total_h": drive_h + chg_h,
+            "charging_stops": len(stops),
+            "avg_dwell_min": float(np.mean([c["dwell_min"] for c in stops])) if stops else 0.0,
+            "energy_kwh": energy,
+            "intensity_wh_per_km": 1000.0 * energy / dist if dist > 0 else 0.0,
+            "min_soc_pct": float(min(socs)),
+            "planning_s": float(self.planning_s),
+        }
+
+    # ------------------------------------------------------------------ export
+    def to_dict(self) -> dict:
+        d = {
+            "planner": self.planner, "region": self.region, "vehicle": self.vehicle,
+            "feasible": self.feasible, "start": self.start, "goal": self.goal,
+            "initial_soc_pct": self.initial_soc_pct, "metrics": self.metrics(),
+            "steps": [asdict(s) for s in self.steps], "charges": self.charges(),
+        }
+        if self.options:
+            d["options"] = self.options
+        if not self.feasible:
+            d["reason"] = self.reason
+        return d
+
+    def to_json(self, indent: int | None = 2) -> str:
+        return json.dumps(self.to_dict(), indent=indent)
+
+    def to_geojson(self) -> dict:
+        """FeatureCollection: the route LineString (per-vertex SoC in ``properties.soc_pct``) and chargers."""
+        coords = [[self.start["lon"], self.start["lat"]]]
+        socs = [self.initial_soc_pct]
+        for s in self.steps:
+            if s.action == "move":
+                coords.append([s.lon, s.lat])
+                socs.append(s.soc_pct)
+            else:
+                socs[-1] = s.soc_pct  # SoC after charging at this vertex
+        feats = [{"type": "Feature", "geometry": {"type": "LineString", "coordinates": coords},
+                  "properties": {"planner": self.planner, "soc_pct": socs, **self.metrics()}}]
+        for c in self.charges():
+            feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": [c["lon"], c["lat"]]},
+                          "properties": {k: c[k] for k in ("name", "soc_in_pct", "soc_out_pct", "dwell_min")}})
+        return {"type": "FeatureCollection", "features": feats}
+
+    def to_gpx(self) -> str:
+        from xml.sax.saxutils import escape
+
+        pts = [(self.start["lat"], self.start["lon"])] + [(s.lat, s.lon) for s in self.steps if s.action == "move"]
+        trk = "\n".join(f'      <trkpt lat="{la:.6f}" lon="{lo:.6f}"/>' for la, lo in pts)
+        wpts = "\n".join(
+            f'  <wpt lat="{c["lat"]:.6f}" lon="{c["lon"]:.6f}"><name>{escape(c["name"] or "charger")}</name>'
+            f'<desc>{c["soc_in_pct"]:.1f}% to {c["soc_out_pct"]:.1f}%, {c["dwell_min"]:.1f} min</desc></wpt>'
+            for c in self.charges())
+        return (f'<?xml version="1.0" encoding="UTF-8"?>\n<gpx version="1.1" creator="vega" '
+                f'xmlns="http://www.topografix.com/GPX/1/1">\n{wpts}\n  <trk><name>{escape(self.planner)}</name>'
+                f'<trkseg>\n{trk}\n  </trkseg></trk>\n</gpx>\n')
+
+
+def endpoint(graph: RoadGraph, node: int) -> dict:
+    """``{"lat","lon","node"}`` of a graph node."""
+    return {"lat": float(graph.lat_deg[node]), "lon": float(graph.lon_deg[node]), "node": int(node)}
+
+
+def vehicle_dict(vp: VehicleParams) -> dict:
+    return vp.to_dict()
