@@ -1,0 +1,37 @@
+"""Shared test setup: real data from the mirror, one graph cache per test session.
+
+- ``VEGA_MIRROR`` defaults to ``../shared/data`` next to the repository.
+- ``VEGA_CACHE`` is a fresh temporary folder per session, so graphs are built from the real sources once
+  per session and reused by all tests. Set ``VEGA_TEST_CACHE=DIR`` to keep and reuse a cache across runs
+  while developing.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+_default_mirror = REPO.parent / "shared" / "data"
+if not os.environ.get("VEGA_MIRROR") and _default_mirror.is_dir():
+    os.environ["VEGA_MIRROR"] = str(_default_mirror)
+
+MIRROR = Path(os.environ["VEGA_MIRROR"]) if os.environ.get("VEGA_MIRROR") else None
+
+if os.environ.get("VEGA_TEST_CACHE"):
+    os.environ["VEGA_CACHE"] = os.environ["VEGA_TEST_CACHE"]
+else:
+    import tempfile
+
+    os.environ["VEGA_CACHE"] = tempfile.mkdtemp(prefix="vega-test-cache-")
+
+os.environ.setdefault("OMP_NUM_THREADS", "2")
+
+
+@pytest.fixture(scope="session")
+def mirror() -> Path:
+    if MIRROR is None or not MIRROR.is_dir():
+        pytest.fail("the real data mirror is required: set VEGA_MIRROR (e.g. ../shared/data)")
+    return MIRROR

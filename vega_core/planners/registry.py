@@ -1,0 +1,55 @@
+"""Planner registry: every planner (exact searches, greedy baseline, learned policy) under one name.
+
+A planner is a callable ``fn(graph, start_node, goal_node, vehicle, options) -> Trip``. Register with::
+
+    @register_planner("astar", "energy-aware A* over (node, SoC bin), the paper's teacher")
+    def plan_astar(graph, start, goal, vehicle, options): ...
+
+The CLI (``vega plan --planner NAME``), ``vega bench`` and the explorer app list planners from here.
+Modules that define planners are imported lazily by :func:`available_planners`.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+
+#: modules whose import registers planners (a missing module is skipped: e.g. no trained policy yet)
+PLANNER_MODULES = ("vega_core.planners.astar", "vega_core.planners.dijkstra_greedy", "vega_core.rl.policy_planner")
+
+
+@dataclass(frozen=True)
+class PlannerInfo:
+    name: str
+    description: str
+    fn: Callable
+
+
+_REGISTRY: dict[str, PlannerInfo] = {}
+
+
+def register_planner(name: str, description: str):
+    def deco(fn):
+        _REGISTRY[name] = PlannerInfo(name, description, fn)
+        return fn
+
+    return deco
+
+
+def available_planners() -> dict[str, PlannerInfo]:
+    """All registered planners, importing the planner modules on first use."""
+    for mod in PLANNER_MODULES:
+        try:
+            importlib.import_module(mod)
+        except ModuleNotFoundError as exc:
+            if exc.name != mod:
+                raise
+    return dict(_REGISTRY)
+
+
+def get_planner(name: str) -> PlannerInfo:
+    planners = available_planners()
+    if name not in planners:
+        raise ValueError(f"unknown planner {name!r}: choose from {', '.join(planners) or '(none)'}")
+    return planners[name]
