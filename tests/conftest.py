@@ -18,6 +18,8 @@ _default_mirror = REPO.parent / "shared" / "data"
 if not os.environ.get("VEGA_MIRROR") and _default_mirror.is_dir():
     os.environ["VEGA_MIRROR"] = str(_default_mirror)
 
+if os.environ.get("VEGA_MIRROR"):  # absolute, so tests that change directory still find it
+    os.environ["VEGA_MIRROR"] = str(Path(os.environ["VEGA_MIRROR"]).expanduser().resolve())
 MIRROR = Path(os.environ["VEGA_MIRROR"]) if os.environ.get("VEGA_MIRROR") else None
 
 if os.environ.get("VEGA_TEST_CACHE"):
