@@ -1,0 +1,128 @@
+"""Shortest-time Dijkstra + greedy (reactive) charging: the paper's ``Dijkstra+Greedy`` baseline.
+
+The algorithm, with every choice made explicit
+----------------------------------------------
+1. One backward Dijkstra on travel time from the goal gives, for every node, the next edge of its
+   shortest-time route to the goal and the SoC that route uses to the goal (``rem``).
+2. Drive along that route. Before each edge, check whether it would take SoC below the **trigger**
+   (``GreedyConfig.trigger_pct`` = 20 %, paper). If so, and the rest of the route cannot be finished
+   at or above the reserve with the current SoC (``b - rem >= reserve``; we do not charge when the goal
+   is already in reach), the car **detours**:
+
+   * at a charger node (with SoC below the cap) it charges right there;
+   * otherwise a forward Dijkstra on travel time finds the *nearest* charger (by driving time, not the
+     current node) whose shortest-time path keeps SoC >= reserve, and the car drives that path.
+     No reachable charger: it keeps driving while SoC stays >= reserve, and reports infeasible when
+     the next edge would cross the reserve.
+
+3. At the charger it charges to the cap (80 %) in 5 % steps (each ``min(cap, b + 5)``), then
+   **re-plans**: from the charger the shortest-time route to the goal is again the tree of step 1
+   (the goal does not change), so it simply continues from there.
+4. A charger where the car has already charged on this trip is not chosen again (prevents
+   oscillating between two chargers when one charge cannot reach the next one); at most
+   ``max_stops`` stops, then infeasible.
+
+The per-stop overhead is added to the first charge action of each stop (in the Trip re-simulation),
+and the reserve is honoured as a hard floor everywhere.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from vega_core.energy import physics
+from vega_core.energy.physics import VehicleParams
+from vega_core.graph.road_graph import RoadGraph
+from vega_core.planners import kernels
+from vega_core.planners.registry import register_planner
+from vega_core.planners.simulate import CHARGE, Timer, build_trip, check_endpoints, edge_model, reversed_graph
+from vega_core.planners.trip import PlanOptions, Trip
+
+
+@dataclass(frozen=True)
+class GreedyConfig:
+    """Settings of the greedy baseline.
+
+    Attributes
+    ----------
+    trigger_pct : float  SoC below which the car detours to a charger, % (paper: 20)
+    max_stops : int      give up (infeasible) after this many charging stops
+    """
+
+    trigger_pct: float = 20.0
+    max_stops: int = 1000
+
+
+GREEDY_CONFIG = GreedyConfig()
+
+
+def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams,
+                   options: PlanOptions, cfg: GreedyConfig = GREEDY_CONFIG) -> tuple[list[int], bool, str]:
+    """The greedy baseline's action list (edge ids and CHARGE), feasibility and reason."""
+    check_endpoints(graph, start, goal)
+    em = edge_model(graph, vehicle)
+    rev = reversed_graph(graph)
+    no_target = np.zeros(graph.n_nodes, np.bool_)
+    dist, rem, pedge_rev, _ = kernels.dijkstra_kernel(rev.indptr, rev.indices, em.time_h[rev.fwd_edge],
+                                                      em.dsoc_pct[rev.fwd_edge], int(goal), np.inf,
+                                                      no_target, -1)
+    if not np.isfinite(dist[start]):
+        return [], False, f"the goal (node {goal}) cannot be reached by road from the start (node {start})"
+    next_edge = np.where(pedge_rev >= 0, rev.fwd_edge[np.maximum(pedge_rev, 0)], -1)
+    reserve, cap = options.reserve_pct, options.charge_cap_pct
+    is_ch = graph.is_charger
+    used = np.zeros(graph.n_nodes, np.bool_)  # chargers already used on this trip
+    actions: list[int] = []
+    u, b, stops = int(start), float(options.initial_soc_pct), 0
+    max_moves = 50 * graph.n_nodes
+    while u != goal:
+        if len(actions) > max_moves:
+            return actions, False, "the greedy baseline did not reach the goal (loop guard)"
+        e = int(next_edge[u])
+        nb = b - em.dsoc_pct[e]
+        if nb < cfg.trigger_pct and b - rem[u] < reserve - 1e-9:
+            if is_ch[u] and not used[u] and b < cap - 1e-9:
+                stops += 1
+                if stops > cfg.max_stops:
+                    return actions, False, f"more than {cfg.max_stops} charging stops"
+                used[u] = True
+                while b < cap - 1e-9:
+                    actions.append(CHARGE)
+                    b = physics.charge_step(b, cap)
+                continue
+            target = used.copy()
+            np.logical_not(target, out=target)
+            target &= is_ch
+            dfw, _, pe, found = kernels.dijkstra_kernel(graph.indptr, graph.indices, em.time_h, em.dsoc_pct,
+                                                        u, b - reserve, target, u)
+            if found >= 0:
+                path = []
+                v = found
+                while v != u:
+                    path.append(int(pe[v]))
+                    v = int(graph.edge_source[pe[v]])
+                for pe_e in reversed(path):
+                    actions.append(pe_e)
+                    b -= em.dsoc_pct[pe_e]
+                u = int(found)
+                continue
+            # no charger in reach: keep driving while the reserve holds
+        if nb < reserve - 1e-9:
+            return actions, False, (f"battery would drop to {nb:.1f}% (< reserve {reserve:g}%) near node {u} "
+                                    f"and no unused charger is reachable from there")
+        actions.append(e)
+        b = nb
+        u = int(graph.indices[e])
+    return actions, True, ""
+
+
+@register_planner("dijkstra", "shortest-time Dijkstra + greedy charging (detour below 20 %, charge to 80 %)")
+def plan_dijkstra_greedy(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | None = None,
+                         options: PlanOptions = PlanOptions(), cfg: GreedyConfig = GREEDY_CONFIG) -> Trip:
+    vehicle = vehicle or physics.load_vehicle()
+    with Timer() as t:
+        actions, ok, reason = greedy_actions(graph, start, goal, vehicle, options, cfg)
+    return build_trip(graph, "dijkstra", vehicle, options, start, goal, actions, feasible=ok, reason=reason,
+                      planning_s=t.s, extra_options={"greedy": asdict(cfg)})

@@ -1,0 +1,229 @@
+"""Compiled (numba) inner loops of the exact planners, over the CSR arrays of a :class:`RoadGraph`.
+
+Nothing here knows about vehicles or Trips: inputs are plain arrays (edge cost, edge SoC use in %,
+charger mask, heuristic) and outputs are parent pointers. See :mod:`vega_core.planners.astar` for the
+state space these loops search and its exact definition.
+
+All kernels are ``@njit(cache=True)``: the first call of a fresh install compiles them (a few seconds,
+cached on disk in ``__pycache__``), later processes load the machine code.
+"""
+
+from __future__ import annotations
+
+import heapq
+
+import numpy as np
+from numba import njit
+
+#: tolerance for SoC comparisons (%), absorbs float round-off in b - dsoc + dsoc
+SOC_EPS = 1e-9
+
+
+@njit(cache=True)
+def soc_level(b, q, n_levels):
+    """Index of the SoC bin holding ``b`` (%): ``floor(b / q)``, clipped to ``[0, n_levels-1]``."""
+    k = int(np.floor(b / q + SOC_EPS))
+    if k < 0:
+        return 0
+    if k > n_levels - 1:
+        return n_levels - 1
+    return k
+
+
+@njit(cache=True)
+def tcum_interp(grid, b):
+    """Cumulative charging minutes at SoC ``b`` (%) from ``grid`` tabulated uniformly on [0, 100] %."""
+    n = grid.shape[0]
+    x = b * (n - 1) / 100.0
+    if x <= 0.0:
+        return grid[0]
+    i = int(x)
+    if i >= n - 1:
+        return grid[n - 1]
+    f = x - i
+    return grid[i] * (1.0 - f) + grid[i + 1] * f
+
+
+@njit(cache=True)
+def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, dist_goal_km,
+                 start, goal, soc0, reserve, cap, step, q, n_levels, n_flags,
+                 overhead_cost, charge_cost_per_min, tcum_grid, quantize):
+    """A* over the product state space (node, SoC bin[, charging flag]).
+
+    Parameters
+    ----------
+    indptr : (N+1,) int64, indices : (E,) int32
+        CSR graph.
+    edge_cost : (E,) float64
+        Move cost ``w_t T + w_e E`` of each edge (>= 0).
+    edge_dsoc : (E,) float64
+        SoC used by each edge, % (> 0).
+    is_charger : (N,) bool
+    h_node : (N,) float64
+        Consistent heuristic per node (cost units); ``inf`` = goal unreachable from the node.
+    dist_goal_km : (N,) float64
+        Haversine distance to the goal (only used to pick the best partial attempt).
+    start, goal : int
+    soc0, reserve, cap, step, q : float
+        Initial SoC, reserve, charge cap, charge step and bin width, all %.
+    n_levels, n_flags : int
+        Number of SoC bins and of charging-flag values (1, or 2 when ``overhead_cost > 0``).
+    overhead_cost : float
+        Cost added to a charge action taken from a state entered by a move (start of a stop).
+    charge_cost_per_min : float
+        Cost per charging minute (``w_t / 60``).
+    tcum_grid : (K,) float64
+        Cumulative charging minutes tabulated uniformly on [0, 100] %.
+    quantize : bool
+        True: SoC is rounded down to the bin grid after every move (explicit finite state graph).
+
+    Returns
+    -------
+    (goal_state, best_state, n_expanded, g, soc, parent, pedge)
+        ``goal_state`` = -1 when no plan exists; ``best_state`` = settled state nearest the goal.
+        State id ``s = (node * n_levels + bin) * n_flags + flag``. ``pedge[s]`` is the edge that entered
+        ``s`` (-1 for a charge action, -2 for the start).
+    """
+    n_nodes = indptr.shape[0] - 1
+    per_node = n_levels * n_flags
+    n_states = n_nodes * per_node
+    g = np.full(n_states, np.inf)
+    soc = np.zeros(n_states)
+    parent = np.full(n_states, -1, np.int32)
+    pedge = np.full(n_states, -2, np.int32)
+    closed = np.zeros(n_states, np.bool_)
+
+    s0 = (start * n_levels + soc_level(soc0, q, n_levels)) * n_flags
+    g[s0] = 0.0
+    soc[s0] = soc0
+    heap = [(h_node[start], np.int64(s0))]
+    best_state = s0
+    best_d = dist_goal_km[start]
+    n_exp = 0
+    while len(heap) > 0:
+        item = heapq.heappop(heap)
+        s = item[1]
+        if closed[s]:
+            continue
+        closed[s] = True
+        n_exp += 1
+        node = s // per_node
+        flag = s % n_flags
+        b = soc[s]
+        gs = g[s]
+        if node == goal:
+            return s, s, n_exp, g, soc, parent, pedge
+        if dist_goal_km[node] < best_d:
+            best_d = dist_goal_km[node]
+            best_state = s
+        # move successors
+        for e in range(indptr[node], indptr[node + 1]):
+            nb = b - edge_dsoc[e]
+            if quantize:
+                nb = np.floor(nb / q + SOC_EPS) * q
+            if nb < reserve - SOC_EPS:
+                continue
+            j = np.int64(indices[e])
+            hj = h_node[j]
+            if hj == np.inf:
+                continue
+            t = (j * n_levels + soc_level(nb, q, n_levels)) * n_flags
+            if closed[t]:
+                continue
+            ng = gs + edge_cost[e]
+            if ng < g[t]:
+                g[t] = ng
+                soc[t] = nb
+                parent[t] = s
+                pedge[t] = e
+                heapq.heappush(heap, (ng + hj, t))
+        # charge successor: +step, capped, only at chargers below the cap
+        if is_charger[node] and b < cap - SOC_EPS:
+            nb = min(cap, b + step)
+            c = charge_cost_per_min * (tcum_interp(tcum_grid, nb) - tcum_interp(tcum_grid, b))
+            if flag == 0:
+                c += overhead_cost
+            t = (node * n_levels + soc_level(nb, q, n_levels)) * n_flags + (n_flags - 1)
+            if not closed[t]:
+                ng = gs + c
+                if ng < g[t]:
+                    g[t] = ng
+                    soc[t] = nb
+                    parent[t] = s
+                    pedge[t] = -1
+                    heapq.heappush(heap, (ng + h_node[node], t))
+    return -1, best_state, n_exp, g, soc, parent, pedge
+
+
+@njit(cache=True)
+def trace_states(parent, s):
+    """States from the start to ``s`` (inclusive), following ``parent``."""
+    n = 0
+    t = s
+    while t >= 0:
+        n += 1
+        t = parent[t]
+    out = np.empty(n, np.int64)
+    t = s
+    for k in range(n - 1, -1, -1):
+        out[k] = t
+        t = parent[t]
+    return out
+
+
+@njit(cache=True)
+def dijkstra_kernel(indptr, indices, weight, aux, source, budget, target_mask, exclude):
+    """Single-source Dijkstra on ``weight`` that also accumulates ``aux`` along the tree paths.
+
+    Parameters
+    ----------
+    indptr, indices : CSR graph (pass the reversed graph for distances *to* a node).
+    weight : (E,) float64
+        Non-negative edge weights (e.g. hours).
+    aux : (E,) float64
+        A second per-edge quantity summed along the shortest-weight tree (e.g. SoC %).
+    source : int
+    budget : float
+        Nodes whose accumulated ``aux`` exceeds ``budget`` are not expanded or returned (``inf`` = none).
+    target_mask : (N,) bool
+        Stop at the first settled node with ``target_mask`` true (all false: full tree).
+    exclude : int
+        A node never returned as target (-1: none).
+
+    Returns
+    -------
+    (dist, acc, pedge, found) : dist/acc (N,) float64 (inf when not reached), pedge (N,) int64 tree edge
+    entering each node (-1 none), found = the target node settled or -1.
+    """
+    n = indptr.shape[0] - 1
+    dist = np.full(n, np.inf)
+    acc = np.full(n, np.inf)
+    pedge = np.full(n, -1, np.int64)
+    done = np.zeros(n, np.bool_)
+    dist[source] = 0.0
+    acc[source] = 0.0
+    heap = [(0.0, np.int64(source))]
+    while len(heap) > 0:
+        item = heapq.heappop(heap)
+        u = item[1]
+        if done[u]:
+            continue
+        done[u] = True
+        if target_mask[u] and u != exclude:
+            return dist, acc, pedge, u
+        du = dist[u]
+        au = acc[u]
+        for e in range(indptr[u], indptr[u + 1]):
+            v = np.int64(indices[e])
+            if done[v]:
+                continue
+            na = au + aux[e]
+            if na > budget:
+                continue
+            nd = du + weight[e]
+            if nd < dist[v]:
+                dist[v] = nd
+                acc[v] = na
+                pedge[v] = e
+                heapq.heappush(heap, (nd, v))
+    return dist, acc, pedge, -1

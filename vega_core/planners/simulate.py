@@ -1,0 +1,196 @@
+"""Shared planner plumbing: per-graph edge model (time, energy, SoC use), reversed CSR, and the
+continuous-SoC re-simulation that turns an action sequence into a :class:`Trip`.
+
+Every planner (A*, time-optimal, Dijkstra+greedy, the learned policy) produces a list of *actions*
+(an edge id to move along, or ``CHARGE``) and calls :func:`build_trip`, which re-simulates the actions
+with the physics module in continuous SoC. The Trip's numbers are therefore always the physics of
+the plan, never the planner's internal bookkeeping.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from vega_core.energy import physics
+from vega_core.energy.physics import VehicleParams
+from vega_core.geo import haversine_km
+from vega_core.graph.road_graph import RoadGraph
+from vega_core.planners.trip import PlanOptions, Step, Trip, endpoint
+
+#: action code for a 5 % charge action in an action list (a move is its edge id >= 0)
+CHARGE = -1
+
+#: tabulation step of the charging curve used by the compiled search, % (interpolation error < 1e-6 min)
+CURVE_GRID_PCT = 0.01
+
+
+@dataclass(frozen=True)
+class EdgeModel:
+    """Per-edge quantities of one graph for one vehicle (arrays of shape (E,)).
+
+    Attributes
+    ----------
+    time_h : travel time at the speed limit, h
+    energy_kwh : segment energy E_ij, kWh (physics.segment_energy_kwh)
+    dsoc_pct : SoC used, % (100 E / B)
+    """
+
+    time_h: np.ndarray
+    energy_kwh: np.ndarray
+    dsoc_pct: np.ndarray
+
+
+@dataclass(frozen=True)
+class ReversedGraph:
+    """The reversed CSR of a graph: in-edges of node ``v`` are ``indptr[v]:indptr[v+1]``.
+
+    Attributes
+    ----------
+    indptr : (N+1,) int64
+    indices : (E,) int32 tail node of each reversed edge
+    fwd_edge : (E,) int64 forward edge id of each reversed edge
+    """
+
+    indptr: np.ndarray
+    indices: np.ndarray
+    fwd_edge: np.ndarray
+
+
+def _cache(graph: RoadGraph) -> dict:
+    return graph.__dict__.setdefault("_vega_planner_cache", {})
+
+
+def edge_model(graph: RoadGraph, vehicle: VehicleParams) -> EdgeModel:
+    """Vectorised edge time / energy / SoC use for ``vehicle`` on ``graph`` (cached on the graph)."""
+    c = _cache(graph)
+    key = ("edges", vehicle)
+    if key not in c:
+        if np.any(graph.length_km <= 0) or np.any(graph.speed_kmh <= 0):
+            raise ValueError("graph has edges with non-positive length or speed: rebuild the graph")
+        t = graph.length_km / graph.speed_kmh.astype(np.float64)
+        e = np.asarray(physics.segment_energy_kwh(vehicle, graph.length_km, graph.speed_kmh), dtype=np.float64)
+        d = np.asarray(physics.energy_to_soc_pct(e, vehicle.battery_kwh), dtype=np.float64)
+        if len([k for k in c if k[0] == "edges"]) >= 4:
+            c.pop(next(k for k in c if k[0] == "edges"))
+        c[key] = EdgeModel(t, e, d)
+    return c[key]
+
+
+def reversed_graph(graph: RoadGraph) -> ReversedGraph:
+    """Reversed CSR of ``graph`` (cached on the graph)."""
+    c = _cache(graph)
+    if "rev" not in c:
+        order = np.argsort(graph.indices, kind="stable").astype(np.int64)
+        counts = np.bincount(graph.indices, minlength=graph.n_nodes)
+        indptr = np.zeros(graph.n_nodes + 1, np.int64)
+        np.cumsum(counts, out=indptr[1:])
+        c["rev"] = ReversedGraph(indptr, graph.edge_source[order].astype(np.int32), order)
+    return c["rev"]
+
+
+def edge_chord_km(graph: RoadGraph) -> np.ndarray:
+    """(E,) haversine distance between the two end nodes of each edge, km (cached)."""
+    c = _cache(graph)
+    if "chord" not in c:
+        src = graph.edge_source
+        c["chord"] = haversine_km(graph.lat_deg[src], graph.lon_deg[src],
+                                  graph.lat_deg[graph.indices], graph.lon_deg[graph.indices])
+    return c["chord"]
+
+
+def curve_grid(curve) -> np.ndarray:
+    """The charging curve's cumulative minutes tabulated on [0, 100] % every :data:`CURVE_GRID_PCT`."""
+    n = int(round(100.0 / CURVE_GRID_PCT)) + 1
+    return np.ascontiguousarray(curve.cumulative_min(np.linspace(0.0, 100.0, n)), dtype=np.float64)
+
+
+def check_endpoints(graph: RoadGraph, start: int, goal: int) -> None:
+    """Raise ``ValueError`` for out-of-range nodes or start == goal."""
+    for name, v in (("start", start), ("goal", goal)):
+        if not 0 <= int(v) < graph.n_nodes:
+            raise ValueError(f"{name} node {v} is not in the graph (0..{graph.n_nodes - 1})")
+    if int(start) == int(goal):
+        raise ValueError(f"start and goal are the same node ({start}): nothing to plan; pick two different places")
+
+
+def build_trip(graph: RoadGraph, planner: str, vehicle: VehicleParams, options: PlanOptions, start: int,
+               goal: int, actions, *, feasible: bool = True, reason: str = "", planning_s: float = 0.0,
+               curve=None, extra_options: dict | None = None) -> Trip:
+    """Re-simulate ``actions`` with continuous SoC and build the :class:`Trip`.
+
+    Parameters
+    ----------
+    actions : sequence of int
+        Edge ids to move along (>= 0) or :data:`CHARGE`. Each edge must leave the current node.
+        A charge action at or above the cap (possible only for plans made on a coarser SoC grid) is
+        dropped, since it is masked in the continuous dynamics.
+    feasible : bool
+        The planner's verdict; it is downgraded to False (with a reason) when the re-simulation drops
+        below the reserve, ends off the goal, or charges off a charger.
+    """
+    curve = curve or physics.DEFAULT_CHARGING_CURVE
+    em = edge_model(graph, vehicle)
+    cap = options.charge_cap_pct
+    node = int(start)
+    b = float(options.initial_soc_pct)
+    steps: list[Step] = []
+    problems: list[str] = []
+    prev_charge = False
+    for a in actions:
+        a = int(a)
+        if a == CHARGE:
+            if not graph.is_charger[node]:
+                problems.append(f"charge action at node {node}, which has no charger")
+                break
+            if b >= cap - 1e-9:
+                continue  # masked in continuous SoC
+            nb = physics.charge_step(b, cap)
+            dt_min = float(curve.charge_time_min(b, nb))
+            if not prev_charge:
+                dt_min += options.stop_overhead_min
+            steps.append(Step("charge", node, float(graph.lat_deg[node]), float(graph.lon_deg[node]),
+                              0.0, 0.0, 0.0, dt_min / 60.0, float(nb)))
+            b = float(nb)
+            prev_charge = True
+        else:
+            if not graph.indptr[node] <= a < graph.indptr[node + 1]:
+                raise ValueError(f"edge {a} does not leave node {node}")
+            j = int(graph.indices[a])
+            b = b - float(em.dsoc_pct[a])
+            steps.append(Step("move", j, float(graph.lat_deg[j]), float(graph.lon_deg[j]),
+                              float(graph.length_km[a]), float(graph.speed_kmh[a]), float(em.energy_kwh[a]),
+                              float(em.time_h[a]), b))
+            node = j
+            prev_charge = False
+    socs = [s.soc_pct for s in steps]
+    if socs and min(socs) < options.reserve_pct - 1e-6:
+        problems.append(f"SoC drops to {min(socs):.2f}% < reserve {options.reserve_pct}%")
+    if feasible and node != int(goal):
+        problems.append(f"the plan ends at node {node}, not at the goal {goal}")
+    if feasible and problems:
+        feasible = False
+        reason = "; ".join(problems)
+    names = {s.node: graph.charger_label(s.node) for s in steps if s.action == "charge"}
+    opts = asdict(options)
+    if extra_options:
+        opts.update(extra_options)
+    return Trip(planner=planner, region=graph.region, vehicle=vehicle.to_dict(), feasible=bool(feasible),
+                start=endpoint(graph, int(start)), goal=endpoint(graph, int(goal)),
+                initial_soc_pct=float(options.initial_soc_pct), steps=steps, planning_s=float(planning_s),
+                reason=reason, charger_names=names, options=opts)
+
+
+class Timer:
+    """``with Timer() as t: ...; t.s`` wall-clock seconds."""
+
+    def __enter__(self):
+        self.t0 = time.perf_counter()
+        self.s = 0.0
+        return self
+
+    def __exit__(self, *exc):
+        self.s = time.perf_counter() - self.t0
+        return False
