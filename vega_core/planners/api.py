@@ -1,0 +1,80 @@
+"""The planning entry points used by the CLI, the benchmark, the explorer app and the RL code.
+
+>>> from vega_core.planners.api import plan, plan_places
+>>> trip = plan_places("fr", "Paris", "Toulouse", planner="astar")       # doctest: +SKIP
+>>> trip = plan(graph, start_node, goal_node, planner="optimal")         # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from vega_core.energy import physics
+from vega_core.energy.physics import VehicleParams
+from vega_core.graph.road_graph import RoadGraph
+from vega_core.planners.registry import get_planner
+from vega_core.planners.simulate import check_endpoints
+from vega_core.planners.trip import PlanOptions, Trip
+
+#: a place farther than this from the nearest graph node is rejected, km
+MAX_SNAP_KM = 50.0
+
+
+def _vehicle(vehicle: VehicleParams | str | None) -> VehicleParams:
+    return vehicle if isinstance(vehicle, VehicleParams) else physics.load_vehicle(vehicle)
+
+
+def plan(graph: RoadGraph, start_node: int, goal_node: int, planner: str = "astar",
+         vehicle: VehicleParams | str | None = None, options: PlanOptions = PlanOptions()) -> Trip:
+    """Plan one trip between two graph nodes with a registered planner.
+
+    Parameters
+    ----------
+    graph : RoadGraph
+    start_node, goal_node : int
+        Graph node ids (must differ).
+    planner : str
+        ``"astar"``, ``"optimal"``, ``"dijkstra"`` or any registered planner (see ``registry``).
+    vehicle : VehicleParams, preset name or JSON path, optional
+        Default: the paper's PINO estimate (``model3-pino``).
+    options : PlanOptions
+        Initial SoC, reserve, charge cap, per-stop overhead.
+    """
+    info = get_planner(planner)
+    check_endpoints(graph, int(start_node), int(goal_node))
+    return info.fn(graph, int(start_node), int(goal_node), _vehicle(vehicle), options)
+
+
+def resolve(graph: RoadGraph, text: str) -> tuple[int, str]:
+    """A place name or ``"lat,lon"`` -> (nearest graph node, label). Raises ``ValueError``."""
+    try:
+        from vega_core.graph import resolve_place  # the graph package's resolver, when present
+    except ImportError:
+        resolve_place = None
+    if resolve_place is not None:
+        r = resolve_place(graph, text)
+        if isinstance(r, tuple):
+            return int(r[0]), str(r[1]) if len(r) > 1 else text
+        return int(r), text
+    from vega_core.geo import parse_place
+
+    lat, lon, label = parse_place(text)
+    node, _ = graph.nearest_node(lat, lon, max_km=MAX_SNAP_KM)
+    return int(node), label
+
+
+def plan_places(region: str | RoadGraph, from_text: str, to_text: str, planner: str = "astar",
+                vehicle: VehicleParams | str | None = None, options: PlanOptions = PlanOptions()) -> Trip:
+    """Plan between two places (names or ``"lat,lon"``) of a region (``"us"``, ``"fr"``, ``"jp"``) or graph."""
+    if isinstance(region, RoadGraph):
+        graph = region
+    else:
+        from vega_core.graph import load_region
+
+        graph = load_region(region)
+    a, la = resolve(graph, from_text)
+    b, lb = resolve(graph, to_text)
+    if a == b:
+        raise ValueError(f"{from_text!r} and {to_text!r} snap to the same graph node {a}: pick places farther apart")
+    trip = plan(graph, a, b, planner, vehicle, options)
+    trip.start["label"] = la
+    trip.goal["label"] = lb
+    return trip

@@ -1,0 +1,174 @@
+"""``vega bench``: the paper's routing table (Table III / V rows) for every planner, side by side with
+the paper's numbers, written as JSON and Markdown with the machine and median planning times.
+
+Timings: the first call of each planner in the process (``first_call_s``: numba cache load or JIT
+compile, plus the per-graph edge model) is reported separately from the median of ``runs`` warm calls.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+from vega_core.energy import physics
+from vega_core.paths import ASSETS_DIR, REPO_ROOT
+from vega_core.planners.api import plan, resolve
+from vega_core.planners.simulate import Timer
+from vega_core.planners.trip import PlanOptions
+
+PAPER_RESULTS_FILE = ASSETS_DIR / "paper_results.json"
+DEFAULT_OUT = REPO_ROOT / "benchmarks" / "results"
+
+METRICS = ("distance_km", "driving_h", "charging_h", "total_h", "charging_stops", "avg_dwell_min",
+           "energy_kwh", "intensity_wh_per_km", "min_soc_pct", "planning_s")
+
+
+@dataclass(frozen=True)
+class Route:
+    """One benchmark route.
+
+    Attributes
+    ----------
+    key : str     id used in the paper-results file (``"sf-ny"``)
+    region : str  region graph (``"us"``)
+    origin : str  place name or ``lat,lon``
+    dest : str    place name or ``lat,lon``
+    """
+
+    key: str
+    region: str
+    origin: str
+    dest: str
+
+
+ROUTES = (Route("sf-ny", "us", "San Francisco", "New York"),
+          Route("paris-toulouse", "fr", "Paris", "Toulouse"),
+          Route("tokyo-fukuoka", "jp", "Tokyo", "Fukuoka"))
+
+
+@dataclass
+class BenchConfig:
+    """What ``vega bench`` runs.
+
+    Attributes
+    ----------
+    routes : tuple of Route  routes to run (default: the paper's three)
+    planners : tuple of str  planner names (default: astar, optimal, dijkstra + any other registered)
+    runs : int               warm runs per planner for the median planning time
+    options : PlanOptions    initial SoC etc. (paper: defaults, 80 %)
+    vehicle : str            vehicle preset or JSON
+    out_dir : Path           where planners.json / planners.md go
+    """
+
+    routes: tuple = ROUTES
+    planners: tuple = ("astar", "optimal", "dijkstra")
+    runs: int = 5
+    options: PlanOptions = field(default_factory=PlanOptions)
+    vehicle: str = "model3-pino"
+    out_dir: Path = DEFAULT_OUT
+    stem: str = "planners"
+
+
+def machine_info() -> dict:
+    cpu = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "platform": platform.platform()}
+
+
+def paper_results() -> dict:
+    return json.loads(PAPER_RESULTS_FILE.read_text())["routes"]
+
+
+def run_bench(cfg: BenchConfig, progress: bool = True) -> dict:
+    """Run the benchmark; returns the result dict (also written to ``cfg.out_dir``)."""
+    from rich.progress import Progress
+
+    from vega_core.graph import load_region
+
+    vehicle = physics.load_vehicle(cfg.vehicle)
+    paper = paper_results()
+    results: dict = {"machine": machine_info(), "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+                     "vehicle": vehicle.to_dict(), "options": cfg.options.__dict__, "runs": cfg.runs, "routes": {}}
+    total = len(cfg.routes) * len(cfg.planners) * (cfg.runs + 1)
+    with Progress(disable=not progress, transient=True) as bar:
+        task = bar.add_task("bench", total=total)
+        for route in cfg.routes:
+            bar.update(task, description=f"loading {route.region}")
+            with Timer() as tl:
+                graph = load_region(route.region)
+            a, _ = resolve(graph, route.origin)
+            b, _ = resolve(graph, route.dest)
+            rr: dict = {"region": route.region, "from": route.origin, "to": route.dest, "start_node": a,
+                        "goal_node": b, "graph_load_s": tl.s, "graph_nodes": graph.n_nodes,
+                        "graph_edges": graph.n_edges, "planners": {}, "paper": paper.get(route.key, {})}
+            for name in cfg.planners:
+                bar.update(task, description=f"{route.key}: {name}")
+                times = []
+                trip = None
+                first = None
+                for k in range(cfg.runs + 1):
+                    trip = plan(graph, a, b, name, vehicle, cfg.options)
+                    if k == 0:
+                        first = trip.planning_s
+                    else:
+                        times.append(trip.planning_s)
+                    bar.advance(task)
+                m = trip.metrics()
+                m["planning_s"] = statistics.median(times) if times else first
+                rr["planners"][name] = {"feasible": trip.feasible, "reason": trip.reason, "metrics": m,
+                                        "first_call_s": first, "planning_runs_s": times,
+                                        "states_expanded": trip.options.get("states_expanded")}
+            results["routes"][route.key] = rr
+    cfg.out_dir.mkdir(parents=True, exist_ok=True)
+    (cfg.out_dir / f"{cfg.stem}.json").write_text(json.dumps(results, indent=2))
+    (cfg.out_dir / f"{cfg.stem}.md").write_text(to_markdown(results))
+    return results
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return str(v)
+    if isinstance(v, int):
+        return f"{v:d}"
+    return f"{v:,.2f}" if abs(v) >= 0.01 or v == 0 else f"{v:.4f}"
+
+
+def to_markdown(results: dict) -> str:
+    """Markdown tables: per route, our planners next to the paper's columns."""
+    m = results["machine"]
+    lines = ["# Planner benchmark", "",
+             f"Machine: {m['cpu']} ({m['cores']} cores), Python {m['python']}; {results['date_utc']}.",
+             f"Vehicle: {results['vehicle']['name']}; options: {results['options']}.",
+             f"Planning time = median of {results['runs']} warm runs (first call listed separately).", ""]
+    for key, rr in results["routes"].items():
+        names = list(rr["planners"])
+        pnames = [p for p in ("astar", "dijkstra", "vega", "tesla") if p in rr["paper"]]
+        lines += [f"## {key} ({rr['region']}: {rr['from']} -> {rr['to']}, graph {rr['graph_nodes']:,} nodes)", ""]
+        head = ["metric"] + names + [f"paper {p}" for p in pnames]
+        lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        lines.append("| feasible | " + " | ".join(str(rr["planners"][n]["feasible"]) for n in names)
+                     + " |" + " |" * len(pnames))
+        for met in METRICS:
+            row = [met] + [_fmt(rr["planners"][n]["metrics"].get(met)) for n in names]
+            row += [_fmt(rr["paper"][p].get(met)) for p in pnames]
+            lines.append("| " + " | ".join(row) + " |")
+        row = ["first call s"] + [_fmt(rr["planners"][n]["first_call_s"]) for n in names] + ["-"] * len(pnames)
+        lines.append("| " + " | ".join(row) + " |")
+        row = ["states expanded"] + [_fmt(rr["planners"][n]["states_expanded"]) for n in names]
+        lines.append("| " + " | ".join(row + ["-"] * len(pnames)) + " |")
+        lines.append("")
+    return "\n".join(lines) + "\n"

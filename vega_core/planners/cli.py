@@ -1,0 +1,93 @@
+"""``vega plan`` (one trip) and ``vega bench`` (the paper's routing table)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def _add_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--soc", type=float, default=80.0, help="initial SoC, %% (default 80)")
+    p.add_argument("--reserve", type=float, default=0.0, help="minimum SoC anywhere, %% (default 0)")
+    p.add_argument("--cap", type=float, default=80.0, help="charge cap, %% (default 80)")
+    p.add_argument("--overhead", type=float, default=0.0, help="minutes added per charging stop (default 0)")
+    p.add_argument("--vehicle", default="model3-pino", help="vehicle preset or JSON file (default model3-pino)")
+
+
+def _options(args):
+    from vega_core.planners.trip import PlanOptions
+
+    return PlanOptions(initial_soc_pct=args.soc, reserve_pct=args.reserve, charge_cap_pct=args.cap,
+                       stop_overhead_min=args.overhead)
+
+
+def cmd_plan(args) -> int:
+    from vega_core.planners.api import plan_places
+
+    trip = plan_places(args.region, args.from_, args.to, planner=args.planner, vehicle=args.vehicle,
+                       options=_options(args))
+    if args.geojson:
+        Path(args.geojson).write_text(json.dumps(trip.to_geojson()))
+    if args.gpx:
+        Path(args.gpx).write_text(trip.to_gpx())
+    if args.json:
+        print(trip.to_json())
+    else:
+        m = trip.metrics()
+        status = "feasible" if trip.feasible else f"INFEASIBLE: {trip.reason}"
+        print(f"{trip.planner} {trip.start.get('label', '')} -> {trip.goal.get('label', '')} ({trip.region}): {status}")
+        print(f"  {m['distance_km']:,.1f} km, driving {m['driving_h']:.2f} h + charging {m['charging_h']:.2f} h "
+              f"= {m['total_h']:.2f} h; {m['charging_stops']} stops (avg {m['avg_dwell_min']:.1f} min); "
+              f"{m['energy_kwh']:.1f} kWh ({m['intensity_wh_per_km']:.1f} Wh/km); min SoC {m['min_soc_pct']:.1f}%; "
+              f"planned in {m['planning_s']:.3f} s")
+        for c in trip.charges():
+            where = c["name"] or f"node {c['node']}"
+            print(f"  charge at {where}: {c['soc_in_pct']:.1f}% -> "
+                  f"{c['soc_out_pct']:.1f}% ({c['dwell_min']:.1f} min)")
+    return 0 if trip.feasible else 1
+
+
+def cmd_bench(args) -> int:
+    from vega_core.planners.bench import ROUTES, BenchConfig, run_bench, to_markdown
+    from vega_core.planners.registry import available_planners
+
+    routes = tuple(r for r in ROUTES if r.region == "fr") if args.quick else ROUTES
+    if args.region:
+        routes = tuple(r for r in ROUTES if r.region in args.region)
+    planners = tuple(args.planners) if args.planners else tuple(
+        p for p in ("astar", "optimal", "dijkstra", "vega") if p in available_planners())
+    out = Path(args.out) if args.out else None
+    cfg = BenchConfig(routes=routes, planners=planners, runs=args.runs, options=_options(args),
+                      vehicle=args.vehicle, stem="planners_quick" if args.quick else "planners")
+    if out:
+        cfg.out_dir = out
+    res = run_bench(cfg)
+    print(to_markdown(res))
+    print(f"wrote {cfg.out_dir / (cfg.stem + '.json')} and .md")
+    return 0
+
+
+def register(sub) -> None:
+    p = sub.add_parser("plan", help="plan one trip (A*, time-optimal, Dijkstra+greedy, learned policy)",
+                       description="Plan a charge-aware trip between two places on a region graph.")
+    p.add_argument("--region", required=True, help="region graph: us, fr or jp")
+    p.add_argument("--from", dest="from_", required=True, metavar="PLACE", help="a named place or 'lat,lon'")
+    p.add_argument("--to", required=True, metavar="PLACE", help="a named place or 'lat,lon'")
+    p.add_argument("--planner", default="astar", help="astar (default), optimal, dijkstra, vega")
+    _add_options(p)
+    p.add_argument("--json", action="store_true", help="print the full Trip as JSON")
+    p.add_argument("--geojson", metavar="FILE", help="write the route (per-vertex SoC) and chargers as GeoJSON")
+    p.add_argument("--gpx", metavar="FILE", help="write the route and charging stops as GPX")
+    p.set_defaults(func=cmd_plan)
+
+    b = sub.add_parser("bench", help="benchmark the planners on the paper's routes (JSON + Markdown)",
+                       description="Run every planner on SF->NY, Paris->Toulouse and Tokyo->Fukuoka and "
+                                   "compare with the paper's Table III / V.")
+    b.add_argument("--quick", action="store_true", help="only Paris->Toulouse (fr)")
+    b.add_argument("--region", nargs="+", choices=("us", "fr", "jp"), help="only these regions")
+    b.add_argument("--planners", nargs="+", help="planner names (default: all registered)")
+    b.add_argument("--runs", type=int, default=5, help="warm runs per planner for the median time (default 5)")
+    b.add_argument("--out", help="output folder (default benchmarks/results)")
+    _add_options(b)
+    b.set_defaults(func=cmd_bench)
