@@ -1,0 +1,213 @@
+"""Tesla Supercharger site lists: readers for the supercharge.info schemas and snapping to a road graph.
+
+Readers return a :class:`ChargerSites` of *open* sites:
+
+- ``allSites`` JSON (supercharge.info ``/service/supercharge/allSites``): ``status == "OPEN"``;
+- the 2022-09 CSV export: it has no status column; a site counts as open when it has an ``Open Date``
+  (sites without one are permits/construction in supercharge.info);
+- the 2026 US JSON (``sites``: name, city, state, lat, lon, stalls, kw): all listed sites;
+- the 2026 EU JSON (``sites`` with ``cc``): filtered upstream to ``status=OPEN``.
+
+Country names are normalised to ISO-3166 alpha-2 codes (``US``, ``FR``, ``JP``, ...).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+#: the per-region default charger set (the choice made explicit). Paper: 2,011 US Superchargers.
+#: us: 2022 CSV, 1,791 open US sites (|1791-2011| = 220) is closer than allSites 2021 (1,223 OPEN) and than
+#:     the 2026 list (3,167); fr/jp: the same 2022-09 snapshot for one consistent vintage across regions.
+DEFAULT_CHARGERS: dict[str, str] = {
+    "us": "sc-csv-2022",
+    "us-core": "sc-csv-2022",
+    "fr": "sc-csv-2022",
+    "jp": "sc-csv-2022",
+}
+
+#: snap threshold: a site farther than this from every graph node is reported as unsnapped (km)
+SNAP_MAX_KM = 5.0
+
+_COUNTRY = {"USA": "US", "United States": "US", "France": "FR", "Japan": "JP", "Canada": "CA", "Mexico": "MX",
+            "Germany": "DE", "Belgium": "BE", "Netherlands": "NL", "Luxembourg": "LU", "Monaco": "MC",
+            "Liechtenstein": "LI", "Andorra": "AD", "Finland": "FI", "Switzerland": "CH"}
+
+
+@dataclass
+class ChargerSites:
+    """Open charger sites.
+
+    Attributes
+    ----------
+    name : list[str]
+        Site names, length C.
+    lat_deg, lon_deg : (C,) float64
+        Site coordinates, degrees.
+    stalls : (C,) int32
+        Stall count (0 when unknown).
+    kw : (C,) float32
+        Peak power per stall, kW (0 when unknown).
+    country : list[str]
+        ISO alpha-2 country code per site ('' when unknown).
+    """
+
+    name: list[str]
+    lat_deg: np.ndarray
+    lon_deg: np.ndarray
+    stalls: np.ndarray
+    kw: np.ndarray
+    country: list[str]
+
+    def __len__(self) -> int:
+        return len(self.name)
+
+    def select(self, mask: np.ndarray) -> ChargerSites:
+        idx = np.flatnonzero(mask)
+        return ChargerSites([self.name[i] for i in idx], self.lat_deg[idx], self.lon_deg[idx], self.stalls[idx],
+                            self.kw[idx], [self.country[i] for i in idx])
+
+    def in_country(self, *codes: str) -> ChargerSites:
+        return self.select(np.array([c in codes for c in self.country], dtype=bool))
+
+
+def _num(x, default=0.0) -> float:
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return default
+
+
+def _make(rows: list[tuple[str, float, float, float, float, str]]) -> ChargerSites:
+    rows = [r for r in rows if np.isfinite(r[1]) and np.isfinite(r[2]) and abs(r[1]) <= 90 and abs(r[2]) <= 180]
+    return ChargerSites(
+        name=[r[0] for r in rows],
+        lat_deg=np.array([r[1] for r in rows], dtype=np.float64),
+        lon_deg=np.array([r[2] for r in rows], dtype=np.float64),
+        stalls=np.array([int(r[3]) for r in rows], dtype=np.int32),
+        kw=np.array([r[4] for r in rows], dtype=np.float32),
+        country=[r[5] for r in rows],
+    )
+
+
+def read_allsites_json(path: str | Path) -> ChargerSites:
+    """supercharge.info ``allSites`` JSON (list of sites with ``status``, ``gps``, ``address.country``)."""
+    data = _load_json(path)
+    if not isinstance(data, list):
+        raise ValueError(f"{path}: expected the supercharge.info allSites schema (a JSON list of sites)")
+    rows = []
+    for s in data:
+        if s.get("status") != "OPEN":
+            continue
+        gps = s.get("gps") or {}
+        country = (s.get("address") or {}).get("country", "")
+        rows.append((str(s.get("name", "")), _num(gps.get("latitude"), np.nan), _num(gps.get("longitude"), np.nan),
+                     _num(s.get("stallCount")), _num(s.get("powerKilowatt")), _COUNTRY.get(country, country)))
+    return _make(rows)
+
+
+def read_csv_2022(path: str | Path) -> ChargerSites:
+    """The 2022-09 CSV export (``Supercharger, ..., Country, Stalls, kW, GPS "lat, lon", ..., Open Date``)."""
+    rows = []
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as f:
+            reader = csv.DictReader(f)
+            need = {"Supercharger", "Country", "Stalls", "kW", "GPS", "Open Date"}
+            if not need <= set(reader.fieldnames or []):
+                raise ValueError(f"{path}: missing CSV columns {sorted(need - set(reader.fieldnames or []))}")
+            for r in reader:
+                if not (r.get("Open Date") or "").strip():
+                    continue
+                try:
+                    lat, lon = (float(v) for v in r["GPS"].split(","))
+                except ValueError:
+                    continue
+                rows.append((r["Supercharger"], lat, lon, _num(r["Stalls"]), _num(r["kW"]),
+                             _COUNTRY.get(r["Country"], r["Country"])))
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not a UTF-8 CSV ({exc})") from exc
+    return _make(rows)
+
+
+def read_sites_json(path: str | Path) -> ChargerSites:
+    """The 2026 US/EU extracts: ``{"sites": [{name, lat, lon, stalls, kw, (cc | state)}]}``."""
+    data = _load_json(path)
+    if not isinstance(data, dict) or not isinstance(data.get("sites"), list):
+        raise ValueError(f"{path}: expected a JSON object with a 'sites' list")
+    rows = []
+    for s in data["sites"]:
+        cc = s.get("cc") or ("US" if "state" in s else "")
+        rows.append((str(s.get("name", "")), _num(s.get("lat"), np.nan), _num(s.get("lon"), np.nan),
+                     _num(s.get("stalls")), _num(s.get("kw")), cc))
+    return _make(rows)
+
+
+def _load_json(path: str | Path):
+    try:
+        with open(path, encoding="utf-8") as f:
+            return json.load(f)
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"charger file {path} is not valid JSON ({exc}); delete it and fetch it again") from exc
+
+
+#: charger source key -> reader
+READERS = {
+    "sc-allsites-2021": read_allsites_json,
+    "sc-csv-2022": read_csv_2022,
+    "sc-us-2026": read_sites_json,
+    "sc-eu-2026": read_sites_json,
+}
+
+
+def load_chargers(source_key: str, countries: tuple[str, ...] | None = None) -> ChargerSites:
+    """Fetch (if needed) and read the charger source ``source_key``, optionally keeping ``countries``."""
+    from vega_core.data.sources import fetch_file
+
+    if source_key not in READERS:
+        raise ValueError(f"unknown charger source {source_key!r}; use one of {', '.join(READERS)}")
+    sites = READERS[source_key](fetch_file(source_key))
+    return sites.in_country(*countries) if countries else sites
+
+
+@dataclass
+class SnapResult:
+    """Sites snapped to graph nodes."""
+
+    sites: ChargerSites
+    """the snapped sites (subset of the input)"""
+    node: np.ndarray
+    """(C,) int32 graph node of each snapped site"""
+    dist_km: np.ndarray
+    """(C,) float64 distance site -> node, km"""
+    unsnapped: int
+    """number of input sites farther than the threshold from every node"""
+
+
+def snap_to_graph(sites: ChargerSites, lat_deg: np.ndarray, lon_deg: np.ndarray,
+                  max_km: float = SNAP_MAX_KM) -> SnapResult:
+    """Snap each site to its nearest node (within ``max_km``) using a unit-sphere KD-tree.
+
+    Parameters
+    ----------
+    sites : ChargerSites
+    lat_deg, lon_deg : (N,) float64
+        Graph node coordinates, degrees.
+    max_km : float
+        Snap threshold, km.
+    """
+    from scipy.spatial import cKDTree
+
+    from vega_core.geo import EARTH_RADIUS_KM
+    from vega_core.graph.road_graph import _unit_xyz
+
+    if len(sites) == 0:
+        return SnapResult(sites, np.zeros(0, np.int32), np.zeros(0), 0)
+    tree = cKDTree(_unit_xyz(lat_deg, lon_deg))
+    chord, idx = tree.query(_unit_xyz(sites.lat_deg, sites.lon_deg))
+    d = 2.0 * EARTH_RADIUS_KM * np.arcsin(np.clip(chord / 2.0, 0.0, 1.0))
+    ok = d <= max_km
+    return SnapResult(sites.select(ok), idx[ok].astype(np.int32), d[ok], int((~ok).sum()))

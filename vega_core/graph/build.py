@@ -1,0 +1,455 @@
+"""Build region road graphs from real sources, cache them, and load them fast.
+
+Regions (:data:`REGIONS`)
+-------------------------
+=========  =====================================================================================
+``us``       Travel Mapping, all active USA systems, contiguous 48 states + DC (~226k waypoints)
+``us-core``  Travel Mapping, Interstates (+ future) and US routes (+ auxiliary), contiguous 48 + DC
+``fr``       Travel Mapping: French autoroutes, named voies rapides, routes nationales
+``jp``       Travel Mapping: Japanese expressways, urban expressways, national routes (Ippan Kokudo)
+``osm:PATH`` any OSM extract (motorway/trunk/primary + links) via pyosmium
+=========  =====================================================================================
+
+Japan uses Travel Mapping rather than the MLIT N06 geometry: N06 covers expressways only (no national
+routes, so many cities are not reachable), whereas Travel Mapping has expressways *and* national routes
+with junctions that share identical coordinates across routes, which gives a connected network directly.
+
+Pipeline: waypoints -> junction dedupe (coordinates rounded to 1e-6 deg) -> segments (consecutive waypoints)
+-> both directions for two-way roads -> drop self-loops -> dedupe parallel edges (keep the shortest; on a
+tie the faster class) -> largest strongly connected component -> CSR -> chargers snapped within
+:data:`~vega_core.data.chargers.SNAP_MAX_KM` -> saved atomically to the user cache as an ``.npz`` whose
+name holds a hash of the inputs and :data:`BUILD_VERSION` (stale caches rebuild automatically).
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import fcntl
+import hashlib
+import json
+import re
+import threading
+import time
+import warnings
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from vega_core.graph.road_graph import GraphCacheError, RoadGraph
+
+#: bump when the build pipeline changes: every cached graph is rebuilt
+BUILD_VERSION = 3
+SPEED_MIN_KMH, SPEED_MAX_KMH = 5.0, 140.0
+
+
+@dataclass(frozen=True)
+class RegionSpec:
+    """How to build one Travel Mapping region."""
+
+    name: str
+    """region key"""
+    description: str
+    """one line for ``vega data sources`` / info"""
+    source: str
+    """source key of the Travel Mapping tarball"""
+    class_table: str
+    """key in ``assets/road_speeds.json`` ``travelmapping.classes`` ('us', 'fr', 'jp')"""
+    systems: tuple[str, ...] | None
+    """TM system codes to keep (None: every system of ``country``)"""
+    country: str
+    """TM country code (systems.csv) and charger country"""
+    charger_country: str
+    """ISO alpha-2 code used to filter charger sites"""
+    tm_regions: tuple[str, ...] | None = None
+    """TM region directories to keep (None: all)"""
+
+
+def _conus() -> tuple[str, ...]:
+    from vega_core.data.travelmapping import CONUS_REGIONS
+
+    return tuple(sorted(CONUS_REGIONS))
+
+
+REGIONS: dict[str, RegionSpec] = {r.name: r for r in [
+    RegionSpec("us", "USA, all active Travel Mapping systems, contiguous 48 states + DC", "tm-usa", "us",
+               None, "USA", "US", _conus()),
+    RegionSpec("us-core", "USA Interstates + US routes (Travel Mapping), contiguous 48 states + DC", "tm-core",
+               "us", ("usai", "usaif", "usaus", "usausb"), "USA", "US", _conus()),
+    RegionSpec("fr", "France: autoroutes, voies rapides, routes nationales (Travel Mapping)", "tm-core", "fr",
+               ("fraa", "frasf", "fran"), "FRA", "FR"),
+    RegionSpec("jp", "Japan: expressways, urban expressways, national routes (Travel Mapping)", "tm-core", "jp",
+               ("jpne", "jpntk", "jpnh"), "JPN", "JP"),
+]}
+
+_MEMO: dict[tuple[str, str | None], RoadGraph] = {}
+_MEMO_LOCK = threading.Lock()
+
+
+# ---------------------------------------------------------------------------------------------- helpers
+def _console():
+    from rich.console import Console
+
+    return Console(stderr=True)
+
+
+def _assets_sha() -> str:
+    from vega_core.paths import ASSETS_DIR
+
+    return hashlib.sha256((ASSETS_DIR / "road_speeds.json").read_bytes()).hexdigest()
+
+
+def _resolve_osm_path(spec: str) -> Path:
+    from vega_core.data.sources import SOURCES, fetch_file
+
+    p = Path(spec).expanduser()
+    if p.is_file():
+        return p.resolve()
+    names = [f.name for f in SOURCES["osm-fixtures"].files]
+    if p.name in names and str(p) == p.name:
+        return fetch_file("osm-fixtures", p.name)
+    raise ValueError(f"OSM file {spec!r} does not exist (give a path to an .osm.pbf, or one of the test "
+                     f"extracts: {', '.join(names)})")
+
+
+def normalize_region(region: str) -> str:
+    """Canonical region key; raises ValueError for unknown regions."""
+    if not isinstance(region, str) or not region.strip():
+        raise ValueError(f"region must be a non-empty string, got {region!r}")
+    r = region.strip()
+    if r.lower().startswith("osm:"):
+        return "osm:" + str(_resolve_osm_path(r[4:]))
+    r = r.lower()
+    if r not in REGIONS:
+        raise ValueError(f"unknown region {region!r}; use one of {', '.join(REGIONS)} or osm:PATH")
+    return r
+
+
+def _charger_key(region: str, chargers: str | None) -> str | None:
+    from vega_core.data.chargers import DEFAULT_CHARGERS, READERS
+
+    if chargers is None:
+        return DEFAULT_CHARGERS.get(region)
+    if chargers == "none":
+        return None
+    if chargers not in READERS:
+        raise ValueError(f"unknown charger source {chargers!r}; use one of {', '.join(READERS)} or 'none'")
+    return chargers
+
+
+def cache_key(region: str, chargers: str | None = None) -> str:
+    """Hash of everything a region's graph depends on (inputs, speed table, build version)."""
+    from vega_core.data.chargers import SNAP_MAX_KM
+    from vega_core.data.sources import source_identity
+
+    region = normalize_region(region)
+    ck = _charger_key(region if not region.startswith("osm:") else "osm", chargers)
+    parts: dict = {"v": BUILD_VERSION, "region": region, "speeds": _assets_sha(), "snap_km": SNAP_MAX_KM,
+                   "chargers": source_identity(ck) if ck else None}
+    if region.startswith("osm:"):
+        st = Path(region[4:]).stat()
+        parts["osm"] = [region[4:], st.st_size, st.st_mtime_ns]
+    else:
+        spec = REGIONS[region]
+        parts["spec"] = [spec.source, spec.systems, spec.tm_regions, spec.class_table, spec.charger_country]
+        parts["source"] = source_identity(spec.source)
+    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def cache_path(region: str, chargers: str | None = None) -> Path:
+    """Where the cached graph of ``region`` lives (``graphs_dir()/<slug>-<hash12>.npz``)."""
+    from vega_core.paths import graphs_dir
+
+    region = normalize_region(region)
+    slug = region if not region.startswith("osm:") else "osm-" + re.sub(r"[^A-Za-z0-9_.-]", "_", Path(region[4:]).name)
+    return graphs_dir() / f"{slug}-{cache_key(region, chargers)[:12]}.npz"
+
+
+@contextmanager
+def _file_lock(path: Path):
+    lock = path.with_name(path.name + ".lock")
+    with open(lock, "w") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+# ---------------------------------------------------------------------------------------------- graph core
+def finish_graph(region: str, lat: np.ndarray, lon: np.ndarray, u: np.ndarray, v: np.ndarray,
+                 length_km: np.ndarray, speed_kmh: np.ndarray, road_class: np.ndarray) -> tuple[RoadGraph, dict]:
+    """Clean directed edges into a :class:`RoadGraph` (largest SCC, CSR, no self-loops or parallel edges).
+
+    Parameters
+    ----------
+    lat, lon : (N,) float64
+        Node coordinates, degrees.
+    u, v : (E,) int
+        Directed edge tails/heads.
+    length_km : (E,) float64
+        Edge lengths, km.
+    speed_kmh : (E,) float
+        Speeds, km/h (clipped to [5, 140]).
+    road_class : (E,) int8
+
+    Returns
+    -------
+    graph, stats : RoadGraph without chargers, and counts of what was dropped.
+    """
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    n = lat.shape[0]
+    u = np.asarray(u, np.int64)
+    v = np.asarray(v, np.int64)
+    keep = (u != v) & (length_km > 0)
+    stats = {"self_loops_dropped": int((u == v).sum()), "zero_length_dropped": int(((u != v) & ~(length_km > 0)).sum())}
+    u, v, length_km, speed_kmh, road_class = u[keep], v[keep], length_km[keep], speed_kmh[keep], road_class[keep]
+    speed_kmh = np.clip(speed_kmh, SPEED_MIN_KMH, SPEED_MAX_KMH)
+    # dedupe parallel edges: shortest first, then fastest
+    order = np.lexsort((-speed_kmh, length_km, v, u))
+    u, v, length_km, speed_kmh, road_class = u[order], v[order], length_km[order], speed_kmh[order], road_class[order]
+    first = np.ones(u.size, bool)
+    first[1:] = (u[1:] != u[:-1]) | (v[1:] != v[:-1])
+    stats["parallel_dropped"] = int((~first).sum())
+    u, v, length_km, speed_kmh, road_class = u[first], v[first], length_km[first], speed_kmh[first], road_class[first]
+    # largest strongly connected component
+    a = csr_matrix((np.ones(u.size, np.int8), (u, v)), shape=(n, n))
+    ncomp, labels = connected_components(a, directed=True, connection="strong")
+    sizes = np.bincount(labels)
+    big = int(np.argmax(sizes))
+    in_big = labels == big
+    stats.update(components=int(ncomp), components_dropped=int(ncomp - 1), nodes_dropped=int((~in_big).sum()))
+    ek = in_big[u] & in_big[v]
+    stats["edges_dropped"] = int((~ek).sum())
+    new_id = np.full(n, -1, np.int64)
+    new_id[in_big] = np.arange(int(in_big.sum()))
+    u, v = new_id[u[ek]], new_id[v[ek]]
+    length_km, speed_kmh, road_class = length_km[ek], speed_kmh[ek], road_class[ek]
+    # CSR (sorted by tail, then head)
+    order = np.lexsort((v, u))
+    u, v, length_km, speed_kmh, road_class = u[order], v[order], length_km[order], speed_kmh[order], road_class[order]
+    nn = int(in_big.sum())
+    indptr = np.zeros(nn + 1, np.int64)
+    np.cumsum(np.bincount(u, minlength=nn), out=indptr[1:])
+    g = RoadGraph(region=region, lat_deg=np.ascontiguousarray(lat[in_big], np.float64),
+                  lon_deg=np.ascontiguousarray(lon[in_big], np.float64), indptr=indptr,
+                  indices=v.astype(np.int32), length_km=length_km.astype(np.float64),
+                  speed_kmh=speed_kmh.astype(np.float32), road_class=road_class.astype(np.int8))
+    # undirected road length: each two-way pair counted once
+    key = u * nn + v
+    rkey = v * nn + u
+    twoway = np.isin(rkey, key, assume_unique=True)
+    stats["road_km"] = float(length_km[~twoway].sum() + 0.5 * length_km[twoway].sum())
+    stats["oneway_edges"] = int((~twoway).sum())
+    return g, stats
+
+
+def _tm_edges(spec: RegionSpec, progress) -> tuple[tuple, dict]:
+    from vega_core.data.osm import speed_table
+    from vega_core.data.sources import fetch_file
+    from vega_core.data.travelmapping import read_tm_tarball
+    from vega_core.geo import haversine_km
+
+    path = fetch_file(spec.source)
+    tm = read_tm_tarball(path, systems=spec.systems, regions=spec.tm_regions, progress=progress)
+    if spec.systems is None:  # every active system of the country
+        keep_sys = {s for s, row in tm.systems.items() if row["country"] == spec.country and row["level"] == "active"}
+        if tm.systems:
+            mask_r = np.array([s in keep_sys for s in tm.route_system])
+            if not mask_r.all():
+                sel = mask_r[tm.route_id]
+                tm.lat_deg, tm.lon_deg = tm.lat_deg[sel], tm.lon_deg[sel]
+                tm.route_id = tm.route_id[sel]
+    # road classes and speeds from the one table
+    tab = speed_table()
+    mph = float(tab["mph_to_kmh"])
+    classes = tab["travelmapping"]["classes"][spec.class_table]
+    names = list(classes)
+    sys_to_cls: dict[str, int] = {}
+    wildcard = None
+    for i, (_, c) in enumerate(classes.items()):
+        for s in c["systems"]:
+            if s == "*":
+                wildcard = i
+            else:
+                sys_to_cls[s] = i
+    cls_speed = np.array([c["speed"] * (mph if c["unit"] == "mph" else 1.0) for c in classes.values()])
+    route_cls = np.array([sys_to_cls.get(s, wildcard if wildcard is not None else -1) for s in tm.route_system])
+    if np.any(route_cls < 0):
+        bad = sorted({s for s, c in zip(tm.route_system, route_cls, strict=True) if c < 0})
+        raise ValueError(f"systems {bad} have no road class in assets/road_speeds.json")
+    # junctions: identical coordinates (rounded to 1e-6 deg)
+    ilat = np.round(tm.lat_deg * 1e6).astype(np.int64)
+    ilon = np.round(tm.lon_deg * 1e6).astype(np.int64)
+    key = (ilat + 90_000_000) * 400_000_000 + (ilon + 180_000_000)
+    uniq, first, inv = np.unique(key, return_index=True, return_inverse=True)
+    lat, lon = tm.lat_deg[first], tm.lon_deg[first]
+    same_route = tm.route_id[1:] == tm.route_id[:-1]
+    a = np.flatnonzero(same_route)
+    u, v = inv[a], inv[a + 1]
+    length = haversine_km(tm.lat_deg[a], tm.lon_deg[a], tm.lat_deg[a + 1], tm.lon_deg[a + 1])
+    cls = route_cls[tm.route_id[a]].astype(np.int8)
+    speed = cls_speed[cls]
+    # Travel Mapping roads are two-way
+    edges = (lat, lon, np.concatenate([u, v]), np.concatenate([v, u]), np.concatenate([length, length]),
+             np.concatenate([speed, speed]), np.concatenate([cls, cls]))
+    info = {"road_classes": names, "class_speed_kmh": {n: float(s) for n, s in zip(names, cls_speed, strict=True)},
+            "waypoints": int(tm.lat_deg.size), "distinct_waypoints": int(uniq.size), "routes": len(tm.routes),
+            "wpt_lines_skipped": tm.lines_skipped,
+            "systems": sorted(set(tm.route_system)), "source_file": path.name}
+    return edges, info
+
+
+def _osm_edges(path: Path) -> tuple[tuple, dict]:
+    from vega_core.data.osm import OSM_CLASSES, read_osm
+    from vega_core.geo import haversine_km
+
+    e = read_osm(path)
+    length = haversine_km(e.lat_deg[e.u], e.lon_deg[e.u], e.lat_deg[e.v], e.lon_deg[e.v])
+    edges = (e.lat_deg, e.lon_deg, e.u, e.v, length, e.speed_kmh, e.road_class)
+    info = {"road_classes": list(OSM_CLASSES), "osm_ways": e.n_ways, "osm_ways_maxspeed": e.n_maxspeed_tagged,
+            "speed_defaults_country": e.country or "_generic", "source_file": path.name}
+    return edges, info
+
+
+def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) -> RoadGraph:
+    from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    from vega_core.data.chargers import SNAP_MAX_KM, load_chargers, snap_to_graph
+    from vega_core.data.sources import TM_COMMIT, get_source
+
+    t0 = time.perf_counter()
+    with Progress(SpinnerColumn(), TextColumn("[bold]build[/] {task.description}"), BarColumn(),
+                  TextColumn("{task.completed:,.0f}"), TimeElapsedColumn(), console=_console(),
+                  disable=quiet, transient=False) as prog:
+        task = prog.add_task(f"{region}: reading sources", total=None)
+        if region.startswith("osm:"):
+            path = Path(region[4:])
+            edges, info = _osm_edges(path)
+            meta = {"source": f"OpenStreetMap extract {path}", "source_file": str(path),
+                    "source_bytes": path.stat().st_size}
+            spec = None
+        else:
+            spec = REGIONS[region]
+            edges, info = _tm_edges(spec, lambda k: prog.advance(task, k))
+            src = get_source(spec.source)
+            meta = {"source": f"Travel Mapping ({src.key}: {src.origin})", "tm_commit": TM_COMMIT,
+                    "source_sha256": src.file().sha256, "source_bytes": src.file().size,
+                    "description": spec.description}
+        prog.update(task, description=f"{region}: cleaning graph (dedupe, largest SCC, CSR)")
+        g, stats = finish_graph(region, *edges)
+        ck = _charger_key("osm" if spec is None else region, chargers)
+        snapped = None
+        if ck:
+            prog.update(task, description=f"{region}: snapping chargers ({ck})")
+            sites = load_chargers(ck, (spec.charger_country,) if spec else None)
+            if spec is None:  # OSM: keep sites inside the extract's bbox (+ threshold margin)
+                bb = g.bbox
+                m = 0.1
+                sites = sites.select((sites.lat_deg >= bb[0] - m) & (sites.lat_deg <= bb[2] + m)
+                                     & (sites.lon_deg >= bb[1] - m) & (sites.lon_deg <= bb[3] + m))
+            snapped = snap_to_graph(sites, g.lat_deg, g.lon_deg, SNAP_MAX_KM)
+            g.charger_node = snapped.node
+            g.charger_lat_deg = snapped.sites.lat_deg
+            g.charger_lon_deg = snapped.sites.lon_deg
+            g.charger_stalls = snapped.sites.stalls
+            g.charger_kw = snapped.sites.kw
+            g.charger_name = list(snapped.sites.name)
+        build_s = time.perf_counter() - t0
+        meta.update(info)
+        meta.update(stats)
+        meta.update({
+            "region": region, "build_version": BUILD_VERSION, "cache_key": out.name,
+            "built_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+            "build_s": round(build_s, 3), "nodes": g.n_nodes, "edges": g.n_edges,
+            "chargers": int(g.charger_node.size), "charger_source": ck,
+            "charger_sites_considered": (len(snapped.sites) + snapped.unsnapped) if snapped else 0,
+            "chargers_unsnapped": snapped.unsnapped if snapped else 0,
+            "charger_snap_max_km": SNAP_MAX_KM,
+            "charger_snap_mean_km": float(snapped.dist_km.mean()) if snapped and snapped.dist_km.size else None,
+            "bbox": g.bbox, "total_km": float(g.length_km.sum()),
+            "speed_kmh_range": [float(g.speed_kmh.min()), float(g.speed_kmh.max())],
+        })
+        g.meta = meta
+        prog.update(task, description=f"{region}: saving {out.name}")
+        g.save(out)
+        prog.update(task, description=f"{region}: {g.n_nodes:,} nodes, {g.n_edges:,} edges, "
+                                       f"{g.charger_node.size:,} chargers ({build_s:.1f} s)")
+    return g
+
+
+# ---------------------------------------------------------------------------------------------- public API
+def build_region(region: str, force: bool = False, chargers: str | None = None, quiet: bool = False) -> RoadGraph:
+    """Build (or reuse the cached) graph of ``region`` and return it.
+
+    Parameters
+    ----------
+    region : str
+        ``us``, ``us-core``, ``fr``, ``jp`` or ``osm:PATH``.
+    force : bool
+        Rebuild even when a valid cache exists.
+    chargers : str, optional
+        Charger source key (default: :data:`vega_core.data.chargers.DEFAULT_CHARGERS`; ``"none"`` for none).
+    quiet : bool
+        No progress output.
+
+    Raises
+    ------
+    ValueError
+        for an unknown region or a missing/corrupt source (no cache file is written then).
+    """
+    region = normalize_region(region)
+    out = cache_path(region, chargers)
+    with _file_lock(out):
+        if out.is_file() and not force:
+            try:
+                g = RoadGraph.load(out)
+            except GraphCacheError as exc:
+                warnings.warn(f"{exc}; rebuilding", stacklevel=2)
+                out.unlink(missing_ok=True)
+            else:
+                _MEMO[(region, chargers)] = g
+                return g
+        g = _build(region, chargers, out, quiet=quiet)
+    _MEMO[(region, chargers)] = g
+    return g
+
+
+def load_region(region: str, chargers: str | None = None, quiet: bool = False) -> RoadGraph:
+    """The graph of ``region``: in-process memo, else the user cache, else fetch + build (with progress).
+
+    A cached file that fails its content hash is removed and rebuilt with a warning.
+    The returned object is shared between callers in the process: do not modify it in place.
+    """
+    key = (normalize_region(region), chargers)
+    g = _MEMO.get(key)
+    if g is not None:
+        return g
+    with _MEMO_LOCK:
+        g = _MEMO.get(key)
+        if g is None:
+            g = build_region(key[0], chargers=chargers, quiet=quiet)
+        return g
+
+
+def clear_memo() -> None:
+    """Forget graphs memoised in this process (tests)."""
+    _MEMO.clear()
+
+
+def resolve_place(graph: RoadGraph, text: str, max_km: float = 50.0) -> tuple[int, str]:
+    """Graph node nearest a named place or ``"lat,lon"``.
+
+    Raises
+    ------
+    ValueError
+        for an unknown place, malformed coordinates, or a point farther than ``max_km`` from every node.
+    """
+    from vega_core.geo import parse_place
+
+    lat, lon, label = parse_place(text)
+    node, _ = graph.nearest_node(lat, lon, max_km=max_km)
+    return node, label
