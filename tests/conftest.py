@@ -37,3 +37,26 @@ def mirror() -> Path:
     if MIRROR is None or not MIRROR.is_dir():
         pytest.fail("the real data mirror is required: set VEGA_MIRROR (e.g. ../shared/data)")
     return MIRROR
+
+
+# ---------------------------------------------------------------------------------------------- region graphs
+# Session-scoped real graphs (built from the mirror once per session, memoised by load_region).
+@pytest.fixture(scope="session")
+def graph_fr(mirror):
+    from vega_core.graph import load_region
+
+    return load_region("fr", quiet=True)
+
+
+@pytest.fixture(scope="session")
+def graph_jp(mirror):
+    from vega_core.graph import load_region
+
+    return load_region("jp", quiet=True)
+
+
+@pytest.fixture(scope="session")
+def graph_us(mirror):
+    from vega_core.graph import load_region
+
+    return load_region("us", quiet=True)

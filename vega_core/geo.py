@@ -69,3 +69,80 @@ def parse_place(text: str) -> tuple[float, float, str]:
             return lat, lon, f"{lat:.5f},{lon:.5f}"
     known = ", ".join(p.name for p in PLACES.values())
     raise ValueError(f"unknown place {text!r}: use one of {known} or 'lat,lon'")
+
+
+# ---------------------------------------------------------------------------------------------- projections
+#: metric projection per region (for the 3D scene): CONUS Albers equal-area, Lambert-93, and a Lambert
+#: conformal conic centred on Japan (standard parallels 33/41 N, like JGD2011 national maps). ``osm:`` regions
+#: use an azimuthal equidistant projection at the graph's bbox centre.
+REGION_CRS: dict[str, str] = {
+    "us": "EPSG:5070",
+    "us-core": "EPSG:5070",
+    "fr": "EPSG:2154",
+    "jp": "+proj=lcc +lat_0=36 +lon_0=136 +lat_1=33 +lat_2=41 +x_0=0 +y_0=0 +ellps=GRS80 +units=m +no_defs",
+}
+
+
+class Projection:
+    """A WGS84 <-> metric-plane projection (vectorised, pyproj).
+
+    Parameters
+    ----------
+    crs : str
+        Target CRS (``"EPSG:5070"`` or a PROJ string), metres.
+    name : str
+        Label (region key).
+    """
+
+    def __init__(self, crs: str, name: str = ""):
+        from pyproj import Transformer
+
+        self.crs = crs
+        self.name = name
+        self._fwd = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+        self._inv = Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+
+    def forward(self, lat_deg, lon_deg):
+        """``(lat_deg, lon_deg)`` (degrees, any shape) -> ``(x_m, y_m)`` (metres, same shape)."""
+        x, y = self._fwd.transform(np.asarray(lon_deg, dtype=np.float64), np.asarray(lat_deg, dtype=np.float64))
+        return x, y
+
+    def inverse(self, x_m, y_m):
+        """``(x_m, y_m)`` (metres) -> ``(lat_deg, lon_deg)`` (degrees, same shape)."""
+        lon, lat = self._inv.transform(np.asarray(x_m, dtype=np.float64), np.asarray(y_m, dtype=np.float64))
+        return lat, lon
+
+    def __repr__(self) -> str:
+        return f"Projection({self.crs!r}, name={self.name!r})"
+
+
+def local_projection(lat0_deg: float, lon0_deg: float, name: str = "local") -> Projection:
+    """Azimuthal equidistant projection centred at ``(lat0_deg, lon0_deg)``."""
+    return Projection(f"+proj=aeqd +lat_0={lat0_deg:.6f} +lon_0={lon0_deg:.6f} +x_0=0 +y_0=0 +ellps=WGS84 "
+                      f"+units=m +no_defs", name)
+
+
+def region_projection(region_or_graph) -> Projection:
+    """The metric projection of a region key (``"us"``, ``"fr"``, ``"jp"``, ``"osm:PATH"``) or a RoadGraph.
+
+    Raises
+    ------
+    ValueError
+        for an unknown region key.
+    """
+    if isinstance(region_or_graph, str):
+        region = region_or_graph.strip().lower()
+        if region in REGION_CRS:
+            return Projection(REGION_CRS[region], region)
+        if region.startswith("osm:"):
+            from vega_core.graph import load_region
+
+            return region_projection(load_region(region_or_graph.strip()))
+        raise ValueError(f"no projection for region {region_or_graph!r}; use one of "
+                         f"{', '.join(REGION_CRS)} or osm:PATH")
+    g = region_or_graph
+    region = str(getattr(g, "region", ""))
+    if region in REGION_CRS:
+        return Projection(REGION_CRS[region], region)
+    bb = g.bbox
+    return local_projection(0.5 * (bb[0] + bb[2]), 0.5 * (bb[1] + bb[3]), region or "local")

@@ -22,12 +22,13 @@ import numpy as np
 
 #: the per-region default charger set (the choice made explicit). Paper: 2,011 US Superchargers.
 #: us: 2022 CSV, 1,791 open US sites (|1791-2011| = 220) is closer than allSites 2021 (1,223 OPEN) and than
-#:     the 2026 list (3,167); fr/jp: the same 2022-09 snapshot for one consistent vintage across regions.
+#:     the 2026 list (3,167); fr/jp/osm: the same 2022-09 snapshot for one consistent vintage across regions.
 DEFAULT_CHARGERS: dict[str, str] = {
     "us": "sc-csv-2022",
     "us-core": "sc-csv-2022",
     "fr": "sc-csv-2022",
     "jp": "sc-csv-2022",
+    "osm": "sc-csv-2022",  # all countries, sites inside the extract's bbox
 }
 
 #: snap threshold: a site farther than this from every graph node is reported as unsnapped (km)

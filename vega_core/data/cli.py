@@ -1,0 +1,122 @@
+"""``vega data``: list/fetch sources, build and inspect region graphs.
+
+Subcommands
+-----------
+``vega data sources``                 the source table (key, files, origin, licence)
+``vega data fetch [SOURCE ...|--all]`` copy from ``$VEGA_MIRROR`` or download (progress, size/sha256 check)
+``vega data build REGION [--force]``  build a region graph into the user cache (us, us-core, fr, jp, osm:PATH)
+``vega data info REGION [--json]``    nodes, edges, chargers, components dropped, bbox, total km, build time
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+INFO_KEYS = ("region", "nodes", "edges", "chargers", "chargers_unsnapped", "charger_source", "components_dropped",
+             "nodes_dropped", "bbox", "total_km", "road_km", "build_s", "built_at", "source", "tm_commit",
+             "road_classes", "cache_file")
+
+
+def _cmd_sources(args) -> int:
+    from rich.console import Console
+    from rich.table import Table
+
+    from vega_core.data.sources import SOURCES
+
+    if args.json:
+        print(json.dumps({k: {"description": s.description, "origin": s.origin, "licence": s.licence,
+                              "files": [{"name": f.name, "mirror": f.mirror, "url": f.url, "size": f.size,
+                                         "sha256": f.sha256} for f in s.files]} for k, s in SOURCES.items()},
+                         indent=2))
+        return 0
+    t = Table(title="VEGA data sources")
+    for c in ("key", "files", "origin", "licence"):
+        t.add_column(c, overflow="fold")
+    for s in SOURCES.values():
+        t.add_row(s.key, "\n".join(f.name for f in s.files), s.origin, s.licence)
+    Console().print(t)
+    return 0
+
+
+def _cmd_fetch(args) -> int:
+    from vega_core.data.sources import SOURCES, fetch
+
+    keys = list(SOURCES) if args.all else args.source
+    if not keys:
+        raise ValueError("name a source (see 'vega data sources') or use --all")
+    for k in keys:
+        for p in fetch(k, force=args.force):
+            print(f"{k}: {p}")
+    return 0
+
+
+def _cmd_build(args) -> int:
+    from vega_core.graph.build import build_region
+
+    g = build_region(args.region, force=args.force, chargers=args.chargers)
+    print(f"{g.region}: {g.n_nodes:,} nodes, {g.n_edges:,} edges, {g.charger_node.size:,} chargers "
+          f"-> {g.meta.get('cache_key')}")
+    return 0
+
+
+def region_info(region: str, chargers: str | None = None) -> dict:
+    """The ``vega data info`` dictionary of a region (builds it on first use)."""
+    from vega_core.graph.build import cache_path, load_region
+
+    g = load_region(region, chargers=chargers)
+    m = dict(g.meta)
+    m["cache_file"] = str(cache_path(region, chargers))
+    return {k: m.get(k) for k in INFO_KEYS}
+
+
+def _cmd_info(args) -> int:
+    info = region_info(args.region, args.chargers)
+    if args.json:
+        print(json.dumps(info, indent=2))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title=f"region {info['region']}", show_header=False)
+    for k, v in info.items():
+        if k == "bbox":
+            v = "[" + ", ".join(f"{x:.4f}" for x in v) + "]  (min_lat, min_lon, max_lat, max_lon)"
+        elif isinstance(v, float):
+            v = f"{v:,.1f}"
+        elif isinstance(v, int):
+            v = f"{v:,}"
+        t.add_row(k, str(v))
+    Console().print(t)
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add the ``data`` command group."""
+    p = subparsers.add_parser("data", help="fetch sources, build/inspect region graphs",
+                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="data_command", metavar="SUBCOMMAND")
+    p.set_defaults(func=lambda a: (p.print_help(), 0)[1])
+
+    s = sub.add_parser("sources", help="list the data sources and their public origins")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(func=_cmd_sources)
+
+    f = sub.add_parser("fetch", help="fetch source files (from $VEGA_MIRROR or their public URL)")
+    f.add_argument("source", nargs="*", help="source keys (see 'vega data sources')")
+    f.add_argument("--all", action="store_true", help="fetch every source")
+    f.add_argument("--force", action="store_true", help="fetch again even when present")
+    f.set_defaults(func=_cmd_fetch)
+
+    b = sub.add_parser("build", help="build a region graph into the user cache")
+    b.add_argument("region", help="us, us-core, fr, jp or osm:PATH")
+    b.add_argument("--force", action="store_true", help="rebuild even when cached")
+    b.add_argument("--chargers", default=None,
+                   help="charger source key (default per region; 'none' for no chargers)")
+    b.set_defaults(func=_cmd_build)
+
+    i = sub.add_parser("info", help="statistics of a region graph (builds it on first use)")
+    i.add_argument("region", help="us, us-core, fr, jp or osm:PATH")
+    i.add_argument("--json", action="store_true", help="print JSON (keys nodes, edges, chargers, bbox, total_km, ...)")
+    i.add_argument("--chargers", default=None, help="charger source key (default per region)")
+    i.set_defaults(func=_cmd_info)
