@@ -1,0 +1,570 @@
+"""The route explorer: a viser server with the region's network and one trip session per browser tab.
+
+- :class:`ExplorerApp` holds what all tabs share: the graph, its map frame, the simplified network drawing,
+  the vehicles and the planners. :meth:`ExplorerApp.attach` draws the network once on ``server.scene``.
+- :class:`ExplorerSession` is one tab's trip (start, goal, SoC, vehicle, planned trips, timeline) and its
+  own scene nodes under ``/trip`` (in ``client.scene``). Planning runs in a worker thread; a second Plan
+  while one runs is rejected, and a generation counter discards results of a trip changed meanwhile.
+
+Everything a tab does is a plain method (``click_ray``, ``apply_preset``, ``request_plan``, ``set_time``,
+``export``), so the callbacks are testable without a browser.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from vega_core.planners.trip import PlanOptions, Trip
+from vega_viz.lod import LodConfig
+from vega_viz.scene import (
+    CHARGER_RGB,
+    MapFrame,
+    RouteGeometry,
+    build_network_drawing,
+    cap_lines,
+    draw_network,
+    planner_color,
+    ray_plane_hit,
+    route_segments,
+    soc_ribbon,
+)
+
+if TYPE_CHECKING:
+    from vega_core.energy.physics import VehicleParams
+    from vega_core.graph.road_graph import RoadGraph
+
+#: preset trips: label -> (start place, goal place, region)
+TRIP_PRESETS: dict[str, tuple[str, str, str]] = {
+    "SF → NY": ("san francisco", "new york", "us"),
+    "Paris → Toulouse": ("paris", "toulouse", "fr"),
+    "Tokyo → Fukuoka": ("tokyo", "fukuoka", "jp"),
+}
+#: planners listed first, in this order (others follow in registry order)
+PLANNER_ORDER = ("astar", "optimal", "dijkstra", "vega")
+START_RGB = (255, 255, 255)
+GOAL_RGB = (255, 214, 10)
+
+
+@dataclass
+class Endpoint:
+    """A snapped trip end: graph node, its coordinates and a display label."""
+
+    node: int
+    lat: float
+    lon: float
+    label: str
+
+
+@dataclass
+class TimelineState:
+    """Where the vehicle is at one trip time.
+
+    Attributes
+    ----------
+    t_h : float            requested time, h (clipped to the trip)
+    step_index : int       index into ``trip.steps`` of the step under way (len(steps) when arrived)
+    steps_done : int       steps completed
+    xy : (2,) float        scene position
+    soc_pct : float        SoC, % (linear within the step)
+    elapsed_h : float      elapsed time, h
+    distance_km : float    distance driven, km
+    charging : bool        the step under way is a charge action
+    arrived : bool         at or past the end of the trip
+    next_stop : dict|None  next (or current) charging stop: name, soc_in_pct, soc_out_pct, dwell_min, km
+    """
+
+    t_h: float
+    step_index: int
+    steps_done: int
+    xy: np.ndarray
+    soc_pct: float
+    elapsed_h: float
+    distance_km: float
+    charging: bool
+    arrived: bool
+    next_stop: dict | None
+
+
+def timeline_state(trip: Trip, geom: RouteGeometry, t_h: float) -> TimelineState:
+    """The vehicle's state at trip time ``t_h`` (hours), interpolated within the step under way."""
+    n = len(trip.steps)
+    t = float(np.clip(t_h, 0.0, geom.total_h))
+    if n == 0:
+        return TimelineState(t, 0, 0, geom.xy[0], float(geom.soc_pct[0]), 0.0, 0.0, False, True, None)
+    # point k is reached after step k-1; step i runs from point i to point i+1
+    i = int(np.searchsorted(geom.t_h, t, side="right")) - 1
+    i = min(max(i, 0), n - 1)
+    span = geom.t_h[i + 1] - geom.t_h[i]
+    f = float(np.clip((t - geom.t_h[i]) / span, 0.0, 1.0)) if span > 0 else 1.0
+    arrived = t >= geom.total_h - 1e-12
+    done = n if arrived else i + (1 if f >= 1.0 else 0)
+    lerp = lambda a: float(a[i] + f * (a[i + 1] - a[i]))  # noqa: E731
+    xy = geom.xy[i] + f * (geom.xy[i + 1] - geom.xy[i])
+    charging = trip.steps[i].action == "charge" and not arrived and 0.0 < f < 1.0
+    nxt = None
+    if not arrived:
+        for stop in _stops_with_index(trip, geom):
+            if stop["last_step"] >= i:
+                nxt = stop
+                break
+    return TimelineState(t, n if arrived else i, done, xy, lerp(geom.soc_pct), t, lerp(geom.dist_km),
+                         charging, arrived, nxt)
+
+
+def _stops_with_index(trip: Trip, geom: RouteGeometry) -> list[dict]:
+    """Charging stops with the step range they cover and the distance where they happen (km)."""
+    stops = trip.charges()
+    out = []
+    k = 0
+    for i, s in enumerate(trip.steps):
+        if s.action != "charge" or (i > 0 and trip.steps[i - 1].action == "charge"
+                                    and trip.steps[i - 1].node == s.node):
+            continue
+        j = i
+        while j + 1 < len(trip.steps) and trip.steps[j + 1].action == "charge" and trip.steps[j + 1].node == s.node:
+            j += 1
+        if k < len(stops):
+            out.append({**stops[k], "first_step": i, "last_step": j, "km": float(geom.dist_km[i])})
+        k += 1
+    return out
+
+
+def _ordered(planners: dict) -> dict:
+    first = [n for n in PLANNER_ORDER if n in planners]
+    return {n: planners[n] for n in first + [n for n in planners if n not in first]}
+
+
+class ExplorerApp:
+    """Shared state of the explorer: graph, map frame, network drawing, vehicles and planners.
+
+    Parameters
+    ----------
+    graph : RoadGraph
+        The region graph.
+    projection : Projection
+        The region's metric projection (``vega_core.geo.region_projection(region)``).
+    vehicles : dict[str, VehicleParams], optional
+        Vehicle choices by label (default: every preset in ``assets/vehicles.json``).
+    planners : dict[str, PlannerInfo], optional
+        Planners by name (default: ``vega_core.planners.registry.available_planners()``).
+    lod : LodConfig, optional
+        Segment budget of the network drawing.
+    """
+
+    def __init__(self, graph: RoadGraph, projection, *, vehicles: dict[str, VehicleParams] | None = None,
+                 planners: dict | None = None, lod: LodConfig | None = None) -> None:
+        from scipy.spatial import cKDTree
+
+        self.graph = graph
+        self.frame = MapFrame.fit(projection, graph.lat_deg, graph.lon_deg)
+        node_xy_km = self.frame.xy_km(graph.lat_deg, graph.lon_deg)
+        self.node_xy = node_xy_km / self.frame.km_per_unit
+        self._tree = cKDTree(self.node_xy)
+        self.drawing = build_network_drawing(graph, self.frame, lod, node_xy_km=node_xy_km)
+        if vehicles is None:
+            from vega_core.energy.physics import list_presets, load_vehicle
+
+            vehicles = {}
+            for key in list_presets():
+                vp = load_vehicle(key)
+                vehicles[vp.name if vp.name != "custom" else key] = vp
+        if not vehicles:
+            raise ValueError("the explorer needs at least one vehicle")
+        self.vehicles = dict(vehicles)
+        if planners is None:
+            from vega_core.planners.registry import available_planners
+
+            planners = available_planners()
+        self.planners = _ordered(dict(planners))
+        self.sessions: dict[int, ExplorerSession] = {}
+        self.server = None
+
+    # ------------------------------------------------------------------ geography
+    @property
+    def region(self) -> str:
+        return self.graph.region
+
+    @property
+    def preset_names(self) -> tuple[str, ...]:
+        """Preset trips of this graph's region."""
+        return tuple(k for k, (_, _, r) in TRIP_PRESETS.items() if r == self.region)
+
+    def snap_xy(self, x: float, y: float) -> int:
+        """Nearest graph node to the scene point (x, y)."""
+        _, idx = self._tree.query([float(x), float(y)])
+        return int(idx)
+
+    def snap_ray(self, origin, direction) -> int | None:
+        """Node under a click ray (ray ∩ map plane, snapped to the nearest node); None if the ray misses."""
+        hit = ray_plane_hit(origin, direction, 0.0)
+        if hit is None:
+            return None
+        return self.snap_xy(hit[0], hit[1])
+
+    def endpoint(self, node: int, label: str | None = None) -> Endpoint:
+        lat, lon = float(self.graph.lat_deg[node]), float(self.graph.lon_deg[node])
+        return Endpoint(int(node), lat, lon, label or f"{lat:.4f}, {lon:.4f}")
+
+    def resolve_place(self, text: str) -> Endpoint:
+        """A named place or ``"lat,lon"`` snapped to a node (the graph module's resolver when present)."""
+        from vega_core.geo import parse_place
+
+        lat, lon, label = parse_place(text)
+        try:
+            from vega_core.graph import resolve_place
+        except ImportError:
+            resolve_place = None
+        if resolve_place is not None:
+            res = resolve_place(self.graph, text)
+            node = int(res[0] if isinstance(res, tuple) else res)
+        else:
+            node, _ = self.graph.nearest_node(lat, lon, max_km=50.0)
+        return self.endpoint(node, label)
+
+    # ------------------------------------------------------------------ server
+    def attach(self, server) -> None:
+        """Draw the shared network on ``server`` and give every connecting tab its own session."""
+        self.server = server
+        server.gui.configure_theme(dark_mode=True, control_width="large", show_share_button=False,
+                                   brand_color=(255, 159, 28),
+                                   titlebar_content=None)
+        server.scene.set_up_direction("+z")
+        cam = server.initial_camera
+        cam.far = 5000.0
+        cam.near = 0.05
+        cam.position = (9.0, -58.0, 40.0)
+        cam.look_at = (9.0, -4.0, 0.0)
+        cam.up = (0.0, 0.0, 1.0)
+        draw_network(server.scene, self.drawing, self.frame)
+        server.scene.add_light_ambient("/light", intensity=1.2)
+
+        @server.on_client_connect
+        def _(client) -> None:
+            self.sessions[client.client_id] = ExplorerSession(self, client.scene, client.gui, client)
+
+        @server.on_client_disconnect
+        def _(client) -> None:
+            self.sessions.pop(client.client_id, None)
+
+        @server.scene.on_click()
+        def _(event) -> None:
+            sess = self.sessions.get(event.client_id)
+            if sess is not None:
+                sess.click_ray(event.ray_origin, event.ray_direction)
+
+    def serve(self, host: str = "127.0.0.1", port: int = 8080, verbose: bool = True):
+        """Start a viser server (non-blocking) with this app attached; returns the server."""
+        import viser
+
+        server = viser.ViserServer(host=host, port=port, verbose=verbose)
+        self.attach(server)
+        return server
+
+
+@dataclass
+class _PlanJob:
+    generation: int
+    start: Endpoint
+    goal: Endpoint
+    vehicle: Any
+    options: PlanOptions
+    thread: threading.Thread | None = None
+    done: threading.Event = field(default_factory=threading.Event)
+
+
+class ExplorerSession:
+    """One browser tab: its trip, planned routes, timeline, scene nodes and panels.
+
+    Parameters
+    ----------
+    app : ExplorerApp
+    scene, gui : viser SceneApi / GuiApi
+        ``client.scene`` / ``client.gui`` for a tab (tests may pass the server's).
+    client : viser ClientHandle, optional
+        For notifications and downloads (None in tests).
+    """
+
+    def __init__(self, app: ExplorerApp, scene, gui, client=None) -> None:
+        from vega_viz.panels import build_panels
+
+        self.app = app
+        self.scene = scene
+        self.client = client
+        self.start: Endpoint | None = None
+        self.goal: Endpoint | None = None
+        self.trips: dict[str, Trip] = {}
+        self.errors: dict[str, str] = {}
+        self.geoms: dict[str, RouteGeometry] = {}
+        self.selected: str | None = None
+        self.messages: list[str] = []  #: notifications shown to the user (also kept for tests)
+        self.last_download: tuple[str, bytes] | None = None
+        self._lock = threading.RLock()
+        self._generation = 0
+        self._job: _PlanJob | None = None
+        self.panels = build_panels(gui, self)
+
+    # ------------------------------------------------------------------ feedback
+    def notify(self, title: str, body: str, error: bool = False) -> None:
+        self.messages.append(f"{title}: {body}")
+        if self.client is not None:
+            self.client.add_notification(title, body, auto_close_seconds=6.0 if not error else 12.0,
+                                         color="red" if error else None)
+
+    @property
+    def planning(self) -> bool:
+        return self._job is not None
+
+    # ------------------------------------------------------------------ picking a trip
+    def click_ray(self, origin, direction) -> int | None:
+        """A map click: the first sets the start, the next the goal, then start again."""
+        node = self.app.snap_ray(origin, direction)
+        if node is None:
+            return None
+        ep = self.app.endpoint(node)
+        if self.start is None or self.goal is not None:
+            self.set_trip(ep, None)
+        else:
+            self.set_trip(self.start, ep)
+        if self.panels.preset.value != "Custom (click the map)":
+            self.panels.preset.value = "Custom (click the map)"
+        return node
+
+    def apply_preset(self, label: str) -> None:
+        """Set start and goal from a preset trip of this region."""
+        if label not in TRIP_PRESETS:
+            raise ValueError(f"unknown preset {label!r}: choose from {', '.join(TRIP_PRESETS)}")
+        a, b, region = TRIP_PRESETS[label]
+        if region != self.app.region:
+            self.notify("Preset", f"{label} is in region {region!r}; this server shows {self.app.region!r}",
+                        error=True)
+            return
+        self.set_trip(self.app.resolve_place(a), self.app.resolve_place(b))
+        if self.panels.preset.value != label:
+            self.panels.preset.value = label
+
+    def set_trip(self, start: Endpoint | None, goal: Endpoint | None) -> None:
+        """New start/goal: clears planned routes (and supersedes a plan under way)."""
+        with self._lock:
+            self._generation += 1
+            self.start, self.goal = start, goal
+            self._clear_routes()
+        p = self.panels
+        p.start_text.value = f"{start.label} (node {start.node})" if start else "click the map"
+        p.goal_text.value = f"{goal.label} (node {goal.node})" if goal else "click the map"
+        self._draw_endpoints()
+        if start is not None and goal is None:
+            p.set_status("Now click the goal.")
+        elif start is not None and goal is not None and not self.planning:
+            p.set_status("Ready: press **Plan**.")
+
+    # ------------------------------------------------------------------ planning
+    def request_plan(self, blocking: bool = False) -> bool:
+        """Run all planners on the current trip in a worker thread.
+
+        Returns False (and tells the user) when no trip is set or a plan is already running.
+        """
+        p = self.panels
+        with self._lock:
+            if self.start is None or self.goal is None:
+                self.notify("Plan", "set a start and a goal first (click the map or choose a preset)", error=True)
+                return False
+            if self._job is not None:
+                self.notify("Plan", "a plan is already running for this tab; wait for it to finish", error=True)
+                return False
+            if not any(p.planner_enabled(n) for n in self.app.planners):
+                self.notify("Plan", "no planner selected: tick at least one under Planners", error=True)
+                return False
+            try:
+                options = PlanOptions(initial_soc_pct=float(p.soc.value))
+            except ValueError as exc:
+                self.notify("Plan", str(exc), error=True)
+                return False
+            job = _PlanJob(self._generation, self.start, self.goal, self.app.vehicles[p.vehicle.value], options)
+            self._job = job
+        p.set_planning(True, 0.0, "Planning …")
+        job.thread = threading.Thread(target=self._run_job, args=(job,), name="vega-plan", daemon=True)
+        job.thread.start()
+        if blocking:
+            job.done.wait()
+        return True
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block until the running plan (if any) finished; True when none is running."""
+        job = self._job
+        return True if job is None else job.done.wait(timeout)
+
+    def _run_job(self, job: _PlanJob) -> None:
+        trips: dict[str, Trip] = {}
+        errors: dict[str, str] = {}
+        names = [n for n in self.app.planners if self.panels.planner_enabled(n)]
+        try:
+            for k, name in enumerate(names):
+                if job.generation != self._generation:
+                    break
+                self.panels.set_planning(True, k / len(names), f"Planning with **{name}** ({k + 1}/{len(names)}) …")
+                t0 = time.perf_counter()
+                try:
+                    trip = self.app.planners[name].fn(self.app.graph, job.start.node, job.goal.node,
+                                                      job.vehicle, job.options)
+                except Exception as exc:  # a planner failure is shown, never fatal for the app
+                    errors[name] = f"{type(exc).__name__}: {exc}"
+                    continue
+                if not trip.planning_s:
+                    trip.planning_s = time.perf_counter() - t0
+                trips[name] = trip
+            with self._lock:
+                current = job.generation == self._generation
+                if current:
+                    self.trips, self.errors = trips, errors
+                    self.geoms = {n: RouteGeometry.from_trip(t, self.app.frame)
+                                  for n, t in trips.items() if t.feasible and len(t.steps)}
+                    if self.selected not in self.geoms:
+                        self.selected = next(iter(self.geoms), None)
+            if current:
+                self._draw_routes()
+                self.panels.show_results(self)
+                self.panels.time.value = 0.0
+                self.set_time(0.0)
+                bad = {**errors, **{n: t.reason or "infeasible" for n, t in trips.items() if not t.feasible}}
+                msg = f"Planned {len(self.geoms)}/{len(names)} route(s)."
+                if bad:
+                    msg += f" Failed: {', '.join(bad)} (see Compare)."
+                    self.notify("Planner failures", "; ".join(f"{n}: {m}" for n, m in bad.items()), error=True)
+                self.panels.set_planning(False, 1.0, msg)
+            else:
+                self.panels.set_planning(False, 0.0, "Trip changed while planning: results discarded.")
+        except Exception as exc:  # keep the tab usable whatever happens
+            self.panels.set_planning(False, 0.0, f"Plan failed: {exc}")
+            self.notify("Plan failed", str(exc), error=True)
+        finally:
+            with self._lock:
+                self._job = None
+            job.done.set()
+
+    # ------------------------------------------------------------------ timeline
+    def select_route(self, name: str) -> None:
+        if name in self.geoms:
+            self.selected = name
+            self._draw_selected()
+            self.set_time(float(self.panels.time.value))
+
+    def state(self, name: str | None = None, t_h: float | None = None) -> TimelineState | None:
+        """Timeline state of a route (default: the selected one) at ``t_h`` (default: the slider)."""
+        name = name or self.selected
+        if name not in self.geoms:
+            return None
+        t = float(self.panels.time.value) if t_h is None else float(t_h)
+        return timeline_state(self.trips[name], self.geoms[name], t)
+
+    def set_time(self, t_h: float) -> TimelineState | None:
+        """Move the timeline: vehicle marker, readout and chart cursor."""
+        st = self.state(t_h=t_h)
+        self.panels.show_readout(self.selected or "", st)
+        if st is not None:
+            z = st.soc_pct * self.app.frame.units_per_pct
+            self.scene.add_icosphere("/trip/vehicle", radius=0.7, color=(255, 255, 255),
+                                     position=(float(st.xy[0]), float(st.xy[1]), z + 0.7))
+            self.scene.add_label("/trip/vehicle/label", f"{st.soc_pct:.0f} %", position=(0.0, 0.0, 1.2),
+                                 anchor="bottom-center")
+            self.panels.set_chart(self)
+        return st
+
+    # ------------------------------------------------------------------ export
+    def export(self, fmt: str) -> tuple[str, bytes]:
+        """``(filename, content)`` of the selected route as GeoJSON, GPX or JSON."""
+        import json
+
+        if self.selected not in self.trips:
+            raise ValueError("no route to export: plan a trip first")
+        trip = self.trips[self.selected]
+        stem = f"vega_{self.app.region}_{self.selected}"
+        f = fmt.lower()
+        if f == "geojson":
+            return f"{stem}.geojson", json.dumps(trip.to_geojson()).encode()
+        if f == "gpx":
+            return f"{stem}.gpx", trip.to_gpx().encode()
+        if f == "json":
+            return f"{stem}.json", trip.to_json().encode()
+        raise ValueError(f"unknown export format {fmt!r}: use GeoJSON, GPX or JSON")
+
+    def download(self, fmt: str) -> None:
+        try:
+            name, data = self.export(fmt)
+        except ValueError as exc:
+            self.notify("Export", str(exc), error=True)
+            return
+        self.last_download = (name, data)
+        if self.client is not None:
+            self.client.send_file_download(name, data, save_immediately=True)
+
+    # ------------------------------------------------------------------ drawing
+    def _draw_endpoints(self) -> None:
+        for key, ep, rgb in (("start", self.start, START_RGB), ("goal", self.goal, GOAL_RGB)):
+            name = f"/trip/{key}"
+            if ep is None:
+                self.scene.remove_by_name(name)
+                continue
+            xy = self.app.node_xy[ep.node]
+            self.scene.add_icosphere(name, radius=0.8, color=rgb, position=(float(xy[0]), float(xy[1]), 0.4))
+            self.scene.add_label(f"{name}/label", f"{key.title()}: {ep.label}", position=(0.0, 0.0, 1.2),
+                                 anchor="bottom-center")
+
+    def _clear_routes(self) -> None:
+        self.trips, self.errors, self.geoms = {}, {}, {}
+        self.scene.remove_by_name("/trip/routes")
+        self.scene.remove_by_name("/trip/ribbon")
+        self.scene.remove_by_name("/trip/vehicle")
+        self.panels.show_results(self)
+        self.panels.show_readout("", None)
+
+    def _draw_routes(self) -> None:
+        self.scene.remove_by_name("/trip/routes")
+        n = len(self.geoms)
+        for i, (name, geom) in enumerate(self.geoms.items()):
+            rgb = planner_color(name, i)
+            # overlapping routes stay visible: earlier planners wider and lower, later ones narrower on top
+            px = 3.0 + 3.0 * (n - 1 - i)
+            self.scene.add_line_segments(f"/trip/routes/{name}", route_segments(geom, 0.05 + 0.03 * i), rgb,
+                                         thickness=px, thickness_units="screen")
+            stops = _stops_with_index(self.trips[name], geom)
+            if stops:
+                pts = np.array([[*geom.xy[s["first_step"]], 0.3 + 0.05 * i] for s in stops], dtype=np.float32)
+                self.scene.add_point_cloud(f"/trip/routes/{name}_stops", pts, rgb, point_size=1.1,
+                                           point_shape="circle", point_shading="flat")
+        self._draw_selected()
+
+    def _draw_selected(self) -> None:
+        """Ribbon (height = SoC), 80 % cap, 0 % floor and stop labels of the selected route."""
+        self.scene.remove_by_name("/trip/ribbon")
+        if self.selected not in self.geoms:
+            return
+        geom = self.geoms[self.selected]
+        i = list(self.geoms).index(self.selected)
+        rgb = planner_color(self.selected, i)
+        upp = self.app.frame.units_per_pct
+        cap = float(self.trips[self.selected].options.get("charge_cap_pct", 80.0)) \
+            if self.trips[self.selected].options else 80.0
+        self.scene.add_mesh_trimesh("/trip/ribbon/wall", soc_ribbon(geom, rgb, upp), cast_shadow=False,
+                                    receive_shadow=False)
+        self.scene.add_line_segments("/trip/ribbon/cap", cap_lines(geom, cap, upp), (235, 235, 235),
+                                     thickness=1.2, thickness_units="screen")
+        self.scene.add_line_segments("/trip/ribbon/floor", cap_lines(geom, 0.0, upp, dash=1), (120, 120, 120),
+                                     thickness=1.0, thickness_units="screen")
+        x0, y0 = geom.xy[0]
+        self.scene.add_label("/trip/ribbon/cap_label", f"{cap:.0f} % cap", position=(float(x0), float(y0),
+                             cap * upp), anchor="bottom-left")
+        for k, s in enumerate(_stops_with_index(self.trips[self.selected], geom)):
+            x, y = geom.xy[s["first_step"]]
+            text = (f"{s['name'] or 'charger'}\n{s['soc_in_pct']:.0f}% → {s['soc_out_pct']:.0f}%, "
+                    f"{s['dwell_min']:.0f} min")
+            self.scene.add_label(f"/trip/ribbon/stop{k}", text, position=(float(x), float(y),
+                                 s["soc_out_pct"] * upp + 0.4), anchor="bottom-center", font_screen_scale=0.8)
+
+
+__all__ = ["CHARGER_RGB", "Endpoint", "ExplorerApp", "ExplorerSession", "TimelineState", "TRIP_PRESETS",
+           "timeline_state"]

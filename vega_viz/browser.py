@@ -1,0 +1,101 @@
+"""Headless Chromium helpers for the browser tests and the first-paint benchmark (dev extra: playwright).
+
+Chromium is the Debian package at ``/usr/bin/chromium`` (``scripts/setup --dev`` installs it); WebGL runs
+in software (SwiftShader). Pages are "rendered" when two screenshots in a row are equal *and* the
+caller's pixel predicate holds (a blank canvas is stable too).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+
+CHROMIUM = os.environ.get("VEGA_CHROMIUM", "/usr/bin/chromium")
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-quic", "--no-first-run", "--disable-component-update", "--disable-sync",
+                 "--use-gl=angle", "--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
+
+
+def chromium_path() -> str | None:
+    """Path of the Chromium binary, or None when absent."""
+    p = Path(CHROMIUM)
+    return str(p) if p.is_file() else shutil.which("chromium")
+
+
+@contextmanager
+def chromium_page(width: int = 1400, height: int = 860) -> Iterator:
+    """A fresh headless Chromium page (own user-data dir), closed afterwards."""
+    from playwright.sync_api import sync_playwright
+
+    exe = chromium_path()
+    if exe is None:
+        raise FileNotFoundError(f"Chromium not found at {CHROMIUM}: install it (apt-get install chromium or "
+                                f"scripts/setup --dev)")
+    profile = tempfile.mkdtemp(prefix="vega-chromium-")
+    try:
+        with sync_playwright() as pw:
+            ctx = pw.chromium.launch_persistent_context(profile, executable_path=exe, headless=True,
+                                                        args=CHROMIUM_ARGS,
+                                                        viewport={"width": width, "height": height})
+            try:
+                page = ctx.pages[0] if ctx.pages else ctx.new_page()
+                yield page
+            finally:
+                ctx.close()
+    finally:
+        shutil.rmtree(profile, ignore_errors=True)
+
+
+def screenshot_rgb(page) -> np.ndarray:
+    """(H, W, 3) uint8 screenshot of the page."""
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
+
+
+def color_pixels(img: np.ndarray, rgb: tuple[int, int, int], tol: int = 24) -> int:
+    """Number of pixels within ``tol`` (per channel) of ``rgb``."""
+    d = np.abs(img.astype(np.int16) - np.asarray(rgb, np.int16)[None, None, :])
+    return int(np.count_nonzero(d.max(axis=-1) <= tol))
+
+
+def wait_stable(page, predicate: Callable[[np.ndarray], bool] = lambda _img: True, timeout_s: float = 60.0,
+                interval_s: float = 0.25) -> tuple[np.ndarray, float]:
+    """Screenshot until two in a row are equal and ``predicate`` holds; returns (image, seconds waited).
+
+    Raises
+    ------
+    TimeoutError
+        when the page does not settle within ``timeout_s``.
+    """
+    t0 = time.perf_counter()
+    prev = None
+    while True:
+        img = screenshot_rgb(page)
+        if prev is not None and img.shape == prev.shape and np.array_equal(img, prev) and predicate(img):
+            return img, time.perf_counter() - t0
+        if time.perf_counter() - t0 > timeout_s:
+            raise TimeoutError(f"page did not settle within {timeout_s:.0f} s")
+        prev = img
+        time.sleep(interval_s)
+
+
+def save_png(img: np.ndarray, path: str | Path, max_width: int | None = None) -> Path:
+    """Write ``img`` as an optimised PNG (optionally downscaled to ``max_width``)."""
+    from PIL import Image
+
+    im = Image.fromarray(img)
+    if max_width and im.width > max_width:
+        im = im.resize((max_width, round(im.height * max_width / im.width)), Image.LANCZOS)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    im.save(path, optimize=True)
+    return path

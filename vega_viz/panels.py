@@ -1,0 +1,238 @@
+"""The explorer's control panel: trip, plan, timeline (SoC chart), compare table and export.
+
+:func:`build_panels` creates the GUI elements in a viser ``GuiApi`` (one tab's ``client.gui``) and wires them
+to an :class:`~vega_viz.app.ExplorerSession`; the session pushes results back through the
+:class:`Panels` methods. Nothing here plans or draws the 3D scene.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from vega_core.planners.trip import Trip
+    from vega_viz.app import ExplorerSession, TimelineState
+    from vega_viz.scene import RouteGeometry
+
+CUSTOM_TRIP = "Custom (click the map)"
+EXPORT_FORMATS = ("GeoJSON", "GPX", "JSON")
+CHART_POINTS = 400  #: samples of the SoC chart's time axis
+
+#: compare-table rows: (metric key, label, format)
+METRIC_ROWS = (
+    ("distance_km", "Distance (km)", "{:,.0f}"),
+    ("driving_h", "Driving (h)", "{:.2f}"),
+    ("charging_h", "Charging (h)", "{:.2f}"),
+    ("total_h", "Total (h)", "{:.2f}"),
+    ("charging_stops", "Stops", "{:d}"),
+    ("avg_dwell_min", "Avg dwell (min)", "{:.1f}"),
+    ("energy_kwh", "Energy (kWh)", "{:.1f}"),
+    ("intensity_wh_per_km", "Intensity (Wh/km)", "{:.1f}"),
+    ("min_soc_pct", "Min SoC (%)", "{:.1f}"),
+    ("planning_s", "Planning (s)", "{:.2f}"),
+)
+
+
+def _hex(rgb: tuple[int, int, int]) -> str:
+    return "#{:02x}{:02x}{:02x}".format(*rgb)
+
+
+def compare_markdown(trips: dict[str, Trip], errors: dict[str, str]) -> str:
+    """Markdown table of the paper's metrics, one column per planner (failures listed below)."""
+    names = [n for n, t in trips.items() if t.feasible]
+    lines = []
+    if names:
+        metrics = {n: trips[n].metrics() for n in names}
+        lines.append("| Metric | " + " | ".join(names) + " |")
+        lines.append("|---|" + "---:|" * len(names))
+        for key, label, fmt in METRIC_ROWS:
+            cells = []
+            for n in names:
+                v = metrics[n][key]
+                cells.append(fmt.format(int(v)) if fmt == "{:d}" else fmt.format(float(v)))
+            lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    for n, t in trips.items():
+        if not t.feasible:
+            lines.append(f"\n**{n}**: infeasible: {t.reason or 'no route'}")
+    for n, msg in errors.items():
+        lines.append(f"\n**{n}** failed: {msg}")
+    return "\n".join(lines) if lines else "_Plan a trip to compare planners._"
+
+
+def readout_markdown(planner: str, state: TimelineState | None) -> str:
+    """Current SoC, elapsed time, distance and next stop of the selected route."""
+    if state is None:
+        return "_No route yet._"
+    hh = int(state.elapsed_h)
+    mm = int(round((state.elapsed_h - hh) * 60.0))
+    if mm == 60:
+        hh, mm = hh + 1, 0
+    doing = "charging" if state.charging else ("arrived" if state.arrived else "driving")
+    nxt = "none (arrival next)"
+    if state.next_stop is not None:
+        s = state.next_stop
+        nxt = (f"{s['name'] or 'charger'} at {s['km']:,.0f} km "
+               f"({s['soc_in_pct']:.0f}% → {s['soc_out_pct']:.0f}%, {s['dwell_min']:.0f} min)")
+    return (f"**{planner}** · {doing}  \n"
+            f"SoC **{state.soc_pct:.1f} %** · elapsed **{hh}h{mm:02d}** · **{state.distance_km:,.0f} km**  \n"
+            f"Next stop: {nxt}")
+
+
+def chart_data(geoms: dict[str, RouteGeometry], t_cursor_h: float, n: int = CHART_POINTS):
+    """uPlot data: a time grid (h), each planner's SoC on it (NaN after arrival), and a cursor line.
+
+    Returns
+    -------
+    tuple of (M,) float64 arrays: time, one SoC series per planner, then the cursor (0 and 100 % at the
+    cursor time, NaN elsewhere).
+    """
+    t_max = max([g.total_h for g in geoms.values()] + [1e-6])
+    grid = np.linspace(0.0, t_max, n)
+    c = float(np.clip(t_cursor_h, 0.0, t_max))
+    pos = int(np.searchsorted(grid, c))
+    x = np.concatenate([grid[:pos], [c, c], grid[pos:]])
+    series = []
+    for g in geoms.values():
+        y = np.interp(x, g.t_h, g.soc_pct)
+        y[x > g.total_h + 1e-9] = np.nan
+        series.append(y)
+    cursor = np.full(x.shape, np.nan)
+    cursor[pos], cursor[pos + 1] = 0.0, 100.0
+    return (x, *series, cursor)
+
+
+@dataclass
+class Panels:
+    """Handles of one tab's GUI elements."""
+
+    gui: Any
+    preset: Any
+    start_text: Any
+    goal_text: Any
+    soc: Any
+    vehicle: Any
+    plan: Any
+    progress: Any
+    status: Any
+    enabled: dict[str, Any]
+    route: Any
+    time: Any
+    readout: Any
+    chart: Any
+    chart_names: tuple[str, ...]
+    compare: Any
+    export_format: Any
+    export: Any
+
+    def planner_enabled(self, name: str) -> bool:
+        box = self.enabled.get(name)
+        return bool(box.value) if box is not None else False
+
+    def set_status(self, text: str) -> None:
+        self.status.content = text
+
+    def set_planning(self, running: bool, frac: float = 0.0, text: str = "") -> None:
+        self.plan.disabled = running
+        self.progress.visible = running
+        self.progress.value = float(np.clip(100.0 * frac, 0.0, 100.0))
+        if text:
+            self.set_status(text)
+
+    def show_results(self, session: ExplorerSession) -> None:
+        """Refresh route choice, timeline range, chart and compare table after a plan."""
+        names = list(session.geoms)
+        self.compare.content = compare_markdown(session.trips, session.errors)
+        if names:
+            self.route.options = tuple(names)
+            if self.route.value not in names:
+                self.route.value = names[0]
+            t_max = max(g.total_h for g in session.geoms.values())
+            self.time.max = max(round(t_max, 2), 0.01)
+            self.time.disabled = False
+            self.export.disabled = False
+        else:
+            self.route.options = ("(no route)",)
+            self.route.value = "(no route)"
+            self.time.disabled = True
+            self.export.disabled = True
+        self.set_chart(session)
+
+    def set_chart(self, session: ExplorerSession) -> None:
+        from vega_viz.scene import planner_color
+
+        names = tuple(session.geoms)
+        if not names:
+            self.chart.visible = False
+            return
+        data = chart_data(session.geoms, float(self.time.value))
+        if names != self.chart_names:
+            series = [{"label": "time (h)"}]
+            for i, n in enumerate(names):
+                series.append({"label": n, "stroke": _hex(planner_color(n, i)), "width": 2})
+            series.append({"label": "now", "stroke": "#dddddd", "width": 1, "dash": [4, 4]})
+            self.chart.series = tuple(series)
+            self.chart_names = names
+        self.chart.data = data
+        self.chart.visible = True
+
+    def show_readout(self, planner: str, state: TimelineState | None) -> None:
+        self.readout.content = readout_markdown(planner, state)
+
+
+def build_panels(gui, session: ExplorerSession) -> Panels:
+    """Create one tab's control panel in ``gui`` and wire it to ``session``."""
+    app = session.app
+    with gui.add_folder("Trip"):
+        preset = gui.add_dropdown("Preset", (CUSTOM_TRIP, *app.preset_names), initial_value=CUSTOM_TRIP,
+                                  hint="A benchmark trip of this region, or click the map: start, then goal")
+        start_text = gui.add_text("Start", "click the map", disabled=True)
+        goal_text = gui.add_text("Goal", "click the map", disabled=True)
+        soc = gui.add_slider("Initial SoC (%)", 5.0, 100.0, 1.0, 80.0)
+        vehicle = gui.add_dropdown("Vehicle", tuple(app.vehicles), initial_value=next(iter(app.vehicles)))
+        plan = gui.add_button("Plan", color="orange", hint="Run every registered planner on this trip")
+        progress = gui.add_progress_bar(0.0, animated=True, visible=False)
+        status = gui.add_markdown("_Pick a preset or click the map, then press **Plan**._")
+    with gui.add_folder("Planners", expand_by_default=False):
+        enabled = {n: gui.add_checkbox(n, True, hint=info.description) for n, info in app.planners.items()}
+    with gui.add_folder("Timeline"):
+        route = gui.add_dropdown("Route", ("(no route)",))
+        time = gui.add_slider("Trip time (h)", 0.0, 1.0, 0.01, 0.0, disabled=True)
+        readout = gui.add_markdown("_No route yet._")
+        chart = gui.add_uplot((np.zeros(2), np.zeros(2)), ({"label": "time (h)"}, {"label": "SoC"}),
+                              title="SoC (%) over trip time (h)", height=210, visible=False,
+                              scales={"x": {"time": False}, "y": {"auto": False, "range": (0.0, 100.0)}},
+                              legend={"show": True})
+    with gui.add_folder("Compare"):
+        compare = gui.add_markdown("_Plan a trip to compare planners._")
+    with gui.add_folder("Export", expand_by_default=False):
+        export_format = gui.add_dropdown("Format", EXPORT_FORMATS, initial_value=EXPORT_FORMATS[0])
+        export = gui.add_button("Download shown route", disabled=True)
+
+    panels = Panels(gui, preset, start_text, goal_text, soc, vehicle, plan, progress, status, enabled, route,
+                    time, readout, chart, ("SoC",), compare, export_format, export)
+
+    @preset.on_update
+    def _(_event) -> None:
+        if preset.value != CUSTOM_TRIP:
+            session.apply_preset(preset.value)
+
+    @plan.on_click
+    def _(_event) -> None:
+        session.request_plan()
+
+    @time.on_update
+    def _(_event) -> None:
+        session.set_time(float(time.value))
+
+    @route.on_update
+    def _(_event) -> None:
+        session.select_route(route.value)
+
+    @export.on_click
+    def _(_event) -> None:
+        session.download(export_format.value)
+
+    return panels

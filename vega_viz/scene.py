@@ -1,0 +1,276 @@
+"""What the explorer draws: the map frame, the (simplified) road network, chargers, routes and SoC ribbons.
+
+Scene conventions
+-----------------
+- The map lies in the plane ``z = 0`` of the viser scene, x east and y north (the region's pyproj
+  projection, north up), in *scene units* of ``MapFrame.km_per_unit`` km so that every region spans
+  about :data:`MAP_SPAN_UNITS` units (cameras and marker sizes then work for the US and for France).
+- Height is SoC: a route's ribbon rises to ``soc_pct * MapFrame.units_per_pct`` above the map, with the
+  80 % charge cap and the 0 % floor drawn alongside.
+- The network is shared by all browser tabs (``server.scene``); trips live in each tab's own
+  ``client.scene`` under ``/trip``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+
+from vega_viz.lod import LodConfig, NetworkLod, simplify_network
+
+if TYPE_CHECKING:
+    from vega_core.graph.road_graph import RoadGraph
+    from vega_core.planners.trip import Trip
+
+MAP_SPAN_UNITS = 100.0  #: the region's larger extent, scene units
+RIBBON_HEIGHT_UNITS = 10.0  #: ribbon height at 100 % SoC, scene units
+
+#: road classes from most to least important; unknown names rank after these, in their graph order
+ROAD_CLASS_ORDER = ("motorway", "interstate", "expressway", "autoroute", "trunk", "us_route", "national",
+                    "primary", "state", "secondary", "tertiary", "other")
+#: subtle blue-grey shades on the dark map, most important first (RGB 0-255)
+ROAD_SHADES = ((150, 172, 204), (118, 134, 160), (96, 106, 126), (80, 87, 102))
+ROAD_THICKNESS_PX = (1.8, 1.4, 1.1, 1.0)
+CHARGER_RGB = (232, 72, 85)
+
+#: planner colours (RGB 0-255); planners without an entry take :data:`EXTRA_COLORS` in order
+PLANNER_COLORS: dict[str, tuple[int, int, int]] = {
+    "astar": (255, 159, 28),
+    "optimal": (46, 196, 182),
+    "dijkstra": (177, 102, 255),
+    "vega": (120, 230, 60),
+}
+EXTRA_COLORS = ((255, 99, 196), (250, 230, 90), (90, 170, 255), (255, 255, 255))
+
+
+def planner_color(name: str, index: int = 0) -> tuple[int, int, int]:
+    """Display colour of a planner (stable per name)."""
+    return PLANNER_COLORS.get(name, EXTRA_COLORS[index % len(EXTRA_COLORS)])
+
+
+class Projection(Protocol):
+    """A region's metric projection (``vega_core.geo.region_projection``)."""
+
+    def forward(self, lat_deg, lon_deg): ...  # -> (x_m, y_m)
+
+    def inverse(self, x_m, y_m): ...  # -> (lat_deg, lon_deg)
+
+
+@dataclass
+class MapFrame:
+    """Maps WGS84 degrees to scene coordinates through a region projection.
+
+    Attributes
+    ----------
+    projection : Projection
+        Metric projection with vectorised ``forward``/``inverse`` (metres, north up).
+    origin_m : (2,) float64
+        Projected point (m) placed at the scene origin (the network's bounding-box centre).
+    km_per_unit : float
+        Kilometres per scene unit.
+    """
+
+    projection: Projection
+    origin_m: np.ndarray
+    km_per_unit: float
+
+    @classmethod
+    def fit(cls, projection: Projection, lat_deg: np.ndarray, lon_deg: np.ndarray) -> MapFrame:
+        """Frame centred on the points' bounding box, larger extent = :data:`MAP_SPAN_UNITS` units."""
+        x, y = projection.forward(np.asarray(lat_deg, float), np.asarray(lon_deg, float))
+        x, y = np.asarray(x, float), np.asarray(y, float)
+        lo = np.array([x.min(), y.min()])
+        hi = np.array([x.max(), y.max()])
+        span_km = max(float((hi - lo).max()) / 1000.0, 1e-3)
+        return cls(projection, (lo + hi) / 2.0, span_km / MAP_SPAN_UNITS)
+
+    @property
+    def units_per_pct(self) -> float:
+        """Ribbon height per SoC percent, scene units."""
+        return RIBBON_HEIGHT_UNITS / 100.0
+
+    def xy_km(self, lat_deg, lon_deg) -> np.ndarray:
+        """(N, 2) projected km relative to the origin."""
+        x, y = self.projection.forward(np.atleast_1d(np.asarray(lat_deg, float)),
+                                       np.atleast_1d(np.asarray(lon_deg, float)))
+        return np.stack([np.asarray(x, float) - self.origin_m[0], np.asarray(y, float) - self.origin_m[1]],
+                        axis=-1) / 1000.0
+
+    def to_scene(self, lat_deg, lon_deg, z=0.0) -> np.ndarray:
+        """(N, 3) scene points for the given coordinates (``z`` in scene units, broadcast)."""
+        xy = self.xy_km(lat_deg, lon_deg) / self.km_per_unit
+        zz = np.broadcast_to(np.asarray(z, float), (xy.shape[0],))
+        return np.column_stack([xy, zz])
+
+    def to_latlon(self, x, y) -> tuple[np.ndarray, np.ndarray]:
+        """Scene (x, y) back to (lat_deg, lon_deg)."""
+        xm = np.asarray(x, float) * self.km_per_unit * 1000.0 + self.origin_m[0]
+        ym = np.asarray(y, float) * self.km_per_unit * 1000.0 + self.origin_m[1]
+        lat, lon = self.projection.inverse(xm, ym)
+        return np.asarray(lat, float), np.asarray(lon, float)
+
+
+def ray_plane_hit(origin, direction, z: float = 0.0) -> np.ndarray | None:
+    """Intersection (3,) of a ray with the plane ``z``; None when parallel or behind the origin."""
+    o = np.asarray(origin, float)
+    d = np.asarray(direction, float)
+    if abs(d[2]) < 1e-12:
+        return None
+    t = (z - o[2]) / d[2]
+    if t < 0:
+        return None
+    return o + t * d
+
+
+# ---------------------------------------------------------------------------- network
+def class_ranks(names: list[str], speed_kmh: dict[str, float] | None = None) -> np.ndarray:
+    """Importance rank per road-class name (0 = most important).
+
+    Classes rank by their speed (``graph.meta["class_speed_kmh"]``, faster = more important) when known,
+    else by :data:`ROAD_CLASS_ORDER`, else by their order in the graph.
+    """
+    known = {n: i for i, n in enumerate(ROAD_CLASS_ORDER)}
+    speed_kmh = speed_kmh or {}
+    keys = []
+    for i, n in enumerate(names):
+        key = str(n).lower()
+        pos = next((known[k] for k in known if key == k or key.startswith(k)), len(known) + i)
+        keys.append((-float(speed_kmh.get(n, 0.0)), pos))
+    order = sorted(range(len(names)), key=lambda i: keys[i])
+    ranks = np.empty(len(names), dtype=np.int64)
+    ranks[order] = np.arange(len(names))
+    return ranks
+
+
+@dataclass
+class NetworkDrawing:
+    """The network as drawn: per shade level, the (S, 2, 3) scene segments, plus charger points."""
+
+    levels: list[tuple[np.ndarray, tuple[int, int, int], float]]
+    chargers: np.ndarray  # (C, 3)
+    lod: NetworkLod
+
+    @property
+    def n_segments(self) -> int:
+        return sum(int(s.shape[0]) for s, _, _ in self.levels)
+
+
+def build_network_drawing(graph: RoadGraph, frame: MapFrame, lod: LodConfig | None = None,
+                          node_xy_km: np.ndarray | None = None) -> NetworkDrawing:
+    """Simplify ``graph`` to the segment budget and group segments by display shade.
+
+    Parameters
+    ----------
+    graph : RoadGraph
+    frame : MapFrame
+    lod : LodConfig, optional
+    node_xy_km : (N, 2) float, optional
+        Precomputed ``frame.xy_km`` of all nodes.
+    """
+    xy = frame.xy_km(graph.lat_deg, graph.lon_deg) if node_xy_km is None else node_xy_km
+    names = list(graph.meta.get("road_classes") or [f"class{i}" for i in range(int(graph.road_class.max()) + 1)])
+    ranks = class_ranks(names, graph.meta.get("class_speed_kmh"))
+    rc = np.clip(graph.road_class.astype(np.int64), 0, len(names) - 1)
+    net = simplify_network(xy, graph.edge_source, graph.indices, ranks[rc], lod)
+    seg = net.segments_km / frame.km_per_unit
+    seg3 = np.concatenate([seg, np.zeros(seg.shape[:2] + (1,))], axis=-1)
+    n_shades = len(ROAD_SHADES)
+    shade = np.minimum(net.rank, n_shades - 1)
+    levels = []
+    for lvl in range(n_shades - 1, -1, -1):  # least important first, so motorways draw on top
+        m = shade == lvl
+        if m.any():
+            levels.append((seg3[m].astype(np.float32), ROAD_SHADES[lvl], ROAD_THICKNESS_PX[lvl]))
+    chargers = frame.to_scene(graph.charger_lat_deg, graph.charger_lon_deg, 0.02) if len(graph.charger_node) \
+        else np.zeros((0, 3))
+    return NetworkDrawing(levels, chargers, net)
+
+
+def draw_network(scene, drawing: NetworkDrawing, frame: MapFrame) -> None:
+    """Add the network and chargers to ``scene`` (a viser ``SceneApi``) under ``/network``."""
+    for i, (seg, rgb, px) in enumerate(drawing.levels):
+        scene.add_line_segments(f"/network/roads{i}", seg, rgb, thickness=px, thickness_units="screen")
+    if drawing.chargers.shape[0]:
+        scene.add_point_cloud("/network/chargers", drawing.chargers.astype(np.float32), CHARGER_RGB,
+                              point_size=0.35, point_shape="circle", point_shading="flat")
+
+
+# ---------------------------------------------------------------------------- routes
+@dataclass
+class RouteGeometry:
+    """A trip laid out for drawing and for the timeline.
+
+    Attributes
+    ----------
+    xy : (K, 2) float64   scene positions of the step end points (index 0 = start)
+    t_h : (K,) float64    elapsed hours at each point
+    dist_km : (K,) float64  distance driven at each point, km
+    soc_pct : (K,) float64  SoC at each point, %
+    step : (K,) int64     number of trip steps completed at each point
+    """
+
+    xy: np.ndarray
+    t_h: np.ndarray
+    dist_km: np.ndarray
+    soc_pct: np.ndarray
+    step: np.ndarray
+
+    @classmethod
+    def from_trip(cls, trip: Trip, frame: MapFrame) -> RouteGeometry:
+        lat = [trip.start["lat"]] + [s.lat for s in trip.steps]
+        lon = [trip.start["lon"]] + [s.lon for s in trip.steps]
+        xy = frame.to_scene(lat, lon)[:, :2]
+        dt = np.array([0.0] + [s.dt_h for s in trip.steps])
+        dk = np.array([0.0] + [s.length_km for s in trip.steps])
+        soc = np.array([trip.initial_soc_pct] + [s.soc_pct for s in trip.steps])
+        return cls(xy, np.cumsum(dt), np.cumsum(dk), soc, np.arange(len(lat), dtype=np.int64))
+
+    @property
+    def total_h(self) -> float:
+        return float(self.t_h[-1])
+
+    def moves(self) -> np.ndarray:
+        """(M, 2, 2) ground segments of the move steps (charge steps have zero length)."""
+        a, b = self.xy[:-1], self.xy[1:]
+        keep = np.any(a != b, axis=1)
+        return np.stack([a[keep], b[keep]], axis=1)
+
+
+def route_segments(geom: RouteGeometry, z: float) -> np.ndarray:
+    """(M, 2, 3) float32 segments of a route at height ``z``."""
+    seg = geom.moves()
+    return np.concatenate([seg, np.full(seg.shape[:2] + (1,), z)], axis=-1).astype(np.float32)
+
+
+def soc_ribbon(geom: RouteGeometry, rgb: tuple[int, int, int], units_per_pct: float):
+    """A trimesh wall along the route from the map (0 %) up to the SoC, shaded darker towards the floor.
+
+    Returns
+    -------
+    trimesh.Trimesh with 2K vertices (bottom row then top row) and 4(K-1) faces (both sides).
+    """
+    import trimesh
+
+    k = geom.xy.shape[0]
+    if k < 2:
+        raise ValueError("a ribbon needs at least two route points")
+    h = np.maximum(geom.soc_pct, 0.0) * units_per_pct
+    bottom = np.column_stack([geom.xy, np.zeros(k)])
+    top = np.column_stack([geom.xy, h])
+    verts = np.vstack([bottom, top])
+    i = np.arange(k - 1)
+    f1 = np.column_stack([i, i + 1, k + i + 1])
+    f2 = np.column_stack([i, k + i + 1, k + i])
+    faces = np.vstack([f1, f2, f1[:, ::-1], f2[:, ::-1]])
+    base = np.asarray(rgb, float)
+    col = np.vstack([np.tile(base * 0.35, (k, 1)), np.tile(base, (k, 1))])
+    col = np.column_stack([col, np.full(2 * k, 255.0)]).astype(np.uint8)
+    return trimesh.Trimesh(vertices=verts, faces=faces, vertex_colors=col, process=False)
+
+
+def cap_lines(geom: RouteGeometry, pct: float, units_per_pct: float, dash: int = 2) -> np.ndarray:
+    """(M, 2, 3) float32 dashed line segments along the route at the height of ``pct`` SoC."""
+    seg = route_segments(geom, pct * units_per_pct)
+    return seg[:: max(dash, 1)] if seg.shape[0] > 4 else seg
