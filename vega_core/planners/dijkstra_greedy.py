@@ -10,8 +10,12 @@ The algorithm, with every choice made explicit
    is already in reach), the car **detours**:
 
    * at a charger node (with SoC below the cap) it charges right there;
-   * otherwise a forward Dijkstra on travel time finds the *nearest* charger (by driving time, not the
-     current node) whose shortest-time path keeps SoC >= reserve, and the car drives that path.
+   * otherwise a forward Dijkstra on travel time, bounded by the SoC left above the reserve, lists the
+     chargers it can reach (their shortest-time path keeps SoC >= reserve; the current node excluded)
+     and the car drives to the *nearest* one. "Nearest" is ``GreedyConfig.choose``: ``"detour"``
+     (default) = smallest detour time ``t(u, c) + t(c, goal)``, i.e. the reachable charger that costs the
+     least extra time on the way to the goal; ``"nearest"`` = smallest driving time ``t(u, c)`` from
+     here, which often turns back to a charger just passed (on SF->NY it adds ~500 km; see the bench).
      No reachable charger: it keeps driving while SoC stays >= reserve, and reports infeasible when
      the next edge would cross the reserve.
 
@@ -48,11 +52,19 @@ class GreedyConfig:
     Attributes
     ----------
     trigger_pct : float  SoC below which the car detours to a charger, % (paper: 20)
+    choose : str         ``"detour"`` (least extra time to the goal) or ``"nearest"`` (least time from here)
     max_stops : int      give up (infeasible) after this many charging stops
     """
 
     trigger_pct: float = 20.0
+    choose: str = "detour"
     max_stops: int = 1000
+
+    def __post_init__(self) -> None:
+        if self.choose not in ("detour", "nearest"):
+            raise ValueError(f"GreedyConfig.choose must be 'detour' or 'nearest' (got {self.choose!r})")
+        if not 0.0 <= self.trigger_pct <= 100.0:
+            raise ValueError(f"trigger {self.trigger_pct}% is outside 0-100 %")
 
 
 GREEDY_CONFIG = GreedyConfig()
@@ -92,11 +104,16 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
                     actions.append(CHARGE)
                     b = physics.charge_step(b, cap)
                 continue
-            target = used.copy()
-            np.logical_not(target, out=target)
-            target &= is_ch
-            dfw, _, pe, found = kernels.dijkstra_kernel(graph.indptr, graph.indices, em.time_h, em.dsoc_pct,
-                                                        u, b - reserve, target, u)
+            target = is_ch & ~used
+            if cfg.choose == "nearest":
+                dfw, _, pe, found = kernels.dijkstra_kernel(graph.indptr, graph.indices, em.time_h,
+                                                            em.dsoc_pct, u, b - reserve, target, u)
+            else:
+                dfw, _, pe, _ = kernels.dijkstra_kernel(graph.indptr, graph.indices, em.time_h, em.dsoc_pct,
+                                                        u, b - reserve, no_target, -1)
+                target[u] = False
+                cand = np.flatnonzero(target & np.isfinite(dfw))
+                found = int(cand[np.argmin(dfw[cand] + dist[cand])]) if cand.size else -1
             if found >= 0:
                 path = []
                 v = found
