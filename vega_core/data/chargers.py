@@ -170,7 +170,7 @@ def load_chargers(source_key: str, countries: tuple[str, ...] | None = None) -> 
 
     if source_key not in READERS:
         raise ValueError(f"unknown charger source {source_key!r}; use one of {', '.join(READERS)}")
-    sites = READERS[source_key](fetch_file(source_key))
+    sites = READERS[source_key](fetch_file(source_key, verify_existing=True))
     return sites.in_country(*countries) if countries else sites
 
 

@@ -203,10 +203,12 @@ def _download(url: str, dest: Path, label: str) -> None:
                 prog.advance(task, len(chunk))
 
 
-def fetch_file(source: Source | str, name: str | None = None, force: bool = False) -> Path:
+def fetch_file(source: Source | str, name: str | None = None, force: bool = False,
+               verify_existing: bool = False) -> Path:
     """Make one source file available locally and return its path.
 
-    Already-present files are verified by size (cheap); fresh copies/downloads are verified by size and
+    Already-present files are verified by size (and sha256 with ``verify_existing``; graph builds use it);
+    a file failing that is removed and fetched again. Fresh copies/downloads are verified by size and
     sha256 before they are moved into place.
 
     Raises
@@ -222,10 +224,10 @@ def fetch_file(source: Source | str, name: str | None = None, force: bool = Fals
         if marker.is_file():
             return dest
         try:
-            verify_file(dest, sf, check_sha=False)
+            verify_file(dest, sf, check_sha=verify_existing)
             return dest
         except SourceError:
-            dest.unlink()  # stale or truncated: fetch again
+            dest.unlink()  # stale, truncated or corrupt: fetch again
     dest.parent.mkdir(parents=True, exist_ok=True)
     part = dest.with_name(dest.name + f".part{os.getpid()}")
     mirror = mirror_dir()

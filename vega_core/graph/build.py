@@ -253,7 +253,7 @@ def _tm_edges(spec: RegionSpec, progress) -> tuple[tuple, dict]:
     from vega_core.data.travelmapping import read_tm_tarball
     from vega_core.geo import haversine_km
 
-    path = fetch_file(spec.source)
+    path = fetch_file(spec.source, verify_existing=True)
     tm = read_tm_tarball(path, systems=spec.systems, regions=spec.tm_regions, progress=progress)
     if spec.systems is None:  # every active system of the country
         keep_sys = {s for s, row in tm.systems.items() if row["country"] == spec.country and row["level"] == "active"}

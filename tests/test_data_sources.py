@@ -1,0 +1,68 @@
+"""Sources: the table, fetching from the mirror with size/sha256 verification, clear errors."""
+
+from __future__ import annotations
+
+import shutil
+
+import pytest
+
+from vega_core.data import sources
+from vega_core.data.sources import SOURCES, SourceError, fetch, fetch_file, get_source, sha256_file
+
+
+def test_source_table_covers_the_issue(mirror):
+    for key in ("tm-core", "tm-usa", "mlit-jp", "sc-allsites-2021", "sc-csv-2022", "sc-us-2026", "sc-eu-2026",
+                "osm-fixtures"):
+        s = SOURCES[key]
+        assert s.origin and s.files
+        for f in s.files:
+            assert f.url.startswith("https://")
+            assert (mirror / f.mirror).is_file(), f.mirror
+            if f.size is not None:
+                assert (mirror / f.mirror).stat().st_size == f.size
+    assert sources.TM_COMMIT in SOURCES["tm-usa"].origin
+    with pytest.raises(ValueError, match="unknown source"):
+        get_source("nope")
+
+
+def test_fetch_copies_from_the_mirror_and_verifies(tmp_path, monkeypatch, mirror):
+    monkeypatch.setenv("VEGA_DATA", str(tmp_path / "data"))
+    (p,) = fetch("sc-eu-2026")
+    assert p.is_file() and sha256_file(p) == SOURCES["sc-eu-2026"].files[0].sha256
+    assert fetch_file("sc-eu-2026") == p  # present: reused
+
+
+def test_corrupt_or_missing_mirror_file_leaves_nothing(tmp_path, monkeypatch, mirror):
+    bad_mirror = tmp_path / "mirror"
+    sf = SOURCES["sc-csv-2022"].files[0]
+    (bad_mirror / sf.mirror).parent.mkdir(parents=True)
+    shutil.copyfile(mirror / sf.mirror, bad_mirror / sf.mirror)
+    with open(bad_mirror / sf.mirror, "r+b") as f:  # same size, one flipped byte
+        f.seek(100)
+        b = f.read(1)
+        f.seek(100)
+        f.write(bytes([b[0] ^ 0xFF]))
+    monkeypatch.setenv("VEGA_MIRROR", str(bad_mirror))
+    monkeypatch.setenv("VEGA_DATA", str(tmp_path / "data"))
+    with pytest.raises(SourceError, match="sha256"):
+        fetch_file("sc-csv-2022")
+    with pytest.raises(SourceError, match="not in VEGA_MIRROR"):
+        fetch_file("sc-eu-2026")
+    left = [p for p in (tmp_path / "data").rglob("*") if p.is_file()]
+    assert left == []
+
+
+def test_truncated_local_file_is_fetched_again(tmp_path, monkeypatch, mirror):
+    monkeypatch.setenv("VEGA_DATA", str(tmp_path / "data"))
+    p = fetch_file("sc-eu-2026")
+    p.write_bytes(p.read_bytes()[:1000])
+    assert fetch_file("sc-eu-2026").stat().st_size == SOURCES["sc-eu-2026"].files[0].size
+
+
+def test_offline_without_mirror_gives_clear_error(tmp_path, monkeypatch):
+    monkeypatch.delenv("VEGA_MIRROR", raising=False)
+    monkeypatch.setenv("VEGA_DATA", str(tmp_path / "data"))
+    monkeypatch.setattr(sources, "_download", lambda url, dest, label: (_ for _ in ()).throw(OSError("offline")))
+    with pytest.raises(SourceError, match="VEGA_MIRROR"):
+        fetch_file("sc-eu-2026")
+    assert not any((tmp_path / "data").rglob("*.json"))
