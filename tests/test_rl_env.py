@@ -1,0 +1,242 @@
+"""The VEGA MDP: observation definitions (Table II), masks, physics identity, termination; real `fr` graph."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vega_core.energy.physics import DEFAULT_CHARGING_CURVE, load_vehicle, segment_energy_kwh
+from vega_core.geo import haversine_km
+from vega_core.graph.road_graph import RoadGraph
+from vega_core.planners.trip import PlanOptions
+from vega_core.rl.env import EVRoutingEnv
+from vega_core.rl.features import CHARGE_ACTION, IDX, NBR_SLICE, OBS_DIM, OBS_NAMES, GraphTables, normalise
+from vega_core.rl.reward import RewardConfig
+
+VP = load_vehicle("model3-pino")
+
+
+def hand_graph() -> RoadGraph:
+    """Hand-built graph: a west-east chain 0-1-2-3 along lat 45 (0.1 deg steps), a spur 1->4 north,
+    node 5 far east (goal). Charger at node 2. Edges both ways, 100 km/h."""
+    lat = np.array([45.0, 45.0, 45.0, 45.0, 45.1, 45.0])
+    lon = np.array([2.0, 2.1, 2.2, 2.3, 2.1, 3.0])
+    pairs = [(0, 1), (1, 2), (2, 3), (1, 4), (3, 5)]
+    src, dst = [], []
+    for a, b in pairs:
+        src += [a, b]
+        dst += [b, a]
+    order = np.lexsort((dst, src))
+    src, dst = np.asarray(src)[order], np.asarray(dst)[order]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=6))]).astype(np.int64)
+    length = haversine_km(lat[src], lon[src], lat[dst], lon[dst])
+    return RoadGraph(region="hand", lat_deg=lat, lon_deg=lon, indptr=indptr, indices=dst.astype(np.int32),
+                     length_km=length, speed_kmh=np.full(len(src), 100.0, np.float32),
+                     road_class=np.zeros(len(src), np.int8), charger_node=np.array([2], np.int32),
+                     charger_lat_deg=lat[[2]], charger_lon_deg=lon[[2]], charger_stalls=np.array([8], np.int32),
+                     charger_kw=np.array([250.0], np.float32), charger_name=["c2"])
+
+
+@pytest.fixture(scope="module")
+def hand():
+    g = hand_graph()
+    return g, GraphTables.build(g, VP)
+
+
+@pytest.fixture(scope="module")
+def fr():
+    from vega_core.graph import load_region
+
+    g = load_region("fr")
+    return g, GraphTables.build(g, VP)
+
+
+def test_observation_definitions_hand_built(hand):
+    g, tb = hand
+    env = EVRoutingEnv(tb)
+    x, _ = env.reset(options={"start": 1, "goal": 5, "soc": 20.0})
+    assert x.shape == (OBS_DIM,) == (26,) and len(OBS_NAMES) == 26
+    lat_n = (g.lat_deg - 45.0) / 0.1
+    lon_n = (g.lon_deg - 2.0) / 1.0
+    d = lambda a, b: float(haversine_km(g.lat_deg[a], g.lon_deg[a], g.lat_deg[b], g.lon_deg[b]))  # noqa: E731
+    assert x[IDX["phi_current"]] == pytest.approx(0.5 * (lat_n[1] + lon_n[1]))
+    assert x[IDX["phi_goal"]] == pytest.approx(0.5 * (lat_n[5] + lon_n[5]))
+    assert x[IDX["dist_goal_km"]] == pytest.approx(d(1, 5))
+    assert x[IDX["soc_pct"]] == 20.0
+    assert x[IDX["charger_here"]] == 0.0
+    assert x[IDX["progress"]] == pytest.approx(0.0)
+    assert x[IDX["e_avg_kwh_per_km"]] == 0.0  # t = 0
+    assert (x[IDX["critical_flag"]], x[IDX["low_flag"]]) == (0.0, 1.0)  # 15 <= 20 < 25
+    assert x[IDX["near_goal_flag"]] == 0.0
+    assert x[IDX["dist_charger_km"]] == pytest.approx(d(1, 2))
+    assert x[IDX["near_charger_flag"]] == float(d(1, 2) < 3.0)
+    assert x[IDX["charge_steps_remaining"]] == 12  # ceil(60 / 5)
+    # node 1 has neighbours 0, 2, 4: ranked by distance to goal 5, padded with D_t
+    nb = sorted([d(0, 5), d(2, 5), d(4, 5)])
+    np.testing.assert_allclose(x[NBR_SLICE], nb + [d(1, 5)] * 5)
+    assert x[IDX["neighbour_count"]] == 3
+    assert x[IDX["curriculum_stage"]] >= 1
+    assert x[IDX["episode_progress"]] == 0.0
+    assert x[IDX["session_start_soc_pct"]] == 20.0
+    assert x[IDX["soc_margin_pct"]] == 5.0
+    # after one move east (slot 0 = node 2): E_avg, progress, t/N_max, charger flag
+    x1, *_ = env.step(0)
+    assert env.node == 2
+    e = float(segment_energy_kwh(VP, d(1, 2), 100.0))
+    assert x1[IDX["e_avg_kwh_per_km"]] == pytest.approx(e / d(1, 2))
+    assert x1[IDX["progress"]] == pytest.approx(1 - d(2, 5) / d(1, 5))
+    assert x1[IDX["charger_here"]] == 1.0 and x1[IDX["dist_charger_km"]] == 0.0
+    assert x1[IDX["near_charger_flag"]] == 1.0
+    assert x1[IDX["episode_progress"]] == pytest.approx(1 / env.n_max)
+    # soc margin is clipped at 0 and critical flag set below 15 %
+    env.reset(options={"start": 1, "goal": 5, "soc": 10.0})
+    x2 = env._obs()
+    assert (x2[IDX["critical_flag"]], x2[IDX["low_flag"]], x2[IDX["soc_margin_pct"]]) == (1.0, 0.0, 0.0)
+    assert normalise(x2).shape == (26,) and normalise(x2).dtype == np.float32
+
+
+def test_masks_and_charging_physics(hand):
+    g, tb = hand
+    env = EVRoutingEnv(tb, record=True)
+    env.reset(options={"start": 2, "goal": 5, "soc": 42.0})
+    m = env.action_masks()
+    assert m.shape == (9,)
+    assert m[:2].all() and not m[2:8].any()  # node 2 has two neighbours; padded slots masked
+    assert m[CHARGE_ACTION]  # at a charger below the cap
+    _, r, term, trunc, info = env.step(CHARGE_ACTION)
+    assert env.soc == 47.0
+    assert env.time_h == pytest.approx(DEFAULT_CHARGING_CURVE.charge_time_min(42.0, 47.0) / 60.0)
+    for _ in range(7):  # 47 -> 52 -> ... -> 77 -> 80 (capped)
+        env.step(CHARGE_ACTION)
+    assert env.soc == 80.0 and not env.action_masks()[CHARGE_ACTION]  # capped
+    assert env.time_h == pytest.approx(DEFAULT_CHARGING_CURVE.charge_time_min(42.0, 80.0) / 60.0)
+    assert env._obs()[IDX["charge_steps_remaining"]] == 0
+    assert env._obs()[IDX["session_start_soc_pct"]] == 42.0
+    # charge away from a charger is masked and a no-op with the invalid penalty
+    env.reset(options={"start": 1, "goal": 5, "soc": 50.0})
+    assert not env.action_masks()[CHARGE_ACTION]
+    _, r, *_ , info = env.step(CHARGE_ACTION)
+    assert info["invalid"] and env.soc == 50.0 and env.node == 1 and env.t == 1
+    assert info["reward_parts"]["chg"] == -RewardConfig().invalid_charge_penalty
+
+
+def test_move_soc_and_time_match_energy_model(fr):
+    g, tb = fr
+    rng = np.random.default_rng(0)
+    env = EVRoutingEnv(tb, record=True)
+    start = int(tb.giant[rng.integers(tb.giant.size)])
+    goal = int(tb.giant[rng.integers(tb.giant.size)])
+    env.reset(options={"start": start, "goal": goal, "soc": 80.0})
+    soc, t_h = 80.0, 0.0
+    for _ in range(30):
+        m = env.action_masks()
+        a = int(rng.choice(np.flatnonzero(m[:8])))
+        u = env.node
+        _, _, term, trunc, _ = env.step(a)
+        e = env.history[-1].edge
+        assert g.indices[e] == env.node and g.indptr[u] <= e < g.indptr[u + 1]
+        soc -= 100.0 * float(segment_energy_kwh(VP, g.length_km[e], g.speed_kmh[e])) / VP.battery_kwh
+        t_h += float(g.length_km[e] / g.speed_kmh[e])
+        assert env.soc == pytest.approx(soc, abs=1e-9)
+        assert env.time_h == pytest.approx(t_h, abs=1e-12)
+        if term or trunc:
+            break
+
+
+def test_real_graph_candidates_ranked_and_padded(fr):
+    g, tb = fr
+    env = EVRoutingEnv(tb)
+    for node in tb.giant[:200]:
+        goal = int(tb.giant[-1])
+        x, _ = env.reset(options={"start": int(node), "goal": goal, "soc": 50.0})
+        d = x[NBR_SLICE]
+        c = int(x[IDX["neighbour_count"]])
+        assert c == min(8, int(tb.degree[node]))
+        assert np.all(np.diff(d[:c]) >= 0)
+        np.testing.assert_allclose(d[c:], x[IDX["dist_goal_km"]])
+        assert set(env.cand_nodes[:c]) <= set(g.indices[g.indptr[node]:g.indptr[node + 1]].tolist())
+        m = env.action_masks()
+        assert m[:8].sum() == c
+        assert m[CHARGE_ACTION] == bool(tb.is_charger[node])
+
+
+def test_termination_arrival_depletion_timeout(hand):
+    g, tb = hand
+    env = EVRoutingEnv(tb)
+    # arrival: goal within 5 km after the move (node 3 -> 5 is far; use goal 3 from node 2: 7.9 km, then arrive)
+    env.reset(options={"start": 1, "goal": 3, "soc": 80.0})
+    _, r, term, trunc, info = env.step(0)  # 1 -> 2 (7.9 km from 3: not yet)
+    assert not term
+    _, r, term, trunc, info = env.step(0)  # 2 -> 3
+    assert term and info["arrived"] and not trunc and r > 900  # +1000 arrival bonus
+    # depletion: start nearly empty
+    env.reset(options={"start": 3, "goal": 0, "soc": 0.5})
+    _, r, term, trunc, info = env.step(int(np.flatnonzero(env.cand_nodes == 5)[0]))  # 3 -> 5 is ~55 km
+    assert term and info["depleted"] and env.soc <= 0
+    assert info["reward_parts"]["term"] == -RewardConfig().depletion_penalty
+    # timeout: N_max scales with D_0 / median edge; invalid (no-op) charge attempts never arrive
+    env.reset(options={"start": 0, "goal": 5, "soc": 80.0})
+    n = env.n_max
+    assert n == tb.n_max(env.d0)
+    assert n >= math.ceil(3.0 * env.d0 / tb.median_edge_km)
+    done = False
+    while not done:
+        _, r, term, trunc, info = env.step(CHARGE_ACTION)
+        done = term or trunc
+    assert trunc and not term and env.t == n
+    assert info["reward_parts"]["term"] == -RewardConfig().timeout_penalty and env.soc == 80.0
+
+
+def test_deployment_masks(hand):
+    g, tb = hand
+    env = EVRoutingEnv(tb, feasibility_mask=True)
+    env.reset(options={"start": 3, "goal": 0, "soc": 5.0})
+    m = env.action_masks()
+    slot5 = int(np.flatnonzero(env.cand_nodes == 5)[0])
+    slot2 = int(np.flatnonzero(env.cand_nodes == 2)[0])
+    assert not m[slot5] and m[slot2]  # 55 km edge would deplete; 7.9 km edge is fine
+    env = EVRoutingEnv(tb, loop_guard="visited")
+    env.reset(options={"start": 1, "goal": 5, "soc": 80.0})
+    env.step(int(np.flatnonzero(env.cand_nodes == 0)[0]))  # 1 -> 0
+    env.step(0)  # 0 -> 1 (only neighbour)
+    m = env.action_masks()
+    assert not m[int(np.flatnonzero(env.cand_nodes == 0)[0])]  # 0 already visited, 2 and 4 not
+    with pytest.raises(ValueError, match="loop guard"):
+        EVRoutingEnv(tb, loop_guard="nope")
+
+
+def test_extended_action_set_network_ranking_and_macro(fr):
+    from scipy.sparse.csgraph import dijkstra
+
+    g, tb = fr
+    env = EVRoutingEnv(tb, ranking="network", charge_macro=True, record=True)
+    rng = np.random.default_rng(3)
+    start = int(tb.giant[rng.integers(tb.giant.size)])
+    goal = int(tb.giant[rng.integers(tb.giant.size)])
+    x, _ = env.reset(options={"start": start, "goal": goal, "soc": 60.0})
+    t2g = dijkstra(tb.time_csr().T.tocsr(), indices=goal)
+    via = [t2g[v] + tb.edge_time_h[e] for v, e in zip(env.cand_nodes, env.cand_edges, strict=False) if e >= 0]
+    assert via == sorted(via) and via[0] == pytest.approx(t2g[start])  # slot 0 is on a fastest path
+    assert x[NBR_SLICE][0] == pytest.approx(x[IDX["dist_goal_km"]])
+    if not tb.is_charger[start]:
+        assert env.action_masks()[CHARGE_ACTION]
+        soc0 = env.soc
+        env.step(CHARGE_ACTION)  # drive to a charger
+        assert tb.is_charger[env.node]
+        used = sum(r.energy_kwh for r in env.history)
+        assert env.soc == pytest.approx(soc0 - 100 * used / VP.battery_kwh)
+        assert env.time_h == pytest.approx(sum(r.dt_h for r in env.history))
+
+
+def test_bad_input(hand):
+    g, tb = hand
+    env = EVRoutingEnv(tb, options=PlanOptions())
+    with pytest.raises(ValueError, match="reset"):
+        env.reset()
+    env.reset(options={"start": 0, "goal": 5})
+    with pytest.raises(ValueError, match="action"):
+        env.step(9)
+    with pytest.raises(ValueError, match="outside"):
+        env.reset(options={"start": 0, "goal": 99})

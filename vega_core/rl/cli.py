@@ -1,0 +1,70 @@
+"""``vega train``: behaviour cloning + PPO with curriculum; every :class:`~vega_core.rl.ppo.Args` field is an option."""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import inspect
+import json
+from dataclasses import MISSING, fields
+
+
+def _field_docs() -> dict[str, str]:
+    """Docstrings written under each :class:`Args` field (CleanRL / tyro convention)."""
+    from vega_core.rl import ppo
+
+    tree = ast.parse(inspect.getsource(ppo.Args))
+    body = tree.body[0].body
+    docs = {}
+    for a, b in zip(body[:-1], body[1:], strict=True):
+        if isinstance(a, ast.AnnAssign) and isinstance(b, ast.Expr) and isinstance(b.value, ast.Constant):
+            docs[a.target.id] = str(b.value.value)
+    return docs
+
+
+def _help(doc: str, default) -> str:
+    return f"{doc} (default {default})".replace("%", "%%")
+
+
+def _bool(s: str) -> bool:
+    if s.lower() in ("1", "true", "yes", "on"):
+        return True
+    if s.lower() in ("0", "false", "no", "off"):
+        return False
+    raise argparse.ArgumentTypeError(f"expected true/false, got {s!r}")
+
+
+def register(subparsers) -> None:
+    from vega_core.rl.ppo import CONFIGS, Args
+
+    p = subparsers.add_parser(
+        "train", help="train the VEGA policy (behaviour cloning from the A* teacher, then masked PPO)",
+        description="Phase A: behaviour cloning on teacher routes; Phase B: PPO with the 10-300 km curriculum "
+                    "then long routes. Configs: default (full run, ~2 h on 2 CPU cores), quick (30 min time "
+                    "box), tiny (seconds, for tests). Options override the config.")
+    p.add_argument("--config", default="default", choices=list(CONFIGS), help="named preset (default: default)")
+    docs = _field_docs()
+    for f in fields(Args):
+        if f.name == "config":
+            continue
+        typ = {"bool": _bool, "int": int, "float": float}.get(str(f.type), str)
+        default = f.default if f.default is not MISSING else None
+        if f.type == "bool" or f.type is bool:
+            p.add_argument(f"--{f.name.replace('_', '-')}", dest=f.name, type=_bool, nargs="?", const=True,
+                           default=None, help=_help(docs.get(f.name, ""), default))
+        else:
+            p.add_argument(f"--{f.name.replace('_', '-')}", dest=f.name, type=typ, default=None,
+                           help=_help(docs.get(f.name, ""), default))
+    p.set_defaults(func=_cmd_train)
+
+
+def _cmd_train(ns: argparse.Namespace) -> int:
+    from vega_core.rl.ppo import Args, make_args, train
+
+    over = {f.name: getattr(ns, f.name) for f in fields(Args) if f.name != "config"}
+    args = make_args(ns.config, **over)
+    s = train(args)
+    final = s["history"][-1] if s.get("history") else {}
+    print(json.dumps({"out": s["out"], "teacher": s.get("teacher"), "bc": s.get("bc"), "final": final,
+                      "global_step": s["global_step"], "wall_s": round(s["wall_s"], 1)}, indent=2, default=str))
+    return 0

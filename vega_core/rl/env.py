@@ -1,0 +1,329 @@
+"""The charge-aware routing MDP (paper Sec. IV-C) as a gymnasium environment over a real road graph.
+
+- Observation: the 26 values of Table II with their definitions (:func:`vega_core.rl.features.raw_observation`);
+  the policy normalises them (:func:`vega_core.rl.features.normalise`).
+- Actions: ``0..7`` = the 8 out-neighbours ranked by haversine distance to the goal, ``8`` = charge 5 %.
+  :meth:`EVRoutingEnv.action_masks` masks padded slots, and charge when not at a charger or ``b >= b_max``.
+  Optional deployment masks (off by default, the paper-faithful setting): ``feasibility_mask`` drops moves
+  that would end at or below the reserve, ``loop_guard="visited"`` keeps only the least-visited candidates.
+- Dynamics: one step per edge (energy and time from :mod:`vega_core.energy.physics`) or per 5 % charge action
+  (:func:`~vega_core.energy.physics.charge_step`, time from the charging curve).
+- Termination: ``D_t < 5 km`` (success), ``b_t <= reserve`` (depletion, reserve 0 in the paper),
+  truncation at ``t >= N_max``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+
+from vega_core.energy.physics import DEFAULT_CHARGING_CURVE, charge_step, soc_after_move_pct
+from vega_core.planners.trip import PlanOptions
+from vega_core.rl.features import (
+    CHARGE_ACTION,
+    K_NEIGHBOURS,
+    N_ACTIONS,
+    NEAR_GOAL_KM,
+    OBS_DIM,
+    GraphTables,
+    curriculum_stage_for,
+    raw_observation,
+)
+from vega_core.rl.reward import RewardConfig, step_reward
+
+LOOP_GUARDS = ("none", "visited")
+RANKINGS = ("haversine", "network")
+V_REF_KMH = 100.0  #: converts time-to-goal differences to km in the "network" ranking
+
+
+@dataclass
+class StepRecord:
+    """One applied transition (for building a :class:`~vega_core.planners.trip.Trip`)."""
+
+    action: str  # "move" | "charge"
+    node: int  # node after the step
+    edge: int  # edge id (-1 for charge)
+    energy_kwh: float
+    dt_h: float
+    soc_pct: float
+
+
+class EVRoutingEnv(gym.Env):
+    """Charge-aware EV routing on a :class:`~vega_core.graph.road_graph.RoadGraph`.
+
+    Parameters
+    ----------
+    tables : GraphTables
+        Precomputed per-graph tables (:meth:`GraphTables.build`).
+    reward : RewardConfig
+        Reward coefficients.
+    options : PlanOptions
+        Initial SoC (default for resets), reserve (depletion threshold), charge cap, stop overhead.
+    sampler : callable, optional
+        ``sampler(rng) -> (start, goal, stage)`` used by :meth:`reset` when no start/goal is given.
+    nmax_factor : float
+        N_max = ``nmax_factor * D_0 / median edge length`` plus charging room (see :meth:`GraphTables.n_max`).
+    charging_curve : object
+        Charging curve with ``charge_time_min(b1, b2)``.
+    feasibility_mask : bool
+        Deployment-time mask of moves whose SoC after the edge is at or below the reserve.
+    loop_guard : str
+        ``"none"`` (paper) or ``"visited"``: only the least-visited candidate moves stay unmasked.
+    record : bool
+        Keep :class:`StepRecord` history (``self.history``) for trip building.
+    charge_macro : bool
+        Extended action set (off = the paper's): away from a charger, action 8 means "drive to the best
+        reachable charger ahead" (energy-shortest path, least detour ``E / e_ref + d(c, g)``, chargers not
+        visited yet), executed edge by edge with the same physics as one decision step. The paper's
+        observation has no direction to chargers, so without it a policy can only charge where it happens to
+        pass one.
+    ranking : str
+        ``"haversine"`` (paper): candidates ranked by the neighbour's haversine distance to the goal.
+        ``"network"`` (extended): ranked by road-network time to the goal through the neighbour (one backward
+        Dijkstra on edge time per episode); the neighbour features are then ``D_t + v_ref (T_k - T_t)`` km,
+        the haversine distance adjusted by the time the move loses against the best one (``v_ref`` 100 km/h),
+        so they keep their meaning of "distance to goal after the move" and padded slots stay ``D_t``.
+    start_soc_range : (float, float), optional
+        For sampled episodes, draw the initial SoC uniformly from this range (%) instead of
+        ``options.initial_soc_pct`` (training: exposes charging decisions on short routes).
+    """
+
+    metadata = {"render_modes": []}
+
+    def __init__(self, tables: GraphTables, reward: RewardConfig | None = None,
+                 options: PlanOptions | None = None, sampler: Callable | None = None,
+                 nmax_factor: float = 3.0, charging_curve=DEFAULT_CHARGING_CURVE,
+                 feasibility_mask: bool = False, loop_guard: str = "none", record: bool = False,
+                 charge_macro: bool = False, ranking: str = "haversine",
+                 start_soc_range: tuple[float, float] | None = None) -> None:
+        if ranking not in RANKINGS:
+            raise ValueError(f"unknown candidate ranking {ranking!r}: use one of {RANKINGS}")
+        if loop_guard not in LOOP_GUARDS:
+            raise ValueError(f"unknown loop guard {loop_guard!r}: use one of {LOOP_GUARDS}")
+        if nmax_factor <= 0:
+            raise ValueError("nmax_factor must be > 0")
+        self.tables = tables
+        self.reward_cfg = reward or RewardConfig()
+        self.plan_options = options or PlanOptions()
+        self.sampler = sampler
+        self.nmax_factor = float(nmax_factor)
+        self.curve = charging_curve
+        self.feasibility_mask = bool(feasibility_mask)
+        self.loop_guard = loop_guard
+        self.record = bool(record)
+        self.charge_macro = bool(charge_macro)
+        self.ranking = ranking
+        self.t2g: np.ndarray | None = None
+        self.start_soc_range = start_soc_range
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
+        self.action_space = gym.spaces.Discrete(N_ACTIONS)
+        self.node = self.goal = -1
+        self.history: list[StepRecord] = []
+
+    # ------------------------------------------------------------------ gym API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode.
+
+        ``options`` may hold ``start``, ``goal`` (nodes), ``soc`` (%, default ``PlanOptions.initial_soc_pct``)
+        and ``stage`` (curriculum stage; default from D_0). Without start/goal the ``sampler`` is used.
+        """
+        super().reset(seed=seed)
+        options = options or {}
+        if "start" in options and "goal" in options:
+            start, goal = int(options["start"]), int(options["goal"])
+            stage = options.get("stage")
+        elif self.sampler is not None:
+            start, goal, stage = self.sampler(self.np_random)
+        else:
+            raise ValueError("reset() needs options={'start': node, 'goal': node} or an environment sampler")
+        n = self.tables.n_nodes
+        if not (0 <= start < n and 0 <= goal < n):
+            raise ValueError(f"start {start} / goal {goal} outside the graph's 0..{n - 1} nodes")
+        soc = float(options.get("soc", self.plan_options.initial_soc_pct))
+        if "soc" not in options and "start" not in options and self.start_soc_range is not None:
+            soc = float(self.np_random.uniform(*self.start_soc_range))
+        if not 0.0 < soc <= 100.0:
+            raise ValueError(f"initial SoC {soc}% outside (0, 100]")
+        self.node, self.goal = start, goal
+        self.soc = soc
+        self.t = 0
+        self.d0 = float(self.tables.dist_km(start, goal))
+        self.d_t = self.d0
+        self.stage = int(stage) if stage is not None else curriculum_stage_for(self.d0)
+        self.n_max = self.tables.n_max(self.d0, self.nmax_factor)
+        self.energy_kwh = 0.0
+        self.dist_km = 0.0
+        self.time_h = 0.0
+        self.session_start_soc = soc
+        self.in_session = False
+        self.visits: dict[int, int] = {start: 1}
+        self.history = []
+        if self.ranking == "network":
+            from scipy.sparse.csgraph import dijkstra
+
+            limit = max(2.0, 3.0 * self.d0 / 40.0)
+            self.t2g = dijkstra(self.tables.time_csr().T.tocsr(), indices=goal, limit=limit)
+        self._refresh()
+        return self._obs(), self._info()
+
+    def step(self, action: int):
+        a = int(action)
+        if not 0 <= a < N_ACTIONS:
+            raise ValueError(f"action {action} outside 0..{N_ACTIONS - 1}")
+        cap = self.plan_options.charge_cap_pct
+        d_prev = self.d_t
+        invalid = charged = started = completed = False
+        dt_h = 0.0
+        if a == CHARGE_ACTION:
+            if self.tables.is_charger[self.node] and self.soc < cap:
+                started = not self.in_session
+                if started:
+                    self.session_start_soc = self.soc
+                b1 = charge_step(self.soc, cap)
+                dt_h = float(self.curve.charge_time_min(self.soc, b1)) / 60.0
+                if started:
+                    dt_h += self.plan_options.stop_overhead_min / 60.0
+                self.soc = b1
+                charged = True
+                completed = b1 >= cap
+                self.in_session = True
+                self._log("charge", self.node, -1, 0.0, dt_h)
+            elif self.charge_macro and not self.tables.is_charger[self.node]:
+                dt_h = self._drive_to_charger()
+                invalid = dt_h is None
+                dt_h = dt_h or 0.0
+            else:
+                invalid = True
+        else:
+            e = int(self.cand_edges[a])
+            if e < 0:
+                invalid = True  # padded slot: null action, stays at the node
+            else:
+                tb = self.tables
+                energy = float(tb.edge_energy_kwh[e])
+                dt_h = float(tb.edge_time_h[e])
+                self.soc = float(soc_after_move_pct(self.soc, energy, tb.battery_kwh))
+                self.energy_kwh += energy
+                self.dist_km += float(tb.edge_length_km[e])
+                self.node = int(self.cand_nodes[a])
+                self.visits[self.node] = self.visits.get(self.node, 0) + 1
+                self.in_session = False
+                self._log("move", self.node, e, energy, dt_h)
+        self.time_h += dt_h
+        self.t += 1
+        self._refresh()
+        arrived = self.d_t < NEAR_GOAL_KM
+        depleted = self.soc <= self.plan_options.reserve_pct
+        terminated = arrived or depleted
+        truncated = (not terminated) and self.t >= self.n_max
+        r, parts = step_reward(
+            self.reward_cfg, d_prev_km=d_prev, d_now_km=self.d_t, soc_pct=self.soc, dt_h=dt_h, charged=charged,
+            session_started=started, session_completed=completed, session_start_soc_pct=self.session_start_soc,
+            cap_pct=cap, dist_charger_km=float(self.tables.dist_charger_km[self.node]), invalid=invalid,
+            arrived=arrived, depleted=depleted, timed_out=truncated)
+        info = self._info()
+        info.update(reward_parts=parts, arrived=arrived, depleted=depleted, invalid=invalid)
+        return self._obs(), float(r), bool(terminated), bool(truncated), info
+
+    def action_masks(self) -> np.ndarray:
+        """(9,) bool: valid actions (padded slots and disallowed charge masked; optional deployment masks)."""
+        m = np.zeros(N_ACTIONS, dtype=bool)
+        m[:K_NEIGHBOURS] = self.cand_edges >= 0
+        at_chg = bool(self.tables.is_charger[self.node])
+        m[CHARGE_ACTION] = (at_chg and self.soc < self.plan_options.charge_cap_pct) or \
+            (self.charge_macro and not at_chg)
+        moves = m[:K_NEIGHBOURS].copy()
+        if self.feasibility_mask and moves.any():
+            e = self.cand_edges[moves]
+            after = self.soc - 100.0 * self.tables.edge_energy_kwh[e] / self.tables.battery_kwh
+            ok = after > self.plan_options.reserve_pct
+            if ok.any() or m[CHARGE_ACTION]:
+                moves[np.flatnonzero(moves)] = ok
+        if self.loop_guard == "visited" and moves.any():
+            idx = np.flatnonzero(moves)
+            counts = np.array([self.visits.get(int(v), 0) for v in self.cand_nodes[idx]])
+            moves[idx] = counts == counts.min()
+        m[:K_NEIGHBOURS] = moves
+        if not m.any():
+            m[0] = True  # dead end without charger: the null action keeps the episode well-defined
+        return m
+
+    # ------------------------------------------------------------------ internals
+    def _drive_to_charger(self) -> float | None:
+        """Macro action: follow the energy-shortest path to the best reachable unvisited charger.
+
+        Returns the elapsed hours, or None (no-op) when no charger is reachable above the reserve.
+        """
+        from scipy.sparse.csgraph import dijkstra
+
+        tb = self.tables
+        avail_kwh = (self.soc - self.plan_options.reserve_pct) / 100.0 * tb.battery_kwh
+        if avail_kwh <= 0:
+            return None
+        dist, pred = dijkstra(tb.energy_csr(), indices=self.node, return_predecessors=True, limit=avail_kwh)
+        cand = tb.charger_nodes[np.isfinite(dist[tb.charger_nodes])]
+        cand = np.array([c for c in cand if c not in self.visits], dtype=np.int64)
+        if cand.size == 0:
+            return None
+        score = dist[cand] / tb.energy_per_km_ref + tb.dist_km(cand, self.goal)
+        c = int(cand[np.argmin(score)])
+        path = [c]
+        while path[-1] != self.node:
+            path.append(int(pred[path[-1]]))
+        path.reverse()
+        dt_total = 0.0
+        for u, v in zip(path[:-1], path[1:], strict=True):
+            j = np.flatnonzero(tb.nbr[u, : tb.degree[u]] == v)
+            cand_e = tb.nbr_edge[u, j]
+            e = int(cand_e[np.argmin(tb.edge_energy_kwh[cand_e])])
+            energy = float(tb.edge_energy_kwh[e])
+            self.soc = float(soc_after_move_pct(self.soc, energy, tb.battery_kwh))
+            self.energy_kwh += energy
+            self.dist_km += float(tb.edge_length_km[e])
+            dt_total += float(tb.edge_time_h[e])
+            self.node = int(v)
+            self.visits[self.node] = self.visits.get(self.node, 0) + 1
+            self._log("move", self.node, e, energy, float(tb.edge_time_h[e]))
+        self.in_session = False
+        return dt_total
+
+    def _refresh(self) -> None:
+        self.d_t = float(self.tables.dist_km(self.node, self.goal))
+        if self.ranking == "haversine":
+            self.cand_nodes, self.cand_edges, self.cand_dists, self.cand_count = \
+                self.tables.candidates(self.node, self.goal)
+            return
+        tb = self.tables
+        d = int(tb.degree[self.node])
+        nodes = np.full(K_NEIGHBOURS, -1, dtype=np.int64)
+        edges = np.full(K_NEIGHBOURS, -1, dtype=np.int64)
+        dists = np.full(K_NEIGHBOURS, self.d_t)
+        c = 0
+        if d:
+            nb = tb.nbr[self.node, :d]
+            ed = tb.nbr_edge[self.node, :d]
+            via = self.t2g[nb] + tb.edge_time_h[ed]
+            order = np.argsort(via, kind="stable")[:K_NEIGHBOURS]
+            c = order.shape[0]
+            nodes[:c], edges[:c] = nb[order], ed[order]
+            best = self.t2g[self.node] if np.isfinite(self.t2g[self.node]) else via[order[0]]
+            with np.errstate(invalid="ignore"):
+                extra = np.where(np.isfinite(via[order]), V_REF_KMH * (via[order] - best), 1000.0)
+            dists[:c] = self.d_t + np.clip(extra, 0.0, 1000.0)
+        self.cand_nodes, self.cand_edges, self.cand_dists, self.cand_count = nodes, edges, dists, c
+
+    def _obs(self) -> np.ndarray:
+        return raw_observation(self.tables, self.node, self.goal, self.soc, self.d0, self.energy_kwh, self.dist_km,
+                               self.stage, self.t, self.n_max, self.session_start_soc, self.cand_dists,
+                               self.cand_count, cap_pct=self.plan_options.charge_cap_pct)
+
+    def _info(self) -> dict:
+        return {"node": self.node, "goal": self.goal, "soc_pct": self.soc, "t": self.t, "n_max": self.n_max,
+                "time_h": self.time_h, "dist_goal_km": self.d_t}
+
+    def _log(self, action: str, node: int, edge: int, energy: float, dt_h: float) -> None:
+        if self.record:
+            self.history.append(StepRecord(action, node, edge, energy, dt_h, self.soc))

@@ -1,0 +1,306 @@
+"""Per-graph lookup tables and the 26-value observation of the VEGA MDP (paper Table II).
+
+:class:`GraphTables` precomputes, once per (graph, vehicle), everything a rollout step needs, so that a
+step is a handful of small numpy operations:
+
+- padded out-neighbour and out-edge tables (``nbr``, ``nbr_edge``), degree per node;
+- the scalar coordinate embedding ``phi(v) = (lat_norm + lon_norm) / 2`` with bounds from the graph;
+- haversine distance from every node to its nearest charger node (KD-tree on the unit sphere);
+- per-edge energy (kWh, :func:`vega_core.energy.physics.segment_energy_kwh`) and time (h);
+- the largest strongly connected component (for sampling start/goal pairs).
+
+:func:`raw_observation` returns the observation with the paper's definitions (km, %, flags);
+:func:`normalise` maps it to the network input (fixed transform, no statistics).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vega_core.energy.physics import CHARGE_CAP_PCT, CHARGE_STEP_PCT, VehicleParams, segment_energy_kwh
+from vega_core.geo import EARTH_RADIUS_KM, haversine_km
+
+K_NEIGHBOURS = 8  #: candidate moves per node (paper K)
+N_ACTIONS = K_NEIGHBOURS + 1  #: 8 moves + charge
+CHARGE_ACTION = K_NEIGHBOURS  #: index of the charge action (paper a_chg = 8)
+OBS_DIM = 26  #: observation size (paper Table II)
+NEAR_GOAL_KM = 5.0  #: D_thresh, success radius and near-goal flag, km
+NEAR_CHARGER_KM = 3.0  #: d_chg,thresh, km
+CRITICAL_SOC_PCT = 15.0  #: critical-battery flag threshold, %
+LOW_SOC_PCT = 25.0  #: low-battery flag upper threshold, %
+
+#: names of the 26 observation entries, in order
+OBS_NAMES: tuple[str, ...] = (
+    "phi_current", "phi_goal", "dist_goal_km", "soc_pct", "charger_here", "progress", "e_avg_kwh_per_km",
+    "critical_flag", "low_flag", "near_goal_flag", "near_charger_flag",
+    "dist_charger_km", "charge_steps_remaining",
+    *(f"nbr{k}_dist_goal_km" for k in range(K_NEIGHBOURS)),
+    "curriculum_stage", "neighbour_count", "episode_progress", "session_start_soc_pct", "soc_margin_pct",
+)
+assert len(OBS_NAMES) == OBS_DIM
+IDX = {n: i for i, n in enumerate(OBS_NAMES)}
+NBR_SLICE = slice(IDX["nbr0_dist_goal_km"], IDX["nbr0_dist_goal_km"] + K_NEIGHBOURS)
+
+
+@dataclass
+class GraphTables:
+    """Precomputed per-(graph, vehicle) arrays used by the environment and the policy planner.
+
+    Attributes
+    ----------
+    lat_deg, lon_deg : (N,) float64   node coordinates, degrees
+    phi : (N,) float64                scalar coordinate embedding in [0, 1]
+    nbr : (N, Dmax) int32             out-neighbours, padded with -1
+    nbr_edge : (N, Dmax) int64        edge ids of ``nbr``, padded with -1
+    degree : (N,) int32               out-degree
+    is_charger : (N,) bool            node hosts a charger
+    dist_charger_km : (N,) float64    haversine distance to the nearest charger node, km (inf without chargers)
+    edge_energy_kwh : (E,) float64    energy per edge at its speed limit, kWh
+    edge_time_h : (E,) float64        travel time per edge, h
+    edge_length_km : (E,) float64     edge length, km
+    edge_speed_kmh : (E,) float64     edge speed, km/h
+    median_edge_km : float            median edge length, km (scales N_max)
+    giant : (M,) int64                nodes of the largest strongly connected component
+    battery_kwh : float               usable capacity B, kWh
+    """
+
+    lat_deg: np.ndarray
+    lon_deg: np.ndarray
+    phi: np.ndarray
+    nbr: np.ndarray
+    nbr_edge: np.ndarray
+    degree: np.ndarray
+    is_charger: np.ndarray
+    dist_charger_km: np.ndarray
+    edge_energy_kwh: np.ndarray
+    edge_time_h: np.ndarray
+    edge_length_km: np.ndarray
+    edge_speed_kmh: np.ndarray
+    median_edge_km: float
+    giant: np.ndarray
+    battery_kwh: float
+    region: str = "?"
+    indptr: np.ndarray | None = field(default=None, repr=False)
+    indices: np.ndarray | None = field(default=None, repr=False)
+    _giant_mask: np.ndarray | None = field(default=None, repr=False)
+    _time_csr: object = field(default=None, repr=False)
+    _energy_csr: object = field(default=None, repr=False)
+
+    @property
+    def charger_nodes(self) -> np.ndarray:
+        """(C',) int64 distinct charger nodes."""
+        return np.flatnonzero(self.is_charger)
+
+    @property
+    def energy_per_km_ref(self) -> float:
+        """Median edge energy per km, kWh/km (converts energy to an equivalent distance)."""
+        return float(np.median(self.edge_energy_kwh / np.maximum(self.edge_length_km, 1e-6)))
+
+    def energy_csr(self):
+        """scipy CSR matrix of edge energies (kWh), built once."""
+        if self._energy_csr is None:
+            from scipy.sparse import csr_matrix
+
+            self._energy_csr = csr_matrix((self.edge_energy_kwh, self.indices, self.indptr),
+                                          shape=(self.n_nodes, self.n_nodes))
+        return self._energy_csr
+
+    def time_csr(self):
+        """scipy CSR matrix of edge travel times (h), built once."""
+        if self._time_csr is None:
+            from scipy.sparse import csr_matrix
+
+            self._time_csr = csr_matrix((self.edge_time_h, self.indices, self.indptr),
+                                        shape=(self.n_nodes, self.n_nodes))
+        return self._time_csr
+
+    @property
+    def n_nodes(self) -> int:
+        return int(self.lat_deg.shape[0])
+
+    @property
+    def giant_mask(self) -> np.ndarray:
+        """(N,) bool membership of the largest strongly connected component."""
+        if self._giant_mask is None:
+            m = np.zeros(self.n_nodes, dtype=bool)
+            m[self.giant] = True
+            self._giant_mask = m
+        return self._giant_mask
+
+    @classmethod
+    def build(cls, graph, vehicle: VehicleParams) -> GraphTables:
+        """Build the tables for ``graph`` (a :class:`~vega_core.graph.road_graph.RoadGraph`) and ``vehicle``."""
+        from scipy.sparse.csgraph import connected_components
+        from scipy.spatial import cKDTree
+
+        n = graph.n_nodes
+        if n < 2 or graph.n_edges < 1:
+            raise ValueError(f"graph {graph.region!r} has {n} nodes / {graph.n_edges} edges: too small for the MDP")
+        lat = np.asarray(graph.lat_deg, dtype=np.float64)
+        lon = np.asarray(graph.lon_deg, dtype=np.float64)
+        lat_span = max(float(lat.max() - lat.min()), 1e-9)
+        lon_span = max(float(lon.max() - lon.min()), 1e-9)
+        phi = 0.5 * ((lat - lat.min()) / lat_span + (lon - lon.min()) / lon_span)
+
+        indptr = np.asarray(graph.indptr, dtype=np.int64)
+        deg = np.diff(indptr).astype(np.int32)
+        dmax = max(int(deg.max()), 1)
+        src = np.repeat(np.arange(n), deg)
+        slot = np.arange(graph.n_edges) - indptr[src]
+        nbr = np.full((n, dmax), -1, dtype=np.int32)
+        nbr_edge = np.full((n, dmax), -1, dtype=np.int64)
+        nbr[src, slot] = graph.indices
+        nbr_edge[src, slot] = np.arange(graph.n_edges)
+
+        is_chg = np.zeros(n, dtype=bool)
+        is_chg[np.asarray(graph.charger_node, dtype=np.int64)] = True
+        if is_chg.any():
+            xyz = _unit_xyz(lat, lon)
+            chord, _ = cKDTree(xyz[is_chg]).query(xyz)
+            d_chg = 2.0 * EARTH_RADIUS_KM * np.arcsin(np.clip(chord / 2.0, 0.0, 1.0))
+            d_chg[is_chg] = 0.0
+        else:
+            d_chg = np.full(n, np.inf)
+
+        length = np.asarray(graph.length_km, dtype=np.float64)
+        speed = np.asarray(graph.speed_kmh, dtype=np.float64)
+        _, labels = connected_components(graph.to_scipy(), directed=True, connection="strong")
+        biggest = np.bincount(labels).argmax()
+        giant = np.flatnonzero(labels == biggest)
+        return cls(lat_deg=lat, lon_deg=lon, phi=phi, nbr=nbr, nbr_edge=nbr_edge, degree=deg, is_charger=is_chg,
+                   dist_charger_km=d_chg, edge_energy_kwh=segment_energy_kwh(vehicle, length, speed),
+                   edge_time_h=length / speed, edge_length_km=length, edge_speed_kmh=speed,
+                   median_edge_km=float(np.median(length)), giant=giant, battery_kwh=float(vehicle.battery_kwh),
+                   region=graph.region, indptr=indptr, indices=np.asarray(graph.indices))
+
+    # ------------------------------------------------------------------ per-step helpers
+    def dist_km(self, node, goal: int):
+        """Haversine distance from ``node`` (int or array) to ``goal``, km."""
+        return haversine_km(self.lat_deg[node], self.lon_deg[node], self.lat_deg[goal], self.lon_deg[goal])
+
+    def candidates(self, node: int, goal: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """The K = 8 candidate moves at ``node``, ranked by the neighbour's haversine distance to ``goal``.
+
+        Returns
+        -------
+        nodes : (8,) int64    neighbour nodes, -1 in padded slots
+        edges : (8,) int64    edge ids, -1 in padded slots
+        dists : (8,) float64  neighbour distance to goal, km (padded slots: ``D_t`` of ``node``)
+        count : int           number of real candidates, ``min(8, degree)``
+        """
+        d = int(self.degree[node])
+        nodes = np.full(K_NEIGHBOURS, -1, dtype=np.int64)
+        edges = np.full(K_NEIGHBOURS, -1, dtype=np.int64)
+        dists = np.full(K_NEIGHBOURS, float(self.dist_km(node, goal)))
+        if d:
+            nb = self.nbr[node, :d]
+            dd = self.dist_km(nb, goal)
+            order = np.argsort(dd, kind="stable")[:K_NEIGHBOURS]
+            c = order.shape[0]
+            nodes[:c] = nb[order]
+            edges[:c] = self.nbr_edge[node, :d][order]
+            dists[:c] = dd[order]
+            return nodes, edges, dists, c
+        return nodes, edges, dists, 0
+
+    def n_max(self, d0_km: float, factor: float = 3.0, min_steps: int = 64) -> int:
+        """Step limit N_max for a route of straight-line length ``d0_km``.
+
+        ``factor * D_0 / median_edge_km`` moves plus room for charging (16 charge actions per ~250 km of range),
+        at least ``min_steps``.
+        """
+        moves = factor * d0_km / max(self.median_edge_km, 1e-3)
+        charges = 16.0 * math.ceil(d0_km / 250.0)
+        return int(max(min_steps, math.ceil(moves + charges)))
+
+
+def curriculum_stage_for(d0_km: float, stages_km: tuple[float, ...] = (10, 25, 50, 100, 200, 300)) -> int:
+    """Curriculum stage (1-based) whose distance is nearest ``d0_km``; beyond the last stage: ``len+1``."""
+    if d0_km > stages_km[-1] * 1.25:
+        return len(stages_km) + 1
+    return int(np.argmin(np.abs(np.asarray(stages_km) - d0_km))) + 1
+
+
+def raw_observation(tables: GraphTables, node: int, goal: int, soc_pct: float, d0_km: float,
+                    energy_kwh: float, dist_km: float, stage: int, t: int, n_max: int,
+                    session_start_soc_pct: float, cand_dists: np.ndarray, cand_count: int,
+                    cap_pct: float = CHARGE_CAP_PCT) -> np.ndarray:
+    """The 26 observation values with the paper's definitions (Table II, eq. obs_defs).
+
+    Parameters
+    ----------
+    node, goal : int            current node v_t and goal g
+    soc_pct : float             b_t, %
+    d0_km : float               D_0, initial haversine start-goal distance, km
+    energy_kwh, dist_km : float energy used and distance driven so far (for E_avg), kWh and km
+    stage : int                 curriculum stage s
+    t, n_max : int              step index and step limit
+    session_start_soc_pct : float  b_start: SoC when the current / last charge session began
+    cand_dists : (8,) float     candidate neighbour distances to goal (padded with D_t), km
+    cand_count : int            number of real candidates
+    cap_pct : float             b_max, %
+
+    Returns
+    -------
+    (26,) float64
+    """
+    d_t = float(tables.dist_km(node, goal))
+    d_chg = float(tables.dist_charger_km[node])
+    x = np.empty(OBS_DIM, dtype=np.float64)
+    x[0] = tables.phi[node]
+    x[1] = tables.phi[goal]
+    x[2] = d_t
+    x[3] = soc_pct
+    x[4] = float(tables.is_charger[node])
+    x[5] = 1.0 - d_t / d0_km if d0_km > 0 else 1.0
+    x[6] = energy_kwh / dist_km if dist_km > 0 else 0.0
+    x[7] = float(soc_pct < CRITICAL_SOC_PCT)
+    x[8] = float(CRITICAL_SOC_PCT <= soc_pct < LOW_SOC_PCT)
+    x[9] = float(d_t < NEAR_GOAL_KM)
+    x[10] = float(d_chg < NEAR_CHARGER_KM)
+    x[11] = d_chg
+    x[12] = math.ceil(max(0.0, cap_pct - soc_pct) / CHARGE_STEP_PCT - 1e-9)
+    x[NBR_SLICE] = cand_dists
+    x[21] = stage
+    x[22] = cand_count
+    x[23] = t / n_max
+    x[24] = session_start_soc_pct
+    x[25] = max(0.0, soc_pct - CRITICAL_SOC_PCT)
+    return x
+
+
+def normalise(x: np.ndarray) -> np.ndarray:
+    """Network input from raw observations (fixed transform, keeps shape ``(..., 26)``, float32).
+
+    Distances are log-compressed; neighbour distances become the change in distance to goal relative to
+    ``D_t`` (km / 5, clipped to [-3, 3]), which is what ranks the moves; SoC-like values are divided by 100.
+    """
+    x = np.asarray(x, dtype=np.float64)
+    y = np.empty_like(x)
+    d_t = x[..., 2:3]
+    y[..., 0:2] = x[..., 0:2]
+    y[..., 2] = np.log1p(x[..., 2]) / 8.0
+    y[..., 3] = x[..., 3] / 100.0
+    y[..., 4] = x[..., 4]
+    y[..., 5] = np.clip(x[..., 5], -2.0, 1.0)
+    y[..., 6] = x[..., 6] / 0.2
+    y[..., 7:11] = x[..., 7:11]
+    y[..., 11] = np.log1p(np.minimum(x[..., 11], 1e4)) / 5.0
+    y[..., 12] = x[..., 12] / 16.0
+    y[..., NBR_SLICE] = np.clip((x[..., NBR_SLICE] - d_t) / 5.0, -3.0, 3.0)
+    y[..., 21] = x[..., 21] / 7.0
+    y[..., 22] = x[..., 22] / 8.0
+    y[..., 23] = x[..., 23]
+    y[..., 24] = x[..., 24] / 100.0
+    y[..., 25] = x[..., 25] / 100.0
+    return y.astype(np.float32)
+
+
+def _unit_xyz(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
+    lat = np.radians(lat_deg)
+    lon = np.radians(lon_deg)
+    c = np.cos(lat)
+    return np.stack([c * np.cos(lon), c * np.sin(lon), np.sin(lat)], axis=-1)

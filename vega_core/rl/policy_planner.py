@@ -1,0 +1,158 @@
+"""The ``vega`` planners: greedy roll-out of the trained policy (argmax over masked logits) on any region.
+
+- ``vega``: the shipped policy (``assets/policy/vega_policy.pt``, or ``$VEGA_POLICY``) in the action set it
+  was trained with, plus the deployment-time guards (``feasibility_mask``: moves that would end at or below
+  the reserve are dropped; ``loop_guard="visited"``: only the least-visited candidates stay).
+- ``vega-raw``: the same policy without the deployment guards (charge / padding masks only).
+- ``vega-paper``: the paper-faithful action set (haversine ranking, no macro) and no guards, with
+  ``assets/policy/vega_policy_paper.pt`` (trained with ``--action-set paper``) when present.
+
+The episode ends as in the MDP (``D_t < 5 km``); the last few km to the goal node are then driven on the
+time-shortest path (scipy Dijkstra, bounded) so the :class:`~vega_core.planners.trip.Trip` ends at the goal.
+SoC along the trip is simulated with the shared energy model; a trip that depletes or times out is returned
+with ``feasible=False`` and the reason.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+from vega_core.planners.registry import register_planner
+from vega_core.planners.trip import PlanOptions, Step, Trip, endpoint, vehicle_dict
+from vega_core.rl.env import EVRoutingEnv, StepRecord
+from vega_core.rl.features import GraphTables, normalise
+from vega_core.rl.policy import MaskedPolicy, NumpyActor
+from vega_core.rl.ppo import DEFAULT_POLICY, env_kwargs
+
+PAPER_POLICY = DEFAULT_POLICY.with_name("vega_policy_paper.pt")
+
+_TABLES: dict[tuple, GraphTables] = {}
+_ACTORS: dict[str, tuple[NumpyActor, dict]] = {}
+
+
+def policy_path() -> Path:
+    """The policy used by the planner: ``$VEGA_POLICY`` or ``assets/policy/vega_policy.pt``."""
+    return Path(os.environ.get("VEGA_POLICY") or DEFAULT_POLICY)
+
+
+def get_tables(graph, vehicle) -> GraphTables:
+    """Per-(graph, vehicle) tables, cached for the process."""
+    key = (id(graph), graph.n_nodes, graph.n_edges, vehicle)
+    if key not in _TABLES:
+        if len(_TABLES) > 4:
+            _TABLES.clear()
+        _TABLES[key] = GraphTables.build(graph, vehicle)
+    return _TABLES[key]
+
+
+def get_actor(path: str | Path | None = None) -> tuple[NumpyActor, dict]:
+    p = str(path or policy_path())
+    if p not in _ACTORS:
+        pol, meta = MaskedPolicy.load(p)
+        _ACTORS[p] = (NumpyActor(pol), meta)
+    return _ACTORS[p]
+
+
+def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop_guard: str = "visited",
+            feasibility_mask: bool = True, policy: str | Path | None = None, nmax_factor: float | None = None,
+            action_set: str | None = None, name: str = "vega") -> Trip:
+    """Greedy policy roll-out from ``start`` to ``goal``; returns a :class:`Trip` (``planning_s`` = wall time).
+
+    ``action_set`` and ``nmax_factor`` default to the values the policy was trained with (checkpoint meta).
+    """
+    t0 = time.perf_counter()
+    actor, meta = get_actor(policy)
+    targs = meta.get("args", {})
+    action_set = action_set or targs.get("action_set", "paper")
+    nmax_factor = nmax_factor or float(targs.get("nmax_factor", 3.0))
+    tables = get_tables(graph, vehicle)
+    env = EVRoutingEnv(tables, options=options, nmax_factor=nmax_factor, loop_guard=loop_guard,
+                       feasibility_mask=feasibility_mask, record=True, **env_kwargs(action_set))
+    obs, _ = env.reset(options={"start": int(start), "goal": int(goal), "soc": options.initial_soc_pct})
+    reason = ""
+    arrived = env.d_t < 5.0
+    while not arrived:
+        a = actor.act(normalise(obs), env.action_masks())
+        obs, _, term, trunc, info = env.step(a)
+        if info["arrived"]:
+            arrived = True
+        elif info["depleted"]:
+            reason = f"battery depleted ({env.soc:.1f}% <= reserve {options.reserve_pct}%) after {env.t} steps"
+            break
+        elif trunc:
+            reason = f"step limit N_max={env.n_max} reached {env.d_t:.0f} km from the goal"
+            break
+    records = list(env.history)
+    soc = env.soc
+    if arrived and env.node != goal:
+        tail = _finish_path(graph, tables, env.node, goal)
+        if tail is None:
+            arrived, reason = False, "goal node not reachable from the arrival point"
+        else:
+            for e, v in tail:
+                soc = soc - 100.0 * float(tables.edge_energy_kwh[e]) / tables.battery_kwh
+                records.append(_rec(v, e, tables, soc))
+            if soc <= options.reserve_pct:
+                arrived, reason = False, f"battery depleted on the final {len(tail)} edges"
+    steps = []
+    for r in records:
+        if r.action == "move":
+            steps.append(Step("move", int(r.node), float(graph.lat_deg[r.node]), float(graph.lon_deg[r.node]),
+                              float(tables.edge_length_km[r.edge]), float(tables.edge_speed_kmh[r.edge]),
+                              r.energy_kwh, r.dt_h, r.soc_pct))
+        else:
+            steps.append(Step("charge", int(r.node), float(graph.lat_deg[r.node]), float(graph.lon_deg[r.node]),
+                              0.0, 0.0, 0.0, r.dt_h, r.soc_pct))
+    names = {s.node: graph.charger_label(s.node) for s in steps if s.action == "charge"}
+    return Trip(planner=name, region=graph.region, vehicle=vehicle_dict(vehicle), feasible=bool(arrived),
+                start=endpoint(graph, int(start)), goal=endpoint(graph, int(goal)),
+                initial_soc_pct=options.initial_soc_pct, steps=steps, planning_s=time.perf_counter() - t0,
+                reason="" if arrived else reason, charger_names=names,
+                options={"loop_guard": loop_guard, "feasibility_mask": feasibility_mask, "action_set": action_set,
+                         "policy": str(policy or policy_path())})
+
+
+def _rec(v, e, tables, soc):
+    return StepRecord("move", int(v), int(e), float(tables.edge_energy_kwh[e]), float(tables.edge_time_h[e]), soc)
+
+
+def _finish_path(graph, tables: GraphTables, node: int, goal: int) -> list[tuple[int, int]] | None:
+    """Time-shortest ``[(edge, head), ...]`` from ``node`` to ``goal`` (bounded Dijkstra), None if unreachable."""
+    from scipy.sparse.csgraph import dijkstra
+
+    dist, pred = dijkstra(tables.time_csr(), indices=int(node), return_predecessors=True,
+                          limit=2.0)
+    if not np.isfinite(dist[goal]):
+        return None
+    path = [int(goal)]
+    while path[-1] != node:
+        path.append(int(pred[path[-1]]))
+    path.reverse()
+    out = []
+    for u, v in zip(path[:-1], path[1:], strict=True):
+        j = np.flatnonzero(tables.nbr[u, : tables.degree[u]] == v)
+        cand = tables.nbr_edge[u, j]
+        out.append((int(cand[np.argmin(tables.edge_time_h[cand])]), v))
+    return out
+
+
+@register_planner("vega", "VEGA policy, greedy roll-out with deployment guards (feasibility mask + loop guard)")
+def plan_vega(graph, start, goal, vehicle, options):
+    return rollout(graph, start, goal, vehicle, options, loop_guard="visited", feasibility_mask=True, name="vega")
+
+
+@register_planner("vega-raw", "VEGA policy, greedy roll-out without deployment guards")
+def plan_vega_raw(graph, start, goal, vehicle, options):
+    return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=False,
+                   name="vega-raw")
+
+
+@register_planner("vega-paper", "VEGA, paper-faithful action set (haversine top-8, charge at chargers), no guards")
+def plan_vega_paper(graph, start, goal, vehicle, options):
+    pol = PAPER_POLICY if PAPER_POLICY.is_file() else None
+    return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=False,
+                   policy=pol, action_set="paper", name="vega-paper")

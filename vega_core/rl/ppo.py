@@ -1,0 +1,418 @@
+"""VEGA training in one readable file (CleanRL style): Phase A behaviour cloning, Phase B masked PPO + curriculum.
+
+Run with ``vega train [--config default|quick|tiny] [--minutes N] [--rrd FILE] ...``. Every knob is a field of
+:class:`Args`. Checkpoints (policy, optimiser, RNG states, counters) are written atomically every
+``checkpoint_every`` updates and with ``--resume`` training continues from the last one (episodes in flight
+restart). With ``minutes > 0`` training progress (curriculum stage, learning-rate annealing) is the larger of
+``global_step / total_timesteps`` and ``elapsed / minutes``, so a time-boxed run still walks the whole
+curriculum; without it a run is deterministic for a seed (single thread).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from vega_core.paths import ASSETS_DIR, cache_dir
+
+DEFAULT_POLICY = ASSETS_DIR / "policy" / "vega_policy.pt"
+
+
+@dataclass
+class Args:
+    """Training configuration (defaults: the full run, a couple of hours on a 2-core CPU)."""
+
+    config: str = "default"
+    """name of the preset these values came from (default / quick / tiny)"""
+    seed: int = 1
+    """seed of numpy, torch and the environments"""
+    region: str = "us"
+    """graph region to train on (paper: the US graph)"""
+    vehicle: str = "model3-pino"
+    """vehicle preset or JSON file"""
+    reward: str = "paper"
+    """reward preset: 'paper' or 'time' (time-aware variant)"""
+    action_set: str = "extended"
+    """'paper' (haversine-ranked neighbours, charge only at chargers) or 'extended' (network-time ranking and
+    the drive-to-charger macro action, see vega_core.rl.env)"""
+    initial_soc_pct: float = 80.0
+    """SoC at the start of every episode, %"""
+    start_soc_min_pct: float = 20.0
+    """episodes (teacher and PPO) start with SoC uniform in [start_soc_min_pct, initial_soc_pct]"""
+    total_timesteps: int = 12_000_000
+    """PPO environment steps"""
+    minutes: float = 0.0
+    """wall-clock time box for the PPO phase (0 = none); progress follows the time when set"""
+    num_envs: int = 16
+    """environments stepped in lock-step"""
+    num_steps: int = 128
+    """steps per environment per rollout (batch = num_envs * num_steps = 2048)"""
+    batch_growth: int = 2
+    """rollout length multiplier in the long-route stage (batch grows during the curriculum)"""
+    learning_rate: float = 3e-4
+    """Adam learning rate (paper 3e-4)"""
+    anneal_lr: bool = True
+    """linearly anneal the learning rate to 0 over training progress"""
+    gamma: float = 0.99
+    """discount (paper 0.99)"""
+    gae_lambda: float = 0.95
+    """GAE lambda (paper 0.95)"""
+    num_minibatches: int = 8
+    """minibatches per epoch"""
+    update_epochs: int = 4
+    """PPO epochs per rollout"""
+    clip_coef: float = 0.2
+    """PPO clip ratio (paper 0.2)"""
+    ent_coef: float = 0.01
+    """entropy bonus"""
+    vf_coef: float = 0.5
+    """value-loss weight"""
+    max_grad_norm: float = 0.5
+    """gradient clipping"""
+    target_kl: float = 0.05
+    """stop the epochs of an update early above this approximate KL (0 = never)"""
+    reward_scale: float = 0.01
+    """rewards are multiplied by this inside PPO (value targets stay O(10))"""
+    hidden: int = 128
+    """hidden width of actor and critic"""
+    nmax_factor: float = 3.0
+    """N_max = nmax_factor * D_0 / median edge length (+ charging room)"""
+    long_max_km: float = 3000.0
+    """upper distance of the final long-route stage, km"""
+    bc_pairs: int = 600
+    """teacher routes for behaviour cloning (short curriculum stages)"""
+    bc_max_km: float = 300.0
+    """longest teacher route, km"""
+    bc_epochs: int = 20
+    """behaviour-cloning epochs"""
+    bc_lr: float = 1e-3
+    """behaviour-cloning learning rate"""
+    teacher: str = "auto"
+    """'astar' (registry), 'path' (time-shortest path + charge-when-needed) or 'auto'"""
+    checkpoint: str = ""
+    """checkpoint file (default: $VEGA_CACHE/rl/<config>-seed<seed>.ckpt)"""
+    checkpoint_every: int = 10
+    """updates between checkpoints"""
+    resume: bool = False
+    """continue from the checkpoint if it exists"""
+    out: str = str(DEFAULT_POLICY)
+    """where the final policy is written"""
+    rrd: str = ""
+    """rerun recording of training curves and sample rollouts ('' = none)"""
+    threads: int = 1
+    """torch CPU threads"""
+    progress: bool = True
+    """rich progress bars"""
+
+
+CONFIGS: dict[str, dict] = {
+    "default": {},
+    "quick": {"config": "quick", "minutes": 30.0, "bc_pairs": 300, "bc_epochs": 15, "total_timesteps": 6_000_000},
+    "tiny": {"config": "tiny", "region": "fr", "total_timesteps": 1024, "num_envs": 4, "num_steps": 64,
+             "batch_growth": 1, "bc_pairs": 6, "bc_epochs": 2, "bc_max_km": 60.0, "long_max_km": 200.0,
+             "hidden": 32, "checkpoint_every": 2, "update_epochs": 2, "num_minibatches": 2, "progress": False},
+}
+
+
+def make_args(config: str = "default", **overrides) -> Args:
+    """:class:`Args` from a named config plus explicit overrides (``None`` values are ignored)."""
+    if config not in CONFIGS:
+        raise ValueError(f"unknown training config {config!r}: use one of {', '.join(CONFIGS)}")
+    names = {f.name for f in fields(Args)}
+    bad = set(overrides) - names
+    if bad:
+        raise ValueError(f"unknown training argument(s) {sorted(bad)}")
+    a = replace(Args(), **CONFIGS[config])
+    return replace(a, **{k: v for k, v in overrides.items() if v is not None})
+
+
+def env_kwargs(action_set: str) -> dict:
+    """Environment options of an action set ('paper' or 'extended')."""
+    if action_set == "paper":
+        return {"ranking": "haversine", "charge_macro": False}
+    if action_set == "extended":
+        return {"ranking": "network", "charge_macro": True}
+    raise ValueError(f"unknown action set {action_set!r}: use 'paper' or 'extended'")
+
+
+def _save_atomic(obj: dict, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(obj, tmp)
+    os.replace(tmp, path)
+
+
+class _Recorder:
+    """Optional rerun logging of curves and rollouts."""
+
+    def __init__(self, path: str) -> None:
+        self.rr = None
+        if path:
+            import rerun as rr
+
+            rr.init("vega_train", spawn=False)
+            rr.save(path)
+            self.rr = rr
+
+    def scalars(self, update: int, values: dict[str, float]) -> None:
+        if self.rr is None:
+            return
+        self.rr.set_time("update", sequence=update)
+        for k, v in values.items():
+            if v is not None and np.isfinite(v):
+                self.rr.log(f"train/{k}", self.rr.Scalars(float(v)))
+
+    def rollout(self, update: int, tables, nodes: list[int], socs: list[float]) -> None:
+        if self.rr is None or len(nodes) < 2:
+            return
+        rr = self.rr
+        rr.set_time("update", sequence=update)
+        pts = np.stack([tables.lon_deg[nodes], tables.lat_deg[nodes]], axis=1)
+        rr.log("rollout/route", rr.LineStrips2D([pts]))
+        rr.log("rollout/soc_pct", rr.SeriesLines(names="SoC %"), static=True)
+        for i, s in enumerate(socs):
+            rr.set_time("rollout_step", sequence=i)
+            rr.log("rollout/soc_pct", rr.Scalars(float(s)))
+        rr.reset_time()
+
+
+def train(args: Args, graph=None) -> dict:
+    """Run Phase A (BC) and Phase B (PPO) and write the policy to ``args.out``; returns a summary dict."""
+    from vega_core.energy.physics import load_vehicle
+    from vega_core.planners.trip import PlanOptions
+    from vega_core.rl.bc import collect_teacher_data, train_bc
+    from vega_core.rl.curriculum import Curriculum, PairSampler
+    from vega_core.rl.env import EVRoutingEnv
+    from vega_core.rl.features import GraphTables, normalise
+    from vega_core.rl.policy import MaskedPolicy
+    from vega_core.rl.reward import RewardConfig
+
+    t_start = time.time()
+    torch.set_num_threads(max(1, args.threads))
+    torch.manual_seed(args.seed)
+    torch.use_deterministic_algorithms(True)
+    if graph is None:
+        from vega_core.graph import load_region
+
+        graph = load_region(args.region)
+    vehicle = load_vehicle(args.vehicle)
+    tables = GraphTables.build(graph, vehicle)
+    reward = RewardConfig.preset(args.reward)
+    ekw = env_kwargs(args.action_set)
+    soc_range = (min(args.start_soc_min_pct, args.initial_soc_pct), args.initial_soc_pct)
+    options = PlanOptions(initial_soc_pct=args.initial_soc_pct)
+    curriculum = Curriculum(long_max_km=args.long_max_km)
+    pairs = PairSampler(tables)
+    ckpt_path = Path(args.checkpoint) if args.checkpoint else \
+        cache_dir() / "rl" / f"{args.config}-seed{args.seed}.ckpt"
+
+    policy = MaskedPolicy(args.hidden)
+    optimizer = torch.optim.Adam(policy.parameters(), lr=args.learning_rate, eps=1e-5)
+    rec = _Recorder(args.rrd)
+    summary: dict = {"args": asdict(args), "region": graph.region, "graph_nodes": graph.n_nodes}
+    global_step, update, ppo_elapsed = 0, 0, 0.0
+    env_rng_states = None
+    if args.resume and ckpt_path.is_file():
+        ck = torch.load(ckpt_path, map_location="cpu", weights_only=False)
+        policy.load_state_dict(ck["policy"])
+        optimizer.load_state_dict(ck["optimizer"])
+        torch.set_rng_state(ck["torch_rng"])
+        global_step, update, ppo_elapsed = ck["global_step"], ck["update"], ck["ppo_elapsed"]
+        env_rng_states = ck["env_rng"]
+        summary.update(ck.get("summary", {}))
+        summary["resumed_from_update"] = update
+    else:
+        # ---------------------------------------------------------------- Phase A: behaviour cloning
+        rng = np.random.default_rng(args.seed)
+        bc_stages = [d for d in curriculum.stages_km if d <= args.bc_max_km] or [curriculum.stages_km[0]]
+        bc_pairs = []
+        for i in range(args.bc_pairs):
+            try:
+                bc_pairs.append(pairs.sample(rng, bc_stages[i % len(bc_stages)], curriculum.tol))
+            except ValueError:
+                continue
+        t0 = time.time()
+        socs = rng.uniform(*soc_range, size=len(bc_pairs))
+        data = collect_teacher_data(graph, tables, bc_pairs, options, vehicle, socs=socs, teacher=args.teacher,
+                                    reward=reward, nmax_factor=args.nmax_factor, progress=args.progress,
+                                    env_kwargs=ekw)
+        summary["teacher"] = data.stats
+        summary["teacher_s"] = time.time() - t0
+        if data.actions.size:
+            summary["bc"] = train_bc(policy, data, epochs=args.bc_epochs, lr=args.bc_lr, seed=args.seed)
+
+    # -------------------------------------------------------------------- Phase B: PPO with curriculum
+    envs = [EVRoutingEnv(tables, reward=reward, options=options, sampler=curriculum.make_sampler(pairs),
+                         nmax_factor=args.nmax_factor, start_soc_range=soc_range, **ekw)
+            for _ in range(args.num_envs)]
+    obs_raw, masks = [], []
+    for i, e in enumerate(envs):
+        o, _ = e.reset(seed=args.seed * 1000 + i)
+        if env_rng_states is not None:
+            e.np_random.bit_generator.state = env_rng_states[i]
+            o, _ = e.reset()
+        obs_raw.append(o)
+        masks.append(e.action_masks())
+    obs_raw, masks = np.asarray(obs_raw), np.asarray(masks)
+    ep_ret = np.zeros(args.num_envs)
+    ep_len = np.zeros(args.num_envs, dtype=np.int64)
+    ep_route: list[list[int]] = [[e.node] for e in envs]
+    ep_soc: list[list[float]] = [[e.soc] for e in envs]
+    finished: list[dict] = []
+    history: list[dict] = summary.get("history", [])
+
+    def progress_now() -> float:
+        p = global_step / max(1, args.total_timesteps)
+        if args.minutes > 0:
+            p = max(p, (ppo_elapsed + time.time() - t_phase) / (60.0 * args.minutes))
+        return min(1.0, p)
+
+    t_phase = time.time()
+    bar = None
+    if args.progress:
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+        bar = Progress(TextColumn("PPO"), BarColumn(), TextColumn("{task.percentage:>5.1f}% {task.fields[info]}"),
+                       TimeElapsedColumn())
+        task = bar.add_task("ppo", total=1.0, info="")
+        bar.start()
+    try:
+        while progress_now() < 1.0:
+            prog = progress_now()
+            stage = curriculum.stage_at(prog)
+            curriculum.stage = stage
+            n_steps = args.num_steps * (args.batch_growth if stage == curriculum.n_stages else 1)
+            if args.anneal_lr:
+                optimizer.param_groups[0]["lr"] = args.learning_rate * max(0.02, 1.0 - prog)
+            b_obs = np.zeros((n_steps, args.num_envs, 26), np.float32)
+            b_mask = np.zeros((n_steps, args.num_envs, 9), bool)
+            b_act = np.zeros((n_steps, args.num_envs), np.int64)
+            b_logp = np.zeros((n_steps, args.num_envs), np.float32)
+            b_rew = np.zeros((n_steps, args.num_envs), np.float32)
+            b_done = np.zeros((n_steps, args.num_envs), np.float32)
+            b_val = np.zeros((n_steps, args.num_envs), np.float32)
+            next_done = np.zeros(args.num_envs, np.float32)
+            for step in range(n_steps):
+                x = normalise(obs_raw)
+                b_obs[step], b_mask[step], b_done[step] = x, masks, next_done
+                with torch.no_grad():
+                    a, logp, _, v = policy.get_action_and_value(torch.from_numpy(x), torch.from_numpy(masks))
+                a = a.numpy()
+                b_act[step], b_logp[step], b_val[step] = a, logp.numpy(), v.numpy()
+                for i, e in enumerate(envs):
+                    o, r, term, trunc, info = e.step(int(a[i]))
+                    ep_ret[i] += r
+                    ep_len[i] += 1
+                    b_rew[step, i] = r * args.reward_scale
+                    if len(ep_route[i]) < 20000:
+                        ep_route[i].append(e.node)
+                        ep_soc[i].append(e.soc)
+                    done = term or trunc
+                    next_done[i] = float(done)
+                    if done:
+                        finished.append({"return": ep_ret[i], "length": int(ep_len[i]), "success": info["arrived"],
+                                         "depleted": info["depleted"], "stage": e.stage, "d0": e.d0,
+                                         "route": ep_route[i], "soc": ep_soc[i]})
+                        ep_ret[i], ep_len[i] = 0.0, 0
+                        o, _ = e.reset()
+                        ep_route[i], ep_soc[i] = [e.node], [e.soc]
+                    obs_raw[i] = o
+                    masks[i] = e.action_masks()
+                global_step += args.num_envs
+            # GAE
+            with torch.no_grad():
+                next_value = policy.get_value(torch.from_numpy(normalise(obs_raw))).numpy()
+            adv = np.zeros_like(b_rew)
+            last = np.zeros(args.num_envs, np.float32)
+            for t in reversed(range(n_steps)):
+                if t == n_steps - 1:
+                    nonterm, nv = 1.0 - next_done, next_value
+                else:
+                    nonterm, nv = 1.0 - b_done[t + 1], b_val[t + 1]
+                delta = b_rew[t] + args.gamma * nv * nonterm - b_val[t]
+                last = delta + args.gamma * args.gae_lambda * nonterm * last
+                adv[t] = last
+            ret = adv + b_val
+            # PPO update
+            B = n_steps * args.num_envs
+            t_obs = torch.from_numpy(b_obs.reshape(B, 26))
+            t_mask = torch.from_numpy(b_mask.reshape(B, 9))
+            t_act = torch.from_numpy(b_act.reshape(B))
+            t_logp = torch.from_numpy(b_logp.reshape(B))
+            t_adv = torch.from_numpy(adv.reshape(B))
+            t_ret = torch.from_numpy(ret.reshape(B))
+            mb = max(1, B // args.num_minibatches)
+            clipfracs, approx_kl, ent_v, pg_v, v_v = [], 0.0, 0.0, 0.0, 0.0
+            for _epoch in range(args.update_epochs):
+                perm = torch.randperm(B)
+                for s in range(0, B, mb):
+                    idx = perm[s:s + mb]
+                    _, newlogp, entropy, newv = policy.get_action_and_value(t_obs[idx], t_mask[idx], t_act[idx])
+                    logratio = newlogp - t_logp[idx]
+                    ratio = logratio.exp()
+                    with torch.no_grad():
+                        approx_kl = float(((ratio - 1) - logratio).mean())
+                        clipfracs.append(float(((ratio - 1.0).abs() > args.clip_coef).float().mean()))
+                    a_mb = t_adv[idx]
+                    a_mb = (a_mb - a_mb.mean()) / (a_mb.std() + 1e-8)
+                    pg = torch.max(-a_mb * ratio, -a_mb * ratio.clamp(1 - args.clip_coef, 1 + args.clip_coef)).mean()
+                    vl = 0.5 * ((newv - t_ret[idx]) ** 2).mean()
+                    ent = entropy.mean()
+                    loss = pg - args.ent_coef * ent + args.vf_coef * vl
+                    optimizer.zero_grad()
+                    loss.backward()
+                    nn.utils.clip_grad_norm_(policy.parameters(), args.max_grad_norm)
+                    optimizer.step()
+                    ent_v, pg_v, v_v = float(ent.detach()), float(pg.detach()), float(vl.detach())
+                if args.target_kl and approx_kl > args.target_kl:
+                    break
+            update += 1
+            recent = finished[-200:]
+            row = {"update": update, "global_step": global_step, "stage": stage,
+                   "episodes": len(finished), "approx_kl": approx_kl, "entropy": ent_v, "pg_loss": pg_v,
+                   "value_loss": v_v, "clipfrac": float(np.mean(clipfracs)) if clipfracs else 0.0,
+                   "lr": optimizer.param_groups[0]["lr"]}
+            if recent:
+                row.update(return_mean=float(np.mean([f["return"] for f in recent])),
+                           success_rate=float(np.mean([f["success"] for f in recent])),
+                           depletion_rate=float(np.mean([f["depleted"] for f in recent])),
+                           episode_length=float(np.mean([f["length"] for f in recent])))
+            history.append(row)
+            rec.scalars(update, {k: row.get(k) for k in ("return_mean", "success_rate", "episode_length",
+                                                        "approx_kl", "entropy", "stage", "depletion_rate")})
+            if finished and update % 5 == 0:
+                f = finished[-1]
+                rec.rollout(update, tables, f["route"], f["soc"])
+            finished = finished[-400:]
+            for f in finished[:-1]:
+                f["route"] = f["soc"] = []  # keep memory flat; only the latest rollout is logged
+            if bar is not None:
+                bar.update(task, completed=progress_now(), info=f"stage {stage} upd {update} "
+                           f"succ {row.get('success_rate', 0):.2f} ret {row.get('return_mean', 0):.0f}")
+            if update % args.checkpoint_every == 0:
+                summary["history"] = history
+                _save_atomic({"policy": policy.state_dict(), "optimizer": optimizer.state_dict(),
+                              "torch_rng": torch.get_rng_state(), "global_step": global_step, "update": update,
+                              "ppo_elapsed": ppo_elapsed + time.time() - t_phase,
+                              "env_rng": [e.np_random.bit_generator.state for e in envs],
+                              "summary": summary, "hidden": args.hidden}, ckpt_path)
+    finally:
+        if bar is not None:
+            bar.stop()
+    summary["history"] = history
+    summary.update(global_step=global_step, updates=update, wall_s=time.time() - t_start,
+                   ppo_s=ppo_elapsed + time.time() - t_phase)
+    meta = {k: v for k, v in summary.items() if k != "history"}
+    meta["final"] = history[-1] if history else {}
+    policy.save(args.out, meta=meta)
+    hist_path = Path(args.out).with_suffix(".history.json")
+    hist_path.write_text(json.dumps({"meta": meta, "history": history}, indent=1, default=str))
+    summary["out"] = str(args.out)
+    return summary
