@@ -1,0 +1,218 @@
+"""Exactness on small real subgraphs (a cut-out of the French graph around Lyon, small battery).
+
+* ``quantize=True``: the compiled A* equals networkx Dijkstra on the explicit product graph
+  (node, SoC level[, charging flag]) built here independently.
+* continuous SoC (the default): A* equals an independent pure-Python label-setting Dijkstra of the
+  same (node, bin) state space, and is never better than the exact continuous optimum found by
+  exhaustive Pareto label enumeration (so the bin discretisation can only cost, never cheat).
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from vega_core.energy import physics
+from vega_core.planners.astar import SearchConfig, edge_costs, search
+from vega_core.planners.simulate import build_trip, edge_model
+from vega_core.planners.synthetic import cutout
+from vega_core.planners.trip import PlanOptions
+
+EPS = 1e-9
+CURVE = physics.DEFAULT_CHARGING_CURVE
+CAR = physics.load_vehicle().with_(battery_kwh=20.0, name="small test battery")  # ~75 km per 80 %
+
+
+@pytest.fixture(scope="module")
+def lyon(graph_fr):
+    sub, _ = cutout(graph_fr, 45.76, 4.84, 100.0)
+    assert sub.n_nodes > 300 and sub.is_charger.sum() >= 10
+    return sub
+
+
+def pairs(g, n=5, seed=0):
+    """Start/goal pairs 80-200 km apart (haversine) that need charging: the continuous search (any
+    correct planner would do) must find a plan with a charge; the comparisons below are independent."""
+    from vega_core.geo import haversine_km
+
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(2000):
+        a, b = (int(x) for x in rng.integers(g.n_nodes, size=2))
+        d = haversine_km(g.lat_deg[a], g.lon_deg[a], g.lat_deg[b], g.lon_deg[b])
+        if 80 <= d <= 200:
+            r = search(g, a, b, CAR, PlanOptions(), SearchConfig())
+            if r.found and -1 in r.actions:
+                out.append((a, b))
+        if len(out) == n:
+            break
+    assert len(out) == n
+    return out
+
+
+def nx_product_optimum(g, start, goal, options, cfg):
+    """networkx Dijkstra on the explicit quantised product graph; returns the optimal cost (inf if none)."""
+    q, n_lv = cfg.soc_bin_pct, cfg.n_levels
+    n_flags = 2 if options.stop_overhead_min > 0 else 1
+    em = edge_model(g, CAR)
+    cost = edge_costs(g, CAR, cfg)
+
+    def level(b):
+        return min(n_lv - 1, max(0, int(math.floor(b / q + EPS))))
+
+    b0 = math.floor(options.initial_soc_pct / q + EPS) * q
+    s0 = (start, level(b0), 0)
+    G = nx.DiGraph()
+    G.add_node(s0)
+    todo, seen = [s0], {s0}
+    while todo:
+        i, k, f = todo.pop()
+        b = k * q
+        if i == goal:
+            G.add_edge((i, k, f), "GOAL", weight=0.0)
+            continue
+        succ = []
+        for e in range(g.indptr[i], g.indptr[i + 1]):
+            nb = math.floor((b - em.dsoc_pct[e]) / q + EPS) * q
+            if nb >= options.reserve_pct - EPS:
+                succ.append(((int(g.indices[e]), level(nb), 0), float(cost[e])))
+        if g.is_charger[i] and b < options.charge_cap_pct - EPS:
+            nb = min(options.charge_cap_pct, b + 5.0)
+            c = cfg.w_t / 60 * float(CURVE.charge_time_min(b, nb))
+            if f == 0:
+                c += cfg.w_t * options.stop_overhead_min / 60
+            succ.append(((i, level(nb), n_flags - 1), c))
+        for t, c in succ:
+            if not G.has_edge((i, k, f), t) or G[(i, k, f)][t]["weight"] > c:
+                G.add_edge((i, k, f), t, weight=c)
+            if t not in seen:
+                seen.add(t)
+                todo.append(t)
+    try:
+        return nx.dijkstra_path_length(G, s0, "GOAL")
+    except nx.NetworkXNoPath:
+        return math.inf
+
+
+def python_bin_search(g, start, goal, options, cfg):
+    """Independent heapq label-setting Dijkstra of the continuous-SoC (node, bin) state space."""
+    q, n_lv = cfg.soc_bin_pct, cfg.n_levels
+    em = edge_model(g, CAR)
+    cost = edge_costs(g, CAR, cfg)
+    n_flags = 2 if options.stop_overhead_min > 0 else 1
+
+    def key(i, b, f):
+        return (i, min(n_lv - 1, max(0, int(math.floor(b / q + EPS)))), f)
+
+    best = {}
+    closed = set()
+    b0 = options.initial_soc_pct
+    heap = [(0.0, 0, key(start, b0, 0), b0)]
+    best[key(start, b0, 0)] = 0.0
+    tie = 1
+    while heap:
+        gc, _, s, b = heapq.heappop(heap)
+        if s in closed:
+            continue
+        closed.add(s)
+        i, _, f = s
+        if i == goal:
+            return gc
+        succ = []
+        for e in range(g.indptr[i], g.indptr[i + 1]):
+            nb = b - em.dsoc_pct[e]
+            if nb >= options.reserve_pct - EPS:
+                succ.append((int(g.indices[e]), nb, 0, float(cost[e])))
+        if g.is_charger[i] and b < options.charge_cap_pct - EPS:
+            nb = min(options.charge_cap_pct, b + 5.0)
+            c = cfg.w_t / 60 * float(CURVE.charge_time_min(b, nb)) + (
+                cfg.w_t * options.stop_overhead_min / 60 if f == 0 else 0.0)
+            succ.append((i, nb, n_flags - 1, c))
+        for j, nb, nf, c in succ:
+            t = key(j, nb, nf)
+            if t in closed or gc + c >= best.get(t, math.inf):
+                continue
+            best[t] = gc + c
+            heapq.heappush(heap, (gc + c, tie, t, nb))
+            tie += 1
+    return math.inf
+
+
+def pareto_optimum(g, start, goal, options, cfg, bound):
+    """Exact continuous-SoC optimum by Pareto (cost, SoC) label enumeration, labels above ``bound`` cut."""
+    em = edge_model(g, CAR)
+    cost = edge_costs(g, CAR, cfg)
+    settled: dict[tuple[int, int], list[float]] = {}
+    heap = [(0.0, options.initial_soc_pct, start, 0)]
+    while heap:
+        gc, b, i, f = heapq.heappop(heap)
+        socs = settled.setdefault((i, f), [])
+        if any(x >= b - 1e-12 for x in socs):
+            continue  # dominated: a cheaper-or-equal label with at least this SoC exists
+        socs.append(b)
+        if i == goal:
+            return gc
+        for e in range(g.indptr[i], g.indptr[i + 1]):
+            nb = b - em.dsoc_pct[e]
+            if nb >= options.reserve_pct - EPS and gc + cost[e] <= bound:
+                heapq.heappush(heap, (gc + float(cost[e]), nb, int(g.indices[e]), 0))
+        if g.is_charger[i] and b < options.charge_cap_pct - EPS:
+            nb = min(options.charge_cap_pct, b + 5.0)
+            c = cfg.w_t / 60 * float(CURVE.charge_time_min(b, nb)) + (
+                cfg.w_t * options.stop_overhead_min / 60 if f == 0 and options.stop_overhead_min > 0 else 0.0)
+            if gc + c <= bound:
+                heapq.heappush(heap, (gc + c, nb, i, 1 if options.stop_overhead_min > 0 else 0))
+    return math.inf
+
+
+CASES = [
+    (PlanOptions(), SearchConfig(quantize=True, soc_bin_pct=1.0)),
+    (PlanOptions(), SearchConfig(quantize=True, soc_bin_pct=1.0, w_e=0.0)),
+    (PlanOptions(reserve_pct=2.0, stop_overhead_min=5.0), SearchConfig(quantize=True, soc_bin_pct=1.0)),
+    (PlanOptions(), SearchConfig(quantize=True, soc_bin_pct=2.5, heuristic="paper")),
+    (PlanOptions(), SearchConfig(quantize=True, soc_bin_pct=5.0)),
+]
+
+
+@pytest.mark.parametrize(("options", "cfg"), CASES)
+def test_quantized_astar_equals_networkx_product_graph(lyon, options, cfg):
+    n_found = n_charged = 0
+    for a, b in pairs(lyon):
+        ref = nx_product_optimum(lyon, a, b, options, cfg)
+        res = search(lyon, a, b, CAR, options, cfg)
+        if math.isinf(ref):
+            assert not res.found
+            continue
+        assert res.found
+        assert res.cost == pytest.approx(ref, rel=1e-7, abs=1e-9)
+        n_found += 1
+        n_charged += any(x == -1 for x in res.actions)
+    if cfg.soc_bin_pct <= 1.0:  # coarse quantisation is very conservative on 2 km edges: often infeasible
+        assert n_found >= 2 and n_charged >= 2  # the cases really exercise charging
+
+
+@pytest.mark.parametrize("overhead", [0.0, 5.0])
+def test_continuous_astar_equals_reference_and_bounds_optimum(lyon, overhead):
+    gaps = []
+    for w_e in (0.0, 0.012):
+        cfg = SearchConfig(w_e=w_e)
+        options = PlanOptions(stop_overhead_min=overhead)
+        for a, b in pairs(lyon, n=4, seed=1):
+            res = search(lyon, a, b, CAR, options, cfg)
+            ref = python_bin_search(lyon, a, b, options, cfg)
+            if math.isinf(ref):
+                assert not res.found
+                continue
+            assert res.cost == pytest.approx(ref, rel=1e-7)
+            opt = pareto_optimum(lyon, a, b, options, cfg, bound=res.cost * (1 + 1e-9) + 1e-12)
+            assert opt <= res.cost * (1 + 1e-9)
+            gaps.append(res.cost / opt - 1)
+            trip = build_trip(lyon, "astar", CAR, options, a, b, res.actions)
+            assert trip.feasible and trip.metrics()["min_soc_pct"] >= 0.0
+    # measured: the one-label-per-bin search hits the exact continuous optimum on all 16 cases (gap ~5e-9,
+    # the charging-curve tabulation); a regression here means the bins started to cost real plans
+    assert gaps and max(gaps) < 1e-3
