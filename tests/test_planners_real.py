@@ -1,0 +1,113 @@
+"""The paper's routes on the real region graphs, the CLI, and the teacher API."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from vega_core.cli import main
+from vega_core.planners.api import plan, plan_places, resolve
+from vega_core.planners.astar import teacher_actions
+from vega_core.planners.trip import PlanOptions
+
+PLANNERS = ("astar", "optimal", "dijkstra")
+
+
+def _check(trip):
+    m = trip.metrics()
+    assert trip.feasible, trip.reason
+    assert m["min_soc_pct"] >= 0.0
+    assert m["total_h"] == pytest.approx(m["driving_h"] + m["charging_h"])
+    for c in trip.charges():
+        assert c["soc_out_pct"] <= 80.0 + 1e-9
+    return m
+
+
+def test_sf_ny_every_planner(graph_us):
+    a, _ = resolve(graph_us, "San Francisco")
+    b, _ = resolve(graph_us, "New York")
+    ms = {}
+    for name in PLANNERS:
+        trip = plan(graph_us, a, b, name)
+        ms[name] = _check(trip)
+        assert 4500 <= ms[name]["distance_km"] <= 5100, (name, ms[name]["distance_km"])
+        assert ms[name]["charging_stops"] >= 8
+    # the time-optimal search is the reference optimum for total time
+    assert ms["optimal"]["total_h"] <= min(m["total_h"] for m in ms.values()) + 1e-9
+    # energy-aware A* never uses more energy than the time-optimal plan
+    assert ms["astar"]["energy_kwh"] <= ms["optimal"]["energy_kwh"] + 1e-6
+
+
+@pytest.mark.parametrize(("region", "src", "dst", "lo", "hi"),
+                         [("fr", "Paris", "Toulouse", 600, 800), ("jp", "Tokyo", "Fukuoka", 1000, 1400)])
+def test_fr_jp_routes(region, src, dst, lo, hi, request):
+    graph = request.getfixturevalue(f"graph_{region}")
+    totals = {}
+    for name in PLANNERS:
+        trip = plan_places(graph, src, dst, planner=name)
+        m = _check(trip)
+        assert lo <= m["distance_km"] <= hi
+        assert m["charging_stops"] >= 1
+        totals[name] = m["total_h"]
+    assert totals["optimal"] <= min(totals.values()) + 1e-9
+
+
+def test_stop_overhead_and_reserve_are_honoured(graph_fr):
+    base = plan_places(graph_fr, "Paris", "Toulouse", planner="optimal")
+    ov = plan_places(graph_fr, "Paris", "Toulouse", planner="optimal", options=PlanOptions(stop_overhead_min=10))
+    assert ov.metrics()["charging_stops"] <= base.metrics()["charging_stops"]
+    for name in PLANNERS:
+        t = plan_places(graph_fr, "Paris", "Toulouse", planner=name, options=PlanOptions(reserve_pct=10))
+        assert t.feasible and t.metrics()["min_soc_pct"] >= 10 - 1e-9
+
+
+def test_teacher_actions(graph_fr):
+    a, _ = resolve(graph_fr, "Paris")
+    b, _ = resolve(graph_fr, "Toulouse")
+    acts = teacher_actions(graph_fr, a, b)
+    assert acts[0][0] == a and acts[-1][2] == b
+    for (node, action, nxt, soc), nxt_row in zip(acts, acts[1:] + [(b, None, None, None)], strict=True):
+        assert nxt == nxt_row[0]
+        if action == "charge":
+            assert nxt == node and graph_fr.is_charger[node] and soc < 80
+        else:
+            e = np.arange(graph_fr.indptr[node], graph_fr.indptr[node + 1])
+            assert nxt in graph_fr.indices[e]
+        assert soc >= 0
+
+
+def test_cli_plan_json_geojson_gpx(tmp_path, capsys, graph_fr):
+    gj, gpx = tmp_path / "r.geojson", tmp_path / "r.gpx"
+    rc = main(["plan", "--region", "fr", "--from", "Paris", "--to", "43.6047,1.4442", "--soc", "70",
+               "--planner", "dijkstra", "--json", "--geojson", str(gj), "--gpx", str(gpx)])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    assert {"planner", "region", "vehicle", "feasible", "start", "goal", "initial_soc_pct", "metrics", "steps",
+            "charges"} <= set(d)
+    assert d["planner"] == "dijkstra" and d["region"] == "fr" and d["initial_soc_pct"] == 70.0
+    assert set(d["metrics"]) == {"distance_km", "driving_h", "charging_h", "total_h", "charging_stops",
+                                 "avg_dwell_min", "energy_kwh", "intensity_wh_per_km", "min_soc_pct", "planning_s"}
+    assert set(d["steps"][0]) == {"action", "node", "lat", "lon", "length_km", "speed_kmh", "energy_kwh", "dt_h",
+                                  "soc_pct"}
+    assert set(d["charges"][0]) == {"node", "lat", "lon", "name", "soc_in_pct", "soc_out_pct", "dwell_min"}
+    assert d["vehicle"]["m_kg"] == 1977.0  # default vehicle: paper PINO preset
+    g = json.loads(gj.read_text())
+    line = g["features"][0]
+    assert len(line["geometry"]["coordinates"]) == len(line["properties"]["soc_pct"])
+    assert sum(f["geometry"]["type"] == "Point" for f in g["features"]) == len(d["charges"])
+    assert gpx.read_text().count("<trkpt") == len(line["geometry"]["coordinates"])
+
+
+@pytest.mark.parametrize(("args", "msg"), [
+    (["--from", "Paris", "--to", "Paris"], "same graph node"),
+    (["--from", "Paris", "--to", "Toulouse", "--soc", "150"], "outside 0-100"),
+    (["--from", "Atlantis", "--to", "Toulouse"], "unknown place"),
+    (["--from", "Paris", "--to", "Toulouse", "--planner", "warp"], "unknown planner"),
+    (["--from", "Paris", "--to", "40.7,-74.0"], "from the nearest road"),
+])
+def test_cli_bad_input(args, msg, capsys, graph_fr):
+    rc = main(["plan", "--region", "fr", *args])
+    assert rc == 2
+    assert msg in capsys.readouterr().err
