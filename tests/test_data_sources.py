@@ -66,3 +66,20 @@ def test_offline_without_mirror_gives_clear_error(tmp_path, monkeypatch):
     with pytest.raises(SourceError, match="VEGA_MIRROR"):
         fetch_file("sc-eu-2026")
     assert not any((tmp_path / "data").rglob("*.json"))
+
+
+def test_download_with_checksum(tmp_path, monkeypatch, mirror):
+    from dataclasses import replace
+
+    monkeypatch.delenv("VEGA_MIRROR", raising=False)
+    monkeypatch.setenv("VEGA_DATA", str(tmp_path / "data"))
+    src = SOURCES["sc-eu-2026"]
+    sf = src.files[0]
+    good = replace(src, files=(replace(sf, url=(mirror / sf.mirror).as_uri()),))
+    p = fetch_file(good)
+    assert sha256_file(p) == sf.sha256
+    bad = replace(src, key="sc-eu-bad", files=(replace(sf, url=(mirror / "chargers/us_superchargers_2026-07-24.json")
+                                                       .as_uri()),))
+    with pytest.raises(SourceError, match="bytes, expected"):
+        fetch_file(bad)
+    assert not (tmp_path / "data" / "sc-eu-bad" / sf.name).exists()

@@ -78,6 +78,15 @@ def test_us_core():
     assert 4500 <= _shortest_km(g, "sf", "nyc") <= 5000
 
 
+def test_jp_mlit_expressways():
+    g = load_region("jp-mlit", quiet=True)
+    _check_invariants(g)
+    assert g.n_nodes > 100_000 and g.meta["road_classes"] == ["expressway"]
+    assert 1000 <= _shortest_km(g, "Tokyo", "Fukuoka") <= 1200
+    # haversine along the dense geometry agrees with MLIT's own section lengths within 1 %
+    assert g.meta["geometry_km"] == pytest.approx(g.meta["mlit_length_km"], rel=0.01)
+
+
 def test_load_is_memoised_and_cache_is_fast(graph_fr):
     assert load_region("fr") is graph_fr
     assert load_region(" FR ") is graph_fr

@@ -81,6 +81,7 @@ REGION_CRS: dict[str, str] = {
     "fr": "EPSG:2154",
     "jp": "+proj=lcc +lat_0=36 +lon_0=136 +lat_1=33 +lat_2=41 +x_0=0 +y_0=0 +ellps=GRS80 +units=m +no_defs",
 }
+REGION_CRS["jp-mlit"] = REGION_CRS["jp"]
 
 
 class Projection:

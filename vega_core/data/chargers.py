@@ -28,8 +28,14 @@ DEFAULT_CHARGERS: dict[str, str] = {
     "us-core": "sc-csv-2022",
     "fr": "sc-csv-2022",
     "jp": "sc-csv-2022",
+    "jp-mlit": "sc-csv-2022",
     "osm": "sc-csv-2022",  # all countries, sites inside the extract's bbox
 }
+
+#: why each default was chosen (stored in graph meta as ``charger_choice``)
+CHOICE_NOTE = ("paper: 2,011 US Superchargers; open US sites per source: sc-csv-2022 1,791 (closest), "
+               "sc-allsites-2021 1,223, sc-us-2026 3,167; fr/jp use the same 2022-09 snapshot "
+               "(FR 145, JP 71 open) for one consistent vintage")
 
 #: snap threshold: a site farther than this from every graph node is reported as unsnapped (km)
 SNAP_MAX_KM = 5.0

@@ -7,12 +7,15 @@ Regions (:data:`REGIONS`)
 ``us-core``  Travel Mapping, Interstates (+ future) and US routes (+ auxiliary), contiguous 48 + DC
 ``fr``       Travel Mapping: French autoroutes, named voies rapides, routes nationales
 ``jp``       Travel Mapping: Japanese expressways, urban expressways, national routes (Ippan Kokudo)
+``jp-mlit``  MLIT N06 expressway geometry (expressways only, dense geometry)
 ``osm:PATH`` any OSM extract (motorway/trunk/primary + links) via pyosmium
 =========  =====================================================================================
 
-Japan uses Travel Mapping rather than the MLIT N06 geometry: N06 covers expressways only (no national
-routes, so many cities are not reachable), whereas Travel Mapping has expressways *and* national routes
-with junctions that share identical coordinates across routes, which gives a connected network directly.
+``jp`` uses Travel Mapping rather than the MLIT N06 geometry: N06 covers expressways only (no national
+routes, so many places are far from any road of the graph), whereas Travel Mapping has expressways *and*
+national routes with junctions that share identical coordinates across routes. MLIT's geometry is denser
+(about 130k vertices, so its lengths are slightly more exact); it is available as the ``jp-mlit`` region
+(Tokyo-Fukuoka 1,105 km on expressways vs 1,053 km on ``jp`` which may use national routes).
 
 Pipeline: waypoints -> junction dedupe (coordinates rounded to 1e-6 deg) -> segments (consecutive waypoints)
 -> both directions for two-way roads -> drop self-loops -> dedupe parallel edges (keep the shortest; on a
@@ -64,6 +67,8 @@ class RegionSpec:
     """ISO alpha-2 code used to filter charger sites"""
     tm_regions: tuple[str, ...] | None = None
     """TM region directories to keep (None: all)"""
+    kind: str = "tm"
+    """reader: ``"tm"`` (Travel Mapping tarball) or ``"mlit"`` (MLIT N06 GeoJSON)"""
 
 
 def _conus() -> tuple[str, ...]:
@@ -81,6 +86,8 @@ REGIONS: dict[str, RegionSpec] = {r.name: r for r in [
                ("fraa", "frasf", "fran"), "FRA", "FR"),
     RegionSpec("jp", "Japan: expressways, urban expressways, national routes (Travel Mapping)", "tm-core", "jp",
                ("jpne", "jpntk", "jpnh"), "JPN", "JP"),
+    RegionSpec("jp-mlit", "Japan: expressways only, MLIT N06 geometry", "mlit-jp", "jp-mlit", None, "JPN", "JP",
+               kind="mlit"),
 ]}
 
 _MEMO: dict[tuple[str, str | None], RoadGraph] = {}
@@ -152,8 +159,9 @@ def cache_key(region: str, chargers: str | None = None) -> str:
         parts["osm"] = [region[4:], st.st_size, st.st_mtime_ns]
     else:
         spec = REGIONS[region]
-        parts["spec"] = [spec.source, spec.systems, spec.tm_regions, spec.class_table, spec.charger_country]
-        parts["source"] = source_identity(spec.source)
+        parts["spec"] = [spec.kind, spec.source, spec.systems, spec.tm_regions, spec.class_table,
+                         spec.charger_country]
+        parts["source"] = source_identity(spec.source, "highway_path.geojson.gz" if spec.kind == "mlit" else None)
     return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()
 
 
@@ -303,6 +311,34 @@ def _tm_edges(spec: RegionSpec, progress) -> tuple[tuple, dict]:
     return edges, info
 
 
+def _mlit_edges(spec: RegionSpec) -> tuple[tuple, dict]:
+    from vega_core.data.mlit import read_highway_paths
+    from vega_core.data.osm import speed_table
+    from vega_core.data.sources import fetch_file
+    from vega_core.geo import haversine_km
+
+    path = fetch_file(spec.source, "highway_path.geojson.gz", verify_existing=True)
+    mp = read_highway_paths(path)
+    cls = speed_table()["mlit"]["classes"]
+    names = list(cls)
+    speed = float(cls[names[0]]["speed"])
+    ilat = np.round(mp.lat_deg * 1e6).astype(np.int64)
+    ilon = np.round(mp.lon_deg * 1e6).astype(np.int64)
+    key = (ilat + 90_000_000) * 400_000_000 + (ilon + 180_000_000)
+    uniq, first, inv = np.unique(key, return_index=True, return_inverse=True)
+    a = np.flatnonzero(mp.section_id[1:] == mp.section_id[:-1])
+    u, v = inv[a], inv[a + 1]
+    length = haversine_km(mp.lat_deg[a], mp.lon_deg[a], mp.lat_deg[a + 1], mp.lon_deg[a + 1])
+    n = u.size
+    edges = (mp.lat_deg[first], mp.lon_deg[first], np.concatenate([u, v]), np.concatenate([v, u]),
+             np.concatenate([length, length]), np.full(2 * n, speed), np.zeros(2 * n, np.int8))
+    info = {"road_classes": names, "class_speed_kmh": {names[0]: speed}, "sections": len(mp.road_name),
+            "roads": len(set(mp.road_name)), "mlit_length_km": float(mp.length_km.sum()),
+            "geometry_km": float(length.sum()),
+            "distinct_vertices": int(uniq.size), "source_file": path.name}
+    return edges, info
+
+
 def _osm_edges(path: Path) -> tuple[tuple, dict]:
     from vega_core.data.osm import OSM_CLASSES, read_osm
     from vega_core.geo import haversine_km
@@ -318,7 +354,7 @@ def _osm_edges(path: Path) -> tuple[tuple, dict]:
 def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) -> RoadGraph:
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    from vega_core.data.chargers import SNAP_MAX_KM, load_chargers, snap_to_graph
+    from vega_core.data.chargers import CHOICE_NOTE, SNAP_MAX_KM, load_chargers, snap_to_graph
     from vega_core.data.sources import TM_COMMIT, get_source
 
     t0 = time.perf_counter()
@@ -332,6 +368,12 @@ def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) ->
             meta = {"source": f"OpenStreetMap extract {path}", "source_file": str(path),
                     "source_bytes": path.stat().st_size}
             spec = None
+        elif REGIONS[region].kind == "mlit":
+            spec = REGIONS[region]
+            edges, info = _mlit_edges(spec)
+            src = get_source(spec.source)
+            meta = {"source": f"MLIT N06 ({src.key}: {src.origin})", "description": spec.description,
+                    "source_sha256": src.file("highway_path.geojson.gz").sha256}
         else:
             spec = REGIONS[region]
             edges, info = _tm_edges(spec, lambda k: prog.advance(task, k))
@@ -366,6 +408,7 @@ def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) ->
             "built_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
             "build_s": round(build_s, 3), "nodes": g.n_nodes, "edges": g.n_edges,
             "chargers": int(g.charger_node.size), "charger_source": ck,
+            "charger_choice": CHOICE_NOTE if chargers is None else "explicit --chargers",
             "charger_sites_considered": (len(snapped.sites) + snapped.unsnapped) if snapped else 0,
             "chargers_unsnapped": snapped.unsnapped if snapped else 0,
             "charger_snap_max_km": SNAP_MAX_KM,
