@@ -118,13 +118,18 @@ def run_bench(cfg: BenchConfig, progress: bool = True) -> dict:
                 times = []
                 trip = None
                 first = None
-                for k in range(cfg.runs + 1):
-                    trip = plan(graph, a, b, name, vehicle, cfg.options)
-                    if k == 0:
-                        first = trip.planning_s
-                    else:
-                        times.append(trip.planning_s)
-                    bar.advance(task)
+                try:
+                    for k in range(cfg.runs + 1):
+                        trip = plan(graph, a, b, name, vehicle, cfg.options)
+                        if k == 0:
+                            first = trip.planning_s
+                        else:
+                            times.append(trip.planning_s)
+                        bar.advance(task)
+                except (ValueError, RuntimeError, FileNotFoundError) as exc:  # e.g. no trained policy yet
+                    rr["planners"][name] = {"feasible": False, "reason": f"planner failed: {exc}", "metrics": {},
+                                            "first_call_s": None, "planning_runs_s": [], "states_expanded": None}
+                    continue
                 m = trip.metrics()
                 m["planning_s"] = statistics.median(times) if times else first
                 rr["planners"][name] = {"feasible": trip.feasible, "reason": trip.reason, "metrics": m,
@@ -155,7 +160,8 @@ def to_markdown(results: dict) -> str:
              f"Vehicle: {results['vehicle']['name']}; options: {results['options']}.",
              f"Planning time = median of {results['runs']} warm runs (first call listed separately).", ""]
     for key, rr in results["routes"].items():
-        names = list(rr["planners"])
+        failed = {n: p["reason"] for n, p in rr["planners"].items() if not p["metrics"]}
+        names = [n for n in rr["planners"] if n not in failed]
         pnames = [p for p in ("astar", "dijkstra", "vega", "tesla") if p in rr["paper"]]
         lines += [f"## {key} ({rr['region']}: {rr['from']} -> {rr['to']}, graph {rr['graph_nodes']:,} nodes)", ""]
         head = ["metric"] + names + [f"paper {p}" for p in pnames]
@@ -170,5 +176,48 @@ def to_markdown(results: dict) -> str:
         lines.append("| " + " | ".join(row) + " |")
         row = ["states expanded"] + [_fmt(rr["planners"][n]["states_expanded"]) for n in names]
         lines.append("| " + " | ".join(row + ["-"] * len(pnames)) + " |")
+        for n, why in failed.items():
+            lines.append(f"\n`{n}`: {why}")
         lines.append("")
     return "\n".join(lines) + "\n"
+
+
+# ---------------------------------------------------------------------------- sensitivity sweep
+SWEEP_W_E = (0.0, 0.006, 0.012, 0.05, 0.2, 1.0)
+SWEEP_OVERHEAD_MIN = (0.0, 2.0, 5.0, 10.0, 20.0)
+
+
+def run_sweep(routes=ROUTES[:2], w_es=SWEEP_W_E, overheads=SWEEP_OVERHEAD_MIN, vehicle: str = "model3-pino",
+              out_dir: Path = DEFAULT_OUT, stem: str = "planners_sweep") -> dict:
+    """Sensitivity of the (node, SoC-bin) search to ``w_e`` (overhead 0) and of the time-optimal plan to
+    the per-stop overhead. Writes ``{stem}.json`` and ``{stem}.md``."""
+    from vega_core.graph import load_region
+    from vega_core.planners.astar import SearchConfig, plan_search
+
+    vp = physics.load_vehicle(vehicle)
+    out: dict = {"machine": machine_info(), "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+                 "vehicle": vp.to_dict(), "w_e": {}, "overhead": {}}
+    for route in routes:
+        graph = load_region(route.region)
+        a, _ = resolve(graph, route.origin)
+        b, _ = resolve(graph, route.dest)
+        out["w_e"][route.key] = {str(w): plan_search(graph, a, b, vp, PlanOptions(), SearchConfig(w_e=w)).metrics()
+                                 for w in w_es}
+        out["overhead"][route.key] = {
+            str(ov): plan_search(graph, a, b, vp, PlanOptions(stop_overhead_min=ov), SearchConfig(w_e=0.0),
+                                 planner="optimal").metrics()
+            for ov in overheads}
+    cols = ("distance_km", "driving_h", "charging_h", "total_h", "charging_stops", "avg_dwell_min", "energy_kwh",
+            "intensity_wh_per_km", "min_soc_pct", "planning_s")
+    lines = ["# Planner sensitivity", "", f"Machine: {out['machine']['cpu']}; {out['date_utc']}; "
+             f"vehicle {vp.name}; initial SoC 80 %, reserve 0 %, cap 80 %.", ""]
+    for kind, label in (("w_e", "w_e (h/kWh), overhead 0"), ("overhead", "stop overhead (min), time-optimal")):
+        for key, rows in out[kind].items():
+            lines += [f"## {key}: {label}", "", "| " + " | ".join((kind,) + cols) + " |", "|" + "---|" * (len(cols) + 1)]
+            for k, m in rows.items():
+                lines.append("| " + " | ".join([k] + [_fmt(m[c]) for c in cols]) + " |")
+            lines.append("")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / f"{stem}.json").write_text(json.dumps(out, indent=2))
+    (out_dir / f"{stem}.md").write_text("\n".join(lines) + "\n")
+    return out
