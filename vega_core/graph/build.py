@@ -383,6 +383,8 @@ def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) ->
                     "description": spec.description}
         prog.update(task, description=f"{region}: cleaning graph (dedupe, largest SCC, CSR)")
         g, stats = finish_graph(region, *edges)
+        if g.n_edges == 0:
+            raise ValueError(f"region {region!r} has no usable road segments (all zero-length or self-loops)")
         ck = _charger_key("osm" if spec is None else region, chargers)
         snapped = None
         if ck:
