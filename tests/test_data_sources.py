@@ -83,3 +83,21 @@ def test_download_with_checksum(tmp_path, monkeypatch, mirror):
     with pytest.raises(SourceError, match="bytes, expected"):
         fetch_file(bad)
     assert not (tmp_path / "data" / "sc-eu-bad" / sf.name).exists()
+
+
+def test_cli_fetch_and_osm_url(tmp_path, monkeypatch, mirror, capsys):
+    from vega_core.cli import main
+    from vega_core.graph import build_region
+
+    monkeypatch.setenv("VEGA_DATA", str(tmp_path / "data"))
+    assert main(["data", "fetch", "sc-eu-2026"]) == 0
+    assert "eu_superchargers_2026-08-03.json" in capsys.readouterr().out
+    assert main(["data", "fetch"]) == 2
+    assert main(["data", "fetch", "nope"]) == 2
+    url = (mirror / "osm" / "monaco_osrm.osm.pbf").as_uri()
+    assert main(["data", "fetch", url]) == 0
+    assert (tmp_path / "data" / "osm" / "monaco_osrm.osm.pbf").is_file()
+    g = build_region("osm:monaco_osrm.osm.pbf", quiet=True)
+    assert g.meta["source_file"] == "monaco_osrm.osm.pbf"
+    assert str(tmp_path) in g.region
+    assert main(["data", "fetch", "https://example.org/not-osm.zip"]) == 2

@@ -40,12 +40,16 @@ def _cmd_sources(args) -> int:
 
 
 def _cmd_fetch(args) -> int:
-    from vega_core.data.sources import SOURCES, fetch
+    from vega_core.data.sources import SOURCES, fetch, fetch_osm_url
 
     keys = list(SOURCES) if args.all else args.source
     if not keys:
-        raise ValueError("name a source (see 'vega data sources') or use --all")
+        raise ValueError("name a source (see 'vega data sources'), an OSM extract URL, or use --all")
     for k in keys:
+        if "://" in k:
+            p = fetch_osm_url(k, force=args.force)
+            print(f"{k}: {p}  (build it with: vega data build osm:{p})")
+            continue
         for p in fetch(k, force=args.force):
             print(f"{k}: {p}")
     return 0
@@ -103,7 +107,7 @@ def register(subparsers) -> None:
     s.set_defaults(func=_cmd_sources)
 
     f = sub.add_parser("fetch", help="fetch source files (from $VEGA_MIRROR or their public URL)")
-    f.add_argument("source", nargs="*", help="source keys (see 'vega data sources')")
+    f.add_argument("source", nargs="*", help="source keys (see 'vega data sources') or URLs of .osm.pbf extracts")
     f.add_argument("--all", action="store_true", help="fetch every source")
     f.add_argument("--force", action="store_true", help="fetch again even when present")
     f.set_defaults(func=_cmd_fetch)

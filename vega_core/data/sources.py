@@ -12,7 +12,8 @@ into place, so a missing, truncated or corrupt source never leaves a half-writte
 The Travel Mapping tarballs in the mirror are a packaging of upstream files (``hwy_data/``, ``systems.csv``,
 ``regions.csv`` of TravelMapping/HighwayData at commit :data:`TM_COMMIT`): their sizes/sha256 are those of the
 mirror packaging; downloading falls back to the GitHub archive of that commit (a different file, read by the
-same reader, verified by size only when known). OSM extracts are user-named files (``osm:PATH``).
+same reader, verified by size only when known). OSM extracts are user-named files (``osm:PATH``, or a URL
+given to ``vega data fetch`` which downloads it into ``data_dir()/osm/``).
 """
 
 from __future__ import annotations
@@ -248,6 +249,31 @@ def fetch_file(source: Source | str, name: str | None = None, force: bool = Fals
                 verify_file(part, sf)
             else:
                 marker.write_text(f"{sf.url}\nsha256={sha256_file(part)}\n")
+        part.replace(dest)
+    finally:
+        if part.exists():
+            part.unlink()
+    return dest
+
+
+def fetch_osm_url(url: str, force: bool = False) -> Path:
+    """Download a user-named OSM extract (``https://.../NAME.osm.pbf``) to ``data_dir()/osm/NAME``.
+
+    Build it afterwards with ``vega data build osm:NAME`` (or the returned path).
+    """
+    name = url.rstrip("/").rsplit("/", 1)[-1]
+    if not url.startswith(("https://", "http://", "file://")) or not name.endswith((".osm.pbf", ".osm", ".osm.bz2")):
+        raise SourceError(f"{url!r} is not a URL of an OSM extract (expected https://.../NAME.osm.pbf)")
+    dest = data_dir() / "osm" / name
+    if dest.is_file() and not force:
+        return dest
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    part = dest.with_name(dest.name + f".part{os.getpid()}")
+    try:
+        try:
+            _download(url, part, name)
+        except Exception as exc:
+            raise SourceError(f"cannot download {url} ({exc})") from exc
         part.replace(dest)
     finally:
         if part.exists():

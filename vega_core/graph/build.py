@@ -114,8 +114,13 @@ def _resolve_osm_path(spec: str) -> Path:
     if p.is_file():
         return p.resolve()
     names = [f.name for f in SOURCES["osm-fixtures"].files]
-    if p.name in names and str(p) == p.name:
-        return fetch_file("osm-fixtures", p.name)
+    if str(p) == p.name:
+        from vega_core.paths import data_dir
+
+        if (data_dir() / "osm" / p.name).is_file():  # fetched with 'vega data fetch URL'
+            return (data_dir() / "osm" / p.name).resolve()
+        if p.name in names:
+            return fetch_file("osm-fixtures", p.name)
     raise ValueError(f"OSM file {spec!r} does not exist (give a path to an .osm.pbf, or one of the test "
                      f"extracts: {', '.join(names)})")
 
