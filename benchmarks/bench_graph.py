@@ -97,7 +97,7 @@ def bench_region(region: str, repeats: int) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--regions", nargs="+", default=["us", "us-core", "fr", "jp"])
+    ap.add_argument("--regions", nargs="+", default=["us", "us-core", "fr", "jp", "jp-mlit"])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "graph.json"))
     args = ap.parse_args(argv)
