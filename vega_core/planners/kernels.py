@@ -4,7 +4,7 @@ Nothing here knows about vehicles or Trips: inputs are plain arrays (edge cost, 
 charger mask, heuristic) and outputs are parent pointers. See :mod:`vega_core.planners.astar` for the
 state space these loops search and its exact definition.
 
-All kernels are ``@njit(cache=True)``: the first call of a fresh install compiles them (a few seconds,
+All kernels are ``@njit(cache=True, nogil=True)`` (threads can plan concurrently): the first call of a fresh install compiles them (a few seconds,
 cached on disk in ``__pycache__``), later processes load the machine code.
 """
 
@@ -19,7 +19,7 @@ from numba import njit
 SOC_EPS = 1e-9
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def soc_level(b, q, n_levels):
     """Index of the SoC bin holding ``b`` (%): ``floor(b / q)``, clipped to ``[0, n_levels-1]``."""
     k = int(np.floor(b / q + SOC_EPS))
@@ -30,7 +30,7 @@ def soc_level(b, q, n_levels):
     return k
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def tcum_interp(grid, b):
     """Cumulative charging minutes at SoC ``b`` (%) from ``grid`` tabulated uniformly on [0, 100] %."""
     n = grid.shape[0]
@@ -44,7 +44,7 @@ def tcum_interp(grid, b):
     return grid[i] * (1.0 - f) + grid[i + 1] * f
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, dist_goal_km,
                  start, goal, soc0, reserve, cap, step, q, n_levels, n_flags,
                  overhead_cost, charge_cost_per_min, tcum_grid, quantize):
@@ -155,7 +155,7 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, dist
     return -1, best_state, n_exp, g, soc, parent, pedge
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def trace_states(parent, s):
     """States from the start to ``s`` (inclusive), following ``parent``."""
     n = 0
@@ -171,7 +171,7 @@ def trace_states(parent, s):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def dijkstra_kernel(indptr, indices, weight, aux, source, budget, target_mask, exclude):
     """Single-source Dijkstra on ``weight`` that also accumulates ``aux`` along the tree paths.
 
