@@ -230,3 +230,24 @@ def test_quantized_mode_is_conservative():
     assert kernels.soc_level(79.99999999999, 5.0, 21) == 16  # eps absorbs round-off
     assert edge_model(g, car).dsoc_pct.min() > 0
     assert CHARGE == -1
+
+
+def test_bounded_heuristic_and_workspace_reuse():
+    g = random_graph(60, seed=21, n_chargers=10, span_deg=3.0)
+    a, b = far_pair(g, 3)
+    c = edge_costs(g, VEHICLE, ASTAR_CONFIG)
+    full = heuristic(g, VEHICLE, b, ASTAR_CONFIG, c)
+    for start in (a, int(np.argmin(full[full > 0])) if np.any(full > 0) else a):
+        hb = heuristic(g, VEHICLE, b, ASTAR_CONFIG, c, start=start)
+        assert np.all(hb <= full + 1e-12)  # admissible (never above the exact move cost)
+        assert np.all(hb[g.edge_source] <= c + hb[g.indices] + 1e-12)  # consistent
+        assert hb[start] == pytest.approx(full[start])
+    car = small_car(20.0)
+    r1 = search(g, a, b, car, PlanOptions())
+    r2 = search(g, b, a, car, PlanOptions(stop_overhead_min=2.0))
+    r3 = search(g, a, b, car, PlanOptions())  # reuses the pooled workspace: must be reset
+    assert r1.cost == r3.cost and r1.actions == r3.actions and r1.n_expanded == r3.n_expanded
+    for ws_list in g.__dict__["_vega_astar_ws"].values():
+        for ws in ws_list:
+            assert np.all(np.isinf(ws[0])) and not ws[4].any()
+    assert r2.found or r2.reason

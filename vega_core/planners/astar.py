@@ -43,6 +43,8 @@ inequality on the sphere). ``heuristic="zero"`` is plain Dijkstra.
 
 from __future__ import annotations
 
+import threading
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -144,14 +146,29 @@ def edge_costs(graph: RoadGraph, vehicle: VehicleParams, cfg: SearchConfig) -> n
     return cfg.w_t * em.time_h + cfg.w_e * em.energy_kwh
 
 
+#: the backward Dijkstra of ``heuristic="dijkstra"`` stops at this multiple of the start's remaining move
+#: cost; farther nodes get that bound as their (still admissible, consistent) heuristic value
+H_BOUND_FACTOR = 3.0
+
+
 def heuristic(graph: RoadGraph, vehicle: VehicleParams, goal: int, cfg: SearchConfig,
-              cost: np.ndarray | None = None) -> np.ndarray:
-    """(N,) heuristic per node (cost units); ``inf`` where the goal cannot be reached by road."""
+              cost: np.ndarray | None = None, start: int = -1) -> np.ndarray:
+    """(N,) heuristic per node (cost units); ``inf`` where the goal cannot be reached by road.
+
+    With ``start`` given, the backward Dijkstra stops once every node within
+    ``H_BOUND_FACTOR x h(start)`` is settled, and farther nodes get ``H_BOUND_FACTOR x h(start)``:
+    ``min(h, B)`` of a consistent ``h`` is consistent and admissible, and short queries on a big graph
+    no longer pay for a full-graph Dijkstra. (Unreachability is then only detected for the start.)
+    """
     cost = edge_costs(graph, vehicle, cfg) if cost is None else cost
     rev = reversed_graph(graph)
+    c = _cache_rev_cost(graph, cost, rev)
     # reachability (and the exact remaining move cost) from one backward Dijkstra
-    dist, _, _, _ = kernels.dijkstra_kernel(rev.indptr, rev.indices, cost[rev.fwd_edge], cost[rev.fwd_edge],
-                                            int(goal), np.inf, np.zeros(graph.n_nodes, np.bool_), -1)
+    dist, _, _, _ = kernels.dijkstra_kernel(rev.indptr, rev.indices, c, c, int(goal), np.inf,
+                                            np.zeros(graph.n_nodes, np.bool_), -1, int(start),
+                                            H_BOUND_FACTOR if start >= 0 else np.inf)
+    if start >= 0 and np.isfinite(dist[start]):
+        dist = np.minimum(dist, H_BOUND_FACTOR * dist[start])
     if cfg.heuristic == "dijkstra":
         return dist
     if cfg.heuristic == "zero":
@@ -163,6 +180,38 @@ def heuristic(graph: RoadGraph, vehicle: VehicleParams, goal: int, cfg: SearchCo
     return np.where(np.isfinite(dist), rate * d, np.inf)
 
 
+def _cache_rev_cost(graph: RoadGraph, cost: np.ndarray, rev) -> np.ndarray:
+    """``cost`` permuted to the reversed CSR (memoised for the last cost array)."""
+    c = graph.__dict__.setdefault("_vega_planner_cache", {})
+    hit = c.get("rev_cost")
+    if hit is not None and hit[0] is cost:
+        return hit[1]
+    out = np.ascontiguousarray(cost[rev.fwd_edge])
+    c["rev_cost"] = (cost, out)
+    return out
+
+
+_WS_LOCK = threading.Lock()
+
+
+@contextmanager
+def _workspace(graph: RoadGraph, n_states: int):
+    """Borrow search arrays of ``n_states`` (g = inf, closed = False) from the graph's pool."""
+    pool = graph.__dict__.setdefault("_vega_astar_ws", {})
+    with _WS_LOCK:
+        free = pool.setdefault(n_states, [])
+        ws = free.pop() if free else None
+    if ws is None:
+        ws = (np.full(n_states, np.inf), np.zeros(n_states), np.full(n_states, -1, np.int32),
+              np.full(n_states, -2, np.int32), np.zeros(n_states, np.bool_))
+    try:
+        yield ws
+    finally:
+        with _WS_LOCK:
+            if len(pool[n_states]) < 2:  # keep at most two per size (threads)
+                pool[n_states].append(ws)
+
+
 def search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | None = None,
            options: PlanOptions = PlanOptions(), cfg: SearchConfig = ASTAR_CONFIG, curve=None) -> SearchResult:
     """Run the (node, SoC-bin) A* from ``start`` to ``goal`` (see module docstring)."""
@@ -170,9 +219,8 @@ def search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | Non
     curve = curve or physics.DEFAULT_CHARGING_CURVE
     check_endpoints(graph, start, goal)
     em = edge_model(graph, vehicle)
-    cost = edge_costs(graph, vehicle, cfg)
-    h = heuristic(graph, vehicle, goal, cfg, cost)
-    dgoal = haversine_km(graph.lat_deg, graph.lon_deg, graph.lat_deg[goal], graph.lon_deg[goal])
+    cost = _edge_costs_cached(graph, vehicle, cfg)
+    h = heuristic(graph, vehicle, goal, cfg, cost, start=int(start))
     n_flags = 2 if options.stop_overhead_min > 0 else 1
     soc0 = float(options.initial_soc_pct)
     if cfg.quantize:
@@ -180,22 +228,52 @@ def search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | Non
     if not np.isfinite(h[start]):
         reason = f"the goal (node {goal}) cannot be reached by road from the start (node {start})"
         return SearchResult(False, [], np.array([], np.int64), np.array([]), np.inf, 0, reason)
-    goal_s, best_s, n_exp, g, soc, parent, pedge = kernels.astar_kernel(
-        graph.indptr, graph.indices, cost, em.dsoc_pct, graph.is_charger, h, dgoal,
-        int(start), int(goal), soc0, float(options.reserve_pct), float(options.charge_cap_pct),
-        physics.CHARGE_STEP_PCT, float(cfg.soc_bin_pct), cfg.n_levels, n_flags,
-        cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0, curve_grid(curve), bool(cfg.quantize))
-    found = goal_s >= 0
-    last = goal_s if found else best_s
-    states = kernels.trace_states(parent, last)
-    actions = [int(pedge[s]) if pedge[s] >= 0 else CHARGE for s in states[1:]]
-    reason = "" if found else (
-        f"no charge-feasible plan: every route runs below the {options.reserve_pct:g}% reserve before the "
-        f"next charger (start SoC {options.initial_soc_pct:g}%, cap {options.charge_cap_pct:g}%, battery "
-        f"{vehicle.battery_kwh:g} kWh); the best attempt ends {dgoal[last // (cfg.n_levels * n_flags)]:.1f} km "
-        f"from the goal")
-    return SearchResult(found, actions, states, soc[states], float(g[goal_s]) if found else np.inf,
-                        int(n_exp), reason)
+    lat_rad, lon_rad = _radians(graph)
+    with _workspace(graph, graph.n_nodes * cfg.n_levels * n_flags) as ws:
+        found, cost_, n_exp, states, socs, edges = kernels.astar_kernel(
+            graph.indptr, graph.indices, cost, em.dsoc_pct, graph.is_charger, h, lat_rad, lon_rad,
+            int(start), int(goal), soc0, float(options.reserve_pct), float(options.charge_cap_pct),
+            physics.CHARGE_STEP_PCT, float(cfg.soc_bin_pct), cfg.n_levels, n_flags,
+            cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0, _curve_grid_cached(curve),
+            bool(cfg.quantize), *ws)
+    actions = [int(e) if e >= 0 else CHARGE for e in edges[1:]]
+    reason = ""
+    if not found:
+        last = int(states[-1]) // (cfg.n_levels * n_flags)
+        d_km = float(haversine_km(graph.lat_deg[last], graph.lon_deg[last], graph.lat_deg[goal], graph.lon_deg[goal]))
+        reason = (f"no charge-feasible plan: every route runs below the {options.reserve_pct:g}% reserve before "
+                  f"the next charger (start SoC {options.initial_soc_pct:g}%, cap {options.charge_cap_pct:g}%, "
+                  f"battery {vehicle.battery_kwh:g} kWh); the best attempt ends {d_km:.1f} km from the goal")
+    return SearchResult(bool(found), actions, states, socs, float(cost_), int(n_exp), reason)
+
+
+def _radians(graph: RoadGraph) -> tuple[np.ndarray, np.ndarray]:
+    c = graph.__dict__.setdefault("_vega_planner_cache", {})
+    if "rad" not in c:
+        c["rad"] = (np.radians(graph.lat_deg), np.radians(graph.lon_deg))
+    return c["rad"]
+
+
+def _edge_costs_cached(graph: RoadGraph, vehicle: VehicleParams, cfg: SearchConfig) -> np.ndarray:
+    c = graph.__dict__.setdefault("_vega_planner_cache", {})
+    key = ("cost", vehicle, cfg.w_t, cfg.w_e)
+    if key not in c:
+        for k in [k for k in c if isinstance(k, tuple) and k[0] == "cost"][:-3]:
+            c.pop(k)
+        c[key] = edge_costs(graph, vehicle, cfg)
+    return c[key]
+
+
+_CURVES: dict = {}
+
+
+def _curve_grid_cached(curve) -> np.ndarray:
+    try:
+        if curve not in _CURVES:
+            _CURVES[curve] = curve_grid(curve)
+        return _CURVES[curve]
+    except TypeError:  # unhashable custom curve
+        return curve_grid(curve)
 
 
 def plan_search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | None = None,

@@ -45,9 +45,32 @@ def tcum_interp(grid, b):
 
 
 @njit(cache=True, nogil=True)
-def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, dist_goal_km,
+def trace_states(parent, s):
+    """States from the start to ``s`` (inclusive), following ``parent``."""
+    n = 0
+    t = s
+    while t >= 0:
+        n += 1
+        t = parent[t]
+    out = np.empty(n, np.int64)
+    t = s
+    for k in range(n - 1, -1, -1):
+        out[k] = t
+        t = parent[t]
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _haversine_rad(lat1, lon1, lat2, lon2):
+    a = np.sin((lat2 - lat1) / 2.0) ** 2 + np.cos(lat1) * np.cos(lat2) * np.sin((lon2 - lon1) / 2.0) ** 2
+    return 2.0 * 6371.0088 * np.arcsin(min(1.0, np.sqrt(a)))
+
+
+@njit(cache=True, nogil=True)
+def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, lat_rad, lon_rad,
                  start, goal, soc0, reserve, cap, step, q, n_levels, n_flags,
-                 overhead_cost, charge_cost_per_min, tcum_grid, quantize):
+                 overhead_cost, charge_cost_per_min, tcum_grid, quantize,
+                 g, soc, parent, pedge, closed):
     """A* over the product state space (node, SoC bin[, charging flag]).
 
     Parameters
@@ -61,8 +84,8 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, dist
     is_charger : (N,) bool
     h_node : (N,) float64
         Consistent heuristic per node (cost units); ``inf`` = goal unreachable from the node.
-    dist_goal_km : (N,) float64
-        Haversine distance to the goal (only used to pick the best partial attempt).
+    lat_rad, lon_rad : (N,) float64
+        Node coordinates, radians (only used to pick the best partial attempt).
     start, goal : int
     soc0, reserve, cap, step, q : float
         Initial SoC, reserve, charge cap, charge step and bin width, all %.
@@ -76,30 +99,31 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, dist
         Cumulative charging minutes tabulated uniformly on [0, 100] %.
     quantize : bool
         True: SoC is rounded down to the bin grid after every move (explicit finite state graph).
+    g, soc : (S,) float64; parent, pedge : (S,) int32; closed : (S,) bool
+        Workspace of ``S = N * n_levels * n_flags`` states: ``g`` all ``inf`` and ``closed`` all False on
+        entry, and restored so on exit (only the touched entries are reset, so reuse is cheap).
 
     Returns
     -------
-    (goal_state, best_state, n_expanded, g, soc, parent, pedge)
-        ``goal_state`` = -1 when no plan exists; ``best_state`` = settled state nearest the goal.
-        State id ``s = (node * n_levels + bin) * n_flags + flag``. ``pedge[s]`` is the edge that entered
-        ``s`` (-1 for a charge action, -2 for the start).
+    (found, cost, n_expanded, states, socs, edges)
+        ``states`` (K,) int64 from the start to the goal state (or, when not found, to the settled state
+        nearest the goal), ``socs`` (K,) their SoC, ``edges`` (K,) the edge entering each state
+        (-1 for a charge action, -2 for the start). State id ``s = (node * n_levels + bin) * n_flags + flag``.
     """
-    n_nodes = indptr.shape[0] - 1
     per_node = n_levels * n_flags
-    n_states = n_nodes * per_node
-    g = np.full(n_states, np.inf)
-    soc = np.zeros(n_states)
-    parent = np.full(n_states, -1, np.int32)
-    pedge = np.full(n_states, -2, np.int32)
-    closed = np.zeros(n_states, np.bool_)
-
-    s0 = (start * n_levels + soc_level(soc0, q, n_levels)) * n_flags
+    touched = [np.int64(0)]
+    touched.pop()
+    s0 = np.int64((start * n_levels + soc_level(soc0, q, n_levels)) * n_flags)
     g[s0] = 0.0
     soc[s0] = soc0
-    heap = [(h_node[start], np.int64(s0))]
+    parent[s0] = -1
+    pedge[s0] = -2
+    touched.append(s0)
+    heap = [(h_node[start], s0)]
     best_state = s0
-    best_d = dist_goal_km[start]
+    best_d = _haversine_rad(lat_rad[start], lon_rad[start], lat_rad[goal], lon_rad[goal])
     n_exp = 0
+    last = np.int64(-1)
     while len(heap) > 0:
         item = heapq.heappop(heap)
         s = item[1]
@@ -112,9 +136,11 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, dist
         b = soc[s]
         gs = g[s]
         if node == goal:
-            return s, s, n_exp, g, soc, parent, pedge
-        if dist_goal_km[node] < best_d:
-            best_d = dist_goal_km[node]
+            last = s
+            break
+        dn = _haversine_rad(lat_rad[node], lon_rad[node], lat_rad[goal], lon_rad[goal])
+        if dn < best_d:
+            best_d = dn
             best_state = s
         # move successors
         for e in range(indptr[node], indptr[node + 1]):
@@ -132,6 +158,8 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, dist
                 continue
             ng = gs + edge_cost[e]
             if ng < g[t]:
+                if g[t] == np.inf:
+                    touched.append(t)
                 g[t] = ng
                 soc[t] = nb
                 parent[t] = s
@@ -147,32 +175,32 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, dist
             if not closed[t]:
                 ng = gs + c
                 if ng < g[t]:
+                    if g[t] == np.inf:
+                        touched.append(t)
                     g[t] = ng
                     soc[t] = nb
                     parent[t] = s
                     pedge[t] = -1
                     heapq.heappush(heap, (ng + h_node[node], t))
-    return -1, best_state, n_exp, g, soc, parent, pedge
+    found = last >= 0
+    if not found:
+        last = best_state
+    cost = g[last] if found else np.inf
+    states = trace_states(parent, last)
+    socs = np.empty(states.shape[0])
+    edges = np.empty(states.shape[0], np.int64)
+    for k in range(states.shape[0]):
+        socs[k] = soc[states[k]]
+        edges[k] = pedge[states[k]]
+    for t in touched:
+        g[t] = np.inf
+        closed[t] = False
+    return found, cost, n_exp, states, socs, edges
 
 
 @njit(cache=True, nogil=True)
-def trace_states(parent, s):
-    """States from the start to ``s`` (inclusive), following ``parent``."""
-    n = 0
-    t = s
-    while t >= 0:
-        n += 1
-        t = parent[t]
-    out = np.empty(n, np.int64)
-    t = s
-    for k in range(n - 1, -1, -1):
-        out[k] = t
-        t = parent[t]
-    return out
-
-
-@njit(cache=True, nogil=True)
-def dijkstra_kernel(indptr, indices, weight, aux, source, budget, target_mask, exclude):
+def dijkstra_kernel(indptr, indices, weight, aux, source, budget, target_mask, exclude,
+                    stop_node=-1, stop_factor=np.inf):
     """Single-source Dijkstra on ``weight`` that also accumulates ``aux`` along the tree paths.
 
     Parameters
@@ -189,11 +217,15 @@ def dijkstra_kernel(indptr, indices, weight, aux, source, budget, target_mask, e
         Stop at the first settled node with ``target_mask`` true (all false: full tree).
     exclude : int
         A node never returned as target (-1: none).
+    stop_node, stop_factor : int, float
+        Bounded search: once ``stop_node`` is settled at distance ``D``, stop when the next distance to
+        settle exceeds ``stop_factor * D``. Unsettled nodes then get ``dist = inf``; every one of them is
+        at least ``stop_factor * D`` away (so ``min(dist, stop_factor * D)`` is a valid lower bound).
 
     Returns
     -------
-    (dist, acc, pedge, found) : dist/acc (N,) float64 (inf when not reached), pedge (N,) int64 tree edge
-    entering each node (-1 none), found = the target node settled or -1.
+    (dist, acc, pedge, found) : dist/acc (N,) float64 (inf when not reached / not settled), pedge (N,)
+    int64 tree edge entering each node (-1 none), found = the target node settled or -1.
     """
     n = indptr.shape[0] - 1
     dist = np.full(n, np.inf)
@@ -203,12 +235,22 @@ def dijkstra_kernel(indptr, indices, weight, aux, source, budget, target_mask, e
     dist[source] = 0.0
     acc[source] = 0.0
     heap = [(0.0, np.int64(source))]
+    bound = np.inf
     while len(heap) > 0:
         item = heapq.heappop(heap)
         u = item[1]
         if done[u]:
             continue
+        if item[0] > bound:
+            for v in range(n):
+                if not done[v]:
+                    dist[v] = np.inf
+                    acc[v] = np.inf
+                    pedge[v] = -1
+            return dist, acc, pedge, -1
         done[u] = True
+        if u == stop_node:
+            bound = stop_factor * dist[u]
         if target_mask[u] and u != exclude:
             return dist, acc, pedge, u
         du = dist[u]
