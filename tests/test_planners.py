@@ -251,3 +251,26 @@ def test_bounded_heuristic_and_workspace_reuse():
         for ws in ws_list:
             assert np.all(np.isinf(ws[0])) and not ws[4].any()
     assert r2.found or r2.reason
+
+
+@PROPS
+@given(seed=st.integers(0, 10_000), kwh=st.floats(15.0, 60.0), soc0=st.floats(30.0, 100.0),
+       reserve=st.sampled_from([0.0, 5.0]), choose=st.sampled_from(["detour", "nearest"]))
+def test_greedy_plan_invariants(seed, kwh, soc0, reserve, choose):
+    g = random_graph(30, seed=seed, n_chargers=8, span_deg=3.0)
+    a, b = far_pair(g, seed)
+    options = PlanOptions(initial_soc_pct=soc0, reserve_pct=reserve)
+    car = small_car(kwh)
+    actions, ok, reason = greedy_actions(g, a, b, car, options, GreedyConfig(choose=choose))
+    trip = build_trip(g, "dijkstra", car, options, a, b, actions, feasible=ok, reason=reason)
+    if not ok:
+        assert not trip.feasible and trip.reason
+        return
+    assert trip.feasible, trip.reason
+    socs = [options.initial_soc_pct] + [s.soc_pct for s in trip.steps]
+    assert min(socs) >= reserve - 1e-9
+    for c in trip.charges():
+        assert g.is_charger[c["node"]] and c["soc_out_pct"] == pytest.approx(80.0)
+    assert trip.nodes[-1] == b
+    m = trip.metrics()
+    assert m["total_h"] == pytest.approx(m["driving_h"] + m["charging_h"])
