@@ -22,14 +22,6 @@ viser = pytest.importorskip("viser")
 from viz_standin import LaeaProjection, grid_graph, toy_planner  # noqa: E402
 
 
-def projection_for(region: str):
-    import vega_core.geo as geo
-
-    if hasattr(geo, "region_projection"):
-        return geo.region_projection(region)
-    return LaeaProjection(46.5, 2.5)
-
-
 @pytest.fixture(scope="module")
 def server():
     srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
@@ -39,9 +31,10 @@ def server():
 
 @pytest.fixture(scope="module")
 def fr_app(mirror, server):
+    from vega_core.geo import region_projection
     from vega_core.graph import load_region
 
-    app = ExplorerApp(load_region("fr"), projection_for("fr"))
+    app = ExplorerApp(load_region("fr"), region_projection("fr"))
     app.attach(server)
     return app
 
@@ -276,9 +269,9 @@ def test_chart_cursor_and_ribbon(toy_app, server):
     hit = np.flatnonzero(~np.isnan(cursor))
     assert x[hit].tolist() == [1.0, 1.0] and cursor[hit].tolist() == [0.0, 100.0]
     geom = s.geoms["astar"]
-    mesh = soc_ribbon(geom, (255, 0, 0), toy_app.frame.units_per_pct)
+    mesh = soc_ribbon(geom, toy_app.frame.units_per_pct)
     k = geom.xy.shape[0]
-    assert mesh.vertices.shape == (2 * k, 3) and mesh.faces.shape == (4 * (k - 1), 3)
+    assert mesh.vertices.shape == (2 * k, 3) and mesh.faces.shape == (2 * (k - 1), 3)
     assert mesh.vertices[:k, 2].max() == 0.0
     assert np.allclose(mesh.vertices[k:, 2], np.maximum(geom.soc_pct, 0) * toy_app.frame.units_per_pct)
 

@@ -23,6 +23,8 @@ from vega_core.planners.trip import PlanOptions, Trip
 from vega_viz.lod import LodConfig
 from vega_viz.scene import (
     CHARGER_RGB,
+    ROUTE_SPACING_UNITS,
+    ROUTE_THICKNESS_PX,
     MapFrame,
     RouteGeometry,
     build_network_drawing,
@@ -427,6 +429,7 @@ class ExplorerSession:
                         self.selected = next(iter(self.geoms), None)
             if current:
                 self._draw_routes()
+                self.frame_routes()
                 self.panels.show_results(self)
                 self.panels.time.value = 0.0
                 self.set_time(0.0)
@@ -434,7 +437,7 @@ class ExplorerSession:
                 msg = f"Planned {len(self.geoms)}/{len(names)} route(s)."
                 if bad:
                     msg += f" Failed: {', '.join(bad)} (see Compare)."
-                    self.notify("Planner failures", "; ".join(f"{n}: {m}" for n, m in bad.items()), error=True)
+                    self.notify("Planner failures", f"{', '.join(bad)}: see Compare for the messages", error=True)
                 self.panels.set_planning(False, 1.0, msg)
             else:
                 self.panels.set_planning(False, 0.0, "Trip changed while planning: results discarded.")
@@ -503,6 +506,39 @@ class ExplorerSession:
             self.client.send_file_download(name, data, save_immediately=True)
 
     # ------------------------------------------------------------------ drawing
+    def camera_pose(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(position, look_at) that frames the routes from their side, so the SoC ribbon reads well.
+
+        The camera looks across the trip's main direction from the southern side (north stays up-ish),
+        tilted 40 degrees, far enough to see the whole trip.
+        """
+        if not self.geoms:
+            return None
+        pts = np.vstack([g.xy for g in self.geoms.values()])
+        lo, hi = pts.min(axis=0), pts.max(axis=0)
+        mid = np.append((lo + hi) / 2.0, 2.0)
+        d = self.geoms[next(iter(self.geoms))].xy
+        axis = d[-1] - d[0]
+        axis = axis / np.linalg.norm(axis) if np.linalg.norm(axis) > 1e-9 else np.array([1.0, 0.0])
+        side = np.array([axis[1], -axis[0]])  # perpendicular
+        if side[1] > 0 or (abs(side[1]) < 1e-9 and side[0] < 0):
+            side = -side
+        dist = max(float(np.linalg.norm(hi - lo)) * 0.85, 18.0)
+        right = np.array([-side[1], side[0]])  # screen-right when looking along -side
+        target = mid + np.append(right * 0.22 * dist, 0.0)
+        pos = target + np.append(side * dist * np.cos(np.radians(40)), dist * np.sin(np.radians(40)))
+        return pos, target
+
+    def frame_routes(self) -> None:
+        """Move this tab's camera to :meth:`camera_pose` (no-op without a browser client)."""
+        pose = self.camera_pose()
+        if pose is None or self.client is None:
+            return
+        with self.client.atomic():
+            self.client.camera.up = (0.0, 0.0, 1.0)
+            self.client.camera.position = tuple(pose[0])  # position first: it drags look_at along
+            self.client.camera.look_at = tuple(pose[1])
+
     def _draw_endpoints(self) -> None:
         for key, ep, rgb in (("start", self.start, START_RGB), ("goal", self.goal, GOAL_RGB)):
             name = f"/trip/{key}"
@@ -524,19 +560,23 @@ class ExplorerSession:
 
     def _draw_routes(self) -> None:
         self.scene.remove_by_name("/trip/routes")
-        n = len(self.geoms)
         for i, (name, geom) in enumerate(self.geoms.items()):
             rgb = planner_color(name, i)
-            # overlapping routes stay visible: earlier planners wider and lower, later ones narrower on top
-            px = 3.0 + 3.0 * (n - 1 - i)
-            self.scene.add_line_segments(f"/trip/routes/{name}", route_segments(geom, 0.05 + 0.03 * i), rgb,
-                                         thickness=px, thickness_units="screen")
+            off = self.route_offset(name)
+            self.scene.add_line_segments(f"/trip/routes/{name}", route_segments(geom, 0.08, off), rgb,
+                                         thickness=ROUTE_THICKNESS_PX, thickness_units="screen")
             stops = _stops_with_index(self.trips[name], geom)
             if stops:
                 pts = np.array([[*geom.xy[s["first_step"]], 0.3 + 0.05 * i] for s in stops], dtype=np.float32)
-                self.scene.add_point_cloud(f"/trip/routes/{name}_stops", pts, rgb, point_size=1.1,
+                self.scene.add_point_cloud(f"/trip/routes/{name}_stops", pts, rgb, point_size=0.7,
                                            point_shape="circle", point_shading="flat")
         self._draw_selected()
+
+    def route_offset(self, name: str) -> float:
+        """Sideways offset of a planner's route line: planners run side by side (metro-map style), so
+        routes that coincide all stay visible."""
+        names = list(self.geoms)
+        return (names.index(name) - (len(names) - 1) / 2.0) * ROUTE_SPACING_UNITS if name in names else 0.0
 
     def _draw_selected(self) -> None:
         """Ribbon (height = SoC), 80 % cap, 0 % floor and stop labels of the selected route."""
@@ -549,12 +589,19 @@ class ExplorerSession:
         upp = self.app.frame.units_per_pct
         cap = float(self.trips[self.selected].options.get("charge_cap_pct", 80.0)) \
             if self.trips[self.selected].options else 80.0
-        self.scene.add_mesh_trimesh("/trip/ribbon/wall", soc_ribbon(geom, rgb, upp), cast_shadow=False,
-                                    receive_shadow=False)
-        self.scene.add_line_segments("/trip/ribbon/cap", cap_lines(geom, cap, upp), (235, 235, 235),
+        off = self.route_offset(self.selected)
+        wall = soc_ribbon(geom, upp, off)
+        self.scene.add_mesh_simple("/trip/ribbon/wall", wall.vertices, wall.faces, color=rgb, opacity=0.72,
+                                   side="double", cast_shadow=False, receive_shadow=False)
+        self.scene.add_line_segments("/trip/ribbon/cap", cap_lines(geom, cap, upp, off), (235, 235, 235),
                                      thickness=1.2, thickness_units="screen")
-        self.scene.add_line_segments("/trip/ribbon/floor", cap_lines(geom, 0.0, upp, dash=1), (120, 120, 120),
+        self.scene.add_line_segments("/trip/ribbon/floor", cap_lines(geom, 0.0, upp, off, dash=1), rgb,
                                      thickness=1.0, thickness_units="screen")
+        k = geom.xy.shape[0]
+        top = wall.vertices[k:]
+        self.scene.add_line_segments("/trip/ribbon/soc", np.stack([top[:-1], top[1:]], axis=1).astype(np.float32),
+                                     tuple(int(min(255, c * 0.5 + 128)) for c in rgb), thickness=2.0,
+                                     thickness_units="screen")
         x0, y0 = geom.xy[0]
         self.scene.add_label("/trip/ribbon/cap_label", f"{cap:.0f} % cap", position=(float(x0), float(y0),
                              cap * upp), anchor="bottom-left")

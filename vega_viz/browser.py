@@ -99,3 +99,28 @@ def save_png(img: np.ndarray, path: str | Path, max_width: int | None = None) ->
     path.parent.mkdir(parents=True, exist_ok=True)
     im.save(path, optimize=True)
     return path
+
+
+def _hsv(img: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hue (degrees), saturation and value (0-1) of an (H, W, 3) uint8 image."""
+    x = img.astype(np.float32) / 255.0
+    mx, mn = x.max(axis=-1), x.min(axis=-1)
+    c = mx - mn
+    r, g, b = x[..., 0], x[..., 1], x[..., 2]
+    safe = np.where(c > 0, c, 1.0)
+    h = np.where(mx == r, ((g - b) / safe) % 6.0, np.where(mx == g, (b - r) / safe + 2.0, (r - g) / safe + 4.0))
+    return 60.0 * h, np.where(mx > 0, c / np.where(mx > 0, mx, 1.0), 0.0), mx
+
+
+def hue_pixels(img: np.ndarray, rgb: tuple[int, int, int], hue_tol_deg: float = 14.0, min_sat: float = 0.45,
+               min_val: float = 0.35) -> int:
+    """Number of saturated pixels with the hue of ``rgb`` (robust to the renderer's tone mapping)."""
+    h, s, v = _hsv(img)
+    h0 = float(_hsv(np.asarray(rgb, np.uint8).reshape(1, 1, 3))[0][0, 0])
+    d = np.abs((h - h0 + 180.0) % 360.0 - 180.0)
+    return int(np.count_nonzero((d <= hue_tol_deg) & (s >= min_sat) & (v >= min_val)))
+
+
+def drawn_pixels(img: np.ndarray, min_val: int = 70) -> int:
+    """Number of pixels brighter than the dark background (anything drawn)."""
+    return int(np.count_nonzero(img.max(axis=-1) >= min_val))

@@ -26,6 +26,8 @@ if TYPE_CHECKING:
 
 MAP_SPAN_UNITS = 100.0  #: the region's larger extent, scene units
 RIBBON_HEIGHT_UNITS = 10.0  #: ribbon height at 100 % SoC, scene units
+ROUTE_SPACING_UNITS = 0.45  #: sideways spacing of the planners' parallel route lines, scene units
+ROUTE_THICKNESS_PX = 4.0  #: route line width, pixels
 
 #: road classes from most to least important; unknown names rank after these, in their graph order
 ROAD_CLASS_ORDER = ("motorway", "interstate", "expressway", "autoroute", "trunk", "us_route", "national",
@@ -238,39 +240,72 @@ class RouteGeometry:
         return np.stack([a[keep], b[keep]], axis=1)
 
 
-def route_segments(geom: RouteGeometry, z: float) -> np.ndarray:
-    """(M, 2, 3) float32 segments of a route at height ``z``."""
-    seg = geom.moves()
+def offset_polyline(xy: np.ndarray, offset: float) -> np.ndarray:
+    """(K, 2) polyline shifted sideways by ``offset`` scene units (positive = left of travel).
+
+    Normals are the averaged unit normals of the adjacent segments (zero-length segments, i.e. charge
+    steps, are skipped), so parallel routes of several planners run side by side like metro lines.
+    """
+    xy = np.asarray(xy, float)
+    if offset == 0.0 or xy.shape[0] < 2:
+        return xy.copy()
+    d = np.diff(xy, axis=0)
+    n = np.linalg.norm(d, axis=1)
+    good = n > 1e-12
+    t = np.zeros_like(d)
+    t[good] = d[good] / n[good, None]
+    # carry the last valid direction over zero-length segments
+    idx = np.where(good, np.arange(len(d)), -1)
+    idx = np.maximum.accumulate(idx)
+    first = int(np.argmax(good)) if good.any() else 0
+    idx[idx < 0] = first
+    t = t[idx]
+    tv = np.vstack([t[:1], t]) + np.vstack([t, t[-1:]])
+    tn = np.linalg.norm(tv, axis=1)
+    tv = np.where(tn[:, None] > 1e-9, tv / np.maximum(tn, 1e-9)[:, None], np.vstack([t[:1], t]))
+    normal = np.column_stack([-tv[:, 1], tv[:, 0]])
+    return xy + offset * normal
+
+
+def route_segments(geom: RouteGeometry, z: float, offset: float = 0.0) -> np.ndarray:
+    """(M, 2, 3) float32 segments of a route at height ``z``, shifted sideways by ``offset`` units."""
+    xy = offset_polyline(geom.xy, offset)
+    a, b = xy[:-1], xy[1:]
+    keep = np.any(geom.xy[:-1] != geom.xy[1:], axis=1)
+    seg = np.stack([a[keep], b[keep]], axis=1)
     return np.concatenate([seg, np.full(seg.shape[:2] + (1,), z)], axis=-1).astype(np.float32)
 
 
-def soc_ribbon(geom: RouteGeometry, rgb: tuple[int, int, int], units_per_pct: float):
-    """A trimesh wall along the route from the map (0 %) up to the SoC, shaded darker towards the floor.
+def soc_ribbon(geom: RouteGeometry, units_per_pct: float, offset: float = 0.0):
+    """A trimesh wall along the route, from the map (0 %) up to the SoC at each point.
+
+    Parameters
+    ----------
+    geom : RouteGeometry
+    units_per_pct : float
+        Height per SoC percent, scene units.
+    offset : float
+        Sideways shift (scene units) so the wall stands on its planner's route line.
 
     Returns
     -------
-    trimesh.Trimesh with 2K vertices (bottom row then top row) and 4(K-1) faces (both sides).
+    trimesh.Trimesh with 2K vertices (bottom row then top row) and 2(K-1) faces; draw it double-sided.
     """
     import trimesh
 
     k = geom.xy.shape[0]
     if k < 2:
         raise ValueError("a ribbon needs at least two route points")
+    xy = offset_polyline(geom.xy, offset)
     h = np.maximum(geom.soc_pct, 0.0) * units_per_pct
-    bottom = np.column_stack([geom.xy, np.zeros(k)])
-    top = np.column_stack([geom.xy, h])
-    verts = np.vstack([bottom, top])
+    verts = np.vstack([np.column_stack([xy, np.zeros(k)]), np.column_stack([xy, h])])
     i = np.arange(k - 1)
-    f1 = np.column_stack([i, i + 1, k + i + 1])
-    f2 = np.column_stack([i, k + i + 1, k + i])
-    faces = np.vstack([f1, f2, f1[:, ::-1], f2[:, ::-1]])
-    base = np.asarray(rgb, float)
-    col = np.vstack([np.tile(base * 0.35, (k, 1)), np.tile(base, (k, 1))])
-    col = np.column_stack([col, np.full(2 * k, 255.0)]).astype(np.uint8)
-    return trimesh.Trimesh(vertices=verts, faces=faces, vertex_colors=col, process=False)
+    faces = np.vstack([np.column_stack([i, i + 1, k + i + 1]), np.column_stack([i, k + i + 1, k + i])])
+    return trimesh.Trimesh(vertices=verts, faces=faces, process=False)
 
 
-def cap_lines(geom: RouteGeometry, pct: float, units_per_pct: float, dash: int = 2) -> np.ndarray:
-    """(M, 2, 3) float32 dashed line segments along the route at the height of ``pct`` SoC."""
-    seg = route_segments(geom, pct * units_per_pct)
+def cap_lines(geom: RouteGeometry, pct: float, units_per_pct: float, offset: float = 0.0,
+              dash: int = 2) -> np.ndarray:
+    """(M, 2, 3) float32 line segments along the route at the height of ``pct`` SoC (every ``dash``-th)."""
+    seg = route_segments(geom, pct * units_per_pct, offset)
     return seg[:: max(dash, 1)] if seg.shape[0] > 4 else seg
