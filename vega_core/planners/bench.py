@@ -83,8 +83,12 @@ def machine_info() -> dict:
                 break
     except OSError:
         pass
+    try:
+        load = [round(x, 2) for x in os.getloadavg()]
+    except OSError:
+        load = None
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "platform": platform.platform()}
+            "platform": platform.platform(), "loadavg_1_5_15": load}
 
 
 def paper_results() -> dict:
@@ -142,6 +146,20 @@ def run_bench(cfg: BenchConfig, progress: bool = True) -> dict:
     return results
 
 
+NOTES = """Notes
+-----
+* `optimal` is the time-optimal setting of the (node, 5 % SoC bin) search (w_e = 0): its total time is the
+  reference optimum; `astar` adds w_e = 0.012 h/kWh (energy priced as the time to recharge it).
+* Without a per-stop overhead (the paper's default) the time-optimal plan makes many short stops in the
+  cheap part of the charging curve (marginal 0.24 min/% near 25 % SoC vs 1.1 min/% at 80 %) and arrives
+  at chargers nearly empty; see `planners_sweep.md` for stops vs overhead and vs w_e.
+* `dijkstra` charges from below 20 % to 80 % at every stop (60 % = 45 kWh), so its stop count is about
+  (trip energy - initial usable energy) / 45 kWh.
+* Distances and times depend on the graph (Travel Mapping geometry, speeds from `assets/road_speeds.json`),
+  not on the planner; the paper's graph and speeds are not published.
+"""
+
+
 def _fmt(v) -> str:
     if v is None:
         return "-"
@@ -156,7 +174,8 @@ def to_markdown(results: dict) -> str:
     """Markdown tables: per route, our planners next to the paper's columns."""
     m = results["machine"]
     lines = ["# Planner benchmark", "",
-             f"Machine: {m['cpu']} ({m['cores']} cores), Python {m['python']}; {results['date_utc']}.",
+             f"Machine: {m['cpu']} ({m['cores']} cores), Python {m['python']}; {results['date_utc']}; "
+             f"load average at start {m.get('loadavg_1_5_15')} (the machine is shared: timings scale with load).",
              f"Vehicle: {results['vehicle']['name']}; options: {results['options']}.",
              f"Planning time = median of {results['runs']} warm runs (first call listed separately).", ""]
     for key, rr in results["routes"].items():
@@ -179,7 +198,7 @@ def to_markdown(results: dict) -> str:
         for n, why in failed.items():
             lines.append(f"\n`{n}`: {why}")
         lines.append("")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n" + NOTES
 
 
 # ---------------------------------------------------------------------------- sensitivity sweep
