@@ -111,3 +111,20 @@ def test_cli_bad_input(args, msg, capsys, graph_fr):
     rc = main(["plan", "--region", "fr", *args])
     assert rc == 2
     assert msg in capsys.readouterr().err
+
+
+def test_cli_bench_quick_and_sweep(tmp_path, capsys, graph_fr):
+    rc = main(["bench", "--quick", "--runs", "2", "--out", str(tmp_path), "--planners", "astar", "optimal",
+               "dijkstra"])
+    assert rc == 0
+    res = json.loads((tmp_path / "planners_quick.json").read_text())
+    rr = res["routes"]["paris-toulouse"]
+    assert set(rr["planners"]) == set(PLANNERS) and len(rr["planners"]["astar"]["planning_runs_s"]) == 2
+    assert all(p["feasible"] for p in rr["planners"].values())
+    md = (tmp_path / "planners_quick.md").read_text()
+    assert "paper vega" in md and "643.05" in md and res["machine"]["cores"]
+    rc = main(["bench", "--sweep", "--region", "fr", "--out", str(tmp_path)])
+    assert rc == 0
+    sw = json.loads((tmp_path / "planners_sweep.json").read_text())
+    stops = [m["charging_stops"] for m in sw["overhead"]["paris-toulouse"].values()]
+    assert stops == sorted(stops, reverse=True)  # more overhead -> fewer (or as many) stops

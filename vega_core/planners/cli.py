@@ -49,8 +49,15 @@ def cmd_plan(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from vega_core.planners.bench import ROUTES, BenchConfig, run_bench, to_markdown
+    from vega_core.planners.bench import ROUTES, BenchConfig, run_bench, run_sweep, to_markdown
     from vega_core.planners.registry import available_planners
+
+    if args.sweep:
+        routes = tuple(r for r in ROUTES if r.region in (args.region or ("us", "fr")))
+        kw = {"out_dir": Path(args.out)} if args.out else {}
+        run_sweep(routes=routes, vehicle=args.vehicle, **kw)
+        print(f"wrote {Path(args.out) if args.out else 'benchmarks/results'}/planners_sweep.md and .json")
+        return 0
 
     routes = tuple(r for r in ROUTES if r.region == "fr") if args.quick else ROUTES
     if args.region:
@@ -89,5 +96,7 @@ def register(sub) -> None:
     b.add_argument("--planners", nargs="+", help="planner names (default: all registered)")
     b.add_argument("--runs", type=int, default=5, help="warm runs per planner for the median time (default 5)")
     b.add_argument("--out", help="output folder (default benchmarks/results)")
+    b.add_argument("--sweep", action="store_true",
+                   help="instead: w_e and stop-overhead sensitivity tables (planners_sweep.md/json)")
     _add_options(b)
     b.set_defaults(func=cmd_bench)
