@@ -76,10 +76,10 @@ class EVRoutingEnv(gym.Env):
         Keep :class:`StepRecord` history (``self.history``) for trip building.
     charge_macro : bool
         Extended action set (off = the paper's): away from a charger, action 8 means "drive to the best
-        reachable charger ahead" (energy-shortest path, least detour ``E / e_ref + d(c, g)``, chargers not
-        visited yet), executed edge by edge with the same physics as one decision step. The paper's
-        observation has no direction to chargers, so without it a policy can only charge where it happens to
-        pass one.
+        reachable charger ahead" (time-shortest path, least ``time to charger + time from it to
+        goal``, chargers not visited yet, see :meth:`_drive_to_charger`), executed edge by edge with the same
+        physics as one decision step. The paper's observation has no direction to chargers, so without it a
+        policy can only charge where it happens to pass one.
     ranking : str
         ``"haversine"`` (paper): candidates ranked by the neighbour's haversine distance to the goal.
         ``"network"`` (extended): ranked by road-network time to the goal through the neighbour (one backward
@@ -121,6 +121,7 @@ class EVRoutingEnv(gym.Env):
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
         self.node = self.goal = -1
+        self._macro_failed_at = -1
         self.history: list[StepRecord] = []
 
     # ------------------------------------------------------------------ gym API
@@ -160,6 +161,7 @@ class EVRoutingEnv(gym.Env):
         self.session_start_soc = soc
         self.in_session = False
         self.visits: dict[int, int] = {start: 1}
+        self._macro_failed_at = -1
         self.history = []
         if self.ranking == "network":
             from scipy.sparse.csgraph import dijkstra
@@ -194,6 +196,8 @@ class EVRoutingEnv(gym.Env):
             elif self.charge_macro and not self.tables.is_charger[self.node]:
                 dt_h = self._drive_to_charger()
                 invalid = dt_h is None
+                if invalid:
+                    self._macro_failed_at = self.node  # masked until the vehicle moves
                 dt_h = dt_h or 0.0
             else:
                 invalid = True
@@ -234,7 +238,7 @@ class EVRoutingEnv(gym.Env):
         m[:K_NEIGHBOURS] = self.cand_edges >= 0
         at_chg = bool(self.tables.is_charger[self.node])
         m[CHARGE_ACTION] = (at_chg and self.soc < self.plan_options.charge_cap_pct) or \
-            (self.charge_macro and not at_chg)
+            (self.charge_macro and not at_chg and self._macro_failed_at != self.node)
         moves = m[:K_NEIGHBOURS].copy()
         if self.feasibility_mask and moves.any():
             e = self.cand_edges[moves]
@@ -253,9 +257,12 @@ class EVRoutingEnv(gym.Env):
 
     # ------------------------------------------------------------------ internals
     def _drive_to_charger(self) -> float | None:
-        """Macro action: follow the energy-shortest path to the best reachable unvisited charger.
+        """Macro action: drive the time-shortest path to the best reachable charger not visited yet.
 
-        Returns the elapsed hours, or None (no-op) when no charger is reachable above the reserve.
+        Chargers within the remaining range are scored by ``time to the charger + remaining time to the goal
+        from it`` (network ranking: exact backward-Dijkstra time; haversine ranking: ``d(c, g) / v_ref``);
+        the best one whose path energy stays above the reserve is taken. Returns the elapsed hours, or None
+        (no-op) when no charger is reachable.
         """
         from scipy.sparse.csgraph import dijkstra
 
@@ -263,22 +270,29 @@ class EVRoutingEnv(gym.Env):
         avail_kwh = (self.soc - self.plan_options.reserve_pct) / 100.0 * tb.battery_kwh
         if avail_kwh <= 0:
             return None
-        dist, pred = dijkstra(tb.energy_csr(), indices=self.node, return_predecessors=True, limit=avail_kwh)
+        horizon_h = avail_kwh / tb.low_kwh_per_h  # beyond this the range is (nearly) always exceeded
+        dist, pred = dijkstra(tb.time_csr(), indices=self.node, return_predecessors=True, limit=horizon_h)
         cand = tb.charger_nodes[np.isfinite(dist[tb.charger_nodes])]
         cand = np.array([c for c in cand if c not in self.visits], dtype=np.int64)
         if cand.size == 0:
             return None
-        score = dist[cand] / tb.energy_per_km_ref + tb.dist_km(cand, self.goal)
-        c = int(cand[np.argmin(score)])
-        path = [c]
-        while path[-1] != self.node:
-            path.append(int(pred[path[-1]]))
-        path.reverse()
+        rest = self.t2g[cand] if self.t2g is not None else tb.dist_km(cand, self.goal) / V_REF_KMH
+        for c in cand[np.argsort(dist[cand] + rest, kind="stable")][:16]:
+            path = [int(c)]
+            while path[-1] != self.node:
+                path.append(int(pred[path[-1]]))
+            path.reverse()
+            edges = []
+            for u, v in zip(path[:-1], path[1:], strict=True):
+                j = np.flatnonzero(tb.nbr[u, : tb.degree[u]] == v)
+                cand_e = tb.nbr_edge[u, j]
+                edges.append(int(cand_e[np.argmin(tb.edge_time_h[cand_e])]))
+            if tb.edge_energy_kwh[edges].sum() < avail_kwh:
+                break
+        else:
+            return None
         dt_total = 0.0
-        for u, v in zip(path[:-1], path[1:], strict=True):
-            j = np.flatnonzero(tb.nbr[u, : tb.degree[u]] == v)
-            cand_e = tb.nbr_edge[u, j]
-            e = int(cand_e[np.argmin(tb.edge_energy_kwh[cand_e])])
+        for e, v in zip(edges, path[1:], strict=True):
             energy = float(tb.edge_energy_kwh[e])
             self.soc = float(soc_after_move_pct(self.soc, energy, tb.battery_kwh))
             self.energy_kwh += energy

@@ -99,6 +99,11 @@ class GraphTables:
         """Median edge energy per km, kWh/km (converts energy to an equivalent distance)."""
         return float(np.median(self.edge_energy_kwh / np.maximum(self.edge_length_km, 1e-6)))
 
+    @property
+    def low_kwh_per_h(self) -> float:
+        """10th percentile of edge energy per hour of driving, kWh/h (sets the macro action's search horizon)."""
+        return float(np.percentile(self.edge_energy_kwh / np.maximum(self.edge_time_h, 1e-9), 10))
+
     def energy_csr(self):
         """scipy CSR matrix of edge energies (kWh), built once."""
         if self._energy_csr is None:

@@ -22,8 +22,9 @@ from pathlib import Path
 import numpy as np
 
 from vega_core.planners.registry import register_planner
-from vega_core.planners.trip import PlanOptions, Step, Trip, endpoint, vehicle_dict
-from vega_core.rl.env import EVRoutingEnv, StepRecord
+from vega_core.planners.simulate import CHARGE, build_trip
+from vega_core.planners.trip import PlanOptions, Trip
+from vega_core.rl.env import EVRoutingEnv
 from vega_core.rl.features import GraphTables, normalise
 from vega_core.rl.policy import MaskedPolicy, NumpyActor
 from vega_core.rl.ppo import DEFAULT_POLICY, env_kwargs
@@ -86,38 +87,23 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
         elif trunc:
             reason = f"step limit N_max={env.n_max} reached {env.d_t:.0f} km from the goal"
             break
-    records = list(env.history)
+    actions = [CHARGE if r.action == "charge" else int(r.edge) for r in env.history]
     soc = env.soc
     if arrived and env.node != goal:
         tail = _finish_path(graph, tables, env.node, goal)
         if tail is None:
             arrived, reason = False, "goal node not reachable from the arrival point"
         else:
-            for e, v in tail:
-                soc = soc - 100.0 * float(tables.edge_energy_kwh[e]) / tables.battery_kwh
-                records.append(_rec(v, e, tables, soc))
+            actions += [e for e, _ in tail]
+            soc -= 100.0 * float(sum(tables.edge_energy_kwh[e] for e, _ in tail)) / tables.battery_kwh
             if soc <= options.reserve_pct:
                 arrived, reason = False, f"battery depleted on the final {len(tail)} edges"
-    steps = []
-    for r in records:
-        if r.action == "move":
-            steps.append(Step("move", int(r.node), float(graph.lat_deg[r.node]), float(graph.lon_deg[r.node]),
-                              float(tables.edge_length_km[r.edge]), float(tables.edge_speed_kmh[r.edge]),
-                              r.energy_kwh, r.dt_h, r.soc_pct))
-        else:
-            steps.append(Step("charge", int(r.node), float(graph.lat_deg[r.node]), float(graph.lon_deg[r.node]),
-                              0.0, 0.0, 0.0, r.dt_h, r.soc_pct))
-    names = {s.node: graph.charger_label(s.node) for s in steps if s.action == "charge"}
-    return Trip(planner=name, region=graph.region, vehicle=vehicle_dict(vehicle), feasible=bool(arrived),
-                start=endpoint(graph, int(start)), goal=endpoint(graph, int(goal)),
-                initial_soc_pct=options.initial_soc_pct, steps=steps, planning_s=time.perf_counter() - t0,
-                reason="" if arrived else reason, charger_names=names,
-                options={"loop_guard": loop_guard, "feasibility_mask": feasibility_mask, "action_set": action_set,
-                         "policy": str(policy or policy_path())})
-
-
-def _rec(v, e, tables, soc):
-    return StepRecord("move", int(v), int(e), float(tables.edge_energy_kwh[e]), float(tables.edge_time_h[e]), soc)
+    # the shared simulator re-simulates SoC and time from the actions (and downgrades infeasible plans)
+    return build_trip(graph, name, vehicle, options, int(start), int(goal), actions, feasible=bool(arrived),
+                      reason="" if arrived else reason, planning_s=time.perf_counter() - t0,
+                      extra_options={"loop_guard": loop_guard, "feasibility_mask": feasibility_mask,
+                                     "action_set": action_set, "policy": str(policy or policy_path()),
+                                     "decisions": env.t})
 
 
 def _finish_path(graph, tables: GraphTables, node: int, goal: int) -> list[tuple[int, int]] | None:
