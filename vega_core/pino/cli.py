@@ -1,0 +1,178 @@
+"""``vega pino train | estimate | convergence | baseline``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from vega_core.pino.space import PARAM_NAMES, as_dict
+
+_UNITS = {"Cd": "", "Crr": "", "m_kg": "kg", "P_aux_w": "W", "eta": "", "mu": ""}
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("pino", help="PINO: estimate vehicle parameters from drive logs",
+                              description="Physics-informed neural operator for vehicle parameters.")
+    sub = p.add_subparsers(dest="pino_command", metavar="SUBCOMMAND")
+    p.set_defaults(func=lambda a: p.print_help())
+
+    t = sub.add_parser("train", help="train the operator (default: ~5 min on a 2-core CPU)")
+    t.add_argument("--steps", type=int, default=None, help="optimiser steps")
+    t.add_argument("--n-synthetic", type=int, default=None, help="synthetic training drives")
+    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    t.add_argument("--tiny", action="store_true", help="tiny configuration (seconds; for tests)")
+    t.add_argument("--out", default=None, help="checkpoint path (default: assets/pino/pino_operator.pt)")
+    t.set_defaults(func=_train)
+
+    def log_args(q):
+        q.add_argument("--csv", required=True, help="drive log (Tesla or BMW i3 format, optionally .gz)")
+        q.add_argument("--area", type=float, default=None, help="frontal area A, m^2 (default per log format)")
+        q.add_argument("--mass-kg", type=float, default=None,
+                       help="known vehicle mass anchor, kg (makes eta, mu and Cd identifiable)")
+        q.add_argument("--accel", choices=["derived", "measured"], default="derived",
+                       help="acceleration from dv/dt (default) or the log's column")
+        q.add_argument("--t0", type=float, default=0.0, help="window start, s")
+        q.add_argument("--t1", type=float, default=None, help="window end, s (default: end of log)")
+        q.add_argument("--checkpoint", default=None, help="operator checkpoint (default: shipped)")
+
+    e = sub.add_parser("estimate", help="estimate the six parameters from a drive log")
+    log_args(e)
+    e.add_argument("--json", action="store_true", help="print JSON")
+    e.add_argument("--save-vehicle", default=None, help="write a vehicle file for 'vega plan --vehicle'")
+    e.add_argument("--battery-kwh", type=float, default=None, help="usable battery (default per format)")
+    e.add_argument("--name", default=None, help="vehicle name in the saved file")
+    e.add_argument("--no-refine", action="store_true", help="raw operator output only")
+    e.set_defaults(func=_estimate)
+
+    c = sub.add_parser("convergence", help="estimates over growing windows -> rerun recording + SVG plot")
+    log_args(c)
+    c.add_argument("--rrd", required=True, help="output .rrd recording")
+    c.add_argument("--svg", default=None, help="output plot (default: next to the .rrd)")
+    c.add_argument("--step-s", type=float, default=30.0)
+    c.add_argument("--max-s", type=float, default=900.0)
+    c.add_argument("--json", action="store_true")
+    c.set_defaults(func=_convergence)
+
+    b = sub.add_parser("baseline", help="plain least-squares fit of the same equation (and the PINO beside it)")
+    log_args(b)
+    b.add_argument("--test-csv", default=None, help="held-out log to report the fit on")
+    b.add_argument("--json", action="store_true")
+    b.set_defaults(func=_baseline)
+
+
+def _load(args):
+    from vega_core.pino.logs import load_log
+
+    log = load_log(args.csv, accel=args.accel)
+    t1 = args.t1 if args.t1 is not None else log.duration_s + 1.0
+    if args.t0 or args.t1 is not None:
+        log = log.slice_time(args.t0, t1)
+    return log
+
+
+def _model(args):
+    from vega_core.pino.train import load_operator
+
+    return load_operator(args.checkpoint)
+
+
+def _print_params(title: str, params: dict, fit: dict | None = None) -> None:
+    print(title)
+    for k in PARAM_NAMES:
+        print(f"  {k:8s} {params[k]:12.5g} {_UNITS[k]}")
+    if fit:
+        print(f"  fit: MAE {fit['mae_w'] / 1000:.3f} kW  RMSE {fit['rmse_w'] / 1000:.3f} kW  R^2 {fit['r2']:.4f}")
+
+
+def _train(args) -> int:
+    from vega_core.pino.train import CHECKPOINT, TrainConfig, train
+
+    cfg = TrainConfig.tiny() if args.tiny else TrainConfig()
+    cfg.seed, cfg.threads = args.seed, args.threads
+    cfg.out = args.out if args.out is not None else ("" if args.tiny else str(CHECKPOINT))
+    if args.steps is not None:
+        cfg.steps = args.steps
+    if args.n_synthetic is not None:
+        cfg.n_synthetic = args.n_synthetic
+    _, m = train(cfg)
+    print(json.dumps({k: v for k, v in m.items() if k != "history"}, indent=1))
+    if cfg.out:
+        print(f"saved {cfg.out} and {Path(cfg.out).with_suffix('.json')}")
+    return 0
+
+
+def _estimate(args) -> int:
+    from vega_core.pino.estimate import SOURCE_DEFAULTS, estimate_params, vehicle_json
+
+    log = _load(args)
+    est = estimate_params(log, model=_model(args), area_m2=args.area, mass_kg=args.mass_kg,
+                          do_refine=not args.no_refine)
+    kwh = args.battery_kwh or SOURCE_DEFAULTS.get(log.source, {}).get("battery_kwh")
+    if kwh is None:
+        raise ValueError("pass --battery-kwh for this log format")
+    name = args.name or f"PINO estimate from {log.name}"
+    out = vehicle_json(est, kwh, name, extra={"log": {"file": str(args.csv), "duration_s": log.duration_s,
+                                                      "source": log.source}})
+    if args.save_vehicle:
+        Path(args.save_vehicle).write_text(json.dumps(out, indent=1))
+    if args.json:
+        print(json.dumps(out, indent=1))
+    else:
+        _print_params(f"{log.name}: {log.duration_s:.0f} s, A = {est.area_m2} m^2 (fixed)"
+                      + (f", m anchored at {args.mass_kg} kg" if args.mass_kg else ""), est.params, est.fit)
+        _print_params("raw operator (before refinement):", as_dict(est.theta_raw), est.fit_raw)
+        if args.save_vehicle:
+            print(f"wrote {args.save_vehicle} (use: vega plan --vehicle {args.save_vehicle})")
+    return 0
+
+
+def _convergence(args) -> int:
+    from vega_core.pino.convergence import ConvergenceConfig, run_convergence, write_rrd, write_svg
+
+    log = _load(args)
+    res = run_convergence(log, ConvergenceConfig(step_s=args.step_s, max_s=args.max_s), area_m2=args.area,
+                          mass_kg=args.mass_kg, model=_model(args))
+    rrd = write_rrd(res, args.rrd)
+    svg = write_svg(res, args.svg or Path(args.rrd).with_suffix(".svg"))
+    if args.json:
+        print(json.dumps(res, indent=1))
+    else:
+        last = {k: v[-1] for k, v in res["params"].items()}
+        _print_params(f"{log.name}: {len(res['window_s'])} windows up to {res['window_s'][-1]:.0f} s", last,
+                      {"mae_w": res["mae_w"][-1], "rmse_w": float("nan"), "r2": res["r2"][-1]})
+        print("  settles (within 5 % of final) after: "
+              + ", ".join(f"{k} {v / 60:.1f} min" for k, v in res["settle_s"].items()))
+        print(f"wrote {rrd} and {svg}")
+    return 0
+
+
+def _baseline(args) -> int:
+    from vega_core.pino.baseline import fit_metrics, least_squares_fit, log_power
+    from vega_core.pino.estimate import default_area, estimate_params
+    from vega_core.pino.logs import check_window, load_log
+
+    log = _load(args)
+    check_window(log)
+    area = default_area(log, args.area)
+    ls = least_squares_fit(log, area)
+    est = estimate_params(log, model=_model(args), area_m2=area, mass_kg=args.mass_kg)
+    out = {"least_squares": {"params": ls["params"], "fit_train": ls["fit"]},
+           "pino": {"params": est.params, "fit_train": est.fit}}
+    if args.test_csv:
+        test = load_log(args.test_csv, accel=args.accel)
+        out["least_squares"]["fit_test"] = fit_metrics(log_power(ls["theta"], test, area), test.p_bat_w, test.valid)
+        out["pino"]["fit_test"] = fit_metrics(log_power(est.theta, test, area), test.p_bat_w, test.valid)
+    if args.json:
+        print(json.dumps(out, indent=1))
+    else:
+        for k, r in out.items():
+            _print_params(f"{k}:", r["params"], r["fit_train"])
+            if "fit_test" in r:
+                f = r["fit_test"]
+                print(f"  held-out: MAE {f['mae_w'] / 1000:.3f} kW  RMSE {f['rmse_w'] / 1000:.3f} kW  "
+                      f"R^2 {f['r2']:.4f}")
+    return 0
+
+
+__all__ = ["register"]

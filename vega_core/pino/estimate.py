@@ -1,0 +1,242 @@
+"""Estimate a car's parameters from one drive window: operator (initial estimate) + physics refinement.
+
+1. The trained operator maps the (1 Hz block-averaged) window to z0 (unit coordinates) -> ``raw``.
+2. Refinement (test-time optimisation of the SAME hybrid loss on that window at full rate): L-BFGS on the
+   logits, minimising data + lambda_phys energy residual + range prior + ``w_prior`` * ||(z - z_ref) / sigma||^2
+   with z_ref = z0 (or the previous window's estimate in a convergence run). The prior only decides the
+   directions the data cannot see (the exact m/eta/Cd/mu scaling, weak Cd-vs-Crr split in slow traffic).
+3. Optional ``mass_kg`` anchor (a known vehicle mass, e.g. curb mass + occupants): m is fixed and the other
+   five parameters become fully identifiable.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import torch
+
+from vega_core.pino.baseline import fit_metrics, log_power
+from vega_core.pino.logs import DriveLog, check_window
+from vega_core.pino.losses import P_SCALE_W, HybridLoss
+from vega_core.pino.operator import ParamOperator
+from vega_core.pino.space import PARAM_NAMES, PARAM_RANGES, as_dict, from_unit, to_unit
+
+#: per-format defaults: frontal area A (m^2) and usable battery capacity (kWh)
+SOURCE_DEFAULTS: dict[str, dict[str, float]] = {
+    "tesla": {"A_m2": 2.22, "battery_kwh": 75.0},  # Model 3 LR (NREL FASTSim area; paper Sec. V-A)
+    "bmw": {"A_m2": 2.38, "battery_kwh": 18.8},  # BMW i3 60 Ah (usable)
+}
+OPERATOR_DECIM = 10  #: the operator sees 10 Hz logs block-averaged to 1 Hz
+
+
+@dataclass
+class RefineConfig:
+    """Physics refinement settings.
+
+    Attributes
+    ----------
+    max_iter : int        L-BFGS iterations per pass
+    w_prior : float|None  weight of the prior towards the reference (operator) estimate; None = adaptive
+                          (Gaussian posterior): ``w = (MSE / P_SCALE^2) / N_eff`` from a first, nearly
+                          unregularised pass, ``N_eff = N / tau`` with ``tau`` the integrated autocorrelation
+                          time of its residuals (white noise: tau ~ 1; real logs with lag: tau ~ 15)
+    sigma : float         prior width in unit coordinates
+    w_phys : float        lambda of the energy-balance residual
+    """
+
+    max_iter: int = 150
+    w_prior: float | None = None
+    sigma: float = 0.1
+    w_phys: float = 0.5
+
+#: prior weight of the first pass of the adaptive refinement (only breaks the exact degeneracy)
+W_PRIOR_FIRST_PASS = 1e-8
+
+
+def autocorr_time(r: np.ndarray, cut: float = 0.05) -> float:
+    """Integrated autocorrelation time of ``r`` (samples): ``1 + 2 sum_k rho_k`` until rho drops below ``cut``."""
+    r = np.asarray(r, dtype=np.float64) - np.mean(r)
+    n = r.size
+    if n < 4 or not np.any(r):
+        return 1.0
+    f = np.fft.rfft(r, 2 * n)
+    ac = np.fft.irfft(f * np.conj(f))[:n]
+    ac = ac / ac[0]
+    below = np.flatnonzero(ac < cut)
+    k = int(below[0]) if below.size else n
+    return float(max(1.0, 1.0 + 2.0 * ac[1:k].sum()))
+
+
+@dataclass
+class Estimate:
+    """Result of :func:`estimate_params`.
+
+    Attributes
+    ----------
+    theta : np.ndarray (6,)      refined parameters (SI), order :data:`PARAM_NAMES`
+    theta_raw : np.ndarray (6,)  raw operator output
+    area_m2 : float              frontal area used (fixed)
+    fit : dict                   battery-power fit of ``theta`` on the window (mae_w, rmse_w, r2, n)
+    fit_raw : dict               the same for ``theta_raw``
+    mass_anchor_kg : float | None  fixed mass, when given
+    """
+
+    theta: np.ndarray
+    theta_raw: np.ndarray
+    area_m2: float
+    fit: dict
+    fit_raw: dict
+    mass_anchor_kg: float | None = None
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def params(self) -> dict[str, float]:
+        return as_dict(self.theta)
+
+    def identifiable(self) -> dict[str, float]:
+        """The combinations power data determines: Cd*A/eta, Crr, m/eta, mu*m, P_aux."""
+        return identifiable(self.theta, self.area_m2)
+
+
+def identifiable(theta: np.ndarray, area_m2: float) -> dict[str, float]:
+    """Cd*A/eta (m^2), Crr, m/eta (kg), mu*m (kg), P_aux (W) of ``theta`` (6,)."""
+    cd, crr, m, paux, eta, mu = (float(x) for x in theta)
+    return {"CdA_over_eta_m2": cd * area_m2 / eta, "Crr": crr, "m_over_eta_kg": m / eta, "mu_m_kg": mu * m,
+            "P_aux_w": paux}
+
+
+def default_area(log: DriveLog, area_m2: float | None) -> float:
+    if area_m2 is not None:
+        if not 0.5 < area_m2 < 10:
+            raise ValueError(f"frontal area {area_m2} m^2 is implausible (expected 1.5-4 m^2)")
+        return float(area_m2)
+    if log.source in SOURCE_DEFAULTS:
+        return SOURCE_DEFAULTS[log.source]["A_m2"]
+    raise ValueError(f"no default frontal area for a {log.source!r} log; pass area_m2 (m^2)")
+
+
+def operator_estimate(model: ParamOperator, log: DriveLog, area_m2: float) -> np.ndarray:
+    """Raw operator z (unit coordinates), shape (6,)."""
+    d = log.decimate(OPERATOR_DECIM) if log.rate_hz > 1.5 else log
+    f = torch.float32
+
+    def t(x):
+        return torch.as_tensor(np.asarray(x)[None], dtype=f)
+
+    with torch.no_grad():
+        z = model(t(d.v_ms), t(d.a_ms2), t(d.p_bat_w), torch.tensor([area_m2], dtype=f), t(d.valid))
+    return z[0].double().numpy()
+
+
+def refine(log: DriveLog, area_m2: float, z_ref: np.ndarray, cfg: RefineConfig | None = None,
+           mass_kg: float | None = None, z0: np.ndarray | None = None) -> np.ndarray:
+    """Minimise the hybrid loss on ``log`` (full rate) from ``z0`` (default ``z_ref``); returns theta (6,)."""
+    cfg = cfg or RefineConfig()
+    if cfg.w_prior is None:  # adaptive: first pass, then the posterior weight from its residuals
+        first = replace(cfg, w_prior=W_PRIOR_FIRST_PASS)
+        th1 = refine(log, area_m2, z_ref, first, mass_kg=mass_kg, z0=z0)
+        r = (log_power(th1, log, area_m2) - log.p_bat_w)[log.valid]
+        n_eff = r.size / autocorr_time(r)
+        w = float(np.mean(r**2) / P_SCALE_W**2 / max(n_eff, 1.0))
+        return refine(log, area_m2, z_ref, replace(cfg, w_prior=w), mass_kg=mass_kg, z0=to_unit(th1))
+    loss = HybridLoss(w_phys=cfg.w_phys, w_prior=cfg.w_prior, w_sup=0.0)
+    loss.prior.sigma = cfg.sigma
+    d64 = torch.float64
+    v = torch.as_tensor(log.v_ms[None], dtype=d64)
+    a = torch.as_tensor(log.a_ms2[None], dtype=d64)
+    p = torch.as_tensor(log.p_bat_w[None], dtype=d64)
+    mask = torch.as_tensor(log.valid[None], dtype=d64)
+    area = torch.tensor([area_m2], dtype=d64)
+    zr = np.clip(np.asarray(z_ref, dtype=np.float64), 0.03, 0.97)
+    zs = np.clip(np.asarray(z0 if z0 is not None else zr, dtype=np.float64), 0.03, 0.97)
+    if mass_kg is not None:
+        rng = PARAM_RANGES["m_kg"]
+        if not rng.lo <= mass_kg <= rng.hi:
+            raise ValueError(f"mass anchor {mass_kg} kg outside [{rng.lo}, {rng.hi}] kg")
+        zm = (mass_kg - rng.lo) / (rng.hi - rng.lo)
+        zr[2] = zs[2] = zm
+    u = torch.tensor(np.log(zs / (1 - zs)), dtype=d64, requires_grad=True)
+    free = torch.ones(6, dtype=d64)
+    if mass_kg is not None:
+        free[2] = 0.0
+    u_fixed = u.detach().clone()
+    z_ref_t = torch.as_tensor(zr[None], dtype=d64)
+    opt = torch.optim.LBFGS([u], max_iter=cfg.max_iter, line_search_fn="strong_wolfe", tolerance_grad=1e-10,
+                            tolerance_change=1e-14, history_size=20)
+
+    def z_of(uu):
+        uu = free * uu + (1 - free) * u_fixed
+        return torch.sigmoid(uu)[None]
+
+    def closure():
+        opt.zero_grad()
+        z = z_of(u)
+        total, _ = loss(z, from_unit(z), v, a, p, mask, area, z_ref=z_ref_t)
+        total.backward()
+        return total
+
+    opt.step(closure)
+    with torch.no_grad():
+        z = z_of(u)[0].numpy()
+    if not np.all(np.isfinite(z)):
+        raise RuntimeError("refinement diverged (non-finite parameters)")
+    return from_unit(z)
+
+
+def estimate_params(log: DriveLog, model: ParamOperator | None = None, area_m2: float | None = None,
+                    mass_kg: float | None = None, refine_cfg: RefineConfig | None = None,
+                    z_ref: np.ndarray | None = None, do_refine: bool = True,
+                    min_duration_s: float = 120.0) -> Estimate:
+    """Operator + refinement on one window (see the module docstring).
+
+    Parameters
+    ----------
+    log : the window (validated by :func:`~vega_core.pino.logs.check_window`)
+    model : trained operator (default: the shipped checkpoint)
+    area_m2 : frontal area, m^2 (default per log format)
+    mass_kg : optional known mass anchor, kg
+    z_ref : reference for the prior (default: the operator's estimate)
+    """
+    from vega_core.pino.train import load_operator
+
+    check_window(log, min_duration_s)
+    area = default_area(log, area_m2)
+    model = model or load_operator()
+    z_raw = operator_estimate(model, log, area)
+    theta_raw = from_unit(z_raw)
+    if mass_kg is not None:
+        theta_raw = theta_raw.copy()
+        theta_raw[2] = mass_kg
+    fit_raw = fit_metrics(log_power(theta_raw, log, area), log.p_bat_w, log.valid)
+    if do_refine:
+        theta = refine(log, area, z_raw if z_ref is None else z_ref, refine_cfg, mass_kg=mass_kg, z0=z_raw)
+    else:
+        theta = theta_raw
+    fit = fit_metrics(log_power(theta, log, area), log.p_bat_w, log.valid)
+    if fit["r2"] < 0.5 or math.isnan(fit["r2"]):
+        import warnings
+
+        warnings.warn(f"{log.name}: poor battery-power fit (R^2 {fit['r2']:.2f}); check units, sign convention "
+                      "(P > 0 = discharge) and that the log is a real drive", stacklevel=2)
+    return Estimate(theta=theta, theta_raw=theta_raw, area_m2=area, fit=fit, fit_raw=fit_raw,
+                    mass_anchor_kg=mass_kg)
+
+
+def vehicle_json(est: Estimate, battery_kwh: float, name: str, extra: dict | None = None) -> dict:
+    """A vehicle file ``vega plan --vehicle FILE`` accepts: ``{"params": {...}, "fit": {...}, ...}``."""
+    params = {**est.params, "A_m2": est.area_m2, "battery_kwh": float(battery_kwh), "name": name}
+    out = {"params": params, "fit": {k: est.fit[k] for k in ("mae_w", "rmse_w", "r2")},
+           "raw_operator": {"params": as_dict(est.theta_raw),
+                            "fit": {k: est.fit_raw[k] for k in ("mae_w", "rmse_w", "r2")}},
+           "identifiable": est.identifiable(), "mass_anchor_kg": est.mass_anchor_kg,
+           "notes": "VEGA PINO estimate (operator + physics refinement); m, eta, mu and Cd share an exact "
+                    "scaling degeneracy in power data - see vega_core.pino docs"}
+    if extra:
+        out.update(extra)
+    return out
+
+
+__all__ = ["PARAM_NAMES", "Estimate", "RefineConfig", "estimate_params", "identifiable", "operator_estimate",
+           "refine", "vehicle_json", "to_unit"]
