@@ -35,7 +35,7 @@ def far_pair(g, seed=0):
 def check_plan(g, trip, res, options, per_node):
     """The invariants every returned plan must satisfy."""
     socs = np.array([options.initial_soc_pct] + [s.soc_pct for s in trip.steps])
-    assert socs.min() >= options.reserve_pct - 1e-9, "SoC below the reserve"
+    assert socs.min() >= options.reserve_pct, "SoC below the reserve"
     # the continuous re-simulation reproduces the search's SoC exactly
     assert np.allclose(socs, res.soc_pct, atol=1e-9)
     prev = options.initial_soc_pct
@@ -268,7 +268,7 @@ def test_greedy_plan_invariants(seed, kwh, soc0, reserve, choose):
         return
     assert trip.feasible, trip.reason
     socs = [options.initial_soc_pct] + [s.soc_pct for s in trip.steps]
-    assert min(socs) >= reserve - 1e-9
+    assert min(socs) >= reserve - 1e-9  # detour budget sums vs sequential subtraction: round-off only
     for c in trip.charges():
         assert g.is_charger[c["node"]] and c["soc_out_pct"] == pytest.approx(80.0)
     assert trip.nodes[-1] == b

@@ -78,7 +78,7 @@ def nx_product_optimum(g, start, goal, options, cfg):
         succ = []
         for e in range(g.indptr[i], g.indptr[i + 1]):
             nb = math.floor((b - em.dsoc_pct[e]) / q + EPS) * q
-            if nb >= options.reserve_pct - EPS:
+            if nb >= options.reserve_pct:
                 succ.append(((int(g.indices[e]), level(nb), 0), float(cost[e])))
         if g.is_charger[i] and b < options.charge_cap_pct - EPS:
             nb = min(options.charge_cap_pct, b + 5.0)
@@ -125,7 +125,7 @@ def python_bin_search(g, start, goal, options, cfg):
         succ = []
         for e in range(g.indptr[i], g.indptr[i + 1]):
             nb = b - em.dsoc_pct[e]
-            if nb >= options.reserve_pct - EPS:
+            if nb >= options.reserve_pct:
                 succ.append((int(g.indices[e]), nb, 0, float(cost[e])))
         if g.is_charger[i] and b < options.charge_cap_pct - EPS:
             nb = min(options.charge_cap_pct, b + 5.0)
@@ -158,7 +158,7 @@ def pareto_optimum(g, start, goal, options, cfg, bound):
             return gc
         for e in range(g.indptr[i], g.indptr[i + 1]):
             nb = b - em.dsoc_pct[e]
-            if nb >= options.reserve_pct - EPS and gc + cost[e] <= bound:
+            if nb >= options.reserve_pct and gc + cost[e] <= bound:
                 heapq.heappush(heap, (gc + float(cost[e]), nb, int(g.indices[e]), 0))
         if g.is_charger[i] and b < options.charge_cap_pct - EPS:
             nb = min(options.charge_cap_pct, b + 5.0)

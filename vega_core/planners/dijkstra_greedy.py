@@ -94,7 +94,7 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
             return actions, False, "the greedy baseline did not reach the goal (loop guard)"
         e = int(next_edge[u])
         nb = b - em.dsoc_pct[e]
-        if nb < cfg.trigger_pct and b - rem[u] < reserve - 1e-9:
+        if nb < cfg.trigger_pct and b - rem[u] < reserve:
             if is_ch[u] and not used[u] and b < cap - 1e-9:
                 stops += 1
                 if stops > cfg.max_stops:
@@ -126,7 +126,7 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
                 u = int(found)
                 continue
             # no charger in reach: keep driving while the reserve holds
-        if nb < reserve - 1e-9:
+        if nb < reserve:
             return actions, False, (f"battery would drop to {nb:.1f}% (< reserve {reserve:g}%) near node {u} "
                                     f"and no unused charger is reachable from there")
         actions.append(e)

@@ -147,7 +147,7 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, lat_
             nb = b - edge_dsoc[e]
             if quantize:
                 nb = np.floor(nb / q + SOC_EPS) * q
-            if nb < reserve - SOC_EPS:
+            if nb < reserve:  # hard floor, no tolerance: a plan never dips below it
                 continue
             j = np.int64(indices[e])
             hj = h_node[j]
