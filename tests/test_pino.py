@@ -222,3 +222,14 @@ def test_synthetic_drive_is_a_drivelog():
     log = synthetic_drive("i3", seed=5)
     assert isinstance(log, DriveLog) and log.duration_s == pytest.approx(900.0, abs=0.2)
     assert log.v_ms.max() > 15 and (log.v_ms < 0.5).mean() > 0.01
+
+
+def test_kmh_in_ms_column_caught_by_acceleration(tmp_path):
+    """Urban km/h values stay below any max-speed threshold; the acceleration column gives them away."""
+    t = np.arange(0, 300, 0.1)
+    v_ms = 8 + 6 * np.sin(t / 15)
+    a = np.gradient(v_ms, t)
+    with pytest.raises(ValueError, match="looks like km/h"):
+        load_log(_write_tesla(tmp_path, t, v_ms * 3.6, np.full_like(t, 5000.0), a=a))
+    ok = load_log(_write_tesla(tmp_path, t, v_ms, np.full_like(t, 5000.0), a=a, name="ok.csv"))
+    assert ok.v_ms.max() < 15

@@ -283,14 +283,8 @@ def resample(t, v, p, a_meas=None, elev=None, soc=None, rate_hz: float = 10.0, m
             "it looks like km/h - convert it to m/s (divide by 3.6)")
     if np.nanmin(v) < -0.5:
         raise ValueError(f"{name}: negative speeds down to {np.nanmin(v):.2f} m/s; expected speed >= 0")
-    if a_meas is not None and speed_unit == "m/s" and np.sum(np.isfinite(a_meas)) > 50:
-        dv = np.gradient(v, t)
-        ok = np.isfinite(dv) & np.isfinite(a_meas) & (np.abs(a_meas) > 0.2)
-        if ok.sum() > 50:
-            ratio = np.median(np.abs(dv[ok])) / max(np.median(np.abs(a_meas[ok])), 1e-6)
-            if 2.5 < ratio < 5.0:
-                warnings.warn(f"{name}: dv/dt is {ratio:.1f}x the acceleration column; is the speed in km/h "
-                              "rather than m/s?", stacklevel=2)
+    if a_meas is not None and np.sum(np.isfinite(a_meas)) > 50:
+        _check_speed_units(t, v, a_meas, name, speed_unit)
     dt = 1.0 / rate_hz
     tg = t[0] + np.arange(int(np.floor((t[-1] - t[0]) / dt + 1e-9)) + 1) * dt
     vg, okv = _interp_channel(tg, t, v, max_gap_s)
@@ -321,6 +315,28 @@ def resample(t, v, p, a_meas=None, elev=None, soc=None, rate_hz: float = 10.0, m
         a_use = a_use + G_M_S2 * grade
     return DriveLog(t_s=tg - tg[0], v_ms=vg, a_ms2=a_use, p_bat_w=pg, valid=valid, rate_hz=rate_hz,
                     a_meas_ms2=ag_meas, elev_m=eg, soc_pct=sg, grade=grade, source=source, name=name)
+
+
+def _check_speed_units(t, v, a_meas, name: str, speed_unit: str) -> None:
+    """Compare dv/dt (speed already converted to m/s) with the logged acceleration: a ratio near 3.6 means the
+    speed column is km/h labelled m/s (ValueError); near 1/3.6 means m/s in a km/h column (ValueError)."""
+    ok0 = np.isfinite(v) & np.isfinite(t)
+    if ok0.sum() < 50:
+        return
+    dv = np.gradient(np.interp(t, t[ok0], v[ok0]), t)
+    sm = max(1, int(round(1.0 / max(np.median(np.diff(t)), 1e-3))))
+    kern = np.ones(sm) / sm
+    dv, am = np.convolve(dv, kern, mode="same"), np.convolve(np.nan_to_num(a_meas), kern, mode="same")
+    ok = np.isfinite(a_meas) & (np.abs(am) > 0.3)
+    if ok.sum() < 50:
+        return
+    ratio = float(np.sum(dv[ok] * am[ok]) / np.sum(am[ok] ** 2))
+    if 2.8 < ratio < 4.6:
+        raise ValueError(f"{name}: dv/dt is {ratio:.1f}x the acceleration column; the speed column ({speed_unit}) "
+                         "looks like km/h - convert it to m/s (divide by 3.6)")
+    if 0.2 < ratio < 0.36:
+        raise ValueError(f"{name}: dv/dt is {ratio:.2f}x the acceleration column; the speed column "
+                         f"({speed_unit}) looks 3.6x too small (m/s where km/h is expected?)")
 
 
 def road_grade(v_ms: np.ndarray, elev_m: np.ndarray, dt_s: float, smooth_m: float = 200.0,
