@@ -48,5 +48,5 @@ if __name__ == "__main__":
     jit = jit_timings()
     (out / "planners_jit.json").write_text(json.dumps(jit, indent=2))
     print(json.dumps(jit, indent=2))
-    run_sweep()
+    run_sweep()  # w_e, overhead and bin-width tables (us + fr)
     print((out / "planners_sweep.md").read_text())

@@ -204,18 +204,20 @@ def to_markdown(results: dict) -> str:
 # ---------------------------------------------------------------------------- sensitivity sweep
 SWEEP_W_E = (0.0, 0.006, 0.012, 0.05, 0.2, 1.0)
 SWEEP_OVERHEAD_MIN = (0.0, 2.0, 5.0, 10.0, 20.0)
+SWEEP_BIN_PCT = (5.0, 2.5, 1.0)
 
 
 def run_sweep(routes=ROUTES[:2], w_es=SWEEP_W_E, overheads=SWEEP_OVERHEAD_MIN, vehicle: str = "model3-pino",
               out_dir: Path = DEFAULT_OUT, stem: str = "planners_sweep") -> dict:
-    """Sensitivity of the (node, SoC-bin) search to ``w_e`` (overhead 0) and of the time-optimal plan to
-    the per-stop overhead. Writes ``{stem}.json`` and ``{stem}.md``."""
+    """Sensitivity of the (node, SoC-bin) search to ``w_e`` (overhead 0), of the time-optimal plan to the
+    per-stop overhead, and of both to the SoC bin width (how much the one-label-per-bin discretisation
+    costs). Writes ``{stem}.json`` and ``{stem}.md``."""
     from vega_core.graph import load_region
     from vega_core.planners.astar import SearchConfig, plan_search
 
     vp = physics.load_vehicle(vehicle)
     out: dict = {"machine": machine_info(), "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-                 "vehicle": vp.to_dict(), "w_e": {}, "overhead": {}}
+                 "vehicle": vp.to_dict(), "w_e": {}, "overhead": {}, "bins": {}}
     for route in routes:
         graph = load_region(route.region)
         a, _ = resolve(graph, route.origin)
@@ -226,15 +228,25 @@ def run_sweep(routes=ROUTES[:2], w_es=SWEEP_W_E, overheads=SWEEP_OVERHEAD_MIN, v
             str(ov): plan_search(graph, a, b, vp, PlanOptions(stop_overhead_min=ov), SearchConfig(w_e=0.0),
                                  planner="optimal").metrics()
             for ov in overheads}
+        rows = {}
+        for q in SWEEP_BIN_PCT:
+            for name, w in (("astar", SearchConfig().w_e), ("optimal", 0.0)):
+                t = plan_search(graph, a, b, vp, PlanOptions(), SearchConfig(w_e=w, soc_bin_pct=q), planner=name)
+                rows[f"{name} q={q:g}"] = dict(t.metrics(), search_cost=t.options["search_cost"],
+                                               states_expanded=t.options["states_expanded"])
+        out["bins"][route.key] = rows
     cols = ("distance_km", "driving_h", "charging_h", "total_h", "charging_stops", "avg_dwell_min", "energy_kwh",
             "intensity_wh_per_km", "min_soc_pct", "planning_s")
     lines = ["# Planner sensitivity", "", f"Machine: {out['machine']['cpu']}; {out['date_utc']}; "
              f"vehicle {vp.name}; initial SoC 80 %, reserve 0 %, cap 80 %.", ""]
-    for kind, label in (("w_e", "w_e (h/kWh), overhead 0"), ("overhead", "stop overhead (min), time-optimal")):
+    for kind, label in (("w_e", "w_e (h/kWh), overhead 0"), ("overhead", "stop overhead (min), time-optimal"),
+                        ("bins", "SoC bin width q (%): search cost (h) vs bin width")):
+        cc = cols + (("search_cost", "states_expanded") if kind == "bins" else ())
         for key, rows in out[kind].items():
-            lines += [f"## {key}: {label}", "", "| " + " | ".join((kind,) + cols) + " |", "|" + "---|" * (len(cols) + 1)]
+            lines += [f"## {key}: {label}", "", "| " + " | ".join((kind,) + cc) + " |", "|" + "---|" * (len(cc) + 1)]
             for k, m in rows.items():
-                lines.append("| " + " | ".join([k] + [_fmt(m[c]) for c in cols]) + " |")
+                lines.append("| " + " | ".join([k] + [f"{m[c]:.5f}" if c == "search_cost" else _fmt(m[c])
+                                                      for c in cc]) + " |")
             lines.append("")
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / f"{stem}.json").write_text(json.dumps(out, indent=2))
