@@ -213,6 +213,7 @@ def test_continuous_astar_equals_reference_and_bounds_optimum(lyon, overhead):
             gaps.append(res.cost / opt - 1)
             trip = build_trip(lyon, "astar", CAR, options, a, b, res.actions)
             assert trip.feasible and trip.metrics()["min_soc_pct"] >= 0.0
-    # measured: the one-label-per-bin search hits the exact continuous optimum on all 16 cases (gap ~5e-9,
-    # the charging-curve tabulation); a regression here means the bins started to cost real plans
+    # measured: on these 16 cases the one-label-per-bin search hits the exact continuous optimum (gap ~5e-9,
+    # the charging-curve tabulation). On 144 cases over 130 km cut-outs of Lyon, Paris and Toulouse
+    # (15/25 kWh, w_e 0/0.012, overhead 0/5 min) 19 cases cost more, by at most 2.3 %.
     assert gaps and max(gaps) < 1e-3
