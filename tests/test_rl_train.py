@@ -33,7 +33,7 @@ def _tiny(tmp_path, name, **kw):
 def test_teacher_data_and_bc(fr):
     from vega_core.rl.bc import collect_teacher_data, fastest_path_teacher, train_bc
     from vega_core.rl.curriculum import PairSampler
-    from vega_core.rl.ppo import env_kwargs
+    from vega_core.rl.env import env_kwargs
 
     g, tb = fr
     rng = np.random.default_rng(0)
@@ -140,6 +140,6 @@ def test_bad_config():
     with pytest.raises(ValueError, match="argument"):
         make_args("tiny", nonsense=1)
     with pytest.raises(ValueError, match="action set"):
-        from vega_core.rl.ppo import env_kwargs
+        from vega_core.rl.env import env_kwargs
 
         env_kwargs("other")

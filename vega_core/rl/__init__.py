@@ -1,0 +1,7 @@
+"""The VEGA agent: charge-aware routing MDP (:mod:`.env`), behaviour cloning (:mod:`.bc`), PPO (:mod:`.ppo`)
+and the ``vega`` planners (:mod:`.policy_planner`)."""
+
+from vega_core.paths import ASSETS_DIR
+
+DEFAULT_POLICY = ASSETS_DIR / "policy" / "vega_policy.pt"  #: the shipped policy (extended action set)
+PAPER_POLICY = ASSETS_DIR / "policy" / "vega_policy_paper.pt"  #: optional policy trained on the paper's action set

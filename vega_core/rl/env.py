@@ -21,6 +21,7 @@ import gymnasium as gym
 import numpy as np
 
 from vega_core.energy.physics import DEFAULT_CHARGING_CURVE, charge_step, soc_after_move_pct
+from vega_core.planners.kernels import dijkstra_kernel
 from vega_core.planners.trip import PlanOptions
 from vega_core.rl.features import (
     CHARGE_ACTION,
@@ -37,6 +38,15 @@ from vega_core.rl.reward import RewardConfig, step_reward
 LOOP_GUARDS = ("none", "visited")
 RANKINGS = ("haversine", "network")
 V_REF_KMH = 100.0  #: converts time-to-goal differences to km in the "network" ranking
+
+
+def env_kwargs(action_set: str) -> dict:
+    """Environment options of an action set: ``"paper"`` or ``"extended"`` (network ranking + charger macro)."""
+    if action_set == "paper":
+        return {"ranking": "haversine", "charge_macro": False}
+    if action_set == "extended":
+        return {"ranking": "network", "charge_macro": True}
+    raise ValueError(f"unknown action set {action_set!r}: use 'paper' or 'extended'")
 
 
 @dataclass
@@ -82,8 +92,8 @@ class EVRoutingEnv(gym.Env):
         policy can only charge where it happens to pass one.
     ranking : str
         ``"haversine"`` (paper): candidates ranked by the neighbour's haversine distance to the goal.
-        ``"network"`` (extended): ranked by road-network time to the goal through the neighbour (one backward
-        Dijkstra on edge time per episode); the neighbour features are then ``D_t + v_ref (T_k - T_t)`` km,
+        ``"network"`` (extended): ranked by road-network time to the goal through the neighbour (one bounded
+        backward Dijkstra on edge time per episode, up to 3x the start's time); the neighbour features are then ``D_t + v_ref (T_k - T_t)`` km,
         the haversine distance adjusted by the time the move loses against the best one (``v_ref`` 100 km/h),
         so they keep their meaning of "distance to goal after the move" and padded slots stay ``D_t``.
     start_soc_range : (float, float), optional
@@ -117,6 +127,7 @@ class EVRoutingEnv(gym.Env):
         self.charge_macro = bool(charge_macro)
         self.ranking = ranking
         self.t2g: np.ndarray | None = None
+        self._reduced_w: np.ndarray | None = None
         self.start_soc_range = start_soc_range
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
@@ -164,10 +175,9 @@ class EVRoutingEnv(gym.Env):
         self._macro_failed_at = -1
         self.history = []
         if self.ranking == "network":
-            from scipy.sparse.csgraph import dijkstra
-
-            limit = max(2.0, 3.0 * self.d0 / 40.0)
-            self.t2g = dijkstra(self.tables.time_csr().T.tocsr(), indices=goal, limit=limit)
+            # backward fastest-time search from the goal, bounded at 3x the start's time to the goal
+            self.t2g = self.tables.time_to_goal(goal, stop_node=start, stop_factor=3.0)
+        self._reduced_w = None
         self._refresh()
         return self._obs(), self._info()
 
@@ -257,48 +267,51 @@ class EVRoutingEnv(gym.Env):
 
     # ------------------------------------------------------------------ internals
     def _drive_to_charger(self) -> float | None:
-        """Macro action: drive the time-shortest path to the best reachable charger not visited yet.
+        """Macro action: drive the fastest path to the best charger reachable on the remaining energy.
 
-        Chargers within the remaining range are scored by ``time to the charger + remaining time to the goal
-        from it`` (network ranking: exact backward-Dijkstra time; haversine ranking: ``d(c, g) / v_ref``);
-        the best one whose path energy stays above the reserve is taken. Returns the elapsed hours, or None
-        (no-op) when no charger is reachable.
+        Candidates are the chargers not visited yet whose fastest path keeps the SoC above the reserve
+        (Dijkstra on time, pruned by accumulated energy), scored by ``time to the charger + remaining time to
+        the goal from it`` (network ranking: exact backward-Dijkstra time; haversine ranking:
+        ``d(c, g) / v_ref``). Returns the elapsed hours, or None (no-op) when no charger is reachable.
         """
-        from scipy.sparse.csgraph import dijkstra
-
         tb = self.tables
         avail_kwh = (self.soc - self.plan_options.reserve_pct) / 100.0 * tb.battery_kwh
         if avail_kwh <= 0:
             return None
-        horizon_h = avail_kwh / tb.low_kwh_per_h  # beyond this the range is (nearly) always exceeded
-        dist, pred = dijkstra(tb.time_csr(), indices=self.node, return_predecessors=True, limit=horizon_h)
-        cand = tb.charger_nodes[np.isfinite(dist[tb.charger_nodes])]
-        cand = np.array([c for c in cand if c not in self.visits], dtype=np.int64)
-        if cand.size == 0:
-            return None
-        rest = self.t2g[cand] if self.t2g is not None else tb.dist_km(cand, self.goal) / V_REF_KMH
-        for c in cand[np.argsort(dist[cand] + rest, kind="stable")][:16]:
-            path = [int(c)]
-            while path[-1] != self.node:
-                path.append(int(pred[path[-1]]))
-            path.reverse()
-            edges = []
-            for u, v in zip(path[:-1], path[1:], strict=True):
-                j = np.flatnonzero(tb.nbr[u, : tb.degree[u]] == v)
-                cand_e = tb.nbr_edge[u, j]
-                edges.append(int(cand_e[np.argmin(tb.edge_time_h[cand_e])]))
-            if tb.edge_energy_kwh[edges].sum() < avail_kwh:
-                break
+        if self.t2g is not None:
+            # A*-style: Dijkstra on reduced times w + T(v) - T(u) (T = exact time to goal, so w' >= 0) settles
+            # chargers in order of time-to-charger + time-from-charger-to-goal: the first one is the best.
+            if self._reduced_w is None:
+                t2g = np.where(np.isfinite(self.t2g), self.t2g, 1e3)
+                self._reduced_w = np.maximum(tb.edge_time_h + t2g[tb.indices] - t2g[tb.edge_src], 0.0)
+            target = tb.is_charger.copy()
+            target[list(self.visits)] = False
+            _, _, pedge, v = dijkstra_kernel(tb.indptr, tb.indices, self._reduced_w, tb.edge_energy_kwh,
+                                             int(self.node), float(avail_kwh), target, -1)
+            if v < 0:
+                return None
         else:
-            return None
+            dist, pedge = tb.reachable_tree(self.node, avail_kwh)
+            cand = tb.charger_nodes[np.isfinite(dist[tb.charger_nodes])]
+            cand = np.array([c for c in cand if c not in self.visits], dtype=np.int64)
+            if cand.size == 0:
+                return None
+            score = dist[cand] + tb.dist_km(cand, self.goal) / V_REF_KMH
+            v = int(cand[np.argmin(score)])
+        edges = []
+        while v != self.node:
+            e = int(pedge[v])
+            edges.append(e)
+            v = int(tb.edge_src[e])
+        edges.reverse()
         dt_total = 0.0
-        for e, v in zip(edges, path[1:], strict=True):
+        for e in edges:
             energy = float(tb.edge_energy_kwh[e])
             self.soc = float(soc_after_move_pct(self.soc, energy, tb.battery_kwh))
             self.energy_kwh += energy
             self.dist_km += float(tb.edge_length_km[e])
             dt_total += float(tb.edge_time_h[e])
-            self.node = int(v)
+            self.node = int(tb.indices[e])
             self.visits[self.node] = self.visits.get(self.node, 0) + 1
             self._log("move", self.node, e, energy, float(tb.edge_time_h[e]))
         self.in_session = False

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -87,31 +88,50 @@ class GraphTables:
     indices: np.ndarray | None = field(default=None, repr=False)
     _giant_mask: np.ndarray | None = field(default=None, repr=False)
     _time_csr: object = field(default=None, repr=False)
-    _energy_csr: object = field(default=None, repr=False)
 
-    @property
+    @cached_property
     def charger_nodes(self) -> np.ndarray:
         """(C',) int64 distinct charger nodes."""
         return np.flatnonzero(self.is_charger)
 
-    @property
-    def energy_per_km_ref(self) -> float:
-        """Median edge energy per km, kWh/km (converts energy to an equivalent distance)."""
-        return float(np.median(self.edge_energy_kwh / np.maximum(self.edge_length_km, 1e-6)))
+    @cached_property
+    def edge_src(self) -> np.ndarray:
+        """(E,) int64 tail node of each edge."""
+        return np.repeat(np.arange(self.n_nodes, dtype=np.int64), self.degree)
 
-    @property
-    def low_kwh_per_h(self) -> float:
-        """10th percentile of edge energy per hour of driving, kWh/h (sets the macro action's search horizon)."""
-        return float(np.percentile(self.edge_energy_kwh / np.maximum(self.edge_time_h, 1e-9), 10))
+    @cached_property
+    def reverse_time(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reversed graph ``(indptr, indices, time_h)`` for times *to* a node."""
+        rt = self.time_csr().T.tocsr()
+        rt.sort_indices()
+        return rt.indptr.astype(np.int64), rt.indices.astype(np.int64), rt.data.astype(np.float64)
 
-    def energy_csr(self):
-        """scipy CSR matrix of edge energies (kWh), built once."""
-        if self._energy_csr is None:
-            from scipy.sparse import csr_matrix
+    def time_to_goal(self, goal: int, stop_node: int = -1, stop_factor: float = np.inf) -> np.ndarray:
+        """(N,) driving hours from every node to ``goal`` on the fastest path (inf beyond the bound).
 
-            self._energy_csr = csr_matrix((self.edge_energy_kwh, self.indices, self.indptr),
-                                          shape=(self.n_nodes, self.n_nodes))
-        return self._energy_csr
+        With ``stop_node`` the backward search stops once it is ``stop_factor`` times farther than that node.
+        """
+        from vega_core.planners.kernels import dijkstra_kernel
+
+        ip, ix, w = self.reverse_time
+        dist, _, _, _ = dijkstra_kernel(ip, ix, w, np.zeros_like(w), int(goal), np.inf, self._no_targets, -1,
+                                        int(stop_node), float(stop_factor))
+        return dist
+
+    def reachable_tree(self, node: int, avail_kwh: float) -> tuple[np.ndarray, np.ndarray]:
+        """Fastest-path tree from ``node`` over nodes reachable with ``avail_kwh`` of energy.
+
+        Returns ``(time_h, pedge)``: (N,) hours (inf unreachable) and the tree edge entering each node.
+        """
+        from vega_core.planners.kernels import dijkstra_kernel
+
+        dist, _, pedge, _ = dijkstra_kernel(self.indptr, self.indices, self.edge_time_h, self.edge_energy_kwh,
+                                            int(node), float(avail_kwh), self._no_targets, -1)
+        return dist, pedge
+
+    @cached_property
+    def _no_targets(self) -> np.ndarray:
+        return np.zeros(self.n_nodes, dtype=np.bool_)
 
     def time_csr(self):
         """scipy CSR matrix of edge travel times (h), built once."""
@@ -179,7 +199,7 @@ class GraphTables:
                    dist_charger_km=d_chg, edge_energy_kwh=segment_energy_kwh(vehicle, length, speed),
                    edge_time_h=length / speed, edge_length_km=length, edge_speed_kmh=speed,
                    median_edge_km=float(np.median(length)), giant=giant, battery_kwh=float(vehicle.battery_kwh),
-                   region=graph.region, indptr=indptr, indices=np.asarray(graph.indices))
+                   region=graph.region, indptr=indptr, indices=np.asarray(graph.indices, dtype=np.int64))
 
     # ------------------------------------------------------------------ per-step helpers
     def dist_km(self, node, goal: int):

@@ -24,15 +24,12 @@ import numpy as np
 from vega_core.planners.registry import register_planner
 from vega_core.planners.simulate import CHARGE, build_trip
 from vega_core.planners.trip import PlanOptions, Trip
-from vega_core.rl.env import EVRoutingEnv
+from vega_core.rl import DEFAULT_POLICY, PAPER_POLICY
+from vega_core.rl.env import EVRoutingEnv, env_kwargs
 from vega_core.rl.features import GraphTables, normalise
-from vega_core.rl.policy import MaskedPolicy, NumpyActor
-from vega_core.rl.ppo import DEFAULT_POLICY, env_kwargs
-
-PAPER_POLICY = DEFAULT_POLICY.with_name("vega_policy_paper.pt")
 
 _TABLES: dict[tuple, GraphTables] = {}
-_ACTORS: dict[str, tuple[NumpyActor, dict]] = {}
+_ACTORS: dict[str, tuple] = {}
 
 
 def policy_path() -> Path:
@@ -50,7 +47,10 @@ def get_tables(graph, vehicle) -> GraphTables:
     return _TABLES[key]
 
 
-def get_actor(path: str | Path | None = None) -> tuple[NumpyActor, dict]:
+def get_actor(path: str | Path | None = None):
+    """``(NumpyActor, meta)`` of a checkpoint, cached (torch is imported only here)."""
+    from vega_core.rl.policy import MaskedPolicy, NumpyActor
+
     p = str(path or policy_path())
     if p not in _ACTORS:
         pol, meta = MaskedPolicy.load(p)
@@ -107,22 +107,22 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
 
 
 def _finish_path(graph, tables: GraphTables, node: int, goal: int) -> list[tuple[int, int]] | None:
-    """Time-shortest ``[(edge, head), ...]`` from ``node`` to ``goal`` (bounded Dijkstra), None if unreachable."""
-    from scipy.sparse.csgraph import dijkstra
+    """Fastest ``[(edge, head), ...]`` from ``node`` to ``goal`` (Dijkstra stopped at the goal), None if unreachable."""
+    from vega_core.planners.kernels import dijkstra_kernel
 
-    dist, pred = dijkstra(tables.time_csr(), indices=int(node), return_predecessors=True,
-                          limit=2.0)
-    if not np.isfinite(dist[goal]):
+    target = np.zeros(tables.n_nodes, dtype=np.bool_)
+    target[goal] = True
+    _, _, pedge, found = dijkstra_kernel(tables.indptr, tables.indices, tables.edge_time_h,
+                                         np.zeros_like(tables.edge_time_h), int(node), np.inf, target, -1)
+    if found != goal:
         return None
-    path = [int(goal)]
-    while path[-1] != node:
-        path.append(int(pred[path[-1]]))
-    path.reverse()
     out = []
-    for u, v in zip(path[:-1], path[1:], strict=True):
-        j = np.flatnonzero(tables.nbr[u, : tables.degree[u]] == v)
-        cand = tables.nbr_edge[u, j]
-        out.append((int(cand[np.argmin(tables.edge_time_h[cand])]), v))
+    v = int(goal)
+    while v != node:
+        e = int(pedge[v])
+        out.append((e, v))
+        v = int(tables.edge_src[e])
+    out.reverse()
     return out
 
 

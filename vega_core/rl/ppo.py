@@ -20,9 +20,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from vega_core.paths import ASSETS_DIR, cache_dir
-
-DEFAULT_POLICY = ASSETS_DIR / "policy" / "vega_policy.pt"
+from vega_core.paths import cache_dir
+from vega_core.rl import DEFAULT_POLICY
+from vega_core.rl.env import env_kwargs
 
 
 @dataclass
@@ -131,15 +131,6 @@ def make_args(config: str = "default", **overrides) -> Args:
         raise ValueError(f"unknown training argument(s) {sorted(bad)}")
     a = replace(Args(), **CONFIGS[config])
     return replace(a, **{k: v for k, v in overrides.items() if v is not None})
-
-
-def env_kwargs(action_set: str) -> dict:
-    """Environment options of an action set ('paper' or 'extended')."""
-    if action_set == "paper":
-        return {"ranking": "haversine", "charge_macro": False}
-    if action_set == "extended":
-        return {"ranking": "network", "charge_macro": True}
-    raise ValueError(f"unknown action set {action_set!r}: use 'paper' or 'extended'")
 
 
 def _save_atomic(obj: dict, path: Path) -> None:

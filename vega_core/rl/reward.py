@@ -5,9 +5,11 @@ Two presets:
 - ``"paper"``: the paper's structure (step penalty, progress, proximity, SoC penalties below 15 % and
   15-25 %, low-SoC charge-start bonus, invalid-charge penalty, urgency-scaled charging rewards, +1000 arrival,
   depletion and timeout penalties). The paper does not publish its coefficients; these were chosen here.
-- ``"time"``: same terms plus a penalty per hour of trip time (driving and charging) and softened low-SoC
-  penalties, so that the return prefers the cheap low-SoC part of the charging curve (a time-aware
-  variant proposed to close the total-time gap to the optimal planner).
+- ``"time"``: the return is (minus) trip time plus potential-style progress shaping: 100 per hour of driving
+  or charging against 1 per km of progress (so driving towards the goal at 100 km/h nets about zero and every
+  charging minute costs), a tiny step penalty, only a small penalty below 5 %, no charging bonuses, larger
+  depletion / timeout penalties. It lets the return prefer the cheap low-SoC part of the charging curve that
+  the paper's 15 % / 25 % penalties discourage (proposed to close the total-time gap to ``optimal``).
 """
 
 from __future__ import annotations
@@ -83,9 +85,10 @@ class RewardConfig:
         if name == "paper":
             return cls()
         if name == "time":
-            return replace(cls(), critical_soc_pct=5.0, critical_penalty=5.0, low_soc_pct=10.0, low_penalty=0.5,
-                           charge_start_bonus=5.0, charge_step_reward=0.0, charge_complete_reward=0.0,
-                           time_penalty_per_h=60.0)
+            return replace(cls(), step_penalty=0.1, time_penalty_per_h=100.0, critical_soc_pct=5.0,
+                           critical_penalty=2.0, low_soc_pct=5.0, low_penalty=0.0, charge_start_bonus=0.0,
+                           charge_step_reward=0.0, charge_complete_reward=0.0, depletion_penalty=1000.0,
+                           timeout_penalty=500.0)
         raise ValueError(f"unknown reward preset {name!r}: use 'paper' or 'time'")
 
 
