@@ -3,7 +3,9 @@
 Recording layout (timeline ``window_s``, seconds of data used):
 ``pino/params/<name>`` one scalar series per parameter (Cd, Crr, m_kg, P_aux_w, eta, mu) and
 ``pino/fit/mae_w``, ``pino/fit/r2`` for the battery-power fit on the window so far.
-Each window's refinement is anchored (smoothness prior) on the previous window's estimate.
+Each window contains all earlier data; its refinement warm-starts from the previous window's estimate, with
+the prior centred on the operator's estimate of that window (re-centring the prior on the previous estimate
+would let weakly identified parameters random-walk to a bound as windows accumulate).
 """
 
 from __future__ import annotations
@@ -61,7 +63,7 @@ def run_convergence(log: DriveLog, cfg: ConvergenceConfig | None = None, area_m2
         task = bar.add_task("convergence", total=len(windows))
         for w in windows:
             win = log.slice_time(0.0, float(w))
-            est = estimate_params(win, model=model, area_m2=area, mass_kg=mass_kg, z_ref=z_prev,
+            est = estimate_params(win, model=model, area_m2=area, mass_kg=mass_kg, z_start=z_prev,
                                   refine_cfg=RefineConfig())
             z_prev = to_unit(est.theta)
             out["window_s"].append(float(w))

@@ -3,7 +3,7 @@
 1. The trained operator maps the (1 Hz block-averaged) window to z0 (unit coordinates) -> ``raw``.
 2. Refinement (test-time optimisation of the SAME hybrid loss on that window at full rate): L-BFGS on the
    logits, minimising data + lambda_phys energy residual + range prior + ``w_prior`` * ||(z - z_ref) / sigma||^2
-   with z_ref = z0 (or the previous window's estimate in a convergence run). The prior only decides the
+   with z_ref = z0 (a convergence run warm-starts from the previous window). The prior only decides the
    directions the data cannot see (the exact m/eta/Cd/mu scaling, weak Cd-vs-Crr split in slow traffic).
 3. Optional ``mass_kg`` anchor (a known vehicle mass, e.g. curb mass + occupants): m is fixed and the other
    five parameters become fully identifiable.
@@ -188,7 +188,7 @@ def refine(log: DriveLog, area_m2: float, z_ref: np.ndarray, cfg: RefineConfig |
 def estimate_params(log: DriveLog, model: ParamOperator | None = None, area_m2: float | None = None,
                     mass_kg: float | None = None, refine_cfg: RefineConfig | None = None,
                     z_ref: np.ndarray | None = None, do_refine: bool = True,
-                    min_duration_s: float = 120.0) -> Estimate:
+                    min_duration_s: float = 120.0, z_start: np.ndarray | None = None) -> Estimate:
     """Operator + refinement on one window (see the module docstring).
 
     Parameters
@@ -198,6 +198,8 @@ def estimate_params(log: DriveLog, model: ParamOperator | None = None, area_m2: 
     area_m2 : frontal area, m^2 (default per log format)
     mass_kg : optional known mass anchor, kg
     z_ref : reference for the prior (default: the operator's estimate)
+    z_start : starting point of the refinement (default: the operator's estimate), e.g. the previous
+        window's estimate in a convergence run (warm start)
     """
     from vega_core.pino.train import load_operator
 
@@ -211,7 +213,8 @@ def estimate_params(log: DriveLog, model: ParamOperator | None = None, area_m2: 
         theta_raw[2] = mass_kg
     fit_raw = fit_metrics(log_power(theta_raw, log, area), log.p_bat_w, log.valid)
     if do_refine:
-        theta = refine(log, area, z_raw if z_ref is None else z_ref, refine_cfg, mass_kg=mass_kg, z0=z_raw)
+        theta = refine(log, area, z_raw if z_ref is None else z_ref, refine_cfg, mass_kg=mass_kg,
+                       z0=z_raw if z_start is None else z_start)
     else:
         theta = theta_raw
     fit = fit_metrics(log_power(theta, log, area), log.p_bat_w, log.valid)

@@ -64,8 +64,8 @@ class RangePrior:
 
 @dataclass
 class AnchorPrior:
-    """Smoothness/prior term ``sum_k ((z_k - z_ref_k) / sigma_k)^2``: keeps the estimate near a reference
-    (the previous window's estimate in a convergence run, the operator's estimate in refinement).
+    """Smoothness/prior term ``sum_k ((z_k - z_ref_k) / sigma)^2``: keeps the estimate near a reference
+    (the operator's estimate of the window in refinement).
 
     It only matters along directions the data cannot see, e.g. the exact (m, eta, 1/mu, Cd) scaling degeneracy.
 
