@@ -39,8 +39,12 @@ Hybrid loss (``losses.py``; power scaled by 10 kW so terms are O(1))
   parameters), valid samples only;
 * physics residual (lambda = 0.5): energy balance over the window (mean power), what the planner consumes;
 * range prior (1e-3): quadratic barrier in the outer 2 % of each range;
-* smoothness/anchor prior: ``w_prior = 1e-5`` in refinement (towards the operator's estimate, or the previous
-  window's estimate in a convergence run), 0 in training. It only decides directions the data cannot see;
+* smoothness/anchor prior (refinement only, 0 in training), centred on the operator's estimate: its weight is
+  set as a Gaussian posterior would, ``w_prior = (MSE / (10 kW)^2) / N_eff`` with MSE from a first pass at
+  1e-8 and ``N_eff = N / tau`` (tau = integrated autocorrelation time of the residuals: ~3.5 samples on
+  synthetic drives, ~15 on the Tesla log, giving w ~ 4e-6 and 3e-5). It decides only what the data cannot
+  see (the degenerate direction, Cd vs Crr in slow traffic) and does not bias well-determined parameters;
+  a convergence run warm-starts each window from the previous estimate;
 * supervised term (1.0): synthetic windows with known parameters (training only).
 
 Identifiability (measured, not assumed)
@@ -66,4 +70,31 @@ Protocols
 * BMW i3: estimate on the concatenated training trips, report the fit on the test trips.
 * Acceleration: derived from speed (Savitzky-Golay, 1.1 s) by default; the logged Tesla acceleration column
   fits clearly worse (see ``logs.py``). BMW logs add g * road grade (elevation smoothed over 200 m).
+
+Measured (``benchmarks/bench_pino.py``, shipped checkpoint, 2-core shared CPU)
+-------------------------------------------------------------------------------
+* Training (default config): 159-307 s (depending on machine load), 88k operator weights, 360 kB checkpoint.
+  Held-out synthetic validation, raw operator: median |rel. error| m/eta 2.9 %, eta 6.5 %, m 6.6 %, Cd 11 %.
+* Synthetic recovery, 15-min held-out drives (5 seeds x 3 cars), worst |error| after refinement:
+  with mass anchor: Cd*A 1.8 %, Crr 6.0 %, eta 0.9 %, mu 1.2 %, P_aux 50 W;
+  without anchor, identifiable combinations: Cd*A/eta 1.6 %, m/eta 0.9 %, mu*m 1.2 %, Crr 6.0 %, P_aux 52 W
+  (m and eta individually: <= 3.4 %, but only because these cars lie near the centre of the training prior).
+  Raw operator alone: Cd up to 26 %, P_aux up to 840 W off -- the refinement does the precise work.
+  Least squares reaches the same identifiable combinations but wanders along the degeneracy
+  (SUV: m -8.5 %, eta -7.9 %).
+* Tesla Model 3, train first 757 s / test last 200 s (derived acceleration):
+  PINO (refined) Cd 0.264, Crr 0.0078, m 2,040 kg, P_aux 1,393 W, eta 0.892, mu 0.935:
+  test MAE 0.973 kW, RMSE 1.449 kW, R^2 0.9867 (raw operator: MAE 1.098 kW, R^2 0.9816);
+  least squares: test MAE 0.959 kW, R^2 0.9870 but Cd 0.150 and eta 0.980 on their bounds (implausible).
+  So the operator is 1.5 % worse in MAE than unconstrained least squares on this 200-s test, the price of
+  keeping the poorly identified Cd (slow urban drive: drag is collinear with rolling resistance) plausible.
+  With the logged acceleration column instead: MAE 1.90 kW, R^2 0.949 for both methods.
+* BMW i3, by trip (35 training trips, 12 test trips, grade from elevation): PINO Cd 0.271, Crr 0.0101,
+  m 1,575 kg, P_aux 1,956 W, eta 0.918, mu 0.863; test MAE 2.53 kW, RMSE 3.86 kW, R^2 0.933 (least squares:
+  MAE 2.54 kW, R^2 0.934). Per test trip R^2 0.84-0.98. The residual is mostly cabin heating (winter trips
+  draw up to ~30 kW transiently at start-up, which a constant P_aux cannot follow). m/eta (1,716 kg) is what
+  the data fixes; m itself is the operator's prior (an i3 with driver is ~1.3-1.4 t: pass --mass-kg).
+* Convergence, Tesla full log, every 30 s from 2 to 16 min: m, eta, mu within 5 % of their final values from
+  the first window (2 min), P_aux after 10 min, Crr after 11 min, Cd after 14.5 min (it wanders 0.25-0.30).
+* Estimation time: ~0.2-3 s per 15-min window; convergence of the Tesla log (28 windows): ~21 s.
 """
