@@ -91,12 +91,12 @@ def tesla_log_path() -> Path:
     return data_root() / "driving" / "tesla_model3" / "Tesla3_full.csv"
 
 
-def bmw(model, max_trips: int | None) -> dict:
+def bmw(model, max_trips: int | None, hvac: str = "keep") -> dict:
     train_f, test_f = bmw_split(bmw_files())
     if max_trips:
         train_f, test_f = train_f[:max_trips], test_f[: max(1, max_trips // 3)]
-    tr = concat_logs([load_log(f) for f in train_f], name="bmw-train")
-    te_logs = [load_log(f) for f in test_f]
+    tr = concat_logs([load_log(f, hvac=hvac) for f in train_f], name="bmw-train")
+    te_logs = [load_log(f, hvac=hvac) for f in test_f]
     t0 = time.time()
     est = estimate_params(tr, model=model, area_m2=BMW_I3_AREA_M2)
     t_est = time.time() - t0
@@ -127,7 +127,8 @@ def main() -> None:
     t0 = time.time()
     seeds = range(90_001, 90_003) if args.quick else range(90_001, 90_006)
     report = {"synthetic": synthetic(model, list(seeds)), "tesla": tesla(model),
-              "bmw": bmw(model, 6 if args.quick else None)}
+              "bmw": bmw(model, 6 if args.quick else None),
+              "bmw_hvac_subtracted": bmw(model, 6 if args.quick else None, hvac="subtract")}
     conv = run_convergence(tesla_log(), ConvergenceConfig(step_s=30.0, max_s=900.0), model=model, progress=False)
     report["tesla_convergence"] = {"settle_s": conv["settle_s"], "final": {k: v[-1] for k, v in conv["params"].items()},
                                    "window_s": conv["window_s"], "params": conv["params"], "mae_w": conv["mae_w"]}
@@ -139,9 +140,10 @@ def main() -> None:
         print(car, {k: {p: round(x, 4) for p, x in v.items()} for k, v in r["worst_abs_err"].items()})
     for k, r in report["tesla"].items():
         print("tesla", k, {m: (round(x["fit_test"]["mae_w"]), round(x["fit_test"]["r2"], 4)) for m, x in r.items()})
-    b = report["bmw"]
-    print("bmw", {m: (round(b[m]["fit_test"]["mae_w"]), round(b[m]["fit_test"]["r2"], 4))
-                  for m in ("pino", "pino_raw", "least_squares")}, b["pino"]["params"])
+    for key in ("bmw", "bmw_hvac_subtracted"):
+        b = report[key]
+        print(key, {m: (round(b[m]["fit_test"]["mae_w"]), round(b[m]["fit_test"]["r2"], 4))
+                    for m in ("pino", "pino_raw", "least_squares")}, b["pino"]["params"])
     print("settle", report["tesla_convergence"]["settle_s"])
     print(f"wrote {out} in {report['total_s']:.0f} s")
 

@@ -233,3 +233,16 @@ def test_kmh_in_ms_column_caught_by_acceleration(tmp_path):
         load_log(_write_tesla(tmp_path, t, v_ms * 3.6, np.full_like(t, 5000.0), a=a))
     ok = load_log(_write_tesla(tmp_path, t, v_ms, np.full_like(t, 5000.0), a=a, name="ok.csv"))
     assert ok.v_ms.max() < 15
+
+
+def test_bmw_hvac_subtraction(mirror):
+    """Winter trip with heater peaks: subtracting the logged HVAC power makes the constant-P_aux model fit."""
+    path = mirror / "driving/bmw_i3/TripB02.csv.gz"
+    keep, sub = load_log(path), load_log(path, hvac="subtract")
+    assert keep.p_hvac_w is not None and keep.p_hvac_w.max() > 5000
+    np.testing.assert_allclose(keep.p_bat_w - sub.p_bat_w, keep.p_hvac_w, atol=1e-6)
+    r_keep = least_squares_fit(keep, BMW_I3_AREA_M2)["fit"]["r2"]
+    r_sub = least_squares_fit(sub, BMW_I3_AREA_M2)["fit"]["r2"]
+    assert r_sub > 0.9 and r_sub > r_keep + 0.1
+    with pytest.raises(ValueError, match="hvac"):
+        load_log(mirror / TESLA, hvac="subtract")

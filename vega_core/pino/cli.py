@@ -32,6 +32,8 @@ def register(subparsers) -> None:
                        help="known vehicle mass anchor, kg (makes eta, mu and Cd identifiable)")
         q.add_argument("--accel", choices=["derived", "measured"], default="derived",
                        help="acceleration from dv/dt (default) or the log's column")
+        q.add_argument("--hvac", choices=["keep", "subtract"], default="keep",
+                       help="BMW logs: keep cabin heating/AC in P_aux (default) or subtract the logged HVAC power")
         q.add_argument("--t0", type=float, default=0.0, help="window start, s")
         q.add_argument("--t1", type=float, default=None, help="window end, s (default: end of log)")
         q.add_argument("--checkpoint", default=None, help="operator checkpoint (default: shipped)")
@@ -64,7 +66,7 @@ def register(subparsers) -> None:
 def _load(args):
     from vega_core.pino.logs import load_log
 
-    log = load_log(args.csv, accel=args.accel)
+    log = load_log(args.csv, accel=args.accel, hvac=args.hvac)
     t1 = args.t1 if args.t1 is not None else log.duration_s + 1.0
     if args.t0 or args.t1 is not None:
         log = log.slice_time(args.t0, t1)
@@ -113,7 +115,12 @@ def _estimate(args) -> int:
         raise ValueError("pass --battery-kwh for this log format")
     name = args.name or f"PINO estimate from {log.name}"
     out = vehicle_json(est, kwh, name, extra={"log": {"file": str(args.csv), "duration_s": log.duration_s,
-                                                      "source": log.source}})
+                                                      "source": log.source, "hvac": args.hvac}})
+    if args.hvac == "subtract" and log.p_hvac_w is not None:
+        # the fit is on battery power minus logged HVAC; the preset carries base + mean HVAC of this drive
+        hv = float(log.p_hvac_w[log.valid].mean())
+        out["P_aux_base_w"], out["hvac_mean_w"] = out["params"]["P_aux_w"], hv
+        out["params"]["P_aux_w"] = out["params"]["P_aux_w"] + hv
     if args.save_vehicle:
         Path(args.save_vehicle).write_text(json.dumps(out, indent=1))
     if args.json:
@@ -160,7 +167,7 @@ def _baseline(args) -> int:
     out = {"least_squares": {"params": ls["params"], "fit_train": ls["fit"]},
            "pino": {"params": est.params, "fit_train": est.fit}}
     if args.test_csv:
-        test = load_log(args.test_csv, accel=args.accel)
+        test = load_log(args.test_csv, accel=args.accel, hvac=args.hvac)
         out["least_squares"]["fit_test"] = fit_metrics(log_power(ls["theta"], test, area), test.p_bat_w, test.valid)
         out["pino"]["fit_test"] = fit_metrics(log_power(est.theta, test, area), test.p_bat_w, test.valid)
     if args.json:

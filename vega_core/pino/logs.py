@@ -17,6 +17,12 @@ of ``rate_hz`` (default 10 Hz) across its own NaN holes. Grid samples that fall 
 An all-NaN required column, a log shorter than a few samples, or a speed column that is clearly km/h while the
 header says m/s raise :class:`ValueError` saying what is wrong.
 
+HVAC
+----
+BMW logs also carry cabin heating and air-conditioning power (``p_hvac_w`` = Heating Power CAN + AirCon
+Power). By default it stays in the battery power (the paper's constant P_aux absorbs it); ``hvac="subtract"``
+removes it so that P_aux is the base load (least squares on winter trip B02: R^2 0.744 -> 0.938).
+
 Acceleration
 ------------
 ``a_ms2`` is by default derived from speed (Savitzky-Golay first derivative over ``accel_window_s`` = 1.1 s).
@@ -58,6 +64,7 @@ class DriveLog:
     a_meas_ms2 : np.ndarray | None    the log's own acceleration column, m/s^2, if it has one
     elev_m : np.ndarray | None        elevation, m, if logged
     soc_pct : np.ndarray | None       state of charge, %, if logged
+    p_hvac_w : np.ndarray | None      logged cabin heating + air-conditioning power, W (BMW i3 logs)
     grade : np.ndarray | None         road grade dz/ds (-), when derived from elevation
     source : str                      format: ``tesla``, ``bmw`` or ``synthetic``
     name : str                        label (file stem)
@@ -72,6 +79,7 @@ class DriveLog:
     a_meas_ms2: np.ndarray | None = None
     elev_m: np.ndarray | None = None
     soc_pct: np.ndarray | None = None
+    p_hvac_w: np.ndarray | None = None
     grade: np.ndarray | None = None
     source: str = "unknown"
     name: str = "log"
@@ -96,7 +104,8 @@ class DriveLog:
 
         return replace(self, t_s=self.t_s[sel], v_ms=self.v_ms[sel], a_ms2=self.a_ms2[sel],
                        p_bat_w=self.p_bat_w[sel], valid=self.valid[sel], a_meas_ms2=f(self.a_meas_ms2),
-                       elev_m=f(self.elev_m), soc_pct=f(self.soc_pct), grade=f(self.grade), meta=dict(self.meta))
+                       elev_m=f(self.elev_m), soc_pct=f(self.soc_pct), p_hvac_w=f(self.p_hvac_w),
+                       grade=f(self.grade), meta=dict(self.meta))
 
     def decimate(self, factor: int) -> DriveLog:
         """Block-average ``factor`` samples (drops the tail); ``valid`` is the AND over each block."""
@@ -112,7 +121,7 @@ class DriveLog:
         return replace(self, t_s=self.t_s[: n * factor : factor], v_ms=f(self.v_ms), a_ms2=f(self.a_ms2),
                        p_bat_w=f(self.p_bat_w), valid=f(self.valid, np.all), rate_hz=self.rate_hz / factor,
                        a_meas_ms2=f(self.a_meas_ms2), elev_m=f(self.elev_m), soc_pct=f(self.soc_pct),
-                       grade=f(self.grade), meta=dict(self.meta))
+                       p_hvac_w=f(self.p_hvac_w), grade=f(self.grade), meta=dict(self.meta))
 
 
 def concat_logs(logs: list[DriveLog], name: str = "concat") -> DriveLog:
@@ -181,7 +190,7 @@ def _col(header: list[str], data: np.ndarray, name: str, required: bool = True) 
 
 
 def load_log(path: str | Path, rate_hz: float = 10.0, max_gap_s: float = 2.0, accel: str = "derived",
-             accel_window_s: float = 1.1, use_grade: bool = True) -> DriveLog:
+             accel_window_s: float = 1.1, use_grade: bool = True, hvac: str = "keep") -> DriveLog:
     """Read a Tesla or BMW i3 log (format from its header) onto a uniform grid.
 
     Parameters
@@ -192,6 +201,9 @@ def load_log(path: str | Path, rate_hz: float = 10.0, max_gap_s: float = 2.0, ac
     accel : ``derived`` (Savitzky-Golay dv/dt, default) or ``measured`` (the log's column)
     accel_window_s : Savitzky-Golay window for the derived acceleration, s
     use_grade : when the log has elevation, add ``g * grade`` to the acceleration (grade from smoothed dz/ds)
+    hvac : ``keep`` (default: cabin heating/AC stays in the battery power, i.e. in the estimated P_aux, as in
+        the paper) or ``subtract`` (BMW logs only: remove the logged heating + AC power, so P_aux is the base
+        load; winter trips with transient heater peaks then fit far better)
 
     Raises
     ------
@@ -205,6 +217,8 @@ def load_log(path: str | Path, rate_hz: float = 10.0, max_gap_s: float = 2.0, ac
         raise ValueError(f"accel must be 'derived' or 'measured', not {accel!r}")
     if rate_hz <= 0:
         raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
+    if hvac not in ("keep", "subtract"):
+        raise ValueError(f"hvac must be 'keep' or 'subtract', not {hvac!r}")
     text = _read_text(path, "latin-1")
     first = text.split("\n", 1)[0]
     fmt = detect_format(first)
@@ -215,7 +229,7 @@ def load_log(path: str | Path, rate_hz: float = 10.0, max_gap_s: float = 2.0, ac
         v = _col(header, data, "Speed")
         p = _col(header, data, "BatteryPower")
         a = _col(header, data, "Acceleration", required=False)
-        elev = soc = None
+        elev = soc = p_hvac = None
         speed_unit = "m/s"
     else:
         header, data = _table(text, ";")
@@ -226,6 +240,9 @@ def load_log(path: str | Path, rate_hz: float = 10.0, max_gap_s: float = 2.0, ac
         a = _col(header, data, "Longitudinal Acceleration [m/s^2]", required=False)
         elev = _col(header, data, "Elevation [m]", required=False)
         soc = _col(header, data, "SoC [%]", required=False)
+        heat = _col(header, data, "Heating Power CAN [kW]", required=False)
+        ac = _col(header, data, "AirCon Power [kW]", required=False)
+        p_hvac = None if heat is None else 1000.0 * (heat + (0.0 if ac is None else ac))
         v = v_kmh / KMH_PER_MS
         p = -u * i
         speed_unit = "km/h"
@@ -233,9 +250,15 @@ def load_log(path: str | Path, rate_hz: float = 10.0, max_gap_s: float = 2.0, ac
     for k, x in cols.items():
         if not np.any(np.isfinite(x)):
             raise ValueError(f"{path.name}: the {k} column is all NaN/empty")
-    return resample(t, v, p, a_meas=a, elev=elev, soc=soc, rate_hz=rate_hz, max_gap_s=max_gap_s, accel=accel,
-                    accel_window_s=accel_window_s, use_grade=use_grade, source=fmt, name=name,
-                    speed_unit=speed_unit)
+    if hvac == "subtract":
+        if p_hvac is None:
+            raise ValueError(f"{path.name}: hvac='subtract' needs the BMW 'Heating Power CAN [kW]' column")
+        p = p - p_hvac
+    log = resample(t, v, p, a_meas=a, elev=elev, soc=soc, rate_hz=rate_hz, max_gap_s=max_gap_s, accel=accel,
+                   accel_window_s=accel_window_s, use_grade=use_grade, source=fmt, name=name,
+                   speed_unit=speed_unit, hvac_w=p_hvac)
+    log.meta["hvac"] = hvac
+    return log
 
 
 def _interp_channel(tg: np.ndarray, t: np.ndarray, x: np.ndarray, max_gap_s: float):
@@ -254,7 +277,7 @@ def _interp_channel(tg: np.ndarray, t: np.ndarray, x: np.ndarray, max_gap_s: flo
 
 def resample(t, v, p, a_meas=None, elev=None, soc=None, rate_hz: float = 10.0, max_gap_s: float = 2.0,
              accel: str = "derived", accel_window_s: float = 1.1, use_grade: bool = True, source: str = "unknown",
-             name: str = "log", speed_unit: str = "m/s") -> DriveLog:
+             name: str = "log", speed_unit: str = "m/s", hvac_w=None) -> DriveLog:
     """Raw samples (seconds, m/s, W, ...) -> :class:`DriveLog` on a uniform grid. See :func:`load_log`."""
     t = np.asarray(t, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
@@ -276,6 +299,7 @@ def resample(t, v, p, a_meas=None, elev=None, soc=None, rate_hz: float = 10.0, m
     a_meas = None if a_meas is None else np.asarray(a_meas, dtype=np.float64)[idx]
     elev = None if elev is None else np.asarray(elev, dtype=np.float64)[idx]
     soc = None if soc is None else np.asarray(soc, dtype=np.float64)[idx]
+    hvac_w = None if hvac_w is None else np.asarray(hvac_w, dtype=np.float64)[idx]
     vmax = np.nanmax(v)
     if speed_unit == "m/s" and vmax > MAX_PLAUSIBLE_SPEED_MS:
         raise ValueError(
@@ -297,7 +321,7 @@ def resample(t, v, p, a_meas=None, elev=None, soc=None, rate_hz: float = 10.0, m
             return None
         return _interp_channel(tg, t, x, max_gap_s)[0]
 
-    ag_meas, eg, sg = opt(a_meas), opt(elev), opt(soc)
+    ag_meas, eg, sg, hg = opt(a_meas), opt(elev), opt(soc), opt(hvac_w)
     win = max(5, int(round(accel_window_s * rate_hz)) | 1)
     if tg.size > win:
         a_der = savgol_filter(vg, win, 2, deriv=1, delta=dt)
@@ -314,7 +338,7 @@ def resample(t, v, p, a_meas=None, elev=None, soc=None, rate_hz: float = 10.0, m
         grade = road_grade(vg, eg, dt)
         a_use = a_use + G_M_S2 * grade
     return DriveLog(t_s=tg - tg[0], v_ms=vg, a_ms2=a_use, p_bat_w=pg, valid=valid, rate_hz=rate_hz,
-                    a_meas_ms2=ag_meas, elev_m=eg, soc_pct=sg, grade=grade, source=source, name=name)
+                    a_meas_ms2=ag_meas, elev_m=eg, soc_pct=sg, p_hvac_w=hg, grade=grade, source=source, name=name)
 
 
 def _check_speed_units(t, v, a_meas, name: str, speed_unit: str) -> None:
