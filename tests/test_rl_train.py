@@ -78,6 +78,7 @@ def test_tiny_training_via_cli_and_planner(tmp_path, fr, monkeypatch):
     from vega_core.planners.registry import get_planner
 
     monkeypatch.setenv("VEGA_POLICY", str(out))
+    monkeypatch.setenv("VEGA_PAPER_POLICY", str(out))
     g, tb = fr
     s, _ = g.nearest_node(48.8566, 2.3522)
     t, _ = g.nearest_node(48.0, 2.0)

@@ -5,7 +5,7 @@
   the reserve are dropped; ``loop_guard="visited"``: only the least-visited candidates stay).
 - ``vega-raw``: the same policy without the deployment guards (charge / padding masks only).
 - ``vega-paper``: the paper-faithful action set (haversine ranking, no macro) and no guards, with
-  ``assets/policy/vega_policy_paper.pt`` (trained with ``--action-set paper``) when present.
+  ``assets/policy/vega_policy_paper.pt`` (or ``$VEGA_PAPER_POLICY``), trained with ``--action-set paper``.
 
 The episode ends as in the MDP (``D_t < 5 km``); the last few km to the goal node are then driven on the
 time-shortest path (scipy Dijkstra, bounded) so the :class:`~vega_core.planners.trip.Trip` ends at the goal.
@@ -139,6 +139,9 @@ def plan_vega_raw(graph, start, goal, vehicle, options):
 
 @register_planner("vega-paper", "VEGA, paper-faithful action set (haversine top-8, charge at chargers), no guards")
 def plan_vega_paper(graph, start, goal, vehicle, options):
-    pol = PAPER_POLICY if PAPER_POLICY.is_file() else None
+    pol = Path(os.environ.get("VEGA_PAPER_POLICY") or PAPER_POLICY)
+    if not pol.is_file():
+        raise FileNotFoundError(f"no paper-action-set policy at {pol}: train one with "
+                                f"'vega train --action-set paper --out {pol}'")
     return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=False,
                    policy=pol, action_set="paper", name="vega-paper")

@@ -27,7 +27,8 @@ from vega_core.rl.env import env_kwargs
 
 @dataclass
 class Args:
-    """Training configuration (defaults: the full run, a couple of hours on a 2-core CPU)."""
+    """Training configuration. Defaults: the full run (8 M steps or 110 min of PPO, whichever comes first, on a
+    2-core CPU); ``quick``: the 26-minute time box that produced the shipped policy; ``tiny``: seconds (tests)."""
 
     config: str = "default"
     """name of the preset these values came from (default / quick / tiny)"""
@@ -37,8 +38,8 @@ class Args:
     """graph region to train on (paper: the US graph)"""
     vehicle: str = "model3-pino"
     """vehicle preset or JSON file"""
-    reward: str = "paper"
-    """reward preset: 'paper' or 'time' (time-aware variant)"""
+    reward: str = "time"
+    """reward preset: 'paper' or 'time' (time-aware variant, see vega_core.rl.reward)"""
     action_set: str = "extended"
     """'paper' (haversine-ranked neighbours, charge only at chargers) or 'extended' (network-time ranking and
     the drive-to-charger macro action, see vega_core.rl.env)"""
@@ -46,9 +47,9 @@ class Args:
     """SoC at the start of every episode, %"""
     start_soc_min_pct: float = 20.0
     """episodes (teacher and PPO) start with SoC uniform in [start_soc_min_pct, initial_soc_pct]"""
-    total_timesteps: int = 12_000_000
+    total_timesteps: int = 8_000_000
     """PPO environment steps"""
-    minutes: float = 0.0
+    minutes: float = 110.0
     """wall-clock time box for the PPO phase (0 = none); progress follows the time when set"""
     num_envs: int = 16
     """environments stepped in lock-step"""
@@ -88,8 +89,8 @@ class Args:
     """upper distance of the final long-route stage, km"""
     bc_pairs: int = 600
     """teacher routes for behaviour cloning (short curriculum stages)"""
-    bc_max_km: float = 300.0
-    """longest teacher route, km"""
+    bc_max_km: float = 1500.0
+    """longest teacher route, km (beyond the 300 km stage, a third of the routes are long)"""
     bc_epochs: int = 20
     """behaviour-cloning epochs"""
     bc_lr: float = 1e-3
@@ -114,8 +115,8 @@ class Args:
 
 CONFIGS: dict[str, dict] = {
     "default": {},
-    "quick": {"config": "quick", "minutes": 30.0, "bc_pairs": 300, "bc_epochs": 15, "total_timesteps": 6_000_000},
-    "tiny": {"config": "tiny", "region": "fr", "total_timesteps": 1024, "num_envs": 4, "num_steps": 64,
+    "quick": {"config": "quick", "minutes": 26.0, "bc_pairs": 360, "bc_epochs": 15, "reward": "time"},
+    "tiny": {"config": "tiny", "region": "fr", "total_timesteps": 1024, "minutes": 0.0, "num_envs": 4, "num_steps": 64,
              "batch_growth": 1, "bc_pairs": 6, "bc_epochs": 2, "bc_max_km": 60.0, "long_max_km": 200.0,
              "hidden": 32, "checkpoint_every": 2, "update_epochs": 2, "num_minibatches": 2, "progress": False},
 }
@@ -223,10 +224,14 @@ def train(args: Args, graph=None) -> dict:
         # ---------------------------------------------------------------- Phase A: behaviour cloning
         rng = np.random.default_rng(args.seed)
         bc_stages = [d for d in curriculum.stages_km if d <= args.bc_max_km] or [curriculum.stages_km[0]]
+        long_bc = args.bc_max_km > curriculum.stages_km[-1]
         bc_pairs = []
         for i in range(args.bc_pairs):
+            d = bc_stages[i % len(bc_stages)]
+            if long_bc and i % 3 == 2:  # a third of the routes are long: charging decisions at passing chargers
+                d = float(rng.uniform(curriculum.stages_km[-1], args.bc_max_km))
             try:
-                bc_pairs.append(pairs.sample(rng, bc_stages[i % len(bc_stages)], curriculum.tol))
+                bc_pairs.append(pairs.sample(rng, d, curriculum.tol))
             except ValueError:
                 continue
         t0 = time.time()

@@ -1,0 +1,64 @@
+"""The shipped VEGA policy (assets/policy/vega_policy.pt): SF->NY on the real US graph, zero-shot fr / jp."""
+
+from __future__ import annotations
+
+import pytest
+
+from vega_core.energy.physics import load_vehicle
+from vega_core.planners.trip import PlanOptions
+from vega_core.rl import DEFAULT_POLICY
+
+VP = load_vehicle("model3-pino")
+pytestmark = pytest.mark.skipif(not DEFAULT_POLICY.is_file(), reason="no shipped policy in assets/policy")
+
+
+def _resimulated_min_soc(trip) -> float:
+    soc, low = trip.initial_soc_pct, trip.initial_soc_pct
+    for st in trip.steps:
+        soc = st.soc_pct if st.action == "charge" else soc - 100.0 * st.energy_kwh / VP.battery_kwh
+        assert st.soc_pct == pytest.approx(soc, abs=1e-6)
+        low = min(low, soc)
+    return low
+
+
+def test_shipped_policy_is_small_and_loads():
+    from vega_core.rl.policy import MaskedPolicy
+
+    assert DEFAULT_POLICY.stat().st_size < 2_000_000
+    _, meta = MaskedPolicy.load(DEFAULT_POLICY)
+    assert meta["args"]["action_set"] in ("paper", "extended") and meta["teacher"]["coverage"] > 0.99
+
+
+@pytest.mark.slow
+def test_sf_to_ny_with_shipped_policy():
+    """Greedy roll-outs are deterministic: the shipped policy reaches New York without depleting."""
+    from vega_core.graph import load_region
+    from vega_core.planners.registry import get_planner
+
+    g = load_region("us")
+    s, _ = g.nearest_node(37.7749, -122.4194)
+    t, _ = g.nearest_node(40.7128, -74.0060)
+    trip = get_planner("vega").fn(g, s, t, VP, PlanOptions())
+    assert trip.feasible, trip.reason
+    assert trip.nodes[-1] == t
+    assert _resimulated_min_soc(trip) > 0.0
+    m = trip.metrics()
+    assert 4000 < m["distance_km"] < 6000 and m["charging_stops"] >= 10
+
+
+@pytest.mark.parametrize("region, a, b", [("fr", (48.8566, 2.3522), (43.6047, 1.4442)),
+                                          ("jp", (35.6812, 139.7671), (33.5902, 130.4017))])
+def test_zero_shot_regions_return_a_consistent_trip(region, a, b):
+    from vega_core.graph import load_region
+    from vega_core.planners.registry import get_planner
+
+    g = load_region(region)
+    s, _ = g.nearest_node(*a)
+    t, _ = g.nearest_node(*b)
+    trip = get_planner("vega").fn(g, s, t, VP, PlanOptions())
+    assert trip.planner == "vega" and trip.steps
+    low = _resimulated_min_soc(trip)
+    if trip.feasible:
+        assert trip.nodes[-1] == t and low > 0.0
+    else:
+        assert trip.reason
