@@ -20,9 +20,10 @@ The search is a label-setting A* on this state graph; with a consistent heuristi
 with the same (minimum) cost as Dijkstra, i.e. it is *exact for this problem*: the minimum-cost plan
 among plans in which every state is entered by its own cheapest label. (Keeping one label per bin is
 the paper's discretisation; it can miss a plan that needs a higher-SoC but costlier label inside the
-same 5 % bin. Measured against exhaustive Pareto label enumeration on 144 small real cases (130 km
-cut-outs of the French graph, 15-25 kWh batteries) it is exactly optimal in 125 and at most 2.3 % costlier
-in the others; on SF->NY, 1 % bins change the cost by < 0.03 %, and on 14 random feasible US routes
+same 5 % bin. Measured: against exhaustive enumeration of every distinct continuous label on 95 tiny
+synthetic graphs (12 nodes, 4 chargers) it is exactly optimal in 90 and 0.5-9.4 % costlier in 5; against
+(cost, SoC)-Pareto label enumeration on 144 small real cases (130 km cut-outs of the French graph, 15-25
+kWh batteries) it is exactly optimal in 125 and at most 2.3 % costlier in the others; on SF->NY, 1 % bins change the cost by < 0.03 %, and on 14 random feasible US routes
 the 5 % time optimum is within 0.36 % (median 0.06 %) of the 1 % one. Consequently ``astar`` can, by
 chance, find a plan up to ~0.1 % faster in total time than ``optimal`` (seen on 5 of those 14 routes);
 ``optimal`` is exact for the binned problem, not for continuous SoC. A finer ``soc_bin_pct`` shrinks that gap; ``quantize=True`` instead rounds SoC down to the
