@@ -128,3 +128,13 @@ def test_cli_bench_quick_and_sweep(tmp_path, capsys, graph_fr):
     sw = json.loads((tmp_path / "planners_sweep.json").read_text())
     stops = [m["charging_stops"] for m in sw["overhead"]["paris-toulouse"].values()]
     assert stops == sorted(stops, reverse=True)  # more overhead -> fewer (or as many) stops
+
+
+def test_cli_search_weights(capsys, graph_fr):
+    rc = main(["plan", "--region", "fr", "--from", "Paris", "--to", "Toulouse", "--planner", "optimal",
+               "--soc-bin", "2.5", "--json"])
+    assert rc == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["options"]["search"]["soc_bin_pct"] == 2.5 and d["options"]["search"]["w_e"] == 0.0
+    assert main(["plan", "--region", "fr", "--from", "Paris", "--to", "Toulouse", "--planner", "dijkstra",
+                 "--w-e", "1"]) == 2

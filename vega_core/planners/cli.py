@@ -25,8 +25,27 @@ def _options(args):
 def cmd_plan(args) -> int:
     from vega_core.planners.api import plan_places
 
-    trip = plan_places(args.region, args.from_, args.to, planner=args.planner, vehicle=args.vehicle,
-                       options=_options(args))
+    if args.w_e is not None or args.soc_bin is not None:
+        if args.planner not in ("astar", "optimal"):
+            raise ValueError("--w-e / --soc-bin apply to the astar and optimal planners only")
+        from vega_core.energy.physics import load_vehicle
+        from vega_core.graph import load_region
+        from vega_core.planners.api import resolve
+        from vega_core.planners.astar import ASTAR_CONFIG, OPTIMAL_CONFIG, SearchConfig, plan_search
+
+        base = ASTAR_CONFIG if args.planner == "astar" else OPTIMAL_CONFIG
+        cfg = SearchConfig(w_e=base.w_e if args.w_e is None else args.w_e,
+                           soc_bin_pct=base.soc_bin_pct if args.soc_bin is None else args.soc_bin)
+        graph = load_region(args.region)
+        a, la = resolve(graph, args.from_)
+        b, lb = resolve(graph, args.to)
+        if a == b:
+            raise ValueError(f"{args.from_!r} and {args.to!r} snap to the same graph node {a}")
+        trip = plan_search(graph, a, b, load_vehicle(args.vehicle), _options(args), cfg, planner=args.planner)
+        trip.start["label"], trip.goal["label"] = la, lb
+    else:
+        trip = plan_places(args.region, args.from_, args.to, planner=args.planner, vehicle=args.vehicle,
+                           options=_options(args))
     if args.geojson:
         Path(args.geojson).write_text(json.dumps(trip.to_geojson()))
     if args.gpx:
@@ -83,6 +102,9 @@ def register(sub) -> None:
     p.add_argument("--to", required=True, metavar="PLACE", help="a named place or 'lat,lon'")
     p.add_argument("--planner", default="astar", help="astar (default), optimal, dijkstra, vega")
     _add_options(p)
+    p.add_argument("--w-e", type=float, default=None,
+                   help="astar/optimal: energy weight, h per kWh (default 0.012 for astar, 0 for optimal)")
+    p.add_argument("--soc-bin", type=float, default=None, help="astar/optimal: SoC bin width, %% (default 5)")
     p.add_argument("--json", action="store_true", help="print the full Trip as JSON")
     p.add_argument("--geojson", metavar="FILE", help="write the route (per-vertex SoC) and chargers as GeoJSON")
     p.add_argument("--gpx", metavar="FILE", help="write the route and charging stops as GPX")
