@@ -44,12 +44,16 @@ class RefineConfig:
                           time of its residuals (white noise: tau ~ 1; real logs with lag: tau ~ 15)
     sigma : float         prior width in unit coordinates
     w_phys : float        lambda of the energy-balance residual
+    tau_max_s : float     cap on the residual autocorrelation time, s: slower residual structure (heater
+                          cycles, grade errors over long trips) is model mismatch, not missing information,
+                          and must not hand the decision to the prior
     """
 
     max_iter: int = 150
     w_prior: float | None = None
     sigma: float = 0.1
     w_phys: float = 0.5
+    tau_max_s: float = 3.0
 
 #: prior weight of the first pass of the adaptive refinement (only breaks the exact degeneracy)
 W_PRIOR_FIRST_PASS = 1e-8
@@ -138,7 +142,8 @@ def refine(log: DriveLog, area_m2: float, z_ref: np.ndarray, cfg: RefineConfig |
         first = replace(cfg, w_prior=W_PRIOR_FIRST_PASS)
         th1 = refine(log, area_m2, z_ref, first, mass_kg=mass_kg, z0=z0)
         r = (log_power(th1, log, area_m2) - log.p_bat_w)[log.valid]
-        n_eff = r.size / autocorr_time(r)
+        tau = min(autocorr_time(r), cfg.tau_max_s * log.rate_hz)
+        n_eff = r.size / tau
         w = float(np.mean(r**2) / P_SCALE_W**2 / max(n_eff, 1.0))
         return refine(log, area_m2, z_ref, replace(cfg, w_prior=w), mass_kg=mass_kg, z0=to_unit(th1))
     loss = HybridLoss(w_phys=cfg.w_phys, w_prior=cfg.w_prior, w_sup=0.0)
