@@ -89,11 +89,14 @@ Measured (``benchmarks/bench_pino.py``, shipped checkpoint, 2-core shared CPU)
   So the operator is 1.5 % worse in MAE than unconstrained least squares on this 200-s test, the price of
   keeping the poorly identified Cd (slow urban drive: drag is collinear with rolling resistance) plausible.
   With the logged acceleration column instead: MAE 1.90 kW, R^2 0.949 for both methods.
-* BMW i3, by trip (35 training trips, 12 test trips, grade from elevation): PINO Cd 0.271, Crr 0.0101,
-  m 1,575 kg, P_aux 1,956 W, eta 0.918, mu 0.863; test MAE 2.53 kW, RMSE 3.86 kW, R^2 0.933 (least squares:
-  MAE 2.54 kW, R^2 0.934). Per test trip R^2 0.84-0.98. The residual is mostly cabin heating (winter trips
-  draw up to ~30 kW transiently at start-up, which a constant P_aux cannot follow). m/eta (1,716 kg) is what
-  the data fixes; m itself is the operator's prior (an i3 with driver is ~1.3-1.4 t: pass --mass-kg).
+* BMW i3, by trip (35 training trips, 12 test trips, grade from elevation): PINO Cd 0.258, Crr 0.0095,
+  m 1,587 kg, P_aux 2,126 W, eta 0.916, mu 0.846; test MAE 2.54 kW, RMSE 3.84 kW, R^2 0.9335 (least squares:
+  MAE 2.54 kW, R^2 0.9336 -- equal). Per test trip R^2 0.84-0.98. Much of the residual is cabin heating
+  (winter trips draw up to ~30 kW transiently at start-up, which a constant P_aux cannot follow): with
+  ``hvac="subtract"`` (``--hvac subtract``) test MAE 2.19 kW, R^2 0.9395 (least squares identical), base
+  P_aux 515 W. The data fix m/eta ~ 1,730 kg and mu*m ~ 1,340 kg; m itself is the operator's prior. Range
+  limits bound it: mu <= 0.95 needs m >= ~1.41 t, eta <= 0.92 needs m <= ~1.6 t, so 1.59 t sits a little above
+  the ~1.3-1.5 t expected for an i3 with occupants (pass ``--mass-kg`` when the mass is known).
 * Convergence, Tesla full log, every 30 s from 2 to 16 min: m, eta, mu within 5 % of their final values from
   the first window (2 min), P_aux after 10 min, Crr after 11 min, Cd after 14.5 min (it wanders 0.25-0.30).
 * Estimation time: ~0.2-3 s per 15-min window; convergence of the Tesla log (28 windows): ~21 s.
