@@ -20,10 +20,8 @@ from vega_core.pino.train import (
     CHECKPOINT,
     TESLA_AREA_M2,
     TESLA_SPLIT_S,
-    TrainConfig,
     bmw_split,
     load_operator,
-    train,
 )
 
 TESLA = "driving/tesla_model3/Tesla3_full.csv"
@@ -136,13 +134,6 @@ def test_spectral_conv_shapes_and_length_invariance():
     assert z300.shape == (2, 6) and bool(((z300 > 0) & (z300 < 1)).all())
     v6 = torch.rand(1, 600) * 20
     assert op(v6, torch.zeros_like(v6), v6 * 100, torch.tensor([2.2])).shape == (1, 6)
-
-
-def test_tiny_training_runs(mirror):
-    _, m = train(TrainConfig.tiny(), progress=False)
-    h = m["history"]
-    assert m["n_real_windows"] > 0 and m["n_synthetic_windows"] == 24
-    assert h[-1]["loss"] < h[0]["loss"]
 
 
 def test_shipped_checkpoint_small():

@@ -61,3 +61,17 @@ def test_baseline_command(mirror, capsys):
                  str(base / "tesla3_test.csv"), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["least_squares"]["fit_test"]["r2"] > 0.95 and out["pino"]["fit_test"]["r2"] > 0.97
+
+
+def test_train_tiny_then_estimate_with_it(mirror, tmp_path, capsys):
+    """'vega pino train --tiny' writes a checkpoint (+ config/metrics JSON) that 'estimate --checkpoint' uses."""
+    ck = tmp_path / "tiny.pt"
+    assert main(["pino", "train", "--tiny", "--out", str(ck)]) == 0
+    meta = json.loads(ck.with_suffix(".json").read_text())
+    h = meta["metrics"]["history"]
+    assert meta["metrics"]["n_real_windows"] > 0 and meta["metrics"]["n_synthetic_windows"] == 24
+    assert h[-1]["loss"] < h[0]["loss"] and meta["config"]["steps"] == 40
+    capsys.readouterr()
+    assert main(["pino", "estimate", "--csv", str(mirror / TESLA), "--t1", "300", "--checkpoint", str(ck),
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["fit"]["r2"] > 0.9

@@ -16,6 +16,11 @@ CLI::
     vega pino convergence --csv FILE --rrd OUT.rrd [--svg OUT.svg] [--step-s 30] [--max-s 900]
     vega pino baseline --csv TRAIN [--test-csv TEST] [--json]
 
+Operator input: the issue/paper describe the map as H(v, a) -> parameters; here the window also carries the
+measured battery power P (plus v*a, v^3, [P > 0] and the fixed area A as channels), because the parameters are
+unobservable from kinematics alone -- the same car can be driven with any (v, a). Once estimated, the
+parameters predict power from (v, a) only (planning, held-out fits).
+
 Parameter ranges (``space.py``; the operator's sigmoid outputs map into them, so estimates cannot leave them)
 --------------------------------------------------------------------------------------------------------
 ========  ===============  ===================================================================
