@@ -320,3 +320,38 @@ def test_serve_cli_registered():
 
     args = build_parser().parse_args(["serve", "--region", "fr", "--port", "0"])
     assert args.region == "fr" and args.host == "127.0.0.1" and args.port == 0 and callable(args.func)
+
+
+def test_vega_serve_starts_and_serves_http(mirror):
+    """`vega serve --region fr --port 0` prints its URL and answers HTTP (then stops on SIGTERM/SIGINT)."""
+    import os
+    import re
+    import signal
+    import subprocess
+    import sys
+    import urllib.request
+    from pathlib import Path
+
+    repo = Path(__file__).resolve().parent.parent
+    proc = subprocess.Popen([sys.executable, "-m", "vega_core.cli", "serve", "--region", "fr", "--port", "0"],
+                            cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    try:
+        lines = []
+        for line in proc.stdout:
+            lines.append(line)
+            if line.startswith("Open http"):
+                break
+        url = re.search(r"http://\S+", lines[-1]).group(0)
+        assert "localhost" in url, "bound to localhost by default"
+        assert any("network drawn with" in ln for ln in lines)
+        with urllib.request.urlopen(url, timeout=20) as r:
+            assert r.status == 200 and b"<html" in r.read(2000).lower()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
+    assert proc.returncode in (0, 130)

@@ -12,6 +12,7 @@ Everything a tab does is a plain method (``click_ray``, ``apply_preset``, ``requ
 
 from __future__ import annotations
 
+import os
 import threading
 import time
 from dataclasses import dataclass, field
@@ -50,6 +51,7 @@ TRIP_PRESETS: dict[str, tuple[str, str, str]] = {
 PLANNER_ORDER = ("astar", "optimal", "dijkstra", "vega")
 START_RGB = (255, 255, 255)
 GOAL_RGB = (255, 214, 10)
+MAX_STOP_LABELS = 8  #: label every stop of the selected route up to this many, else only the next one
 
 
 @dataclass
@@ -236,6 +238,10 @@ class ExplorerApp:
                                    brand_color=(255, 159, 28),
                                    titlebar_content=None)
         server.scene.set_up_direction("+z")
+        # software renderers: no environment map (its prefiltering takes ~10 s on the first lit mesh)
+        # and no shadow maps; an ambient + the default lights are plenty for markers and the ribbon
+        server.scene.configure_environment_map(None)
+        server.scene.configure_default_lights(True, cast_shadow=False)
         cam = server.initial_camera
         cam.far = 5000.0
         cam.near = 0.05
@@ -259,12 +265,34 @@ class ExplorerApp:
             if sess is not None:
                 sess.click_ray(event.ray_origin, event.ray_direction)
 
-    def serve(self, host: str = "127.0.0.1", port: int = 8080, verbose: bool = True):
+    def warm_up(self) -> dict[str, float]:
+        """Run every planner once on a one-edge trip (loads numba caches / model imports) so the first
+        real Plan is not slowed by them; failures are ignored. Returns seconds per planner."""
+        from vega_core.planners.trip import PlanOptions
+
+        g = self.graph
+        out: dict[str, float] = {}
+        if g.n_edges == 0:
+            return out
+        a, b = int(g.edge_source[0]), int(g.indices[0])
+        vp = next(iter(self.vehicles.values()))
+        for name, info in self.planners.items():
+            t0 = time.perf_counter()
+            try:
+                info.fn(g, a, b, vp, PlanOptions())
+            except Exception:  # e.g. a learned policy without checkpoint: reported when the user plans
+                pass
+            out[name] = time.perf_counter() - t0
+        return out
+
+    def serve(self, host: str = "127.0.0.1", port: int = 8080, verbose: bool = True, warm_up: bool = True):
         """Start a viser server (non-blocking) with this app attached; returns the server."""
         import viser
 
         server = viser.ViserServer(host=host, port=port, verbose=verbose)
         self.attach(server)
+        if warm_up:
+            threading.Thread(target=self.warm_up, name="vega-warm-up", daemon=True).start()
         return server
 
 
@@ -308,6 +336,7 @@ class ExplorerSession:
         self._lock = threading.RLock()
         self._generation = 0
         self._job: _PlanJob | None = None
+        self.timings: dict = {}  #: seconds of the last plan: per planner, drawing, total (server side)
         self.panels = build_panels(gui, self)
 
     # ------------------------------------------------------------------ feedback
@@ -404,6 +433,8 @@ class ExplorerSession:
         trips: dict[str, Trip] = {}
         errors: dict[str, str] = {}
         names = [n for n in self.app.planners if self.panels.planner_enabled(n)]
+        t_job = time.perf_counter()
+        self.timings = {"planners_s": {}}
         try:
             for k, name in enumerate(names):
                 if job.generation != self._generation:
@@ -416,6 +447,8 @@ class ExplorerSession:
                 except Exception as exc:  # a planner failure is shown, never fatal for the app
                     errors[name] = f"{type(exc).__name__}: {exc}"
                     continue
+                finally:
+                    self.timings["planners_s"][name] = time.perf_counter() - t0
                 if not trip.planning_s:
                     trip.planning_s = time.perf_counter() - t0
                 trips[name] = trip
@@ -428,17 +461,22 @@ class ExplorerSession:
                     if self.selected not in self.geoms:
                         self.selected = next(iter(self.geoms), None)
             if current:
-                self._draw_routes()
-                self.frame_routes()
-                self.panels.show_results(self)
-                self.panels.time.value = 0.0
-                self.set_time(0.0)
+                t_draw = time.perf_counter()
                 bad = {**errors, **{n: t.reason or "infeasible" for n, t in trips.items() if not t.feasible}}
                 msg = f"Planned {len(self.geoms)}/{len(names)} route(s)."
                 if bad:
                     msg += f" Failed: {', '.join(bad)} (see Compare)."
+                with self._atomic():  # the browser applies routes, camera and panels in one go
+                    self._draw_routes()
+                    self.frame_routes()
+                    self.panels.show_results(self)
+                    self.panels.time.value = 0.0
+                    self.set_time(0.0)
+                    self.panels.set_planning(False, 1.0, msg)
+                if bad:
                     self.notify("Planner failures", f"{', '.join(bad)}: see Compare for the messages", error=True)
-                self.panels.set_planning(False, 1.0, msg)
+                self.timings["draw_s"] = time.perf_counter() - t_draw
+                self.timings["total_s"] = time.perf_counter() - t_job
             else:
                 self.panels.set_planning(False, 0.0, "Trip changed while planning: results discarded.")
         except Exception as exc:  # keep the tab usable whatever happens
@@ -464,8 +502,18 @@ class ExplorerSession:
         t = float(self.panels.time.value) if t_h is None else float(t_h)
         return timeline_state(self.trips[name], self.geoms[name], t)
 
+    def _atomic(self):
+        """Group outgoing messages so the tab applies them in one frame (no-op without a client)."""
+        from contextlib import nullcontext
+
+        return self.client.atomic() if self.client is not None else nullcontext()
+
     def set_time(self, t_h: float) -> TimelineState | None:
         """Move the timeline: vehicle marker, readout and chart cursor."""
+        with self._atomic():
+            return self._set_time(t_h)
+
+    def _set_time(self, t_h: float) -> TimelineState | None:
         st = self.state(t_h=t_h)
         self.panels.show_readout(self.selected or "", st)
         if st is not None:
@@ -474,6 +522,11 @@ class ExplorerSession:
                                      position=(float(st.xy[0]), float(st.xy[1]), z + 0.7))
             self.scene.add_label("/trip/vehicle/label", f"{st.soc_pct:.0f} %", position=(0.0, 0.0, 1.2),
                                  anchor="bottom-center")
+            many = len(self.trips[self.selected].charges()) > MAX_STOP_LABELS
+            if many and st.next_stop is not None:
+                self._stop_label("/trip/next_stop", st.next_stop, self.geoms[self.selected])
+            else:
+                self.scene.remove_by_name("/trip/next_stop")
             self.panels.set_chart(self)
         return st
 
@@ -506,6 +559,17 @@ class ExplorerSession:
             self.client.send_file_download(name, data, save_immediately=True)
 
     # ------------------------------------------------------------------ drawing
+    def _view_side(self) -> tuple[np.ndarray, np.ndarray]:
+        """(axis, side): the trip's main direction and the horizontal unit vector towards the camera
+        (perpendicular to it, on the southern side)."""
+        d = self.geoms[next(iter(self.geoms))].xy
+        axis = d[-1] - d[0]
+        axis = axis / np.linalg.norm(axis) if np.linalg.norm(axis) > 1e-9 else np.array([1.0, 0.0])
+        side = np.array([axis[1], -axis[0]])
+        if side[1] > 0 or (abs(side[1]) < 1e-9 and side[0] < 0):
+            side = -side
+        return axis, side
+
     def camera_pose(self) -> tuple[np.ndarray, np.ndarray] | None:
         """(position, look_at) that frames the routes from their side, so the SoC ribbon reads well.
 
@@ -517,24 +581,29 @@ class ExplorerSession:
         pts = np.vstack([g.xy for g in self.geoms.values()])
         lo, hi = pts.min(axis=0), pts.max(axis=0)
         mid = np.append((lo + hi) / 2.0, 2.0)
-        d = self.geoms[next(iter(self.geoms))].xy
-        axis = d[-1] - d[0]
-        axis = axis / np.linalg.norm(axis) if np.linalg.norm(axis) > 1e-9 else np.array([1.0, 0.0])
-        side = np.array([axis[1], -axis[0]])  # perpendicular
-        if side[1] > 0 or (abs(side[1]) < 1e-9 and side[0] < 0):
-            side = -side
+        _, side = self._view_side()
         dist = max(float(np.linalg.norm(hi - lo)) * 0.85, 18.0)
         right = np.array([-side[1], side[0]])  # screen-right when looking along -side
         target = mid + np.append(right * 0.22 * dist, 0.0)
         pos = target + np.append(side * dist * np.cos(np.radians(40)), dist * np.sin(np.radians(40)))
         return pos, target
 
+    def wall_offset(self) -> float:
+        """Sideways offset of the SoC ribbon: just beyond the route lines on the side away from the
+        camera, so the wall never hides a route."""
+        if not self.geoms:
+            return 0.0
+        axis, side = self._view_side()
+        normal = np.array([-axis[1], axis[0]])  # the +offset direction of offset_polyline
+        far = -1.0 if float(normal @ side) > 0 else 1.0
+        return far * ((len(self.geoms) - 1) / 2.0 + 0.8) * ROUTE_SPACING_UNITS
+
     def frame_routes(self) -> None:
         """Move this tab's camera to :meth:`camera_pose` (no-op without a browser client)."""
         pose = self.camera_pose()
-        if pose is None or self.client is None:
+        if pose is None or self.client is None or os.environ.get("VEGA_VIZ_NO_FRAME"):
             return
-        with self.client.atomic():
+        with self._atomic():
             self.client.camera.up = (0.0, 0.0, 1.0)
             self.client.camera.position = tuple(pose[0])  # position first: it drags look_at along
             self.client.camera.look_at = tuple(pose[1])
@@ -555,6 +624,7 @@ class ExplorerSession:
         self.scene.remove_by_name("/trip/routes")
         self.scene.remove_by_name("/trip/ribbon")
         self.scene.remove_by_name("/trip/vehicle")
+        self.scene.remove_by_name("/trip/next_stop")
         self.panels.show_results(self)
         self.panels.show_readout("", None)
 
@@ -589,7 +659,7 @@ class ExplorerSession:
         upp = self.app.frame.units_per_pct
         cap = float(self.trips[self.selected].options.get("charge_cap_pct", 80.0)) \
             if self.trips[self.selected].options else 80.0
-        off = self.route_offset(self.selected)
+        off = self.wall_offset()
         wall = soc_ribbon(geom, upp, off)
         self.scene.add_mesh_simple("/trip/ribbon/wall", wall.vertices, wall.faces, color=rgb, opacity=0.72,
                                    side="double", cast_shadow=False, receive_shadow=False)
@@ -605,12 +675,19 @@ class ExplorerSession:
         x0, y0 = geom.xy[0]
         self.scene.add_label("/trip/ribbon/cap_label", f"{cap:.0f} % cap", position=(float(x0), float(y0),
                              cap * upp), anchor="bottom-left")
-        for k, s in enumerate(_stops_with_index(self.trips[self.selected], geom)):
-            x, y = geom.xy[s["first_step"]]
-            text = (f"{s['name'] or 'charger'}\n{s['soc_in_pct']:.0f}% → {s['soc_out_pct']:.0f}%, "
-                    f"{s['dwell_min']:.0f} min")
-            self.scene.add_label(f"/trip/ribbon/stop{k}", text, position=(float(x), float(y),
-                                 s["soc_out_pct"] * upp + 0.4), anchor="bottom-center", font_screen_scale=0.8)
+        stops = _stops_with_index(self.trips[self.selected], geom)
+        if len(stops) <= MAX_STOP_LABELS:
+            for k, st in enumerate(stops):
+                self._stop_label(f"/trip/ribbon/stop{k}", st, geom)
+
+    def _stop_label(self, name: str, stop: dict, geom: RouteGeometry) -> None:
+        """Label a charging stop of the selected route: name, SoC in → out, dwell."""
+        x, y = geom.xy[stop["first_step"]]
+        text = (f"{stop['name'] or 'charger'}\n{stop['soc_in_pct']:.0f}% → {stop['soc_out_pct']:.0f}%, "
+                f"{stop['dwell_min']:.0f} min")
+        self.scene.add_label(name, text, position=(float(x), float(y),
+                             stop["soc_out_pct"] * self.app.frame.units_per_pct + 0.4),
+                             anchor="bottom-center", font_screen_scale=0.8)
 
 
 __all__ = ["CHARGER_RGB", "Endpoint", "ExplorerApp", "ExplorerSession", "TimelineState", "TRIP_PRESETS",

@@ -68,8 +68,11 @@ def color_pixels(img: np.ndarray, rgb: tuple[int, int, int], tol: int = 24) -> i
 
 
 def wait_stable(page, predicate: Callable[[np.ndarray], bool] = lambda _img: True, timeout_s: float = 60.0,
-                interval_s: float = 0.25) -> tuple[np.ndarray, float]:
+                interval_s: float = 0.25, region: tuple[slice, slice] | None = None) -> tuple[np.ndarray, float]:
     """Screenshot until two in a row are equal and ``predicate`` holds; returns (image, seconds waited).
+
+    ``region`` (rows, columns) limits the equality test to part of the page (e.g. the map, away from
+    notifications that slide in and out); the predicate always sees the whole image.
 
     Raises
     ------
@@ -80,10 +83,16 @@ def wait_stable(page, predicate: Callable[[np.ndarray], bool] = lambda _img: Tru
     prev = None
     while True:
         img = screenshot_rgb(page)
-        if prev is not None and img.shape == prev.shape and np.array_equal(img, prev) and predicate(img):
+        same = prev is not None and img.shape == prev.shape and (
+            np.array_equal(img[region], prev[region]) if region is not None else np.array_equal(img, prev))
+        if same and predicate(img):
             return img, time.perf_counter() - t0
         if time.perf_counter() - t0 > timeout_s:
-            raise TimeoutError(f"page did not settle within {timeout_s:.0f} s")
+            err = TimeoutError(f"page did not settle within {timeout_s:.0f} s "
+                               f"(last two screenshots {'equal' if same else 'differ'}, "
+                               f"condition {'met' if predicate(img) else 'not met'})")
+            err.image = img  # for the caller's artifacts
+            raise err
         prev = img
         time.sleep(interval_s)
 

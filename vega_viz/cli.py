@@ -17,7 +17,7 @@ def register(subparsers) -> None:
     p.add_argument("--vehicle", action="append", default=[], metavar="FILE",
                    help="extra vehicle preset JSON file for the vehicle dropdown (repeatable)")
     p.add_argument("--max-segments", type=int, default=None,
-                   help="segment budget of the simplified network drawing (default 24000)")
+                   help="segment budget of the simplified network drawing (default 12000)")
     p.set_defaults(func=_serve)
 
 

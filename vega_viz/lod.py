@@ -22,12 +22,12 @@ class LodConfig:
     Attributes
     ----------
     max_segments : int
-        Segment budget for the whole network drawing (the US fits in 20-30k for a software renderer).
+        Segment budget for the whole network drawing (12k draws the US in a software renderer in seconds).
     max_iterations : int
         Bisection steps on the cell size (each halves the cell-size bracket).
     """
 
-    max_segments: int = 24000
+    max_segments: int = 12000
     max_iterations: int = 24
 
     def __post_init__(self) -> None:

@@ -196,7 +196,7 @@ def draw_network(scene, drawing: NetworkDrawing, frame: MapFrame) -> None:
         scene.add_line_segments(f"/network/roads{i}", seg, rgb, thickness=px, thickness_units="screen")
     if drawing.chargers.shape[0]:
         scene.add_point_cloud("/network/chargers", drawing.chargers.astype(np.float32), CHARGER_RGB,
-                              point_size=0.35, point_shape="circle", point_shading="flat")
+                              point_size=0.25, point_shape="circle", point_shading="flat")
 
 
 # ---------------------------------------------------------------------------- routes
