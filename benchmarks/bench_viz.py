@@ -72,7 +72,8 @@ def main(argv: list[str] | None = None) -> int:
                             env=env)
     rec: dict = {"region": args.region, "preset": preset, "max_segments": args.max_segments,
                  "frame_camera": not args.no_frame, "host": platform.node(), "python": platform.python_version(),
-                 "renderer": "headless Chromium, SwiftShader (software WebGL)"}
+                 "renderer": "headless Chromium, SwiftShader (software WebGL)", "cpu_count": os.cpu_count(),
+                 "load_avg_1min_at_start": os.getloadavg()[0]}
     try:
         banner = []
         for line in proc.stdout:
@@ -125,6 +126,7 @@ def main(argv: list[str] | None = None) -> int:
             proc.wait(10)
         except subprocess.TimeoutExpired:
             proc.kill()
+    rec["load_avg_1min_at_end"] = os.getloadavg()[0]
     rec["targets"] = {"first_paint_s": 15.0, "click_to_routes_s": 3.0}
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(rec, indent=2))

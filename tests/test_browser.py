@@ -16,7 +16,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vega_viz.browser import chromium_page, chromium_path, drawn_pixels, hue_pixels, save_png, wait_stable
+from vega_viz.browser import (
+    chromium_page,
+    chromium_path,
+    drawn_pixels,
+    hue_pixels,
+    save_png,
+    screenshot_rgb,
+    wait_stable,
+)
 from vega_viz.scene import planner_color
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow]
@@ -68,12 +76,19 @@ def test_explorer_in_headless_chromium(mirror):
             save_png(img0, ARTIFACTS / "1_network.png")
             print(f"network rendered in {time.perf_counter() - t0:.1f} s")
 
+            # a click on the map sets a start (ray ∩ map plane, snapped to a node) ...
+            sess = next(iter(app.sessions.values()))
+            assert sess.start is not None and sess.goal is not None  # the region's preset is ready
+            page.mouse.click(450, 560)
+            page.get_by_text("Now click the goal.").wait_for(timeout=20000)
+            assert sess.goal is None and sess.start.label != "Paris"
+            save_png(screenshot_rgb(page), ARTIFACTS / "1b_click.png")
+            # ... and choosing the preset sets both ends
             page.get_by_role("combobox", name="Preset").click()
             page.get_by_role("option", name="Paris → Toulouse").click()
             page.get_by_text("Ready: press").wait_for(timeout=20000)
             page.get_by_role("button", name="Plan", exact=True).click()
             page.get_by_text(re.compile(r"Planned \d+/\d+ route")).wait_for(timeout=60000)
-            sess = next(iter(app.sessions.values()))
             names = list(sess.geoms)
             assert {"astar", "optimal", "dijkstra"} <= set(names), sess.errors
             colors = {n: planner_color(n, i) for i, n in enumerate(names)}

@@ -253,7 +253,13 @@ class ExplorerApp:
 
         @server.on_client_connect
         def _(client) -> None:
-            self.sessions[client.client_id] = ExplorerSession(self, client.scene, client.gui, client)
+            sess = ExplorerSession(self, client.scene, client.gui, client)
+            self.sessions[client.client_id] = sess
+            if self.preset_names:  # a preset trip ready to plan
+                try:
+                    sess.apply_preset(self.preset_names[0])
+                except ValueError as exc:
+                    sess.notify("Preset", str(exc), error=True)
 
         @server.on_client_disconnect
         def _(client) -> None:
@@ -518,9 +524,13 @@ class ExplorerSession:
         self.panels.show_readout(self.selected or "", st)
         if st is not None:
             z = st.soc_pct * self.app.frame.units_per_pct
-            self.scene.add_icosphere("/trip/vehicle", radius=0.7, color=(255, 255, 255),
-                                     position=(float(st.xy[0]), float(st.xy[1]), z + 0.7))
-            self.scene.add_label("/trip/vehicle/label", f"{st.soc_pct:.0f} %", position=(0.0, 0.0, 1.2),
+            x, y = float(st.xy[0]), float(st.xy[1])
+            # the vehicle: a pin from the map up to its SoC on the ribbon, a ball on top, the SoC label
+            self.scene.add_line_segments("/trip/vehicle", np.array([[[x, y, 0.0], [x, y, z]]], np.float32),
+                                         (255, 255, 255), thickness=3.0, thickness_units="screen")
+            self.scene.add_icosphere("/trip/vehicle/ball", radius=0.9, color=(255, 255, 255),
+                                     position=(x, y, z + 0.9))
+            self.scene.add_label("/trip/vehicle/label", f"{st.soc_pct:.0f} %", position=(x, y, z + 2.0),
                                  anchor="bottom-center")
             many = len(self.trips[self.selected].charges()) > MAX_STOP_LABELS
             if many and st.next_stop is not None:

@@ -133,3 +133,20 @@ def hue_pixels(img: np.ndarray, rgb: tuple[int, int, int], hue_tol_deg: float = 
 def drawn_pixels(img: np.ndarray, min_val: int = 70) -> int:
     """Number of pixels brighter than the dark background (anything drawn)."""
     return int(np.count_nonzero(img.max(axis=-1) >= min_val))
+
+
+def readme_png(src: str | Path, dst: str | Path, width: int = 1120) -> Path:
+    """Small README copy of a screenshot: downscaled, 256-colour palette (~70 KB), e.g.::
+
+        python -c "from vega_viz.browser import readme_png; readme_png('artifacts/browser/3_timeline.png',
+                   'assets/screenshots/explorer.png')"
+    """
+    from PIL import Image
+
+    im = Image.open(src).convert("RGB")
+    if im.width > width:
+        im = im.resize((width, round(im.height * width / im.width)), Image.LANCZOS)
+    dst = Path(dst)
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    im.quantize(colors=256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE).save(dst, optimize=True)
+    return dst

@@ -182,9 +182,28 @@ class Panels:
         self.readout.content = readout_markdown(planner, state)
 
 
+def legend_html(app) -> str:
+    """Header with the region and a colour legend (planners, chargers, road classes)."""
+    from vega_viz.scene import CHARGER_RGB, ROAD_SHADES, planner_color
+
+    def sw(rgb, text, round_=False):
+        r = "50%" if round_ else "2px"
+        return (f'<span style="display:inline-block;width:10px;height:10px;border-radius:{r};'
+                f'background:{_hex(rgb)};margin:0 4px 0 10px;vertical-align:middle"></span>{text}')
+
+    g = app.graph
+    items = "".join(sw(planner_color(n, i), n) for i, n in enumerate(app.planners))
+    items += sw(CHARGER_RGB, "Supercharger", True) + sw(ROAD_SHADES[0], "roads")
+    return (f'<div style="font-size:0.8em;line-height:1.7em;padding:2px 4px">'
+            f'<b>VEGA route explorer</b> · region <b>{app.region}</b> · {g.n_nodes:,} nodes · '
+            f'{len(g.charger_node):,} chargers<br/>{items}<br/>'
+            f'<span style="opacity:0.7">ribbon height = SoC (dashed: charge cap, base: 0 %)</span></div>')
+
+
 def build_panels(gui, session: ExplorerSession) -> Panels:
     """Create one tab's control panel in ``gui`` and wire it to ``session``."""
     app = session.app
+    gui.add_html(legend_html(app))
     with gui.add_folder("Trip"):
         preset = gui.add_dropdown("Preset", (CUSTOM_TRIP, *app.preset_names), initial_value=CUSTOM_TRIP,
                                   hint="A benchmark trip of this region, or click the map: start, then goal")
@@ -202,7 +221,7 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
         time = gui.add_slider("Trip time (h)", 0.0, 1.0, 0.01, 0.0, disabled=True)
         readout = gui.add_markdown("_No route yet._")
         chart = gui.add_uplot((np.zeros(2), np.zeros(2)), ({"label": "time (h)"}, {"label": "SoC"}),
-                              title="SoC (%) over trip time (h)", height=210, visible=False,
+                              title="SoC (%) over trip time (h)", height=210, visible=False, padding=(14, 18, 0, 0),
                               scales={"x": {"time": False}, "y": {"auto": False, "range": (0.0, 100.0)}},
                               legend={"show": True})
     with gui.add_folder("Compare"):
