@@ -120,5 +120,20 @@ def test_explorer_in_headless_chromium(mirror):
             for n, c in colors.items():
                 assert hue_pixels(img2[:, :MAP_RIGHT_PX], c) > 150 + hue_pixels(img0[:, :MAP_RIGHT_PX], c), \
                     f"no {n} route pixels"
+
+            # export the shown route from the UI
+            page.get_by_text("Export", exact=True).click()
+            with page.expect_download(timeout=20000) as dl:
+                page.get_by_role("button", name="Download shown route").click()
+            assert dl.value.suggested_filename == "vega_fr_astar.geojson"
+
+            # a second tab gets its own session: its preset trip, untouched by the first tab's plan
+            tab2 = page.context.new_page()
+            tab2.goto(f"http://127.0.0.1:{server.get_port()}")
+            tab2.get_by_text("Ready: press").wait_for(timeout=60000)
+            assert len(app.sessions) == 2
+            other = next(s for s in app.sessions.values() if s is not sess)
+            assert other.trips == {} and other.start.label == "Paris" and sess.trips
+            tab2.close()
     finally:
         server.stop()

@@ -349,8 +349,11 @@ class ExplorerSession:
     def notify(self, title: str, body: str, error: bool = False) -> None:
         self.messages.append(f"{title}: {body}")
         if self.client is not None:
-            self.client.add_notification(title, body, auto_close_seconds=6.0 if not error else 12.0,
-                                         color="red" if error else None)
+            try:
+                self.client.add_notification(title, body, auto_close_seconds=6.0 if not error else 12.0,
+                                             color="red" if error else None)
+            except Exception:  # the tab may have closed meanwhile
+                pass
 
     @property
     def planning(self) -> bool:
