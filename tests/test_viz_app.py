@@ -226,6 +226,8 @@ def test_planner_checkbox_limits_planners(toy_app, server):
     s.panels.enabled["optimal"].value = False
     assert s.request_plan(blocking=True)
     assert set(s.trips) == {"astar"}
+    s.settings_changed()
+    assert "re-plan" in s.panels.status.content
 
 
 # ------------------------------------------------------------------ timeline

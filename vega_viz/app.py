@@ -402,6 +402,11 @@ class ExplorerSession:
         elif start is not None and goal is not None and not self.planning:
             p.set_status("Ready: press **Plan**.")
 
+    def settings_changed(self) -> None:
+        """Initial SoC or vehicle changed: shown routes are for the old settings until re-planned."""
+        if self.trips and not self.planning:
+            self.panels.set_status("Initial SoC or vehicle changed: press **Plan** to re-plan.")
+
     # ------------------------------------------------------------------ planning
     def request_plan(self, blocking: bool = False) -> bool:
         """Run all planners on the current trip in a worker thread.

@@ -154,3 +154,4 @@ def simplify_network(xy_km: np.ndarray, u: np.ndarray, v: np.ndarray, rank: np.n
         if hi - lo < 1e-3 * hi:
             break
     return NetworkLod(best[0], best[1], best_cell, n_input)
+

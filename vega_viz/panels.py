@@ -242,6 +242,14 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
     def _(_event) -> None:
         session.request_plan()
 
+    @soc.on_update
+    def _(_event) -> None:
+        session.settings_changed()
+
+    @vehicle.on_update
+    def _(_event) -> None:
+        session.settings_changed()
+
     @time.on_update
     def _(_event) -> None:
         session.set_time(float(time.value))
