@@ -342,6 +342,7 @@ class ExplorerSession:
         self._lock = threading.RLock()
         self._generation = 0
         self._job: _PlanJob | None = None
+        self._vehicle: dict | None = None
         self.timings: dict = {}  #: seconds of the last plan: per planner, drawing, total (server side)
         self.panels = build_panels(gui, self)
 
@@ -532,14 +533,7 @@ class ExplorerSession:
         self.panels.show_readout(self.selected or "", st)
         if st is not None:
             z = st.soc_pct * self.app.frame.units_per_pct
-            x, y = float(st.xy[0]), float(st.xy[1])
-            # the vehicle: a pin from the map up to its SoC on the ribbon, a ball on top, the SoC label
-            self.scene.add_line_segments("/trip/vehicle", np.array([[[x, y, 0.0], [x, y, z]]], np.float32),
-                                         (255, 255, 255), thickness=3.0, thickness_units="screen")
-            self.scene.add_icosphere("/trip/vehicle/ball", radius=0.9, color=(255, 255, 255),
-                                     position=(x, y, z + 0.9))
-            self.scene.add_label("/trip/vehicle/label", f"{st.soc_pct:.0f} %", position=(x, y, z + 2.0),
-                                 anchor="bottom-center")
+            self._move_vehicle(float(st.xy[0]), float(st.xy[1]), z, f"{st.soc_pct:.0f} %")
             many = len(self.trips[self.selected].charges()) > MAX_STOP_LABELS
             if many and st.next_stop is not None:
                 self._stop_label("/trip/next_stop", st.next_stop, self.geoms[self.selected])
@@ -547,6 +541,27 @@ class ExplorerSession:
                 self.scene.remove_by_name("/trip/next_stop")
             self.panels.set_chart(self)
         return st
+
+    def _move_vehicle(self, x: float, y: float, z: float, text: str) -> None:
+        """The vehicle: a pin from the map up to its SoC on the ribbon, a ball on top and the SoC label.
+        Created once per route drawing, then moved with light property updates (smooth slider drags)."""
+        v = self._vehicle
+        if v is None:
+            frame = self.scene.add_frame("/trip/vehicle", show_axes=False, position=(x, y, 0.0))
+            pin = self.scene.add_line_segments("/trip/vehicle/pin", np.array([[[0, 0, 0], [0, 0, 1]]], np.float32),
+                                               (255, 255, 255), thickness=3.0, thickness_units="screen",
+                                               scale=(1.0, 1.0, max(z, 1e-3)))
+            ball = self.scene.add_icosphere("/trip/vehicle/ball", radius=0.9, color=(255, 255, 255),
+                                            position=(0.0, 0.0, z + 0.9))
+            label = self.scene.add_label("/trip/vehicle/label", text, position=(0.0, 0.0, z + 2.0),
+                                         anchor="bottom-center")
+            self._vehicle = {"frame": frame, "pin": pin, "ball": ball, "label": label}
+            return
+        v["frame"].position = (x, y, 0.0)
+        v["pin"].scale = (1.0, 1.0, max(z, 1e-3))
+        v["ball"].position = (0.0, 0.0, z + 0.9)
+        v["label"].position = (0.0, 0.0, z + 2.0)
+        v["label"].text = text
 
     # ------------------------------------------------------------------ export
     def export(self, fmt: str) -> tuple[str, bytes]:
@@ -642,6 +657,7 @@ class ExplorerSession:
         self.scene.remove_by_name("/trip/routes")
         self.scene.remove_by_name("/trip/ribbon")
         self.scene.remove_by_name("/trip/vehicle")
+        self._vehicle = None
         self.scene.remove_by_name("/trip/next_stop")
         self.panels.show_results(self)
         self.panels.show_readout("", None)
