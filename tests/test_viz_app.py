@@ -357,3 +357,17 @@ def test_vega_serve_starts_and_serves_http(mirror):
             proc.kill()
             proc.wait(5)
     assert proc.returncode in (0, 130)
+
+
+def test_screenshot_pixel_helpers():
+    from vega_viz.browser import color_pixels, drawn_pixels, hue_pixels
+
+    img = np.full((10, 10, 3), 20, np.uint8)
+    img[:2] = (255, 159, 28)  # astar orange
+    img[2:3] = (190, 150, 110)  # tone-mapped, desaturated: not counted as orange
+    img[3:5] = (46, 196, 182)  # teal
+    assert hue_pixels(img, (255, 159, 28)) == 20
+    assert hue_pixels(img, (46, 196, 182)) == 20
+    assert hue_pixels(img, (230, 170, 60)) == 20  # same hue, other shade
+    assert color_pixels(img, (255, 159, 28), tol=5) == 20
+    assert drawn_pixels(img) == 50
