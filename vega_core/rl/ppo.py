@@ -383,7 +383,7 @@ def train(args: Args, graph=None) -> dict:
             history.append(row)
             rec.scalars(update, {k: row.get(k) for k in ("return_mean", "success_rate", "episode_length",
                                                         "approx_kl", "entropy", "stage", "depletion_rate")})
-            if finished and update % 5 == 0:
+            if finished and update % 5 == 1:  # sample rollout: updates 1, 6, 11, ...
                 f = finished[-1]
                 rec.rollout(update, tables, f["route"], f["soc"])
             finished = finished[-400:]
