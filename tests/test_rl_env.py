@@ -205,6 +205,15 @@ def test_deployment_masks(hand):
     assert not m[int(np.flatnonzero(env.cand_nodes == 0)[0])]  # 0 already visited, 2 and 4 not
     with pytest.raises(ValueError, match="loop guard"):
         EVRoutingEnv(tb, loop_guard="nope")
+    # top-up guard: no new stop at or above the threshold; an ongoing session may continue
+    env = EVRoutingEnv(tb, topup_guard_pct=50.0)
+    env.reset(options={"start": 2, "goal": 5, "soc": 55.0})
+    assert not env.action_masks()[CHARGE_ACTION]
+    env.reset(options={"start": 2, "goal": 5, "soc": 45.0})
+    assert env.action_masks()[CHARGE_ACTION]
+    env.step(CHARGE_ACTION)
+    env.step(CHARGE_ACTION)  # 55 %: still in the session
+    assert env.soc == 55.0 and env.action_masks()[CHARGE_ACTION]
 
 
 def test_extended_action_set_network_ranking_and_macro(fr):

@@ -99,6 +99,9 @@ class EVRoutingEnv(gym.Env):
     start_soc_range : (float, float), optional
         For sampled episodes, draw the initial SoC uniformly from this range (%) instead of
         ``options.initial_soc_pct`` (training: exposes charging decisions on short routes).
+    topup_guard_pct : float, optional
+        Deployment guard: at a charger, starting a new charge session is masked while ``b_t`` is at or above
+        this SoC (no top-ups on the expensive part of the charging curve). None (default): off.
     """
 
     metadata = {"render_modes": []}
@@ -108,7 +111,8 @@ class EVRoutingEnv(gym.Env):
                  nmax_factor: float = 3.0, charging_curve=DEFAULT_CHARGING_CURVE,
                  feasibility_mask: bool = False, loop_guard: str = "none", record: bool = False,
                  charge_macro: bool = False, ranking: str = "haversine",
-                 start_soc_range: tuple[float, float] | None = None) -> None:
+                 start_soc_range: tuple[float, float] | None = None,
+                 topup_guard_pct: float | None = None) -> None:
         if ranking not in RANKINGS:
             raise ValueError(f"unknown candidate ranking {ranking!r}: use one of {RANKINGS}")
         if loop_guard not in LOOP_GUARDS:
@@ -129,6 +133,7 @@ class EVRoutingEnv(gym.Env):
         self.t2g: np.ndarray | None = None
         self._reduced_w: np.ndarray | None = None
         self.start_soc_range = start_soc_range
+        self.topup_guard_pct = topup_guard_pct
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
         self.node = self.goal = -1
@@ -249,6 +254,9 @@ class EVRoutingEnv(gym.Env):
         at_chg = bool(self.tables.is_charger[self.node])
         m[CHARGE_ACTION] = (at_chg and self.soc < self.plan_options.charge_cap_pct) or \
             (self.charge_macro and not at_chg and self._macro_failed_at != self.node)
+        if self.topup_guard_pct is not None and at_chg and not self.in_session \
+                and self.soc >= self.topup_guard_pct and m[:K_NEIGHBOURS].any():
+            m[CHARGE_ACTION] = False  # deployment guard: no new stop while the SoC is still high
         moves = m[:K_NEIGHBOURS].copy()
         if self.feasibility_mask and moves.any():
             e = self.cand_edges[moves]

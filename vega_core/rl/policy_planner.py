@@ -1,8 +1,10 @@
 """The ``vega`` planners: greedy roll-out of the trained policy (argmax over masked logits) on any region.
 
 - ``vega``: the shipped policy (``assets/policy/vega_policy.pt``, or ``$VEGA_POLICY``) in the action set it
-  was trained with, plus the deployment-time guards (``feasibility_mask``: moves that would end at or below
-  the reserve are dropped; ``loop_guard="visited"``: only the least-visited candidates stay).
+  was trained with, plus the deployment-time guards ``feasibility_mask`` (moves that would end at or below
+  the reserve are dropped) and ``topup_guard_pct=50`` (no new charging stop while the SoC is at or above
+  50 %). The loop guard (``loop_guard="visited"``: only the least-visited candidates stay) is available in
+  :func:`rollout` but off: with the network ranking it lowered success (29-30/31 vs 31/31 tuning pairs).
 - ``vega-raw``: the same policy without the deployment guards (charge / padding masks only).
 - ``vega-paper``: the paper-faithful action set (haversine ranking, no macro) and no guards, with
   ``assets/policy/vega_policy_paper.pt`` (or ``$VEGA_PAPER_POLICY``), trained with ``--action-set paper``.
@@ -28,6 +30,7 @@ from vega_core.rl import DEFAULT_POLICY, PAPER_POLICY
 from vega_core.rl.env import EVRoutingEnv, env_kwargs
 from vega_core.rl.features import GraphTables, normalise
 
+TOPUP_GUARD_PCT = 50.0  #: ``vega``: no new charging stop at or above this SoC (tuned on SF-NY + 30 pairs, seed 123)
 _TABLES: dict[tuple, GraphTables] = {}
 _ACTORS: dict[str, tuple] = {}
 
@@ -58,9 +61,10 @@ def get_actor(path: str | Path | None = None):
     return _ACTORS[p]
 
 
-def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop_guard: str = "visited",
-            feasibility_mask: bool = True, policy: str | Path | None = None, nmax_factor: float | None = None,
-            action_set: str | None = None, name: str = "vega") -> Trip:
+def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop_guard: str = "none",
+            feasibility_mask: bool = True, topup_guard_pct: float | None = TOPUP_GUARD_PCT,
+            policy: str | Path | None = None, nmax_factor: float | None = None, action_set: str | None = None,
+            name: str = "vega") -> Trip:
     """Greedy policy roll-out from ``start`` to ``goal``; returns a :class:`Trip` (``planning_s`` = wall time).
 
     ``action_set`` and ``nmax_factor`` default to the values the policy was trained with (checkpoint meta).
@@ -72,7 +76,8 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
     nmax_factor = nmax_factor or float(targs.get("nmax_factor", 3.0))
     tables = get_tables(graph, vehicle)
     env = EVRoutingEnv(tables, options=options, nmax_factor=nmax_factor, loop_guard=loop_guard,
-                       feasibility_mask=feasibility_mask, record=True, **env_kwargs(action_set))
+                       feasibility_mask=feasibility_mask, topup_guard_pct=topup_guard_pct, record=True,
+                       **env_kwargs(action_set))
     obs, _ = env.reset(options={"start": int(start), "goal": int(goal), "soc": options.initial_soc_pct})
     reason = ""
     arrived = env.d_t < 5.0
@@ -102,7 +107,8 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
     return build_trip(graph, name, vehicle, options, int(start), int(goal), actions, feasible=bool(arrived),
                       reason="" if arrived else reason, planning_s=time.perf_counter() - t0,
                       extra_options={"loop_guard": loop_guard, "feasibility_mask": feasibility_mask,
-                                     "action_set": action_set, "policy": str(policy or policy_path()),
+                                     "action_set": action_set, "topup_guard_pct": topup_guard_pct,
+                                     "policy": str(policy or policy_path()),
                                      "decisions": env.t})
 
 
@@ -126,15 +132,16 @@ def _finish_path(graph, tables: GraphTables, node: int, goal: int) -> list[tuple
     return out
 
 
-@register_planner("vega", "VEGA policy, greedy roll-out with deployment guards (feasibility mask + loop guard)")
+@register_planner("vega", "VEGA policy, greedy roll-out with deployment guards (feasibility mask, no top-ups >= 50 %)")
 def plan_vega(graph, start, goal, vehicle, options):
-    return rollout(graph, start, goal, vehicle, options, loop_guard="visited", feasibility_mask=True, name="vega")
+    return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=True,
+                   topup_guard_pct=TOPUP_GUARD_PCT, name="vega")
 
 
 @register_planner("vega-raw", "VEGA policy, greedy roll-out without deployment guards")
 def plan_vega_raw(graph, start, goal, vehicle, options):
     return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=False,
-                   name="vega-raw")
+                   topup_guard_pct=None, name="vega-raw")
 
 
 @register_planner("vega-paper", "VEGA, paper-faithful action set (haversine top-8, charge at chargers), no guards")
@@ -144,4 +151,4 @@ def plan_vega_paper(graph, start, goal, vehicle, options):
         raise FileNotFoundError(f"no paper-action-set policy at {pol}: train one with "
                                 f"'vega train --action-set paper --out {pol}'")
     return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=False,
-                   policy=pol, action_set="paper", name="vega-paper")
+                   topup_guard_pct=None, policy=pol, action_set="paper", name="vega-paper")
