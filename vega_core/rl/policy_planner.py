@@ -7,7 +7,8 @@
   :func:`rollout` but off: with the network ranking it lowered success (29-30/31 vs 31/31 tuning pairs).
 - ``vega-raw``: the same policy without the deployment guards (charge / padding masks only).
 - ``vega-paper``: the paper-faithful action set (haversine ranking, no macro) and no guards, with
-  ``assets/policy/vega_policy_paper.pt`` (or ``$VEGA_PAPER_POLICY``), trained with ``--action-set paper``.
+  ``assets/policy/vega_policy_paper.pt`` (or ``$VEGA_PAPER_POLICY``), trained with ``--action-set paper``;
+  ``vega-paper-guarded``: the same with the loop guard and the feasibility mask.
 
 The episode ends as in the MDP (``D_t < 5 km``); the last few km to the goal node are then driven on the
 time-shortest path (scipy Dijkstra, bounded) so the :class:`~vega_core.planners.trip.Trip` ends at the goal.
@@ -144,11 +145,23 @@ def plan_vega_raw(graph, start, goal, vehicle, options):
                    topup_guard_pct=None, name="vega-raw")
 
 
-@register_planner("vega-paper", "VEGA, paper-faithful action set (haversine top-8, charge at chargers), no guards")
-def plan_vega_paper(graph, start, goal, vehicle, options):
+def _paper_policy() -> Path:
     pol = Path(os.environ.get("VEGA_PAPER_POLICY") or PAPER_POLICY)
     if not pol.is_file():
         raise FileNotFoundError(f"no paper-action-set policy at {pol}: train one with "
                                 f"'vega train --action-set paper --out {pol}'")
+    return pol
+
+
+@register_planner("vega-paper", "VEGA, paper-faithful action set (haversine top-8, charge at chargers), no guards")
+def plan_vega_paper(graph, start, goal, vehicle, options):
+    pol = _paper_policy()
     return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=False,
                    topup_guard_pct=None, policy=pol, action_set="paper", name="vega-paper")
+
+
+@register_planner("vega-paper-guarded", "VEGA, paper action set with deployment guards (loop guard + feasibility)")
+def plan_vega_paper_guarded(graph, start, goal, vehicle, options):
+    pol = _paper_policy()
+    return rollout(graph, start, goal, vehicle, options, loop_guard="visited", feasibility_mask=True,
+                   topup_guard_pct=None, policy=pol, action_set="paper", name="vega-paper-guarded")
