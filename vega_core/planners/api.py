@@ -45,19 +45,9 @@ def plan(graph: RoadGraph, start_node: int, goal_node: int, planner: str = "asta
 
 def resolve(graph: RoadGraph, text: str) -> tuple[int, str]:
     """A place name or ``"lat,lon"`` -> (nearest graph node, label). Raises ``ValueError``."""
-    try:
-        from vega_core.graph import resolve_place  # the graph package's resolver, when present
-    except ImportError:
-        resolve_place = None
-    if resolve_place is not None:
-        r = resolve_place(graph, text)
-        if isinstance(r, tuple):
-            return int(r[0]), str(r[1]) if len(r) > 1 else text
-        return int(r), text
-    from vega_core.geo import parse_place
+    from vega_core.graph import resolve_place
 
-    lat, lon, label = parse_place(text)
-    node, _ = graph.nearest_node(lat, lon, max_km=MAX_SNAP_KM)
+    node, label = resolve_place(graph, text, max_km=MAX_SNAP_KM)
     return int(node), label
 
 
