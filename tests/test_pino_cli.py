@@ -53,6 +53,14 @@ def test_convergence_rrd(mirror, tmp_path, capsys):
                            timeout=60)
         assert r.returncode == 0, r.stderr
     assert np.isfinite(res["mae_w"]).all()
+    assert np.isfinite(res["rmse_w"]).all() and "/pino/fit/rmse_w" in paths  # was printed as nan
+
+
+def test_convergence_text_output_has_finite_fit(mirror, tmp_path, capsys):
+    assert main(["pino", "convergence", "--csv", str(mirror / TESLA), "--rrd", str(tmp_path / "c.rrd"),
+                 "--step-s", "300", "--max-s", "300"]) == 0
+    out = capsys.readouterr().out
+    assert "RMSE" in out and "nan" not in out
 
 
 def test_baseline_command(mirror, capsys):

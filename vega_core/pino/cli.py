@@ -147,7 +147,7 @@ def _convergence(args) -> int:
     else:
         last = {k: v[-1] for k, v in res["params"].items()}
         _print_params(f"{log.name}: {len(res['window_s'])} windows up to {res['window_s'][-1]:.0f} s", last,
-                      {"mae_w": res["mae_w"][-1], "rmse_w": float("nan"), "r2": res["r2"][-1]})
+                      {k: res[k][-1] for k in ("mae_w", "rmse_w", "r2")})
         print("  settles (within 5 % of final) after: "
               + ", ".join(f"{k} {v / 60:.1f} min" for k, v in res["settle_s"].items()))
         print(f"wrote {rrd} and {svg}")

@@ -2,7 +2,7 @@
 
 Recording layout (timeline ``window_s``, seconds of data used):
 ``pino/params/<name>`` one scalar series per parameter (Cd, Crr, m_kg, P_aux_w, eta, mu) and
-``pino/fit/mae_w``, ``pino/fit/r2`` for the battery-power fit on the window so far.
+``pino/fit/mae_w``, ``pino/fit/rmse_w``, ``pino/fit/r2`` for the battery-power fit on the window so far.
 Each window contains all earlier data; its refinement warm-starts from the previous window's estimate, with
 the prior centred on the operator's estimate of that window (re-centring the prior on the previous estimate
 would let weakly identified parameters random-walk to a bound as windows accumulate).
@@ -42,7 +42,7 @@ def run_convergence(log: DriveLog, cfg: ConvergenceConfig | None = None, area_m2
 
     Returns
     -------
-    dict with ``window_s`` (list), ``params`` (name -> list), ``mae_w``, ``r2`` (lists), ``settle_s``
+    dict with ``window_s`` (list), ``params`` (name -> list), ``mae_w``, ``rmse_w``, ``r2`` (lists), ``settle_s``
     (per parameter: the first window after which the estimate stays within 5 % of the final one).
     """
     from vega_core.pino.train import load_operator
@@ -57,7 +57,7 @@ def run_convergence(log: DriveLog, cfg: ConvergenceConfig | None = None, area_m2
         raise ValueError(f"{log.name}: log of {log.duration_s:.0f} s is shorter than the first window "
                          f"({cfg.min_s:.0f} s)")
     windows = np.arange(cfg.min_s, top + 1e-6, cfg.step_s)
-    out = {"window_s": [], "params": {k: [] for k in PARAM_NAMES}, "mae_w": [], "r2": []}
+    out = {"window_s": [], "params": {k: [] for k in PARAM_NAMES}, "mae_w": [], "rmse_w": [], "r2": []}
     z_prev = None
     with Progress(console=Console(stderr=True), disable=not progress) as bar:
         task = bar.add_task("convergence", total=len(windows))
@@ -70,6 +70,7 @@ def run_convergence(log: DriveLog, cfg: ConvergenceConfig | None = None, area_m2
             for k, x in est.params.items():
                 out["params"][k].append(x)
             out["mae_w"].append(est.fit["mae_w"])
+            out["rmse_w"].append(est.fit["rmse_w"])
             out["r2"].append(est.fit["r2"])
             bar.advance(task)
     out["settle_s"] = {}
@@ -94,6 +95,7 @@ def write_rrd(res: dict, path: str | Path, app_id: str = "vega_pino_convergence"
         for k in PARAM_NAMES:
             rec.log(f"pino/params/{k}", rr.Scalars(float(res["params"][k][i])))
         rec.log("pino/fit/mae_w", rr.Scalars(float(res["mae_w"][i])))
+        rec.log("pino/fit/rmse_w", rr.Scalars(float(res["rmse_w"][i])))
         rec.log("pino/fit/r2", rr.Scalars(float(res["r2"][i])))
     rec.flush()
     rec.disconnect()
