@@ -230,6 +230,13 @@ def test_planner_checkbox_limits_planners(toy_app, server):
     assert "re-plan" in s.panels.status.content
 
 
+def test_main_planners_ticked_variants_not(fr_app, server):
+    s = new_session(fr_app, server)
+    assert {"astar", "optimal", "dijkstra"} <= set(fr_app.planners)
+    for n in fr_app.planners:
+        assert s.panels.enabled[n].value == (n in ("astar", "optimal", "dijkstra", "vega")), n
+
+
 # ------------------------------------------------------------------ timeline
 def test_slider_maps_to_trip_step(toy_app, server):
     s = new_session(toy_app, server)

@@ -200,6 +200,11 @@ def legend_html(app) -> str:
             f'<span style="opacity:0.7">ribbon height = SoC (dashed: charge cap, base: 0 %)</span></div>')
 
 
+def is_variant(planner: str) -> bool:
+    """Variants of the learned policy (``vega-raw``, ``vega-paper``, ...): listed, but unticked by default."""
+    return planner.startswith("vega-")
+
+
 def build_panels(gui, session: ExplorerSession) -> Panels:
     """Create one tab's control panel in ``gui`` and wire it to ``session``."""
     app = session.app
@@ -215,7 +220,8 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
         progress = gui.add_progress_bar(0.0, animated=True, visible=False)
         status = gui.add_markdown("_Pick a preset or click the map, then press **Plan**._")
     with gui.add_folder("Planners", expand_by_default=False):
-        enabled = {n: gui.add_checkbox(n, True, hint=info.description) for n, info in app.planners.items()}
+        enabled = {n: gui.add_checkbox(n, not is_variant(n), hint=info.description)
+                   for n, info in app.planners.items()}
     with gui.add_folder("Timeline"):
         route = gui.add_dropdown("Route", ("(no route)",))
         time = gui.add_slider("Trip time (h)", 0.0, 1.0, 0.01, 0.0, disabled=True)
