@@ -239,6 +239,44 @@ def test_extended_action_set_network_ranking_and_macro(fr):
         assert env.time_h == pytest.approx(sum(r.dt_h for r in env.history))
 
 
+def test_extended_need_features(hand, fr):
+    """"extended-need": slot 12 = charge steps to the nearest charger ahead, slot 25 = SoC % to the next charger
+    on the fastest path (the goal counts as one); exact on the hand graph, consistent on `fr`."""
+    from vega_core.rl.env import env_kwargs
+
+    g, tb = hand
+    env = EVRoutingEnv(tb, options=PlanOptions(), **env_kwargs("extended-need"))
+    x, _ = env.reset(options={"start": 0, "goal": 5, "soc": 60.0})
+    e01, e12 = (int(tb.nbr_edge[u, list(tb.nbr[u, :tb.degree[u]]).index(v)]) for u, v in ((0, 1), (1, 2)))
+    need = 100.0 * (tb.edge_energy_kwh[e01] + tb.edge_energy_kwh[e12]) / tb.battery_kwh
+    assert x[12] == pytest.approx(need / 5.0) and x[25] == pytest.approx(need)
+    assert x[IDX["soc_pct"]] == 60.0 and x[IDX["dist_goal_km"]] == pytest.approx(tb.dist_km(0, 5))
+    plain = EVRoutingEnv(tb, options=PlanOptions(), **env_kwargs("extended"))
+    y, _ = plain.reset(options={"start": 0, "goal": 5, "soc": 60.0})
+    keep = [i for i in range(OBS_DIM) if i not in (12, 25)]
+    np.testing.assert_allclose(x[keep], y[keep])  # only the two redundant slots change
+    env.step(0)
+    env.step(0)  # at the charger (node 2): the next "charger" is the goal
+    assert env.node == 2
+    n1, n2 = env.need_ahead()
+    e23, e35 = (int(tb.nbr_edge[u, list(tb.nbr[u, :tb.degree[u]]).index(v)]) for u, v in ((2, 3), (3, 5)))
+    to_goal = 100.0 * (tb.edge_energy_kwh[e23] + tb.edge_energy_kwh[e35]) / tb.battery_kwh
+    assert n1 == pytest.approx(min(100.0, to_goal)) and n2 == pytest.approx(min(100.0, to_goal))
+    with pytest.raises(ValueError, match="network"):
+        EVRoutingEnv(tb, ranking="haversine", need_features=True)
+    g, tb = fr
+    env = EVRoutingEnv(tb, **env_kwargs("extended-need"))
+    rng = np.random.default_rng(5)
+    for _ in range(3):
+        start, goal = (int(tb.giant[rng.integers(tb.giant.size)]) for _ in range(2))
+        x, _ = env.reset(options={"start": start, "goal": goal, "soc": 70.0})
+        for _ in range(20):
+            assert 0.0 <= x[12] * 5.0 <= 100.0 and 0.0 <= x[25] <= 100.0
+            x, _, term, trunc, _ = env.step(int(np.flatnonzero(env.action_masks())[0]))
+            if term or trunc:
+                break
+
+
 def test_bad_input(hand):
     g, tb = hand
     env = EVRoutingEnv(tb, options=PlanOptions())

@@ -26,7 +26,7 @@ def test_shipped_policy_is_small_and_loads():
 
     assert DEFAULT_POLICY.stat().st_size < 2_000_000
     _, meta = MaskedPolicy.load(DEFAULT_POLICY)
-    assert meta["args"]["action_set"] in ("paper", "extended") and meta["teacher"]["coverage"] > 0.99
+    assert meta["args"]["action_set"] in ("paper", "extended", "extended-need") and meta["teacher"]["coverage"] > 0.99
 
 
 @pytest.mark.slow

@@ -45,7 +45,7 @@ def test_teacher_data_and_bc(fr):
     steps = fastest_path_teacher(g, tb, pairs[0][0], pairs[0][1], PlanOptions())
     assert steps and steps[-1] == ("move", pairs[0][1])
     for teacher in ("path", "astar"):
-        for aset in ("paper", "extended"):
+        for aset in ("paper", "extended", "extended-need"):
             data = collect_teacher_data(g, tb, pairs, PlanOptions(initial_soc_pct=40.0), VP, teacher=teacher,
                                         progress=False, env_kwargs=env_kwargs(aset))
             st = data.stats
@@ -53,7 +53,7 @@ def test_teacher_data_and_bc(fr):
             assert st["coverage"] == 1.0  # fr has no node with more than 8 out-neighbours
             assert data.obs.shape == (st["samples"], OBS_DIM) and data.masks.shape == (st["samples"], N_ACTIONS)
             assert data.masks[np.arange(len(data.actions)), data.actions].all()  # teacher actions are valid
-            if aset == "extended":
+            if aset != "paper":
                 assert st["top1_rate"] > 0.9  # network ranking: the teacher mostly takes slot 0
     pol = MaskedPolicy(32)
     torch.manual_seed(0)

@@ -3,5 +3,7 @@ and the ``vega`` planners (:mod:`.policy_planner`)."""
 
 from vega_core.paths import ASSETS_DIR
 
-DEFAULT_POLICY = ASSETS_DIR / "policy" / "vega_policy.pt"  #: the shipped policy (extended action set)
+DEFAULT_POLICY = ASSETS_DIR / "policy" / "vega_policy.pt"  #: the shipped policy ("extended-need" action set)
+#: the previous shipped policy ("extended" action set, 26-min quick run); select it with VEGA_POLICY=<this path>
+EXTENDED_POLICY = ASSETS_DIR / "policy" / "vega_policy_extended.pt"
 PAPER_POLICY = ASSETS_DIR / "policy" / "vega_policy_paper.pt"  #: optional policy trained on the paper's action set

@@ -31,22 +31,28 @@ from vega_core.rl.features import (
     OBS_DIM,
     GraphTables,
     curriculum_stage_for,
+    first_target_kwh,
+    need_ahead_pct,
     raw_observation,
 )
 from vega_core.rl.reward import RewardConfig, step_reward
 
 LOOP_GUARDS = ("none", "visited")
 RANKINGS = ("haversine", "network")
+NEED_DETOUR_H = 0.05  #: "extended-need": chargers within 3 min of detour count as "ahead"
 V_REF_KMH = 100.0  #: converts time-to-goal differences to km in the "network" ranking
 
 
 def env_kwargs(action_set: str) -> dict:
-    """Environment options of an action set: ``"paper"`` or ``"extended"`` (network ranking + charger macro)."""
+    """Environment options of an action set: ``"paper"``, ``"extended"`` (network ranking + charger macro) or
+    ``"extended-need"`` (extended + the charge-stop observation features, see ``need_features``)."""
     if action_set == "paper":
         return {"ranking": "haversine", "charge_macro": False}
     if action_set == "extended":
         return {"ranking": "network", "charge_macro": True}
-    raise ValueError(f"unknown action set {action_set!r}: use 'paper' or 'extended'")
+    if action_set == "extended-need":
+        return {"ranking": "network", "charge_macro": True, "need_features": True}
+    raise ValueError(f"unknown action set {action_set!r}: use 'paper', 'extended' or 'extended-need'")
 
 
 @dataclass
@@ -102,6 +108,11 @@ class EVRoutingEnv(gym.Env):
     topup_guard_pct : float, optional
         Deployment guard: at a charger, starting a new charge session is masked while ``b_t`` is at or above
         this SoC (no top-ups on the expensive part of the charging curve). None (default): off.
+    need_features : bool
+        Needs ``ranking="network"``. Observation slots 12 and 25 (redundant with ``b_t`` in the paper's table)
+        hold the SoC needed to reach the nearest charger ahead (small detour allowed) and the next charger on
+        the fastest path, the goal counting as a charger (:meth:`need_ahead`): without them the policy cannot tell when a charge
+        session has enough energy for the next leg, and the A* teacher's stop lengths are not learnable.
     """
 
     metadata = {"render_modes": []}
@@ -112,9 +123,11 @@ class EVRoutingEnv(gym.Env):
                  feasibility_mask: bool = False, loop_guard: str = "none", record: bool = False,
                  charge_macro: bool = False, ranking: str = "haversine",
                  start_soc_range: tuple[float, float] | None = None,
-                 topup_guard_pct: float | None = None) -> None:
+                 topup_guard_pct: float | None = None, need_features: bool = False) -> None:
         if ranking not in RANKINGS:
             raise ValueError(f"unknown candidate ranking {ranking!r}: use one of {RANKINGS}")
+        if need_features and ranking != "network":
+            raise ValueError("need_features needs ranking='network'")
         if loop_guard not in LOOP_GUARDS:
             raise ValueError(f"unknown loop guard {loop_guard!r}: use one of {LOOP_GUARDS}")
         if nmax_factor <= 0:
@@ -134,6 +147,10 @@ class EVRoutingEnv(gym.Env):
         self._reduced_w: np.ndarray | None = None
         self.start_soc_range = start_soc_range
         self.topup_guard_pct = topup_guard_pct
+        self.need_features = bool(need_features)
+        self._ws = None
+        self._chg_target = None
+        self._need_cache: dict[int, tuple[float, float]] = {}
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
         self.node = self.goal = -1
@@ -183,6 +200,8 @@ class EVRoutingEnv(gym.Env):
             # backward fastest-time search from the goal, bounded at 3x the start's time to the goal
             self.t2g = self.tables.time_to_goal(goal, stop_node=start, stop_factor=3.0)
         self._reduced_w = None
+        self._chg_target = None
+        self._need_cache: dict[int, tuple[float, float]] = {}
         self._refresh()
         return self._obs(), self._info()
 
@@ -228,7 +247,7 @@ class EVRoutingEnv(gym.Env):
                 self.energy_kwh += energy
                 self.dist_km += float(tb.edge_length_km[e])
                 self.node = int(self.cand_nodes[a])
-                self.visits[self.node] = self.visits.get(self.node, 0) + 1
+                self._visit(self.node)
                 self.in_session = False
                 self._log("move", self.node, e, energy, dt_h)
         self.time_h += dt_h
@@ -320,7 +339,7 @@ class EVRoutingEnv(gym.Env):
             self.dist_km += float(tb.edge_length_km[e])
             dt_total += float(tb.edge_time_h[e])
             self.node = int(tb.indices[e])
-            self.visits[self.node] = self.visits.get(self.node, 0) + 1
+            self._visit(self.node)
             self._log("move", self.node, e, energy, float(tb.edge_time_h[e]))
         self.in_session = False
         return dt_total
@@ -350,10 +369,48 @@ class EVRoutingEnv(gym.Env):
             dists[:c] = self.d_t + np.clip(extra, 0.0, 1000.0)
         self.cand_nodes, self.cand_edges, self.cand_dists, self.cand_count = nodes, edges, dists, c
 
+    def need_ahead(self) -> tuple[float, float]:
+        """``(need_near_pct, need_path_pct)``: SoC needed to reach the nearest charger ahead (fewest driving
+        hours among the chargers not visited yet, not this node, at most ``NEED_DETOUR_H`` of detour over the
+        fastest route to the goal) and the next charger on the fastest path itself; the goal counts as a
+        charger; 100 when out of range (a full battery). Cached per node within an episode."""
+        hit = self._need_cache.get(self.node)
+        if hit is not None:
+            return hit
+        tb = self.tables
+        if self._reduced_w is None:
+            t2g = np.where(np.isfinite(self.t2g), self.t2g, 1e3)
+            self._reduced_w = np.maximum(tb.edge_time_h + t2g[tb.indices] - t2g[tb.edge_src], 0.0)
+        if self._chg_target is None:
+            self._chg_target = tb.is_charger.copy()
+            self._chg_target[list(self.visits)] = False
+            self._chg_target[self.goal] = True  # the goal ends a leg like a charger
+            n = tb.n_nodes
+            if self._ws is None or self._ws[0].shape[0] != n:
+                self._ws = (np.full(n, np.inf), np.full(n, np.inf), np.full(n, np.inf), np.zeros(n, np.int64))
+        kwh = first_target_kwh(tb.indptr, tb.indices, tb.edge_time_h, tb.edge_energy_kwh, self._reduced_w,
+                               int(self.node), self._chg_target, float(tb.battery_kwh), NEED_DETOUR_H, *self._ws)
+        need_chg = min(100.0, 100.0 * max(0.0, kwh) / tb.battery_kwh) if np.isfinite(kwh) else 100.0
+        need_path, _ = need_ahead_pct(tb.indptr, tb.indices, tb.edge_time_h, tb.edge_energy_kwh, self.t2g,
+                                      tb.is_charger, int(self.node), int(self.goal), float(tb.battery_kwh))
+        out = (float(need_chg), float(need_path))
+        self._need_cache[self.node] = out
+        return out
+
+    def _visit(self, node: int) -> None:
+        self.visits[node] = self.visits.get(node, 0) + 1
+        if self._chg_target is not None and self._chg_target[node]:
+            self._chg_target[node] = False
+            self._need_cache.clear()  # a charger became visited: the macro's choice may change
+
     def _obs(self) -> np.ndarray:
+        nn = npth = None
+        if self.need_features:
+            nn, npth = self.need_ahead()
         return raw_observation(self.tables, self.node, self.goal, self.soc, self.d0, self.energy_kwh, self.dist_km,
                                self.stage, self.t, self.n_max, self.session_start_soc, self.cand_dists,
-                               self.cand_count, cap_pct=self.plan_options.charge_cap_pct)
+                               self.cand_count, cap_pct=self.plan_options.charge_cap_pct,
+                               need_next_pct=nn, need_path_pct=npth)
 
     def _info(self) -> dict:
         return {"node": self.node, "goal": self.goal, "soc_pct": self.soc, "t": self.t, "n_max": self.n_max,

@@ -15,11 +15,13 @@ step is a handful of small numpy operations:
 
 from __future__ import annotations
 
+import heapq
 import math
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 from vega_core.energy.physics import CHARGE_CAP_PCT, CHARGE_STEP_PCT, VehicleParams, segment_energy_kwh
 from vega_core.geo import EARTH_RADIUS_KM, haversine_km
@@ -252,7 +254,8 @@ def curriculum_stage_for(d0_km: float, stages_km: tuple[float, ...] = (10, 25, 5
 def raw_observation(tables: GraphTables, node: int, goal: int, soc_pct: float, d0_km: float,
                     energy_kwh: float, dist_km: float, stage: int, t: int, n_max: int,
                     session_start_soc_pct: float, cand_dists: np.ndarray, cand_count: int,
-                    cap_pct: float = CHARGE_CAP_PCT) -> np.ndarray:
+                    cap_pct: float = CHARGE_CAP_PCT, need_next_pct: float | None = None,
+                    need_path_pct: float | None = None) -> np.ndarray:
     """The 26 observation values with the paper's definitions (Table II, eq. obs_defs).
 
     Parameters
@@ -267,6 +270,12 @@ def raw_observation(tables: GraphTables, node: int, goal: int, soc_pct: float, d
     cand_dists : (8,) float     candidate neighbour distances to goal (padded with D_t), km
     cand_count : int            number of real candidates
     cap_pct : float             b_max, %
+    need_next_pct, need_path_pct : float, optional
+        Charge-stop features of the ``"extended-need"`` action set (``EVRoutingEnv.need_ahead``): when given,
+        slot 12 holds ``need_next_pct / 5`` (charge steps needed to reach the nearest charger ahead, instead of
+        the steps left to the cap, which is redundant with ``b_t``) and slot 25 ``need_path_pct`` (SoC needed
+        to reach the next charger on the fastest path, instead of ``b_t - 15``, also redundant). The
+        dimension stays 26.
 
     Returns
     -------
@@ -294,7 +303,101 @@ def raw_observation(tables: GraphTables, node: int, goal: int, soc_pct: float, d
     x[23] = t / n_max
     x[24] = session_start_soc_pct
     x[25] = max(0.0, soc_pct - CRITICAL_SOC_PCT)
+    if need_next_pct is not None:
+        x[12] = need_next_pct / CHARGE_STEP_PCT
+    if need_path_pct is not None:
+        x[25] = need_path_pct
     return x
+
+
+@njit(cache=True, nogil=True)
+def need_ahead_pct(indptr, indices, edge_time_h, edge_energy_kwh, t2g, is_charger, node, goal, battery_kwh,
+                   max_pct=100.0):
+    """SoC (%) needed to reach the next charger and the goal along the fastest path from ``node``.
+
+    The path follows ``argmin_e (time(e) + t2g[head(e)])`` (the backward-Dijkstra tree of the "network"
+    ranking). "Needed" is the largest energy drawn on the way (regeneration included), as % of the battery.
+    The next charger excludes ``node`` itself; the goal counts as one. Both values are capped at ``max_pct``
+    (also where the path leaves the bounded search). Returns ``(need_next_pct, need_goal_pct)``.
+    """
+    cap_kwh = max_pct / 100.0 * battery_kwh
+    u = node
+    acc = 0.0
+    peak = 0.0
+    nxt = -1.0
+    for _ in range(200000):
+        if u == goal:
+            if nxt < 0.0:
+                nxt = peak
+            return min(nxt, cap_kwh) / battery_kwh * 100.0, min(peak, cap_kwh) / battery_kwh * 100.0
+        best = -1
+        bt = np.inf
+        for e in range(indptr[u], indptr[u + 1]):
+            c = edge_time_h[e] + t2g[indices[e]]
+            if c < bt:
+                bt = c
+                best = e
+        if best < 0 or not np.isfinite(bt):
+            break
+        acc += edge_energy_kwh[best]
+        if acc > peak:
+            peak = acc
+        u = indices[best]
+        if nxt < 0.0 and is_charger[u]:
+            nxt = peak
+        if peak >= cap_kwh:
+            break
+    if nxt < 0.0:
+        nxt = cap_kwh
+    return min(nxt, cap_kwh) / battery_kwh * 100.0, max_pct
+
+
+@njit(cache=True, nogil=True)
+def first_target_kwh(indptr, indices, weight, energy, detour, source, target_mask, budget_kwh, detour_budget,
+                     dist, acc, det, touched):
+    """Energy (kWh) along the least-``weight`` path from ``source`` to the first settled ``target_mask`` node
+    (``source`` itself excluded), exploring only nodes reached within ``budget_kwh`` of energy and
+    ``detour_budget`` of accumulated ``detour`` (per-edge, e.g. reduced times); ``inf`` when none.
+
+    ``dist`` / ``acc`` / ``det`` are (N,) workspaces filled with ``inf`` and ``touched`` an (N,) int64 buffer;
+    the touched entries are reset to ``inf`` on return, so a call costs only the explored part of the graph.
+    """
+    n_t = 0
+    dist[source] = 0.0
+    acc[source] = 0.0
+    det[source] = 0.0
+    touched[n_t] = source
+    n_t += 1
+    heap = [(0.0, np.int64(source))]
+    out = np.inf
+    while len(heap) > 0:
+        item = heapq.heappop(heap)
+        d, u = item[0], item[1]
+        if d > dist[u]:
+            continue
+        if u != source and target_mask[u]:
+            out = acc[u]
+            break
+        for e in range(indptr[u], indptr[u + 1]):
+            v = indices[e]
+            a = acc[u] + energy[e]
+            dd = det[u] + detour[e]
+            if a > budget_kwh or dd > detour_budget:
+                continue
+            nd = d + weight[e]
+            if nd < dist[v]:
+                if dist[v] == np.inf and n_t < touched.shape[0]:
+                    touched[n_t] = v
+                    n_t += 1
+                dist[v] = nd
+                acc[v] = a
+                det[v] = dd
+                heapq.heappush(heap, (nd, np.int64(v)))
+    for i in range(n_t):
+        dist[touched[i]] = np.inf
+        acc[touched[i]] = np.inf
+        det[touched[i]] = np.inf
+    return out
 
 
 def normalise(x: np.ndarray) -> np.ndarray:

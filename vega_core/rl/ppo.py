@@ -28,7 +28,8 @@ from vega_core.rl.env import env_kwargs
 @dataclass
 class Args:
     """Training configuration. Defaults: the full run (8 M steps or 110 min of PPO, whichever comes first, on a
-    2-core CPU); ``quick``: the 26-minute time box that produced the shipped policy; ``tiny``: seconds (tests)."""
+    2-core CPU); ``quick``: a 26-minute time box (the shipped policy is ``quick --minutes 13 --action-set
+    extended-need``; ``quick`` as is gave ``assets/policy/vega_policy_extended.pt``); ``tiny``: seconds (tests)."""
 
     config: str = "default"
     """name of the preset these values came from (default / quick / tiny)"""
@@ -41,8 +42,9 @@ class Args:
     reward: str = "time"
     """reward preset: 'paper' or 'time' (time-aware variant, see vega_core.rl.reward)"""
     action_set: str = "extended"
-    """'paper' (haversine-ranked neighbours, charge only at chargers) or 'extended' (network-time ranking and
-    the drive-to-charger macro action, see vega_core.rl.env)"""
+    """'paper' (haversine-ranked neighbours, charge only at chargers), 'extended' (network-time ranking and
+    the drive-to-charger macro action, see vega_core.rl.env) or 'extended-need' (extended + observation
+    slots 12 / 25 = SoC needed to reach the next charger ahead)"""
     initial_soc_pct: float = 80.0
     """SoC at the start of every episode, %"""
     start_soc_min_pct: float = 20.0
