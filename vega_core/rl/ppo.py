@@ -28,8 +28,9 @@ from vega_core.rl.env import env_kwargs
 @dataclass
 class Args:
     """Training configuration. Defaults: the full run (8 M steps or 110 min of PPO, whichever comes first, on a
-    2-core CPU); ``quick``: a 26-minute time box (the shipped policy is ``quick --minutes 13 --action-set
-    extended-need``; ``quick`` as is gave ``assets/policy/vega_policy_extended.pt``); ``tiny``: seconds (tests)."""
+    2-core CPU); ``quick``: a 13-minute PPO time box (the shipped ``assets/policy/vega_policy.pt``;
+    ``assets/policy/vega_policy_extended.pt`` came from ``quick --minutes 26 --action-set extended``);
+    ``tiny``: seconds (tests)."""
 
     config: str = "default"
     """name of the preset these values came from (default / quick / tiny)"""
@@ -41,7 +42,7 @@ class Args:
     """vehicle preset or JSON file"""
     reward: str = "time"
     """reward preset: 'paper' or 'time' (time-aware variant, see vega_core.rl.reward)"""
-    action_set: str = "extended"
+    action_set: str = "extended-need"
     """'paper' (haversine-ranked neighbours, charge only at chargers), 'extended' (network-time ranking and
     the drive-to-charger macro action, see vega_core.rl.env) or 'extended-need' (extended + observation
     slots 12 / 25 = SoC needed to reach the next charger ahead)"""
@@ -117,7 +118,7 @@ class Args:
 
 CONFIGS: dict[str, dict] = {
     "default": {},
-    "quick": {"config": "quick", "minutes": 26.0, "bc_pairs": 360, "bc_epochs": 15, "reward": "time"},
+    "quick": {"config": "quick", "minutes": 13.0, "bc_pairs": 360, "bc_epochs": 15, "reward": "time"},
     "tiny": {"config": "tiny", "region": "fr", "total_timesteps": 1024, "minutes": 0.0, "num_envs": 4, "num_steps": 64,
              "batch_growth": 1, "bc_pairs": 6, "bc_epochs": 2, "bc_max_km": 60.0, "long_max_km": 200.0,
              "hidden": 32, "checkpoint_every": 2, "update_epochs": 2, "num_minibatches": 2, "progress": False},
