@@ -9,12 +9,20 @@ Readers return a :class:`ChargerSites` of *open* sites:
 - the 2026 EU JSON (``sites`` with ``cc``): filtered upstream to ``status=OPEN``.
 
 Country names are normalised to ISO-3166 alpha-2 codes (``US``, ``FR``, ``JP``, ...).
+
+The 2022 CSV lost its non-ASCII characters upstream (``Choteauroux`` for ``Châteauroux``, ``Hamamatsu ??``
+for ``Hamamatsu 浜松``). :func:`load_chargers` repairs such a name from the nearest site of the lists in
+:data:`NAME_REFERENCES` within :data:`NAME_REPAIR_KM` whose proper name explains the damage (see
+:func:`repair_names`); a ``?`` run left unexplained that stands as its own word is dropped. Names are never
+made up: a name is either kept, taken verbatim from a reference site, or has its ``?`` words removed.
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import re
+import unicodedata
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -36,6 +44,11 @@ DEFAULT_CHARGERS: dict[str, str] = {
 CHOICE_NOTE = ("paper: 2,011 US Superchargers; open US sites per source: sc-csv-2022 1,791 (closest), "
                "sc-allsites-2021 1,223, sc-us-2026 3,167; fr/jp use the same 2022-09 snapshot "
                "(FR 145, JP 71 open) for one consistent vintage")
+
+#: lists with proper UTF-8 names used to repair the damaged names of the 2022 CSV
+NAME_REFERENCES: tuple[str, ...] = ("sc-allsites-2021", "sc-eu-2026")
+#: a reference site farther than this from a CSV site is never used for its name (km)
+NAME_REPAIR_KM = 0.3
 
 #: snap threshold: a site farther than this from every graph node is reported as unsnapped (km)
 SNAP_MAX_KM = 5.0
@@ -61,6 +74,9 @@ class ChargerSites:
         Peak power per stall, kW (0 when unknown).
     country : list[str]
         ISO alpha-2 country code per site ('' when unknown).
+    name_fix : (C,) int8, optional
+        What :func:`repair_names` did to each name: 0 kept, 1 repaired from a reference site,
+        2 ``?`` words dropped (None: names not checked).
     """
 
     name: list[str]
@@ -69,6 +85,7 @@ class ChargerSites:
     stalls: np.ndarray
     kw: np.ndarray
     country: list[str]
+    name_fix: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.name)
@@ -76,7 +93,8 @@ class ChargerSites:
     def select(self, mask: np.ndarray) -> ChargerSites:
         idx = np.flatnonzero(mask)
         return ChargerSites([self.name[i] for i in idx], self.lat_deg[idx], self.lon_deg[idx], self.stalls[idx],
-                            self.kw[idx], [self.country[i] for i in idx])
+                            self.kw[idx], [self.country[i] for i in idx],
+                            None if self.name_fix is None else self.name_fix[idx])
 
     def in_country(self, *codes: str) -> ChargerSites:
         return self.select(np.array([c in codes for c in self.country], dtype=bool))
@@ -101,14 +119,17 @@ def _make(rows: list[tuple[str, float, float, float, float, str]]) -> ChargerSit
     )
 
 
-def read_allsites_json(path: str | Path) -> ChargerSites:
-    """supercharge.info ``allSites`` JSON (list of sites with ``status``, ``gps``, ``address.country``)."""
+def read_allsites_json(path: str | Path, open_only: bool = True) -> ChargerSites:
+    """supercharge.info ``allSites`` JSON (list of sites with ``status``, ``gps``, ``address.country``).
+
+    ``open_only=False`` keeps every status (permits, construction, closed): used as a name reference.
+    """
     data = _load_json(path)
     if not isinstance(data, list):
         raise ValueError(f"{path}: expected the supercharge.info allSites schema (a JSON list of sites)")
     rows = []
     for s in data:
-        if s.get("status") != "OPEN":
+        if open_only and s.get("status") != "OPEN":
             continue
         gps = s.get("gps") or {}
         country = (s.get("address") or {}).get("country", "")
@@ -170,14 +191,103 @@ READERS = {
 }
 
 
-def load_chargers(source_key: str, countries: tuple[str, ...] | None = None) -> ChargerSites:
-    """Fetch (if needed) and read the charger source ``source_key``, optionally keeping ``countries``."""
+_DAMAGE = ("?", "\ufffd")
+
+
+def _fold(s: str) -> str:
+    """ASCII-fold: NFKD, combining marks dropped."""
+    return "".join(ch for ch in unicodedata.normalize("NFKD", s) if not unicodedata.combining(ch))
+
+
+def _tidy(s: str) -> str:
+    """Collapse whitespace, no space before a comma, no leading/trailing space."""
+    return re.sub(r"\s+,", ",", re.sub(r"\s+", " ", s)).strip()
+
+
+def _explains(damaged: str, proper: str) -> bool:
+    """Whether ``damaged`` is ``proper`` after its non-ASCII characters were lost.
+
+    Accepted: each non-ASCII character replaced by one ASCII character (``Choteauroux``/``Châteauroux``,
+    ``Hamamatsu ??``/``Hamamatsu 浜松``); the ASCII-folded name (``Chalon-sur-Saone``); the name with its
+    non-ASCII characters deleted (whitespace tidied).
+    """
+    if damaged == proper or proper.isascii() or not damaged.isascii():
+        return False
+    if len(damaged) == len(proper) and all(a == b or ord(b) > 127 for a, b in zip(damaged, proper, strict=True)):
+        return True
+    return damaged == _fold(proper) or _tidy(damaged) == _tidy("".join(ch for ch in proper if ord(ch) < 128))
+
+
+def repair_names(sites: ChargerSites, refs: list[ChargerSites], max_km: float = NAME_REPAIR_KM) -> ChargerSites:
+    """Repair names that lost their non-ASCII characters, from nearby reference sites.
+
+    A site's name is replaced by the name of the nearest reference site within ``max_km`` whose name
+    :func:`_explains` the damage; failing that, ``?`` runs standing as their own word (``Hamamatsu ??,
+    Japan``, ``High Speed ??Rail``) are dropped. Every other name is kept. Returns a copy with ``name_fix``.
+    """
+    from scipy.spatial import cKDTree
+
+    from vega_core.geo import EARTH_RADIUS_KM
+    from vega_core.graph.road_graph import _unit_xyz
+
+    fix = np.zeros(len(sites), np.int8)
+    names = list(sites.name)
+    # only reference names with non-ASCII characters can explain a damage
+    r_name, r_lat, r_lon = [], [], []
+    for r in refs:
+        keep = np.array([not n.isascii() for n in r.name], dtype=bool)
+        r_name += [n for n, k in zip(r.name, keep, strict=True) if k]
+        r_lat.append(r.lat_deg[keep])
+        r_lon.append(r.lon_deg[keep])
+    if r_name and len(sites):
+        rxyz = _unit_xyz(np.concatenate(r_lat), np.concatenate(r_lon))
+        sxyz = _unit_xyz(sites.lat_deg, sites.lon_deg)
+        chord = 2.0 * np.sin(max_km / EARTH_RADIUS_KM / 2.0)
+        hits = cKDTree(rxyz).query_ball_point(sxyz, chord)
+        for i in np.flatnonzero([len(h) > 0 for h in hits]):
+            h = np.asarray(hits[i])
+            for j in h[np.argsort(np.linalg.norm(rxyz[h] - sxyz[i], axis=1), kind="stable")]:
+                if _explains(names[i], r_name[j]):
+                    names[i] = r_name[j]
+                    fix[i] = 1
+                    break
+    for i, n in enumerate(names):
+        if fix[i] == 0 and any(d in n for d in _DAMAGE):
+            t = _tidy(re.sub(r"(?:(?<=\s)|^)[?\ufffd]+", "", n))
+            if t != n and t:
+                names[i] = t
+                fix[i] = 2
+    return ChargerSites(names, sites.lat_deg, sites.lon_deg, sites.stalls, sites.kw, list(sites.country), fix)
+
+
+def load_name_references() -> list[ChargerSites]:
+    """The :data:`NAME_REFERENCES` lists (every site, any status), fetched if needed."""
+    from vega_core.data.sources import fetch_file
+
+    out = []
+    for key in NAME_REFERENCES:
+        path = fetch_file(key, verify_existing=True)
+        out.append(read_allsites_json(path, open_only=False) if key == "sc-allsites-2021" else READERS[key](path))
+    return out
+
+
+def load_chargers(source_key: str, countries: tuple[str, ...] | None = None,
+                  repair: bool = True) -> ChargerSites:
+    """Fetch (if needed) and read the charger source ``source_key``, optionally keeping ``countries``.
+
+    For ``sc-csv-2022`` (whose non-ASCII characters were lost upstream) names are repaired with
+    :func:`repair_names` from :data:`NAME_REFERENCES` unless ``repair`` is false.
+    """
     from vega_core.data.sources import fetch_file
 
     if source_key not in READERS:
         raise ValueError(f"unknown charger source {source_key!r}; use one of {', '.join(READERS)}")
     sites = READERS[source_key](fetch_file(source_key, verify_existing=True))
-    return sites.in_country(*countries) if countries else sites
+    if countries:
+        sites = sites.in_country(*countries)
+    if repair and source_key == "sc-csv-2022":
+        sites = repair_names(sites, load_name_references())
+    return sites
 
 
 @dataclass

@@ -43,7 +43,7 @@ import numpy as np
 from vega_core.graph.road_graph import GraphCacheError, RoadGraph
 
 #: bump when the build pipeline changes: every cached graph is rebuilt
-BUILD_VERSION = 3
+BUILD_VERSION = 4  # 4: names of the 2022 charger CSV repaired from reference lists
 SPEED_MIN_KMH, SPEED_MAX_KMH = 5.0, 140.0
 
 
@@ -152,13 +152,15 @@ def _charger_key(region: str, chargers: str | None) -> str | None:
 
 def cache_key(region: str, chargers: str | None = None) -> str:
     """Hash of everything a region's graph depends on (inputs, speed table, build version)."""
-    from vega_core.data.chargers import SNAP_MAX_KM
+    from vega_core.data.chargers import NAME_REFERENCES, NAME_REPAIR_KM, SNAP_MAX_KM
     from vega_core.data.sources import source_identity
 
     region = normalize_region(region)
     ck = _charger_key(region if not region.startswith("osm:") else "osm", chargers)
     parts: dict = {"v": BUILD_VERSION, "region": region, "speeds": _assets_sha(), "snap_km": SNAP_MAX_KM,
                    "chargers": source_identity(ck) if ck else None}
+    if ck == "sc-csv-2022":  # its names are repaired from the reference lists
+        parts["charger_name_refs"] = [source_identity(k) for k in NAME_REFERENCES] + [NAME_REPAIR_KM]
     if region.startswith("osm:"):
         st = Path(region[4:]).stat()
         parts["osm"] = [region[4:], st.st_size, st.st_mtime_ns]
@@ -356,6 +358,11 @@ def _osm_edges(path: Path) -> tuple[tuple, dict]:
     return edges, info
 
 
+def _fixes(snapped, code: int) -> int:
+    fix = snapped.sites.name_fix if snapped else None
+    return int((fix == code).sum()) if fix is not None else 0
+
+
 def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) -> RoadGraph:
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
@@ -418,6 +425,9 @@ def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) ->
             "charger_choice": CHOICE_NOTE if chargers is None else "explicit --chargers",
             "charger_sites_considered": (len(snapped.sites) + snapped.unsnapped) if snapped else 0,
             "chargers_unsnapped": snapped.unsnapped if snapped else 0,
+            # names of the snapped sites repaired from a reference list / with '?' words dropped
+            "charger_names_repaired": _fixes(snapped, 1),
+            "charger_names_stripped": _fixes(snapped, 2),
             "charger_snap_max_km": SNAP_MAX_KM,
             "charger_snap_mean_km": float(snapped.dist_km.mean()) if snapped and snapped.dist_km.size else None,
             "bbox": g.bbox, "total_km": float(g.length_km.sum()),
