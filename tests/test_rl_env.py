@@ -214,6 +214,16 @@ def test_deployment_masks(hand):
     env.step(CHARGE_ACTION)
     env.step(CHARGE_ACTION)  # 55 %: still in the session
     assert env.soc == 55.0 and env.action_masks()[CHARGE_ACTION]
+    # need-aware top-up guard: a new stop above the threshold is allowed when the SoC above the reserve does not
+    # reach the nearest charger ahead (here the goal, ~9 % away), still masked when it does
+    from vega_core.rl.env import env_kwargs
+
+    for reserve, allowed in ((0.0, False), (50.0, True)):
+        env = EVRoutingEnv(tb, topup_guard_pct=50.0, topup_need=True, options=PlanOptions(reserve_pct=reserve),
+                           **env_kwargs("extended-need"))
+        env.reset(options={"start": 2, "goal": 5, "soc": 55.0})
+        assert 5.0 < env.need_ahead()[0] < 50.0
+        assert env.action_masks()[CHARGE_ACTION] == allowed
 
 
 def test_extended_action_set_network_ranking_and_macro(fr):
@@ -287,3 +297,61 @@ def test_bad_input(hand):
         env.step(9)
     with pytest.raises(ValueError, match="outside"):
         env.reset(options={"start": 0, "goal": 99})
+
+
+def detour_graph() -> RoadGraph:
+    """Chain 0-1-2-3 (lat 45, 0.1 deg steps) to the goal 5 (lon 3.0); node 6 north of the 3-5 leg (lat 45.25) on a
+    longer alternative 3-6-5. Chargers at node 1 (behind node 2) and node 6 (closer to the goal, larger detour)."""
+    lat = np.array([45.0, 45.0, 45.0, 45.0, 45.1, 45.0, 45.25])
+    lon = np.array([2.0, 2.1, 2.2, 2.3, 2.1, 3.0, 2.65])
+    pairs = [(0, 1), (1, 2), (2, 3), (1, 4), (3, 5), (3, 6), (6, 5)]
+    src, dst = [], []
+    for a, b in pairs:
+        src += [a, b]
+        dst += [b, a]
+    order = np.lexsort((dst, src))
+    src, dst = np.asarray(src)[order], np.asarray(dst)[order]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=7))]).astype(np.int64)
+    length = haversine_km(lat[src], lon[src], lat[dst], lon[dst])
+    ch = np.array([1, 6], np.int32)
+    return RoadGraph(region="detour", lat_deg=lat, lon_deg=lon, indptr=indptr, indices=dst.astype(np.int32),
+                     length_km=length, speed_kmh=np.full(len(src), 100.0, np.float32),
+                     road_class=np.zeros(len(src), np.int8), charger_node=ch, charger_lat_deg=lat[ch],
+                     charger_lon_deg=lon[ch], charger_stalls=np.array([8, 8], np.int32),
+                     charger_kw=np.array([250.0, 250.0], np.float32), charger_name=["c1", "c6"])
+
+
+def test_macro_progress_guard():
+    """Macro guard (issue 6): "none" drives to the smallest-detour charger even behind the vehicle; "progress"
+    only to chargers closer to the goal in network time (masked no-op when none is in range); "need-progress"
+    is "progress" while the SoC reaches the nearest charger ahead / the goal, "none" below that."""
+    from vega_core.rl.env import env_kwargs
+
+    tb = GraphTables.build(detour_graph(), VP)
+
+    def edge(u, v):
+        return int(tb.nbr_edge[u, list(tb.nbr[u, :tb.degree[u]]).index(v)])
+
+    def macro(guard, soc):
+        env = EVRoutingEnv(tb, macro_guard=guard, **env_kwargs("extended"))
+        env.reset(options={"start": 2, "goal": 5, "soc": soc})
+        assert env.t2g[1] > env.t2g[2] > env.t2g[6]  # charger 1 is behind, charger 6 ahead
+        need = env.need_ahead()[0]
+        env.step(CHARGE_ACTION)
+        return env, need
+
+    assert macro("none", 60.0)[0].node == 1  # smallest detour, but backwards
+    assert macro("progress", 60.0)[0].node == 6
+    env, need = macro("need-progress", 60.0)
+    assert env.node == 6 and 5.0 < need < 60.0  # need: the goal (3 min of detour excludes charger 6)
+    to1 = 100.0 * tb.edge_energy_kwh[edge(2, 1)] / VP.battery_kwh
+    to6 = 100.0 * (tb.edge_energy_kwh[edge(2, 3)] + tb.edge_energy_kwh[edge(3, 6)]) / VP.battery_kwh
+    low = (to1 + to6) / 2.0  # enough for charger 1, not for charger 6 (nor the goal)
+    assert low < need
+    env, _ = macro("progress", low)
+    assert env.node == 2 and not env.action_masks()[CHARGE_ACTION]  # no-op, masked until the vehicle moves
+    assert macro("need-progress", low)[0].node == 1  # too low for the leg ahead: back to the charger behind
+    with pytest.raises(ValueError, match="macro guard"):
+        EVRoutingEnv(tb, macro_guard="nope")
+    with pytest.raises(ValueError, match="network"):
+        EVRoutingEnv(tb, topup_need=True)

@@ -6,6 +6,8 @@
   :meth:`EVRoutingEnv.action_masks` masks padded slots, and charge when not at a charger or ``b >= b_max``.
   Optional deployment masks (off by default, the paper-faithful setting): ``feasibility_mask`` drops moves
   that would end at or below the reserve, ``loop_guard="visited"`` keeps only the least-visited candidates.
+  ``macro_guard`` / ``topup_need`` (issue 6) keep the charger macro from hopping backwards while the SoC
+  covers the next leg, and let a needed stop start above the top-up threshold.
 - Dynamics: one step per edge (energy and time from :mod:`vega_core.energy.physics`) or per 5 % charge action
   (:func:`~vega_core.energy.physics.charge_step`, time from the charging curve).
 - Termination: ``D_t < 5 km`` (success), ``b_t <= reserve`` (depletion, reserve 0 in the paper),
@@ -38,6 +40,7 @@ from vega_core.rl.features import (
 from vega_core.rl.reward import RewardConfig, step_reward
 
 LOOP_GUARDS = ("none", "visited")
+MACRO_GUARDS = ("none", "progress", "need-progress")
 RANKINGS = ("haversine", "network")
 NEED_DETOUR_H = 0.05  #: "extended-need": chargers within 3 min of detour count as "ahead"
 V_REF_KMH = 100.0  #: converts time-to-goal differences to km in the "network" ranking
@@ -113,6 +116,18 @@ class EVRoutingEnv(gym.Env):
         hold the SoC needed to reach the nearest charger ahead (small detour allowed) and the next charger on
         the fastest path, the goal counting as a charger (:meth:`need_ahead`): without them the policy cannot tell when a charge
         session has enough energy for the next leg, and the A* teacher's stop lengths are not learnable.
+    macro_guard : str
+        Deployment guard on the charger macro (needs ``ranking="network"`` to act; issue 6). ``"none"``
+        (default, as trained): the smallest-detour unvisited charger in range, even one behind the vehicle.
+        ``"progress"``: only chargers strictly closer to the goal in network time (``T(c) < T(node)``); with
+        none in range the macro is a masked no-op. ``"need-progress"``: ``"progress"`` while the SoC above
+        the reserve already reaches the nearest charger ahead or the goal (``need_ahead()[0]``), ``"none"``
+        otherwise (a low battery may still go back to a charger). Without a guard, in front of a wide charger
+        gap the policy calls the macro with enough charge for the next leg, the macro drives backwards to a
+        charger not visited yet, and the vehicle hops from charger to charger until N_max or depletion.
+    topup_need : bool
+        With ``topup_guard_pct``: a new stop above the threshold is still allowed when the SoC above the
+        reserve does not reach the nearest charger ahead (``need_ahead()[0]``). Default off (as before).
     """
 
     metadata = {"render_modes": []}
@@ -123,11 +138,16 @@ class EVRoutingEnv(gym.Env):
                  feasibility_mask: bool = False, loop_guard: str = "none", record: bool = False,
                  charge_macro: bool = False, ranking: str = "haversine",
                  start_soc_range: tuple[float, float] | None = None,
-                 topup_guard_pct: float | None = None, need_features: bool = False) -> None:
+                 topup_guard_pct: float | None = None, need_features: bool = False,
+                 macro_guard: str = "none", topup_need: bool = False) -> None:
         if ranking not in RANKINGS:
             raise ValueError(f"unknown candidate ranking {ranking!r}: use one of {RANKINGS}")
         if need_features and ranking != "network":
             raise ValueError("need_features needs ranking='network'")
+        if macro_guard not in MACRO_GUARDS:
+            raise ValueError(f"unknown macro guard {macro_guard!r}: use one of {MACRO_GUARDS}")
+        if topup_need and ranking != "network":
+            raise ValueError("topup_need needs ranking='network'")
         if loop_guard not in LOOP_GUARDS:
             raise ValueError(f"unknown loop guard {loop_guard!r}: use one of {LOOP_GUARDS}")
         if nmax_factor <= 0:
@@ -148,6 +168,8 @@ class EVRoutingEnv(gym.Env):
         self.start_soc_range = start_soc_range
         self.topup_guard_pct = topup_guard_pct
         self.need_features = bool(need_features)
+        self.macro_guard = macro_guard
+        self.topup_need = bool(topup_need)
         self._ws = None
         self._chg_target = None
         self._need_cache: dict[int, tuple[float, float]] = {}
@@ -274,7 +296,8 @@ class EVRoutingEnv(gym.Env):
         m[CHARGE_ACTION] = (at_chg and self.soc < self.plan_options.charge_cap_pct) or \
             (self.charge_macro and not at_chg and self._macro_failed_at != self.node)
         if self.topup_guard_pct is not None and at_chg and not self.in_session \
-                and self.soc >= self.topup_guard_pct and m[:K_NEIGHBOURS].any():
+                and self.soc >= self.topup_guard_pct and m[:K_NEIGHBOURS].any() \
+                and not (self.topup_need and self.need_ahead()[0] >= self.soc - self.plan_options.reserve_pct):
             m[CHARGE_ACTION] = False  # deployment guard: no new stop while the SoC is still high
         moves = m[:K_NEIGHBOURS].copy()
         if self.feasibility_mask and moves.any():
@@ -313,6 +336,12 @@ class EVRoutingEnv(gym.Env):
                 self._reduced_w = np.maximum(tb.edge_time_h + t2g[tb.indices] - t2g[tb.edge_src], 0.0)
             target = tb.is_charger.copy()
             target[list(self.visits)] = False
+            guard = self.macro_guard
+            if guard == "need-progress":
+                # the SoC reaches the nearest charger ahead (or the goal): only chargers closer to the goal
+                guard = "progress" if self.soc - self.plan_options.reserve_pct > self.need_ahead()[0] else "none"
+            if guard == "progress":
+                target &= self.t2g < self.t2g[self.node]
             _, _, pedge, v = dijkstra_kernel(tb.indptr, tb.indices, self._reduced_w, tb.edge_energy_kwh,
                                              int(self.node), float(avail_kwh), target, -1)
             if v < 0:

@@ -5,6 +5,11 @@
   the reserve are dropped) and ``topup_guard_pct=50`` (no new charging stop while the SoC is at or above
   50 %). The loop guard (``loop_guard="visited"``: only the least-visited candidates stay) is available in
   :func:`rollout` but off: with the network ranking it lowered success (29-30/31 vs 31/31 tuning pairs).
+  Issue 6: ``macro_guard="need-progress"`` (:data:`MACRO_GUARD`; while the SoC already reaches the nearest
+  charger ahead or the goal, the drive-to-charger macro only targets chargers closer to the goal in network
+  time, so it cannot hop backwards from charger to charger) and ``topup_need`` (:data:`TOPUP_NEED`; the
+  50 % top-up guard lets a stop start when the SoC does not reach the nearest charger ahead).
+- ``vega-noprogress``: ``vega`` without the two issue-6 guards (the behaviour before them, for comparison).
 - ``vega-raw``: the same policy without the deployment guards (charge / padding masks only).
 - ``vega-paper``: the paper-faithful action set (haversine ranking, no macro) and no guards, with
   ``assets/policy/vega_policy_paper.pt`` (or ``$VEGA_PAPER_POLICY``), trained with ``--action-set paper``;
@@ -32,6 +37,8 @@ from vega_core.rl.env import EVRoutingEnv, env_kwargs
 from vega_core.rl.features import GraphTables, normalise
 
 TOPUP_GUARD_PCT = 50.0  #: ``vega``: no new charging stop at or above this SoC (tuned on SF-NY + 30 pairs, seed 123)
+TOPUP_NEED = True  #: ``vega``: the top-up guard lets a stop start when the SoC does not reach the next charger
+MACRO_GUARD = "need-progress"  #: ``vega``: macro only forward while the SoC covers the next leg (issue 6)
 _TABLES: dict[tuple, GraphTables] = {}
 _ACTORS: dict[str, tuple] = {}
 
@@ -65,7 +72,7 @@ def get_actor(path: str | Path | None = None):
 def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop_guard: str = "none",
             feasibility_mask: bool = True, topup_guard_pct: float | None = TOPUP_GUARD_PCT,
             policy: str | Path | None = None, nmax_factor: float | None = None, action_set: str | None = None,
-            name: str = "vega") -> Trip:
+            macro_guard: str = "none", topup_need: bool = False, name: str = "vega") -> Trip:
     """Greedy policy roll-out from ``start`` to ``goal``; returns a :class:`Trip` (``planning_s`` = wall time).
 
     ``action_set`` and ``nmax_factor`` default to the values the policy was trained with (checkpoint meta).
@@ -76,9 +83,10 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
     action_set = action_set or targs.get("action_set", "paper")
     nmax_factor = nmax_factor or float(targs.get("nmax_factor", 3.0))
     tables = get_tables(graph, vehicle)
+    kw = env_kwargs(action_set)  # the issue-6 guards act with the network ranking only
     env = EVRoutingEnv(tables, options=options, nmax_factor=nmax_factor, loop_guard=loop_guard,
                        feasibility_mask=feasibility_mask, topup_guard_pct=topup_guard_pct, record=True,
-                       **env_kwargs(action_set))
+                       macro_guard=macro_guard, topup_need=topup_need and kw["ranking"] == "network", **kw)
     obs, _ = env.reset(options={"start": int(start), "goal": int(goal), "soc": options.initial_soc_pct})
     reason = ""
     arrived = env.d_t < 5.0
@@ -109,6 +117,7 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
                       reason="" if arrived else reason, planning_s=time.perf_counter() - t0,
                       extra_options={"loop_guard": loop_guard, "feasibility_mask": feasibility_mask,
                                      "action_set": action_set, "topup_guard_pct": topup_guard_pct,
+                                     "macro_guard": macro_guard, "topup_need": topup_need,
                                      "policy": str(policy or policy_path()),
                                      "decisions": env.t})
 
@@ -133,10 +142,17 @@ def _finish_path(graph, tables: GraphTables, node: int, goal: int) -> list[tuple
     return out
 
 
-@register_planner("vega", "VEGA policy, greedy roll-out with deployment guards (feasibility mask, no top-ups >= 50 %)")
+@register_planner("vega", "VEGA policy, greedy roll-out with deployment guards (feasibility mask, no top-ups >= 50 % "
+                          "unless needed, macro forward only while the SoC covers the next leg)")
 def plan_vega(graph, start, goal, vehicle, options):
     return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=True,
-                   topup_guard_pct=TOPUP_GUARD_PCT, name="vega")
+                   topup_guard_pct=TOPUP_GUARD_PCT, macro_guard=MACRO_GUARD, topup_need=TOPUP_NEED, name="vega")
+
+
+@register_planner("vega-noprogress", "VEGA policy, guards of 'vega' before issue 6 (no macro / need-aware top-up guard)")
+def plan_vega_noprogress(graph, start, goal, vehicle, options):
+    return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=True,
+                   topup_guard_pct=TOPUP_GUARD_PCT, macro_guard="none", name="vega-noprogress")
 
 
 @register_planner("vega-raw", "VEGA policy, greedy roll-out without deployment guards")
