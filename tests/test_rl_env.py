@@ -10,6 +10,7 @@ import pytest
 from vega_core.energy.physics import DEFAULT_CHARGING_CURVE, load_vehicle, segment_energy_kwh
 from vega_core.geo import haversine_km
 from vega_core.graph.road_graph import RoadGraph
+from vega_core.planners.synthetic import from_edges
 from vega_core.planners.trip import PlanOptions
 from vega_core.rl.env import EVRoutingEnv
 from vega_core.rl.features import CHARGE_ACTION, IDX, NBR_SLICE, OBS_DIM, OBS_NAMES, GraphTables, normalise
@@ -18,25 +19,20 @@ from vega_core.rl.reward import RewardConfig
 VP = load_vehicle("model3-pino")
 
 
+def two_way_graph(region: str, lat, lon, pairs, chargers, names) -> RoadGraph:
+    """Both directions of every ``(a, b)`` in ``pairs``, haversine lengths, 100 km/h everywhere."""
+    lat, lon = np.asarray(lat), np.asarray(lon)
+    src = [x for a, b in pairs for x in (a, b)]
+    dst = [x for a, b in pairs for x in (b, a)]
+    length = haversine_km(lat[src], lon[src], lat[dst], lon[dst])
+    return from_edges(region, lat, lon, src, dst, length, np.full(len(src), 100.0), chargers, names)
+
+
 def hand_graph() -> RoadGraph:
     """Hand-built graph: a west-east chain 0-1-2-3 along lat 45 (0.1 deg steps), a spur 1->4 north,
     node 5 far east (goal). Charger at node 2. Edges both ways, 100 km/h."""
-    lat = np.array([45.0, 45.0, 45.0, 45.0, 45.1, 45.0])
-    lon = np.array([2.0, 2.1, 2.2, 2.3, 2.1, 3.0])
-    pairs = [(0, 1), (1, 2), (2, 3), (1, 4), (3, 5)]
-    src, dst = [], []
-    for a, b in pairs:
-        src += [a, b]
-        dst += [b, a]
-    order = np.lexsort((dst, src))
-    src, dst = np.asarray(src)[order], np.asarray(dst)[order]
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=6))]).astype(np.int64)
-    length = haversine_km(lat[src], lon[src], lat[dst], lon[dst])
-    return RoadGraph(region="hand", lat_deg=lat, lon_deg=lon, indptr=indptr, indices=dst.astype(np.int32),
-                     length_km=length, speed_kmh=np.full(len(src), 100.0, np.float32),
-                     road_class=np.zeros(len(src), np.int8), charger_node=np.array([2], np.int32),
-                     charger_lat_deg=lat[[2]], charger_lon_deg=lon[[2]], charger_stalls=np.array([8], np.int32),
-                     charger_kw=np.array([250.0], np.float32), charger_name=["c2"])
+    return two_way_graph("hand", [45.0, 45.0, 45.0, 45.0, 45.1, 45.0], [2.0, 2.1, 2.2, 2.3, 2.1, 3.0],
+                         [(0, 1), (1, 2), (2, 3), (1, 4), (3, 5)], [2], ["c2"])
 
 
 @pytest.fixture(scope="module")
@@ -302,23 +298,9 @@ def test_bad_input(hand):
 def detour_graph() -> RoadGraph:
     """Chain 0-1-2-3 (lat 45, 0.1 deg steps) to the goal 5 (lon 3.0); node 6 north of the 3-5 leg (lat 45.25) on a
     longer alternative 3-6-5. Chargers at node 1 (behind node 2) and node 6 (closer to the goal, larger detour)."""
-    lat = np.array([45.0, 45.0, 45.0, 45.0, 45.1, 45.0, 45.25])
-    lon = np.array([2.0, 2.1, 2.2, 2.3, 2.1, 3.0, 2.65])
-    pairs = [(0, 1), (1, 2), (2, 3), (1, 4), (3, 5), (3, 6), (6, 5)]
-    src, dst = [], []
-    for a, b in pairs:
-        src += [a, b]
-        dst += [b, a]
-    order = np.lexsort((dst, src))
-    src, dst = np.asarray(src)[order], np.asarray(dst)[order]
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=7))]).astype(np.int64)
-    length = haversine_km(lat[src], lon[src], lat[dst], lon[dst])
-    ch = np.array([1, 6], np.int32)
-    return RoadGraph(region="detour", lat_deg=lat, lon_deg=lon, indptr=indptr, indices=dst.astype(np.int32),
-                     length_km=length, speed_kmh=np.full(len(src), 100.0, np.float32),
-                     road_class=np.zeros(len(src), np.int8), charger_node=ch, charger_lat_deg=lat[ch],
-                     charger_lon_deg=lon[ch], charger_stalls=np.array([8, 8], np.int32),
-                     charger_kw=np.array([250.0, 250.0], np.float32), charger_name=["c1", "c6"])
+    return two_way_graph("detour", [45.0, 45.0, 45.0, 45.0, 45.1, 45.0, 45.25],
+                         [2.0, 2.1, 2.2, 2.3, 2.1, 3.0, 2.65],
+                         [(0, 1), (1, 2), (2, 3), (1, 4), (3, 5), (3, 6), (6, 5)], [1, 6], ["c1", "c6"])
 
 
 def test_macro_progress_guard():
