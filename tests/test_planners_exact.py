@@ -101,12 +101,27 @@ def nx_product_optimum(g, start, goal, options, cfg):
         return math.inf
 
 
+def successors(g, em, cost, cfg, options, i, b, f):
+    """The (node, SoC, flag) state space's successors of label (i, b, f), as ``(j, soc, flag, cost)``:
+    moves that keep SoC >= reserve, and at a charger below the cap one +5 % charge action (the stop overhead
+    on the first action of a stop; flag 1 = "charging here" only when an overhead is set)."""
+    n_flags = 2 if options.stop_overhead_min > 0 else 1
+    for e in range(g.indptr[i], g.indptr[i + 1]):
+        nb = b - em.dsoc_pct[e]
+        if nb >= options.reserve_pct:
+            yield int(g.indices[e]), nb, 0, float(cost[e])
+    if g.is_charger[i] and b < options.charge_cap_pct - EPS:
+        nb = min(options.charge_cap_pct, b + 5.0)
+        c = cfg.w_t / 60 * float(CURVE.charge_time_min(b, nb)) + (
+            cfg.w_t * options.stop_overhead_min / 60 if f == 0 else 0.0)
+        yield i, nb, n_flags - 1, c
+
+
 def python_bin_search(g, start, goal, options, cfg):
     """Independent heapq label-setting Dijkstra of the continuous-SoC (node, bin) state space."""
     q, n_lv = cfg.soc_bin_pct, cfg.n_levels
     em = edge_model(g, CAR)
     cost = edge_costs(g, CAR, cfg)
-    n_flags = 2 if options.stop_overhead_min > 0 else 1
 
     def key(i, b, f):
         return (i, min(n_lv - 1, max(0, int(math.floor(b / q + EPS)))), f)
@@ -125,17 +140,7 @@ def python_bin_search(g, start, goal, options, cfg):
         i, _, f = s
         if i == goal:
             return gc
-        succ = []
-        for e in range(g.indptr[i], g.indptr[i + 1]):
-            nb = b - em.dsoc_pct[e]
-            if nb >= options.reserve_pct:
-                succ.append((int(g.indices[e]), nb, 0, float(cost[e])))
-        if g.is_charger[i] and b < options.charge_cap_pct - EPS:
-            nb = min(options.charge_cap_pct, b + 5.0)
-            c = cfg.w_t / 60 * float(CURVE.charge_time_min(b, nb)) + (
-                cfg.w_t * options.stop_overhead_min / 60 if f == 0 else 0.0)
-            succ.append((i, nb, n_flags - 1, c))
-        for j, nb, nf, c in succ:
+        for j, nb, nf, c in successors(g, em, cost, cfg, options, i, b, f):
             t = key(j, nb, nf)
             if t in closed or gc + c >= best.get(t, math.inf):
                 continue
@@ -159,16 +164,9 @@ def pareto_optimum(g, start, goal, options, cfg, bound):
         socs.append(b)
         if i == goal:
             return gc
-        for e in range(g.indptr[i], g.indptr[i + 1]):
-            nb = b - em.dsoc_pct[e]
-            if nb >= options.reserve_pct and gc + cost[e] <= bound:
-                heapq.heappush(heap, (gc + float(cost[e]), nb, int(g.indices[e]), 0))
-        if g.is_charger[i] and b < options.charge_cap_pct - EPS:
-            nb = min(options.charge_cap_pct, b + 5.0)
-            c = cfg.w_t / 60 * float(CURVE.charge_time_min(b, nb)) + (
-                cfg.w_t * options.stop_overhead_min / 60 if f == 0 and options.stop_overhead_min > 0 else 0.0)
+        for j, nb, nf, c in successors(g, em, cost, cfg, options, i, b, f):
             if gc + c <= bound:
-                heapq.heappush(heap, (gc + c, nb, i, 1 if options.stop_overhead_min > 0 else 0))
+                heapq.heappush(heap, (gc + c, nb, j, nf))
     return math.inf
 
 
@@ -228,7 +226,6 @@ def exhaustive_optimum(g, car, start, goal, options, cfg, bound, max_labels=30_0
     em = edge_model(g, car)
     cost = edge_costs(g, car, cfg)
     seen = set()
-    n_flags = 2 if options.stop_overhead_min > 0 else 1
     heap = [(0.0, options.initial_soc_pct, start, 0)]
     while heap:
         gc, b, i, f = heapq.heappop(heap)
@@ -240,16 +237,9 @@ def exhaustive_optimum(g, car, start, goal, options, cfg, bound, max_labels=30_0
             return None
         if i == goal:
             return gc
-        for e in range(g.indptr[i], g.indptr[i + 1]):
-            nb = b - em.dsoc_pct[e]
-            if nb >= options.reserve_pct and gc + cost[e] <= bound:
-                heapq.heappush(heap, (gc + float(cost[e]), nb, int(g.indices[e]), 0))
-        if g.is_charger[i] and b < options.charge_cap_pct - EPS:
-            nb = min(options.charge_cap_pct, b + 5.0)
-            c = cfg.w_t / 60 * float(CURVE.charge_time_min(b, nb)) + (
-                cfg.w_t * options.stop_overhead_min / 60 if f == 0 and n_flags == 2 else 0.0)
+        for j, nb, nf, c in successors(g, em, cost, cfg, options, i, b, f):
             if gc + c <= bound:
-                heapq.heappush(heap, (gc + c, nb, i, n_flags - 1))
+                heapq.heappush(heap, (gc + c, nb, j, nf))
     return math.inf
 
 
