@@ -67,6 +67,24 @@ def _haversine_rad(lat1, lon1, lat2, lon2):
 
 
 @njit(cache=True, nogil=True)
+def _relax(g, soc, parent, pedge, closed, s, t, ng, nb, e):
+    """Relax successor state ``t`` of ``s`` (cost ``ng``, SoC ``nb``, entering edge ``e``, -1 = charge).
+
+    Returns 0 when ``t`` is closed or ``ng`` does not improve ``g[t]``, else 1, or 2 when ``t`` was untouched
+    (``g[t]`` was ``inf``: the caller records it for the workspace reset). The caller pushes ``t`` on the heap
+    (heap and lists stay in :func:`astar_kernel`, which keeps the loop as fast as the hand-inlined version).
+    """
+    if closed[t] or ng >= g[t]:
+        return 0
+    fresh = 2 if g[t] == np.inf else 1
+    g[t] = ng
+    soc[t] = nb
+    parent[t] = s
+    pedge[t] = e
+    return fresh
+
+
+@njit(cache=True, nogil=True)
 def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, lat_rad, lon_rad,
                  start, goal, soc0, reserve, cap, step, q, n_levels, n_flags,
                  overhead_cost, charge_cost_per_min, tcum_grid, quantize,
@@ -154,17 +172,11 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, lat_
             if hj == np.inf:
                 continue
             t = (j * n_levels + soc_level(nb, q, n_levels)) * n_flags
-            if closed[t]:
-                continue
-            ng = gs + edge_cost[e]
-            if ng < g[t]:
-                if g[t] == np.inf:
+            r = _relax(g, soc, parent, pedge, closed, s, t, gs + edge_cost[e], nb, e)
+            if r:
+                if r == 2:
                     touched.append(t)
-                g[t] = ng
-                soc[t] = nb
-                parent[t] = s
-                pedge[t] = e
-                heapq.heappush(heap, (ng + hj, t))
+                heapq.heappush(heap, (g[t] + hj, t))
         # charge successor: +step, capped, only at chargers below the cap
         if is_charger[node] and b < cap - SOC_EPS:
             nb = min(cap, b + step)
@@ -172,16 +184,11 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, lat_
             if flag == 0:
                 c += overhead_cost
             t = (node * n_levels + soc_level(nb, q, n_levels)) * n_flags + (n_flags - 1)
-            if not closed[t]:
-                ng = gs + c
-                if ng < g[t]:
-                    if g[t] == np.inf:
-                        touched.append(t)
-                    g[t] = ng
-                    soc[t] = nb
-                    parent[t] = s
-                    pedge[t] = -1
-                    heapq.heappush(heap, (ng + h_node[node], t))
+            r = _relax(g, soc, parent, pedge, closed, s, t, gs + c, nb, -1)
+            if r:
+                if r == 2:
+                    touched.append(t)
+                heapq.heappush(heap, (g[t] + h_node[node], t))
     found = last >= 0
     if not found:
         last = best_state
