@@ -82,7 +82,7 @@ def main(argv=None) -> int:
     ap.add_argument("--min-km", type=float, default=500.0)
     ap.add_argument("--max-km", type=float, default=3000.0)
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--planners", nargs="+", default=["vega", "vega-noprogress", "vega-raw", "vega-paper", "vega-paper-guarded", "astar",
+    ap.add_argument("--planners", nargs="+", default=["vega", "vega-noexit", "vega-noprogress", "vega-raw", "vega-paper", "vega-paper-guarded", "astar",
                                                     "optimal"])
     ap.add_argument("--policy", help="policy checkpoint (default: the shipped one / $VEGA_POLICY)")
     ap.add_argument("--no-named", action="store_true", help="skip SF-NY / Paris-Toulouse / Tokyo-Fukuoka")

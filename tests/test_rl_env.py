@@ -337,3 +337,44 @@ def test_macro_progress_guard():
         EVRoutingEnv(tb, macro_guard="nope")
     with pytest.raises(ValueError, match="network"):
         EVRoutingEnv(tb, topup_need=True)
+
+
+def test_charge_exit_margin_guard(hand, fr):
+    """Session-length guard: during a session, charge is masked once the SoC reaches reserve + margin + the need
+    to the goal (when that fits under the cap) else to the nearest charger ahead; off (None) the policy decides;
+    bad input rejected."""
+    from vega_core.rl.env import env_kwargs
+
+    g, tb = hand
+    for reserve in (0.0, 10.0):
+        env = EVRoutingEnv(tb, charge_exit_margin_pct=5.0, options=PlanOptions(reserve_pct=reserve),
+                           **env_kwargs("extended-need"))
+        env.reset(options={"start": 2, "goal": 5, "soc": reserve + 2.0})
+        need = env.need_goal()
+        assert 5.0 < need < 50.0  # node 2 -> goal 5 (~64 km)
+        level = env.charge_exit_level_pct()
+        assert level == pytest.approx(reserve + 5.0 + need)  # the goal fits under the cap: last stop
+        assert env.action_masks()[CHARGE_ACTION]  # not in a session yet: the guard does not start or block stops
+        assert env.action_masks()[:8].any()  # not in a session: the policy may also drive on
+        while env.action_masks()[CHARGE_ACTION]:
+            assert not env.in_session or (env.soc < level and not env.action_masks()[:8].any())  # no early exit
+            env.step(CHARGE_ACTION)
+        assert env.in_session and level <= env.soc < level + 5.0 + 1e-9
+        assert env.action_masks()[:8].any()  # a move stays available
+    free = EVRoutingEnv(tb, **env_kwargs("extended-need"))
+    free.reset(options={"start": 2, "goal": 5, "soc": 60.0})
+    free.step(CHARGE_ACTION)
+    assert free.in_session and free.action_masks()[CHARGE_ACTION]  # no guard: the session may go on to the cap
+    assert free.charge_exit_level_pct() == np.inf
+    # a goal beyond one charge: the level is the need to the nearest charger ahead
+    g, tb = fr
+    env = EVRoutingEnv(tb, charge_exit_margin_pct=5.0, **env_kwargs("extended-need"))
+    chargers = np.flatnonzero(tb.is_charger)
+    far = [(int(c), int(d)) for c in chargers for d in chargers if tb.dist_km(int(c), int(d)) > 600.0][0]
+    env.reset(options={"start": far[0], "goal": far[1], "soc": 20.0})
+    assert env.need_goal() + 5.0 > 80.0
+    assert env.charge_exit_level_pct() == pytest.approx(5.0 + env.need_ahead()[0])
+    with pytest.raises(ValueError, match="charge_exit_margin_pct"):
+        EVRoutingEnv(tb, charge_exit_margin_pct=5.0)  # haversine ranking
+    with pytest.raises(ValueError, match="charge_exit_margin_pct"):
+        EVRoutingEnv(tb, charge_exit_margin_pct=-1.0, **env_kwargs("extended-need"))

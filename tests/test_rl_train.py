@@ -82,7 +82,7 @@ def test_tiny_training_via_cli_and_planner(tmp_path, fr, monkeypatch):
     g, tb = fr
     s, _ = g.nearest_node(48.8566, 2.3522)
     t, _ = g.nearest_node(48.0, 2.0)
-    for name in ("vega", "vega-noprogress", "vega-raw", "vega-paper", "vega-paper-guarded"):
+    for name in ("vega", "vega-noexit", "vega-noprogress", "vega-raw", "vega-paper", "vega-paper-guarded"):
         trip = get_planner(name).fn(g, s, t, VP, PlanOptions())
         assert trip.planner == name and trip.steps
         soc = trip.initial_soc_pct

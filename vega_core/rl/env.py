@@ -128,6 +128,12 @@ class EVRoutingEnv(gym.Env):
     topup_need : bool
         With ``topup_guard_pct``: a new stop above the threshold is still allowed when the SoC above the
         reserve does not reach the nearest charger ahead (``need_ahead()[0]``). Default off (as before).
+    charge_exit_margin_pct : float, optional
+        Deployment guard on session length (needs ``ranking="network"``): the policy still decides where to
+        stop, a session then lasts until the SoC reaches :meth:`charge_exit_level_pct` (reserve + this margin
+        (%) + the SoC needed for the goal when that fits under the cap, i.e. the last stop, else for the nearest
+        charger ahead, ``need_ahead()[0]``): moves are masked below that level, charging above it. None
+        (default, as trained): the policy decides when to leave.
     """
 
     metadata = {"render_modes": []}
@@ -139,7 +145,8 @@ class EVRoutingEnv(gym.Env):
                  charge_macro: bool = False, ranking: str = "haversine",
                  start_soc_range: tuple[float, float] | None = None,
                  topup_guard_pct: float | None = None, need_features: bool = False,
-                 macro_guard: str = "none", topup_need: bool = False) -> None:
+                 macro_guard: str = "none", topup_need: bool = False,
+                 charge_exit_margin_pct: float | None = None) -> None:
         if ranking not in RANKINGS:
             raise ValueError(f"unknown candidate ranking {ranking!r}: use one of {RANKINGS}")
         if need_features and ranking != "network":
@@ -148,6 +155,8 @@ class EVRoutingEnv(gym.Env):
             raise ValueError(f"unknown macro guard {macro_guard!r}: use one of {MACRO_GUARDS}")
         if topup_need and ranking != "network":
             raise ValueError("topup_need needs ranking='network'")
+        if charge_exit_margin_pct is not None and (ranking != "network" or not charge_exit_margin_pct >= 0):
+            raise ValueError("charge_exit_margin_pct needs ranking='network' and a margin >= 0 %")
         if loop_guard not in LOOP_GUARDS:
             raise ValueError(f"unknown loop guard {loop_guard!r}: use one of {LOOP_GUARDS}")
         if nmax_factor <= 0:
@@ -170,9 +179,10 @@ class EVRoutingEnv(gym.Env):
         self.need_features = bool(need_features)
         self.macro_guard = macro_guard
         self.topup_need = bool(topup_need)
+        self.charge_exit_margin_pct = charge_exit_margin_pct
         self._ws = None
         self._chg_target = None
-        self._need_cache: dict[int, tuple[float, float]] = {}
+        self._need_cache: dict[int, tuple[float, float, float]] = {}
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
         self.node = self.goal = -1
@@ -223,7 +233,7 @@ class EVRoutingEnv(gym.Env):
             self.t2g = self.tables.time_to_goal(goal, stop_node=start, stop_factor=3.0)
         self._reduced_w = None
         self._chg_target = None
-        self._need_cache: dict[int, tuple[float, float]] = {}
+        self._need_cache: dict[int, tuple[float, float, float]] = {}
         self._refresh()
         return self._obs(), self._info()
 
@@ -299,6 +309,13 @@ class EVRoutingEnv(gym.Env):
                 and self.soc >= self.topup_guard_pct and m[:K_NEIGHBOURS].any() \
                 and not (self.topup_need and self.need_ahead()[0] >= self.soc - self.plan_options.reserve_pct):
             m[CHARGE_ACTION] = False  # deployment guard: no new stop while the SoC is still high
+        if self.charge_exit_margin_pct is not None and at_chg and self.in_session and m[:K_NEIGHBOURS].any():
+            # deployment guard on the session length: it ends at the exit level (the next leg plus the margin)
+            level = self.charge_exit_level_pct()
+            if self.soc >= level:
+                m[CHARGE_ACTION] = False
+            elif m[CHARGE_ACTION]:
+                m[:K_NEIGHBOURS] = False  # no early exit either: leaving below the level depleted on a tail
         moves = m[:K_NEIGHBOURS].copy()
         if self.feasibility_mask and moves.any():
             e = self.cand_edges[moves]
@@ -314,6 +331,18 @@ class EVRoutingEnv(gym.Env):
         if not m.any():
             m[0] = True  # dead end without charger: the null action keeps the episode well-defined
         return m
+
+    def charge_exit_level_pct(self) -> float:
+        """SoC (%) at which ``charge_exit_margin_pct`` ends a session here: reserve + margin + the need to reach
+        the goal when that fits under the charge cap (the last stop), else the need to reach the nearest charger
+        ahead (:meth:`need_ahead`). ``inf`` when the guard is off."""
+        if self.charge_exit_margin_pct is None:
+            return np.inf
+        base = self.plan_options.reserve_pct + self.charge_exit_margin_pct
+        goal_level = base + self.need_goal()
+        if goal_level <= self.plan_options.charge_cap_pct:
+            return goal_level
+        return base + self.need_ahead()[0]
 
     # ------------------------------------------------------------------ internals
     def _drive_to_charger(self) -> float | None:
@@ -403,6 +432,14 @@ class EVRoutingEnv(gym.Env):
         hours among the chargers not visited yet, not this node, at most ``NEED_DETOUR_H`` of detour over the
         fastest route to the goal) and the next charger on the fastest path itself; the goal counts as a
         charger; 100 when out of range (a full battery). Cached per node within an episode."""
+        return self._needs()[:2]
+
+    def need_goal(self) -> float:
+        """SoC (%) needed to reach the goal along the fastest path from here (100 when out of range)."""
+        return self._needs()[2]
+
+    def _needs(self) -> tuple[float, float, float]:
+        """``(need_near_pct, need_path_pct, need_goal_pct)`` of :meth:`need_ahead` / :meth:`need_goal`, cached."""
         hit = self._need_cache.get(self.node)
         if hit is not None:
             return hit
@@ -420,9 +457,9 @@ class EVRoutingEnv(gym.Env):
         kwh = first_target_kwh(tb.indptr, tb.indices, tb.edge_time_h, tb.edge_energy_kwh, self._reduced_w,
                                int(self.node), self._chg_target, float(tb.battery_kwh), NEED_DETOUR_H, *self._ws)
         need_chg = min(100.0, 100.0 * max(0.0, kwh) / tb.battery_kwh) if np.isfinite(kwh) else 100.0
-        need_path, _ = need_ahead_pct(tb.indptr, tb.indices, tb.edge_time_h, tb.edge_energy_kwh, self.t2g,
-                                      tb.is_charger, int(self.node), int(self.goal), float(tb.battery_kwh))
-        out = (float(need_chg), float(need_path))
+        need_path, need_goal = need_ahead_pct(tb.indptr, tb.indices, tb.edge_time_h, tb.edge_energy_kwh, self.t2g,
+                                              tb.is_charger, int(self.node), int(self.goal), float(tb.battery_kwh))
+        out = (float(need_chg), float(need_path), float(need_goal))
         self._need_cache[self.node] = out
         return out
 

@@ -9,7 +9,11 @@
   charger ahead or the goal, the drive-to-charger macro only targets chargers closer to the goal in network
   time, so it cannot hop backwards from charger to charger) and ``topup_need`` (:data:`TOPUP_NEED`; the
   50 % top-up guard lets a stop start when the SoC does not reach the nearest charger ahead).
-- ``vega-noprogress``: ``vega`` without the two issue-6 guards (the behaviour before them, for comparison).
+  Issue 6, third round: ``charge_exit_margin_pct`` (:data:`CHARGE_EXIT_MARGIN_PCT`; a session ends once the
+  SoC covers the next leg, i.e. the goal when it fits under the cap, else the nearest charger ahead, plus the
+  margin: the trained policy charges to ~80 % and arrives at the next charger with 25-35 % unused).
+- ``vega-noexit``: ``vega`` without the session-length guard (the policy decides when to leave).
+- ``vega-noprogress``: ``vega-noexit`` without the two issue-6 macro / top-up guards (for comparison).
 - ``vega-raw``: the same policy without the deployment guards (charge / padding masks only).
 - ``vega-paper``: the paper-faithful action set (haversine ranking, no macro) and no guards, with
   ``assets/policy/vega_policy_paper.pt`` (or ``$VEGA_PAPER_POLICY``), trained with ``--action-set paper``;
@@ -39,6 +43,7 @@ from vega_core.rl.features import GraphTables, normalise
 TOPUP_GUARD_PCT = 50.0  #: ``vega``: no new charging stop at or above this SoC (tuned on SF-NY + 30 pairs, seed 123)
 TOPUP_NEED = True  #: ``vega``: the top-up guard lets a stop start when the SoC does not reach the next charger
 MACRO_GUARD = "need-progress"  #: ``vega``: macro only forward while the SoC covers the next leg (issue 6)
+CHARGE_EXIT_MARGIN_PCT = 10.0  #: ``vega``: leave a charger once the SoC covers the next leg + this (tuning sets 7 / 123)
 _TABLES: dict[tuple, GraphTables] = {}
 _ACTORS: dict[str, tuple] = {}
 
@@ -72,7 +77,8 @@ def get_actor(path: str | Path | None = None):
 def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop_guard: str = "none",
             feasibility_mask: bool = True, topup_guard_pct: float | None = TOPUP_GUARD_PCT,
             policy: str | Path | None = None, nmax_factor: float | None = None, action_set: str | None = None,
-            macro_guard: str = "none", topup_need: bool = False, name: str = "vega") -> Trip:
+            macro_guard: str = "none", topup_need: bool = False, charge_exit_margin_pct: float | None = None,
+            name: str = "vega") -> Trip:
     """Greedy policy roll-out from ``start`` to ``goal``; returns a :class:`Trip` (``planning_s`` = wall time).
 
     ``action_set`` and ``nmax_factor`` default to the values the policy was trained with (checkpoint meta).
@@ -86,7 +92,8 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
     kw = env_kwargs(action_set)  # the issue-6 guards act with the network ranking only
     env = EVRoutingEnv(tables, options=options, nmax_factor=nmax_factor, loop_guard=loop_guard,
                        feasibility_mask=feasibility_mask, topup_guard_pct=topup_guard_pct, record=True,
-                       macro_guard=macro_guard, topup_need=topup_need and kw["ranking"] == "network", **kw)
+                       macro_guard=macro_guard, topup_need=topup_need and kw["ranking"] == "network",
+                       charge_exit_margin_pct=charge_exit_margin_pct if kw["ranking"] == "network" else None, **kw)
     obs, _ = env.reset(options={"start": int(start), "goal": int(goal), "soc": options.initial_soc_pct})
     reason = ""
     arrived = env.d_t < 5.0
@@ -118,6 +125,7 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
                       extra_options={"loop_guard": loop_guard, "feasibility_mask": feasibility_mask,
                                      "action_set": action_set, "topup_guard_pct": topup_guard_pct,
                                      "macro_guard": macro_guard, "topup_need": topup_need,
+                                     "charge_exit_margin_pct": charge_exit_margin_pct,
                                      "policy": str(policy or policy_path()),
                                      "decisions": env.t})
 
@@ -143,13 +151,23 @@ def _finish_path(graph, tables: GraphTables, node: int, goal: int) -> list[tuple
 
 
 @register_planner("vega", "VEGA policy, greedy roll-out with deployment guards (feasibility mask, no top-ups >= 50 % "
-                          "unless needed, macro forward only while the SoC covers the next leg)")
+                          "unless needed, macro forward only while the SoC covers the next leg, leave a charger once "
+                          "the next leg + 10 % is covered)")
 def plan_vega(graph, start, goal, vehicle, options):
     return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=True,
-                   topup_guard_pct=TOPUP_GUARD_PCT, macro_guard=MACRO_GUARD, topup_need=TOPUP_NEED, name="vega")
+                   topup_guard_pct=TOPUP_GUARD_PCT, macro_guard=MACRO_GUARD, topup_need=TOPUP_NEED,
+                   charge_exit_margin_pct=CHARGE_EXIT_MARGIN_PCT, name="vega")
 
 
-@register_planner("vega-noprogress", "VEGA policy, guards of 'vega' before issue 6 (no macro / need-aware top-up guard)")
+@register_planner("vega-noexit", "VEGA policy, guards of 'vega' without the session-length guard (policy ends sessions)")
+def plan_vega_noexit(graph, start, goal, vehicle, options):
+    return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=True,
+                   topup_guard_pct=TOPUP_GUARD_PCT, macro_guard=MACRO_GUARD, topup_need=TOPUP_NEED,
+                   name="vega-noexit")
+
+
+@register_planner("vega-noprogress", "VEGA policy, guards of 'vega' before issue 6 (no macro / need-aware top-up / "
+                                      "session-length guard)")
 def plan_vega_noprogress(graph, start, goal, vehicle, options):
     return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=True,
                    topup_guard_pct=TOPUP_GUARD_PCT, macro_guard="none", name="vega-noprogress")
