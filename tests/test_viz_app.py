@@ -220,6 +220,32 @@ def test_planner_failure_shows_message(server):
     assert "astar" in s.geoms  # the other planner still shows its route
 
 
+def test_planners_run_concurrently_in_registry_order(server):
+    """One Plan runs its planners in parallel threads (two planners wait for each other at a barrier: a serial
+    loop would time out) and the results keep the registry order; ``plan_workers = 1`` is serial."""
+    barrier = threading.Barrier(2, timeout=3)
+    inner = toy_planner("astar")
+
+    def meet(graph, a, b, vehicle, options):
+        barrier.wait()
+        return inner(graph, a, b, vehicle, options)
+
+    planners = {n: PlannerInfo(n, "meets the other at a barrier", meet) for n in ("astar", "optimal")}
+    app = ExplorerApp(grid_graph(n=8), LaeaProjection(46.5, 2.5), planners=planners)
+    assert app.plan_workers >= 1
+    app.plan_workers = 2
+    s = new_session(app, server)
+    s.set_trip(app.endpoint(0), app.endpoint(63))
+    assert s.request_plan(blocking=True)
+    assert list(s.trips) == ["astar", "optimal"] and not s.errors
+    assert set(s.timings["planners_s"]) == {"astar", "optimal"}
+    app.plan_workers = 1  # serial: the first planner waits at the barrier alone and fails with a message
+    barrier.reset()
+    s.set_trip(app.endpoint(0), app.endpoint(62))
+    assert s.request_plan(blocking=True)
+    assert "BrokenBarrierError" in s.errors.get("astar", "")
+
+
 def test_planner_checkbox_limits_planners(toy_app, server):
     s = new_session(toy_app, server)
     s.set_trip(toy_app.endpoint(0), toy_app.endpoint(99))

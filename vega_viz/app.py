@@ -3,7 +3,8 @@
 - :class:`ExplorerApp` holds what all tabs share: the graph, its map frame, the simplified network drawing,
   the vehicles and the planners. :meth:`ExplorerApp.attach` draws the network once on ``server.scene``.
 - :class:`ExplorerSession` is one tab's trip (start, goal, SoC, vehicle, planned trips, timeline) and its
-  own scene nodes under ``/trip`` (in ``client.scene``). Planning runs in a worker thread; a second Plan
+  own scene nodes under ``/trip`` (in ``client.scene``). Planning runs in a worker thread (the planners
+  themselves concurrently in ``ExplorerApp.plan_workers`` threads); a second Plan
   while one runs is rejected, and a generation counter discards results of a trip changed meanwhile.
 
 Everything a tab does is a plain method (``click_ray``, ``apply_preset``, ``request_plan``, ``set_time``,
@@ -15,6 +16,7 @@ from __future__ import annotations
 import os
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -187,6 +189,8 @@ class ExplorerApp:
         self.planners = _ordered(dict(planners))
         self.sessions: dict[int, ExplorerSession] = {}
         self.server = None
+        #: planners of one Plan run concurrently in this many threads (the numba kernels release the GIL)
+        self.plan_workers = max(1, min(4, os.cpu_count() or 1))
 
     # ------------------------------------------------------------------ geography
     @property
@@ -451,22 +455,35 @@ class ExplorerSession:
         t_job = time.perf_counter()
         self.timings = {"planners_s": {}}
         try:
-            for k, name in enumerate(names):
-                if job.generation != self._generation:
-                    break
-                self.panels.set_planning(True, k / len(names), f"Planning with **{name}** ({k + 1}/{len(names)}) …")
+            done: dict[str, Trip] = {}
+
+            def run(name: str) -> None:
                 t0 = time.perf_counter()
                 try:
+                    if job.generation != self._generation:
+                        return  # trip changed: the results would be discarded anyway
                     trip = self.app.planners[name].fn(self.app.graph, job.start.node, job.goal.node,
                                                       job.vehicle, job.options)
+                    if not trip.planning_s:
+                        trip.planning_s = time.perf_counter() - t0
+                    done[name] = trip
                 except Exception as exc:  # a planner failure is shown, never fatal for the app
                     errors[name] = f"{type(exc).__name__}: {exc}"
-                    continue
                 finally:
                     self.timings["planners_s"][name] = time.perf_counter() - t0
-                if not trip.planning_s:
-                    trip.planning_s = time.perf_counter() - t0
-                trips[name] = trip
+
+            # planners run concurrently (nogil numba kernels); the progress bar counts finished planners
+            with ThreadPoolExecutor(max_workers=min(self.app.plan_workers, len(names)),
+                                    thread_name_prefix="vega-planner") as pool:
+                futures = {pool.submit(run, n): n for n in names}
+                self.panels.set_planning(True, 0.0, f"Planning with {', '.join(f'**{n}**' for n in names)} …")
+                for k, fut in enumerate(as_completed(futures)):
+                    fut.result()
+                    left = [n for f, n in futures.items() if not f.done()]
+                    self.panels.set_planning(True, (k + 1) / len(names),
+                                             f"Planned {k + 1}/{len(names)}" +
+                                             (f"; running {', '.join(left)} …" if left else " …"))
+            trips.update((n, done[n]) for n in names if n in done)  # registry order for the panels
             with self._lock:
                 current = job.generation == self._generation
                 if current:
