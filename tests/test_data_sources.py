@@ -101,3 +101,46 @@ def test_cli_fetch_and_osm_url(tmp_path, monkeypatch, mirror, capsys):
     assert g.meta["source_file"] == "monaco_osrm.osm.pbf"
     assert str(tmp_path) in g.region
     assert main(["data", "fetch", "https://example.org/not-osm.zip"]) == 2
+
+
+def test_download_over_http(tmp_path, monkeypatch, mirror):
+    """The real HTTP path (urllib, Content-Length, progress) against a localhost server: a good download is
+    verified, a 404 and a truncated body raise SourceError and leave no file behind."""
+    import functools
+    import http.server
+    import threading
+    from dataclasses import replace
+
+    class Handler(http.server.SimpleHTTPRequestHandler):
+        def log_message(self, *args):  # keep pytest output clean
+            pass
+
+        def do_GET(self):
+            if self.path.startswith("/truncated/"):
+                body = (mirror / self.path[len("/truncated/"):]).read_bytes()
+                self.send_response(200)
+                self.send_header("Content-Length", str(len(body)))
+                self.end_headers()
+                self.wfile.write(body[: len(body) // 2])  # the server drops the rest
+                self.close_connection = True
+                return
+            super().do_GET()
+
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(Handler, directory=str(mirror)))
+    threading.Thread(target=httpd.serve_forever, daemon=True).start()
+    base = f"http://127.0.0.1:{httpd.server_address[1]}"
+    try:
+        monkeypatch.delenv("VEGA_MIRROR", raising=False)
+        monkeypatch.setenv("VEGA_DATA", str(tmp_path / "data"))
+        src = SOURCES["sc-eu-2026"]
+        sf = src.files[0]
+        p = fetch_file(replace(src, files=(replace(sf, url=f"{base}/{sf.mirror}"),)))
+        assert sha256_file(p) == sf.sha256
+        for key, url, msg in (("sc-eu-404", f"{base}/no/such/file.json", "cannot download.*404"),
+                              ("sc-eu-cut", f"{base}/truncated/{sf.mirror}", "cannot download|bytes, expected")):
+            with pytest.raises(SourceError, match=msg):
+                fetch_file(replace(src, key=key, files=(replace(sf, url=url),)))
+            assert not list((tmp_path / "data").glob(f"{key}/*"))
+    finally:
+        httpd.shutdown()
+        httpd.server_close()
