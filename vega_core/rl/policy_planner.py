@@ -150,20 +150,22 @@ def _finish_path(graph, tables: GraphTables, node: int, goal: int) -> list[tuple
     return out
 
 
+#: the guards ``vega`` and ``vega-noexit`` share (``vega`` adds the session-length guard)
+_VEGA_GUARDS = {"loop_guard": "none", "feasibility_mask": True, "topup_guard_pct": TOPUP_GUARD_PCT,
+                "macro_guard": MACRO_GUARD, "topup_need": TOPUP_NEED}
+
+
 @register_planner("vega", "VEGA policy, greedy roll-out with deployment guards (feasibility mask, no top-ups >= 50 % "
                           "unless needed, macro forward only while the SoC covers the next leg, leave a charger once "
                           "the next leg + 10 % is covered)")
 def plan_vega(graph, start, goal, vehicle, options):
-    return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=True,
-                   topup_guard_pct=TOPUP_GUARD_PCT, macro_guard=MACRO_GUARD, topup_need=TOPUP_NEED,
-                   charge_exit_margin_pct=CHARGE_EXIT_MARGIN_PCT, name="vega")
+    return rollout(graph, start, goal, vehicle, options, **_VEGA_GUARDS, charge_exit_margin_pct=CHARGE_EXIT_MARGIN_PCT,
+                   name="vega")
 
 
 @register_planner("vega-noexit", "VEGA policy, guards of 'vega' without the session-length guard (policy ends sessions)")
 def plan_vega_noexit(graph, start, goal, vehicle, options):
-    return rollout(graph, start, goal, vehicle, options, loop_guard="none", feasibility_mask=True,
-                   topup_guard_pct=TOPUP_GUARD_PCT, macro_guard=MACRO_GUARD, topup_need=TOPUP_NEED,
-                   name="vega-noexit")
+    return rollout(graph, start, goal, vehicle, options, **_VEGA_GUARDS, name="vega-noexit")
 
 
 @register_planner("vega-noprogress", "VEGA policy, guards of 'vega' before issue 6 (no macro / need-aware top-up / "
