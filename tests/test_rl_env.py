@@ -378,3 +378,28 @@ def test_charge_exit_margin_guard(hand, fr):
         EVRoutingEnv(tb, charge_exit_margin_pct=5.0)  # haversine ranking
     with pytest.raises(ValueError, match="charge_exit_margin_pct"):
         EVRoutingEnv(tb, charge_exit_margin_pct=-1.0, **env_kwargs("extended-need"))
+
+
+def test_strand_guard_forces_the_macro_when_the_next_charger_is_out_of_reach():
+    """Strand guard: away from a charger with less SoC than the nearest charger ahead / the goal needs, only the
+    macro is allowed; with enough SoC, or without the guard, moves stay; a failed macro brings the moves back."""
+    from vega_core.rl.env import env_kwargs
+
+    tb = GraphTables.build(detour_graph(), VP)
+    env = EVRoutingEnv(tb, strand_guard=True, **env_kwargs("extended-need"))
+    env.reset(options={"start": 2, "goal": 5, "soc": 60.0})
+    need = env.need_ahead()[0]
+    assert env.action_masks()[:8].any() and 60.0 > need  # enough for the leg ahead: the policy drives
+    env.reset(options={"start": 2, "goal": 5, "soc": need / 2})
+    m = env.action_masks()
+    assert m[CHARGE_ACTION] and not m[:8].any()  # out of reach: drive to a charger first
+    env.step(CHARGE_ACTION)
+    assert tb.is_charger[env.node]
+    free = EVRoutingEnv(tb, **env_kwargs("extended-need"))
+    free.reset(options={"start": 2, "goal": 5, "soc": need / 2})
+    assert free.action_masks()[:8].any()
+    env.reset(options={"start": 2, "goal": 5, "soc": 0.01})  # no charger in range: the macro fails, moves come back
+    env.step(CHARGE_ACTION)
+    assert env.node == 2 and env.action_masks()[:8].any()
+    with pytest.raises(ValueError, match="strand_guard"):
+        EVRoutingEnv(tb, strand_guard=True, ranking="network")  # no macro

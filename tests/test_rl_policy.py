@@ -64,17 +64,19 @@ def test_zero_shot_regions_return_a_consistent_trip(region, a, b):
         assert trip.reason
 
 
-def test_shipped_default_run_policy_loads_and_plans():
-    """The full default-config run ships beside the planner's policy and runs through VEGA_POLICY-style loading."""
+def test_shipped_policies_default_run_and_quick():
+    """The shipped policy is the full default-config run; the quick-config policy ships beside it and plans."""
     from vega_core.graph import load_region
-    from vega_core.rl import DEFAULT_RUN_POLICY
+    from vega_core.rl import DEFAULT_POLICY, QUICK_POLICY
     from vega_core.rl.policy import MaskedPolicy
     from vega_core.rl.policy_planner import rollout
 
-    _, meta = MaskedPolicy.load(DEFAULT_RUN_POLICY)
+    _, meta = MaskedPolicy.load(DEFAULT_POLICY)
     assert meta["args"]["config"] == "default" and meta["global_step"] >= 8_000_000
+    _, meta = MaskedPolicy.load(QUICK_POLICY)
+    assert meta["args"]["config"] == "quick"
     g = load_region("fr")
     s, _ = g.nearest_node(48.8566, 2.3522)
     t, _ = g.nearest_node(43.6047, 1.4442)
-    trip = rollout(g, s, t, VP, PlanOptions(), policy=DEFAULT_RUN_POLICY, name="vega")
+    trip = rollout(g, s, t, VP, PlanOptions(), policy=QUICK_POLICY, name="vega")
     assert trip.feasible and trip.nodes[-1] == t and _resimulated_min_soc(trip) > 0.0

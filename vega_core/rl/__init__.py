@@ -3,10 +3,10 @@ and the ``vega`` planners (:mod:`.policy_planner`)."""
 
 from vega_core.paths import ASSETS_DIR
 
-DEFAULT_POLICY = ASSETS_DIR / "policy" / "vega_policy.pt"  #: the shipped policy ("extended-need" action set)
+#: the shipped policy: the full ``vega train --config default`` run ("extended-need" action set, 8 M PPO steps)
+DEFAULT_POLICY = ASSETS_DIR / "policy" / "vega_policy.pt"
 #: the previous shipped policy ("extended" action set, 26-min quick run); select it with VEGA_POLICY=<this path>
 EXTENDED_POLICY = ASSETS_DIR / "policy" / "vega_policy_extended.pt"
-#: the full ``vega train --config default`` run (8 M PPO steps, 79 min): better on its own (``vega-raw``), not with
-#: the deployment guards of ``vega`` (see benchmarks/results/agent.md, section 6); VEGA_POLICY=<this path>
-DEFAULT_RUN_POLICY = ASSETS_DIR / "policy" / "vega_policy_default.pt"
+#: the previous shipped policy (``vega train --config quick``, 13-min PPO); VEGA_POLICY=<this path>
+QUICK_POLICY = ASSETS_DIR / "policy" / "vega_policy_quick.pt"
 PAPER_POLICY = ASSETS_DIR / "policy" / "vega_policy_paper.pt"  #: optional policy trained on the paper's action set

@@ -41,8 +41,8 @@ def register(subparsers) -> None:
         "train", help="train the VEGA policy (behaviour cloning from the A* teacher, then masked PPO)",
         description="Phase A: behaviour cloning on teacher routes; Phase B: PPO with the 10-300 km curriculum "
                     "then long routes. Configs: default (full run: 8 M PPO steps, capped at 110 min; 79 min measured on "
-                    "one thread of a 2-core CPU; assets/policy/vega_policy_default.pt), quick (13 min PPO time box, "
-                    "the shipped assets/policy/vega_policy.pt), tiny (seconds, for tests). Options override the config.")
+                    "one thread of a 2-core CPU; the shipped assets/policy/vega_policy.pt), quick (13 min PPO time "
+                    "box; assets/policy/vega_policy_quick.pt), tiny (seconds, for tests). Options override the config.")
     p.add_argument("--config", default="default", choices=list(CONFIGS), help="named preset (default: default)")
     docs = _field_docs()
     for f in fields(Args):

@@ -134,6 +134,12 @@ class EVRoutingEnv(gym.Env):
         (%) + the SoC needed for the goal when that fits under the cap, i.e. the last stop, else for the nearest
         charger ahead, ``need_ahead()[0]``): moves are masked below that level, charging above it. None
         (default, as trained): the policy decides when to leave.
+    strand_guard : bool
+        Deployment guard (needs the network ranking and the charger macro): away from a charger, while the SoC
+        above the reserve does not reach the nearest charger ahead or the goal (``need_ahead()[0]``), only the
+        drive-to-charger macro stays unmasked (once it finds no charger in range it is masked at that node and
+        the moves come back). Without it a policy could leave a charger at the cap in front of a gap wider than
+        one charge and run flat on the fastest route instead of detouring to another charger. Default off.
     """
 
     metadata = {"render_modes": []}
@@ -146,7 +152,7 @@ class EVRoutingEnv(gym.Env):
                  start_soc_range: tuple[float, float] | None = None,
                  topup_guard_pct: float | None = None, need_features: bool = False,
                  macro_guard: str = "none", topup_need: bool = False,
-                 charge_exit_margin_pct: float | None = None) -> None:
+                 charge_exit_margin_pct: float | None = None, strand_guard: bool = False) -> None:
         if ranking not in RANKINGS:
             raise ValueError(f"unknown candidate ranking {ranking!r}: use one of {RANKINGS}")
         if need_features and ranking != "network":
@@ -180,6 +186,9 @@ class EVRoutingEnv(gym.Env):
         self.macro_guard = macro_guard
         self.topup_need = bool(topup_need)
         self.charge_exit_margin_pct = charge_exit_margin_pct
+        if strand_guard and (ranking != "network" or not charge_macro):
+            raise ValueError("strand_guard needs ranking='network' and the charger macro")
+        self.strand_guard = bool(strand_guard)
         self._ws = None
         self._chg_target = None
         self._need_cache: dict[int, tuple[float, float, float]] = {}
@@ -316,6 +325,9 @@ class EVRoutingEnv(gym.Env):
                 m[CHARGE_ACTION] = False
             elif m[CHARGE_ACTION]:
                 m[:K_NEIGHBOURS] = False  # no early exit either: leaving below the level depleted on a tail
+        if self.strand_guard and not at_chg and m[CHARGE_ACTION] \
+                and self.soc - self.plan_options.reserve_pct < self.need_ahead()[0]:
+            m[:K_NEIGHBOURS] = False  # deployment guard: the next charger ahead is out of reach, charge first
         moves = m[:K_NEIGHBOURS].copy()
         if self.feasibility_mask and moves.any():
             e = self.cand_edges[moves]

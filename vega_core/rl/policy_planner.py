@@ -12,6 +12,8 @@
   Issue 6, third round: ``charge_exit_margin_pct`` (:data:`CHARGE_EXIT_MARGIN_PCT`; a session ends once the
   SoC covers the next leg, i.e. the goal when it fits under the cap, else the nearest charger ahead, plus the
   margin: the trained policy charges to ~80 % and arrives at the next charger with 25-35 % unused).
+  Fourth round: ``strand_guard`` (:data:`STRAND_GUARD`; while the SoC does not reach the nearest charger ahead,
+  away from a charger only the drive-to-charger macro is allowed).
 - ``vega-noexit``: ``vega`` without the session-length guard (the policy decides when to leave).
 - ``vega-noprogress``: ``vega-noexit`` without the two issue-6 macro / top-up guards (for comparison).
 - ``vega-raw``: the same policy without the deployment guards (charge / padding masks only).
@@ -44,6 +46,7 @@ TOPUP_GUARD_PCT = 50.0  #: ``vega``: no new charging stop at or above this SoC (
 TOPUP_NEED = True  #: ``vega``: the top-up guard lets a stop start when the SoC does not reach the next charger
 MACRO_GUARD = "need-progress"  #: ``vega``: macro only forward while the SoC covers the next leg (issue 6)
 CHARGE_EXIT_MARGIN_PCT = 10.0  #: ``vega``: leave a charger once the SoC covers the next leg + this (tuning sets 7 / 123)
+STRAND_GUARD = True  #: ``vega``: go to a charger when the SoC does not reach the next charger ahead (issue 6)
 _TABLES: dict[tuple, GraphTables] = {}
 _ACTORS: dict[str, tuple] = {}
 
@@ -78,7 +81,7 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
             feasibility_mask: bool = True, topup_guard_pct: float | None = TOPUP_GUARD_PCT,
             policy: str | Path | None = None, nmax_factor: float | None = None, action_set: str | None = None,
             macro_guard: str = "none", topup_need: bool = False, charge_exit_margin_pct: float | None = None,
-            name: str = "vega") -> Trip:
+            strand_guard: bool = False, name: str = "vega") -> Trip:
     """Greedy policy roll-out from ``start`` to ``goal``; returns a :class:`Trip` (``planning_s`` = wall time).
 
     ``action_set`` and ``nmax_factor`` default to the values the policy was trained with (checkpoint meta).
@@ -93,7 +96,8 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
     env = EVRoutingEnv(tables, options=options, nmax_factor=nmax_factor, loop_guard=loop_guard,
                        feasibility_mask=feasibility_mask, topup_guard_pct=topup_guard_pct, record=True,
                        macro_guard=macro_guard, topup_need=topup_need and kw["ranking"] == "network",
-                       charge_exit_margin_pct=charge_exit_margin_pct if kw["ranking"] == "network" else None, **kw)
+                       charge_exit_margin_pct=charge_exit_margin_pct if kw["ranking"] == "network" else None,
+                       strand_guard=strand_guard and kw["ranking"] == "network" and kw["charge_macro"], **kw)
     obs, _ = env.reset(options={"start": int(start), "goal": int(goal), "soc": options.initial_soc_pct})
     reason = ""
     arrived = env.d_t < 5.0
@@ -126,6 +130,7 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
                                      "action_set": action_set, "topup_guard_pct": topup_guard_pct,
                                      "macro_guard": macro_guard, "topup_need": topup_need,
                                      "charge_exit_margin_pct": charge_exit_margin_pct,
+                                     "strand_guard": strand_guard,
                                      "policy": str(policy or policy_path()),
                                      "decisions": env.t})
 
@@ -152,12 +157,12 @@ def _finish_path(graph, tables: GraphTables, node: int, goal: int) -> list[tuple
 
 #: the guards ``vega`` and ``vega-noexit`` share (``vega`` adds the session-length guard)
 _VEGA_GUARDS = {"loop_guard": "none", "feasibility_mask": True, "topup_guard_pct": TOPUP_GUARD_PCT,
-                "macro_guard": MACRO_GUARD, "topup_need": TOPUP_NEED}
+                "macro_guard": MACRO_GUARD, "topup_need": TOPUP_NEED, "strand_guard": STRAND_GUARD}
 
 
 @register_planner("vega", "VEGA policy, greedy roll-out with deployment guards (feasibility mask, no top-ups >= 50 % "
                           "unless needed, macro forward only while the SoC covers the next leg, leave a charger once "
-                          "the next leg + 10 % is covered)")
+                          "the next leg + 10 % is covered, charge first when the next charger is out of reach)")
 def plan_vega(graph, start, goal, vehicle, options):
     return rollout(graph, start, goal, vehicle, options, **_VEGA_GUARDS, charge_exit_margin_pct=CHARGE_EXIT_MARGIN_PCT,
                    name="vega")

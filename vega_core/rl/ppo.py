@@ -28,7 +28,8 @@ from vega_core.rl.env import env_kwargs
 @dataclass
 class Args:
     """Training configuration. Defaults: the full run (8 M steps or 110 min of PPO, whichever comes first, on a
-    2-core CPU); ``quick``: a 13-minute PPO time box (the shipped ``assets/policy/vega_policy.pt``;
+    2-core CPU; the shipped ``assets/policy/vega_policy.pt``, 79 min); ``quick``: a 13-minute PPO time box
+    (``assets/policy/vega_policy_quick.pt``;
     ``assets/policy/vega_policy_extended.pt`` came from ``quick --minutes 26 --action-set extended``);
     ``tiny``: seconds (tests)."""
 
