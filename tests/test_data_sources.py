@@ -16,10 +16,15 @@ def test_source_table_covers_the_issue(mirror):
         s = SOURCES[key]
         assert s.origin and s.files
         for f in s.files:
-            assert f.url.startswith("https://")
+            # every file is pinned by size + sha256, and is either mirror-only (no url) or has an https url
+            # whose download is verified: the same file by sha256, another packaging by its member digest
+            assert f.url is None or f.url.startswith("https://")
+            assert f.size is not None and f.sha256 is not None
+            assert f.url_is_same_file or (f.content_sha256 and f.members)
             assert (mirror / f.mirror).is_file(), f.mirror
-            if f.size is not None:
-                assert (mirror / f.mirror).stat().st_size == f.size
+            assert (mirror / f.mirror).stat().st_size == f.size
+    assert all(f.url is None for f in SOURCES["osm-fixtures"].files)  # mirror-only
+    assert "MIRROR-ONLY" in SOURCES["osm-fixtures"].description
     assert sources.TM_COMMIT in SOURCES["tm-usa"].origin
     with pytest.raises(ValueError, match="unknown source"):
         get_source("nope")

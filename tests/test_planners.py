@@ -32,8 +32,8 @@ def far_pair(g, seed=0):
     return a, int(np.argmax(d))
 
 
-def check_plan(g, trip, res, options, per_node):
-    """The invariants every returned plan must satisfy."""
+def check_plan(g, trip, res, options, per_node, binned=True):
+    """The invariants every returned plan must satisfy (``per_node``: states per node of the binned search)."""
     socs = np.array([options.initial_soc_pct] + [s.soc_pct for s in trip.steps])
     assert socs.min() >= options.reserve_pct, "SoC below the reserve"
     # the continuous re-simulation reproduces the search's SoC exactly
@@ -44,9 +44,12 @@ def check_plan(g, trip, res, options, per_node):
             assert g.is_charger[s.node], "charge action off a charger"
             assert prev < options.charge_cap_pct and s.soc_pct <= options.charge_cap_pct + 1e-9
         prev = s.soc_pct
-    assert len(set(res.states.tolist())) == len(res.states), "repeated (node, bin) state"
-    keys = [(int(st_) // per_node, int(st_) % per_node) for st_ in res.states]
-    assert len(set(keys)) == len(keys)
+    if binned:
+        assert len(set(res.states.tolist())) == len(res.states), "repeated (node, bin) state"
+        keys = [(int(st_) // per_node, int(st_) % per_node) for st_ in res.states]
+        assert len(set(keys)) == len(keys)
+    else:  # label chain: a node repeats only for a stop there (edge id -1 in the chain)
+        assert res.states[0] == trip.start["node"] and res.states[-1] == trip.goal["node"]
     m = trip.metrics()
     assert m["total_h"] == pytest.approx(m["driving_h"] + m["charging_h"])
     assert m["energy_kwh"] == pytest.approx(sum(s.energy_kwh for s in trip.steps))
@@ -59,12 +62,13 @@ def check_plan(g, trip, res, options, per_node):
 @PROPS
 @given(seed=st.integers(0, 10_000), kwh=st.floats(8.0, 40.0), soc0=st.floats(20.0, 100.0),
        reserve=st.sampled_from([0.0, 5.0, 10.0]), overhead=st.sampled_from([0.0, 3.0]),
-       w_e=st.sampled_from([0.0, 0.012, 0.1]), h=st.sampled_from(["dijkstra", "paper"]))
-def test_search_plan_invariants(seed, kwh, soc0, reserve, overhead, w_e, h):
+       w_e=st.sampled_from([0.0, 0.012, 0.1]), h=st.sampled_from(["dijkstra", "paper"]),
+       method=st.sampled_from(["labels", "binned"]))
+def test_search_plan_invariants(seed, kwh, soc0, reserve, overhead, w_e, h, method):
     g = random_graph(25, seed=seed, n_chargers=6)
     a, b = far_pair(g, seed)
     options = PlanOptions(initial_soc_pct=soc0, reserve_pct=reserve, stop_overhead_min=overhead)
-    cfg = SearchConfig(w_e=w_e, heuristic=h)
+    cfg = SearchConfig(w_e=w_e, heuristic=h, method=method)
     car = small_car(kwh)
     res = search(g, a, b, car, options, cfg)
     if not res.found:
@@ -72,14 +76,17 @@ def test_search_plan_invariants(seed, kwh, soc0, reserve, overhead, w_e, h):
         return
     trip = build_trip(g, "astar", car, options, a, b, res.actions, feasible=True)
     assert trip.feasible, trip.reason
-    check_plan(g, trip, res, options, cfg.n_levels * (2 if overhead > 0 else 1))
+    check_plan(g, trip, res, options, cfg.n_levels * (2 if overhead > 0 else 1), binned=method == "binned")
     # search cost = what the trip costs under the same weights
     m = trip.metrics()
     assert res.cost == pytest.approx(cfg.w_t * m["total_h"] + cfg.w_e * m["energy_kwh"], rel=1e-6, abs=1e-9)
-    # every heuristic gives the same optimum as plain Dijkstra (consistent heuristics)
-    res0 = search(g, a, b, car, options, SearchConfig(w_e=w_e, heuristic="zero"))
-    assert res0.cost == pytest.approx(res.cost, rel=1e-9)
-    assert res.n_expanded <= res0.n_expanded
+    # every heuristic gives the same optimum as plain Dijkstra (consistent heuristics); the label search
+    # within its pruning bound dom_eps_h per label of the plan
+    res0 = search(g, a, b, car, options, SearchConfig(w_e=w_e, heuristic="zero", method=method))
+    tol = 1e-9 * res.cost if method == "binned" else cfg.dom_eps_h * (len(res.states) + len(res0.states))
+    assert res0.cost == pytest.approx(res.cost, abs=tol + 1e-12)
+    if method == "binned":
+        assert res.n_expanded <= res0.n_expanded
 
 
 @PROPS
@@ -218,7 +225,7 @@ def test_quantized_mode_is_conservative():
     g = random_graph(30, seed=8, n_chargers=8)
     a, b = far_pair(g, 4)
     car = small_car(40.0)
-    cfg = SearchConfig(quantize=True)
+    cfg = SearchConfig(quantize=True, method="binned")
     res = search(g, a, b, car, PlanOptions(), cfg)
     assert res.found
     trip = build_trip(g, "astar", car, PlanOptions(), a, b, res.actions)
@@ -243,9 +250,10 @@ def test_bounded_heuristic_and_workspace_reuse():
         assert np.all(hb[g.edge_source] <= c + hb[g.indices] + 1e-12)  # consistent
         assert hb[start] == pytest.approx(full[start])
     car = small_car(20.0)
-    r1 = search(g, a, b, car, PlanOptions())
-    r2 = search(g, b, a, car, PlanOptions(stop_overhead_min=2.0))
-    r3 = search(g, a, b, car, PlanOptions())  # reuses the pooled workspace: must be reset
+    binned = SearchConfig(method="binned")
+    r1 = search(g, a, b, car, PlanOptions(), binned)
+    r2 = search(g, b, a, car, PlanOptions(stop_overhead_min=2.0), binned)
+    r3 = search(g, a, b, car, PlanOptions(), binned)  # reuses the pooled workspace: must be reset
     assert r1.cost == r3.cost and r1.actions == r3.actions and r1.n_expanded == r3.n_expanded
     for ws_list in g.__dict__["_vega_astar_ws"].values():
         for ws in ws_list:

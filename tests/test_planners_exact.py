@@ -1,4 +1,6 @@
-"""Exactness on small real subgraphs (a cut-out of the French graph around Lyon, small battery).
+"""Exactness of the *binned* search (``method="binned"``, the paper's 5 % charge actions and the
+behaviour-cloning teacher) on small real subgraphs (a cut-out of the French graph around Lyon, small battery).
+The default exact continuous-SoC label search is tested in ``tests/test_planners_labels.py``.
 
 * ``quantize=True``: the compiled A* equals networkx Dijkstra on the explicit product graph
   (node, SoC level[, charging flag]) built here independently.
@@ -26,6 +28,11 @@ from vega_core.planners.synthetic import cutout
 from vega_core.planners.trip import PlanOptions
 
 EPS = 1e-9
+
+
+def BinnedConfig(**kw) -> SearchConfig:
+    return SearchConfig(method="binned", **kw)
+
 CURVE = physics.DEFAULT_CHARGING_CURVE
 CAR = physics.load_vehicle().with_(battery_kwh=20.0, name="small test battery")  # ~75 km per 80 %
 
@@ -48,7 +55,7 @@ def pairs(g, n=5, seed=0):
         a, b = (int(x) for x in rng.integers(g.n_nodes, size=2))
         d = haversine_km(g.lat_deg[a], g.lon_deg[a], g.lat_deg[b], g.lon_deg[b])
         if 80 <= d <= 200:
-            r = search(g, a, b, CAR, PlanOptions(), SearchConfig())
+            r = search(g, a, b, CAR, PlanOptions(), BinnedConfig())
             if r.found and -1 in r.actions:
                 out.append((a, b))
         if len(out) == n:
@@ -171,11 +178,11 @@ def pareto_optimum(g, start, goal, options, cfg, bound):
 
 
 CASES = [
-    (PlanOptions(), SearchConfig(quantize=True, soc_bin_pct=1.0)),
-    (PlanOptions(), SearchConfig(quantize=True, soc_bin_pct=1.0, w_e=0.0)),
-    (PlanOptions(reserve_pct=2.0, stop_overhead_min=5.0), SearchConfig(quantize=True, soc_bin_pct=1.0)),
-    (PlanOptions(), SearchConfig(quantize=True, soc_bin_pct=2.5, heuristic="paper")),
-    (PlanOptions(), SearchConfig(quantize=True, soc_bin_pct=5.0)),
+    (PlanOptions(), BinnedConfig(quantize=True, soc_bin_pct=1.0)),
+    (PlanOptions(), BinnedConfig(quantize=True, soc_bin_pct=1.0, w_e=0.0)),
+    (PlanOptions(reserve_pct=2.0, stop_overhead_min=5.0), BinnedConfig(quantize=True, soc_bin_pct=1.0)),
+    (PlanOptions(), BinnedConfig(quantize=True, soc_bin_pct=2.5, heuristic="paper")),
+    (PlanOptions(), BinnedConfig(quantize=True, soc_bin_pct=5.0)),
 ]
 
 
@@ -200,7 +207,7 @@ def test_quantized_astar_equals_networkx_product_graph(lyon, options, cfg):
 def test_continuous_astar_equals_reference_and_bounds_optimum(lyon, overhead):
     gaps = []
     for w_e in (0.0, 0.012):
-        cfg = SearchConfig(w_e=w_e)
+        cfg = BinnedConfig(w_e=w_e)
         options = PlanOptions(stop_overhead_min=overhead)
         for a, b in pairs(lyon, n=4, seed=1):
             res = search(lyon, a, b, CAR, options, cfg)
@@ -256,7 +263,7 @@ def test_bins_vs_true_optimum_on_tiny_graphs():
         goal = int(np.argmax(d))
         car = physics.load_vehicle().with_(battery_kwh=float(rng.uniform(15, 40)))
         options = PlanOptions(initial_soc_pct=float(rng.uniform(20, 80)))
-        cfg = SearchConfig(w_e=0.0)
+        cfg = BinnedConfig(w_e=0.0)
         res = search(g, 0, goal, car, options, cfg)
         if not res.found:
             continue

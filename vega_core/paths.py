@@ -6,22 +6,43 @@ VEGA_CACHE   root of the user cache (default: the platform's user cache dir, e.g
 VEGA_DATA    where raw source files are stored (default: ``$VEGA_CACHE/data``)
 VEGA_MIRROR  a local folder laid out like ``shared/data``; when set, sources are copied from it
              instead of downloaded (offline work, tests, CI)
+
+Leftover partial files
+----------------------
+Downloads and copies are written to ``NAME.part<PID>`` and built graphs / checkpoints to ``NAME.tmp`` before
+an atomic rename, so a process killed mid-write leaves such a file behind. :func:`sweep_stale` removes them
+from the cache and data folders: a ``.part<PID>`` whose process is gone (or that has not been written to for
+:data:`STALE_AGE_S`), a ``.tmp`` not written to for :data:`STALE_AGE_S`. A file a live process is still
+writing is never removed (its PID is alive and its mtime recent).
 """
 
 from __future__ import annotations
 
 import os
+import re
+import time
 from pathlib import Path
 
 from platformdirs import user_cache_dir
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 ASSETS_DIR = REPO_ROOT / "assets"
+#: a partial file not written to for this long is stale whatever its PID says (PIDs are reused), s
+STALE_AGE_S = 3600.0
+_PART_RE = re.compile(r"\.part(\d+)$")
 
 
 def cache_dir() -> Path:
     """Root of the user cache (created on demand)."""
     p = Path(os.environ.get("VEGA_CACHE") or user_cache_dir("vega"))
+    p.mkdir(parents=True, exist_ok=True)
+    return p
+
+
+def runs_dir() -> Path:
+    """Where training and benchmark commands write by default (``$VEGA_CACHE/runs``): shipped assets and
+    tracked results under the repository are only replaced with an explicit ``--out``."""
+    p = cache_dir() / "runs"
     p.mkdir(parents=True, exist_ok=True)
     return p
 
@@ -49,3 +70,63 @@ def mirror_dir() -> Path | None:
     if not p.is_dir():
         raise FileNotFoundError(f"VEGA_MIRROR={m!r} is not a directory")
     return p
+
+
+def pid_alive(pid: int) -> bool:
+    """Whether a process with this PID exists (on this machine)."""
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else
+        return True
+    except OSError:
+        return False
+    return True
+
+
+def is_stale_partial(path: Path, max_age_s: float = STALE_AGE_S, now: float | None = None) -> bool:
+    """True for a leftover ``NAME.part<PID>`` (dead PID, or idle for ``max_age_s``) or ``NAME.tmp`` (idle for
+    ``max_age_s``); False for anything else, or for a partial file a live process may still be writing."""
+    name = path.name
+    m = _PART_RE.search(name)
+    if m is None and not name.endswith(".tmp"):
+        return False
+    try:
+        st = path.lstat()
+    except OSError:
+        return False
+    if not path.is_file() or path.is_symlink():
+        return False
+    age = (time.time() if now is None else now) - st.st_mtime
+    if age > max_age_s:
+        return True
+    if m is not None:
+        pid = int(m.group(1))
+        return pid != os.getpid() and not pid_alive(pid)
+    return False
+
+
+def sweep_stale(directory: str | Path, max_age_s: float = STALE_AGE_S, recursive: bool = False) -> list[Path]:
+    """Remove stale partial files (see :func:`is_stale_partial`) in ``directory``; returns what was removed.
+
+    Only names ending in ``.part<digits>`` or ``.tmp`` are considered; errors (a file vanishing, no permission)
+    are ignored, so sweeping never makes a command fail.
+    """
+    d = Path(directory)
+    removed: list[Path] = []
+    try:
+        entries = list(d.rglob("*") if recursive else d.iterdir())
+    except OSError:
+        return removed
+    now = time.time()
+    for p in entries:
+        if is_stale_partial(p, max_age_s, now):
+            try:
+                p.unlink()
+                removed.append(p)
+            except OSError:
+                pass
+    return removed

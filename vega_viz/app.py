@@ -3,9 +3,16 @@
 - :class:`ExplorerApp` holds what all tabs share: the graph, its map frame, the simplified network drawing,
   the vehicles and the planners. :meth:`ExplorerApp.attach` draws the network once on ``server.scene``.
 - :class:`ExplorerSession` is one tab's trip (start, goal, SoC, vehicle, planned trips, timeline) and its
-  own scene nodes under ``/trip`` (in ``client.scene``). Planning runs in a worker thread (the planners
-  themselves concurrently in ``ExplorerApp.plan_workers`` threads); a second Plan
-  while one runs is rejected, and a generation counter discards results of a trip changed meanwhile.
+  own scene nodes under ``/trip`` (in ``client.scene``). A Plan is a job in the app's process-wide
+  :class:`~vega_viz.plan_queue.PlanQueue` (``ExplorerApp.plan_workers`` worker threads, default one per core,
+  shared by all tabs; the planners of every job run in one shared pool of as many threads, so memory does not
+  grow with the number of tabs). A tab has at most one waiting job (Plan again replaces it), sees
+  "queued: position k of n", and is refused with a message when the queue is full or the server is above its
+  memory bound; a second Plan while its job runs is rejected, and a generation counter discards results of a
+  trip changed meanwhile.
+- Every value a client sends (sliders, dropdowns, click rays) is checked (finite, in range, a known choice)
+  before use; a bad one is reported in that tab and reverted, leaving its trip and its next plan intact.
+- With an access token (``token=``), a tab sees only a token field until it enters the token.
 
 Everything a tab does is a plain method (``click_ray``, ``apply_preset``, ``request_plan``, ``set_time``,
 ``export``), so the callbacks are testable without a browser.
@@ -13,10 +20,12 @@ Everything a tab does is a plain method (``click_ray``, ``apply_preset``, ``requ
 
 from __future__ import annotations
 
+import hmac
+import math
 import os
 import threading
 import time
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -24,6 +33,7 @@ import numpy as np
 
 from vega_core.planners.trip import PlanOptions, Trip
 from vega_viz.lod import LodConfig
+from vega_viz.plan_queue import PlanQueue, QueueRefused
 from vega_viz.scene import (
     CHARGER_RGB,
     ROUTE_SPACING_UNITS,
@@ -140,6 +150,12 @@ def _stops_with_index(trip: Trip, geom: RouteGeometry) -> list[dict]:
     return out
 
 
+def _soc_range() -> tuple[float, float]:
+    from vega_viz.panels import SOC_RANGE
+
+    return SOC_RANGE
+
+
 def _ordered(planners: dict) -> dict:
     first = [n for n in PLANNER_ORDER if n in planners]
     return {n: planners[n] for n in first + [n for n in planners if n not in first]}
@@ -160,10 +176,20 @@ class ExplorerApp:
         Planners by name (default: ``vega_core.planners.registry.available_planners()``).
     lod : LodConfig, optional
         Segment budget of the network drawing.
+    plan_workers : int, optional
+        Plan jobs (and planner searches) run at once, process-wide (default: one per core).
+    max_queued : int, optional
+        Plan jobs waiting at most before new ones are refused (default ``4 * plan_workers``).
+    max_rss_mb : float, optional
+        Refuse new plan jobs while the process RSS is above this many MB (default: no bound).
+    token : str, optional
+        Access token: a tab must enter it before it gets its panels (default: none needed).
     """
 
     def __init__(self, graph: RoadGraph, projection, *, vehicles: dict[str, VehicleParams] | None = None,
-                 planners: dict | None = None, lod: LodConfig | None = None) -> None:
+                 planners: dict | None = None, lod: LodConfig | None = None, plan_workers: int | None = None,
+                 max_queued: int | None = None, max_rss_mb: float | None = None,
+                 token: str | None = None) -> None:
         from scipy.spatial import cKDTree
 
         self.graph = graph
@@ -188,9 +214,24 @@ class ExplorerApp:
             planners = available_planners()
         self.planners = _ordered(dict(planners))
         self.sessions: dict[int, ExplorerSession] = {}
+        self.gates: dict[int, TokenGate] = {}
         self.server = None
-        #: planners of one Plan run concurrently in this many threads (the numba kernels release the GIL)
-        self.plan_workers = max(1, min(4, os.cpu_count() or 1))
+        if token is not None and not str(token).strip():
+            raise ValueError("the access token is empty: give a non-empty --token (or VEGA_TOKEN), or none")
+        self.token = str(token).strip() if token is not None else None
+        self._max_queued = max_queued
+        #: the process-wide plan queue (workers = plan jobs and planner searches at once; numba releases the GIL)
+        self.queue = PlanQueue(plan_workers or max(1, os.cpu_count() or 1), max_queued, max_rss_mb)
+
+    @property
+    def plan_workers(self) -> int:
+        """Plan jobs, and planner searches, run at once (process-wide; the planners of one Plan run in parallel
+        up to this many)."""
+        return self.queue.workers
+
+    @plan_workers.setter
+    def plan_workers(self, n: int) -> None:
+        self.queue.configure(int(n), self._max_queued, self.queue.max_rss_mb)
 
     # ------------------------------------------------------------------ geography
     @property
@@ -257,23 +298,63 @@ class ExplorerApp:
 
         @server.on_client_connect
         def _(client) -> None:
-            sess = ExplorerSession(self, client.scene, client.gui, client)
-            self.sessions[client.client_id] = sess
-            if self.preset_names:  # a preset trip ready to plan
-                try:
-                    sess.apply_preset(self.preset_names[0])
-                except ValueError as exc:
-                    sess.notify("Preset", str(exc), error=True)
+            if self.token is None or self.token_matches(self.connection_token(client)):
+                self.open_session(client)
+            else:  # the panels (and any planning) only after the right token
+                self.gates[client.client_id] = TokenGate(self, client.gui, client,
+                                                         on_unlock=lambda: self.open_session(client))
 
         @server.on_client_disconnect
         def _(client) -> None:
-            self.sessions.pop(client.client_id, None)
+            self.close_session(client.client_id)
 
         @server.scene.on_click()
         def _(event) -> None:
             sess = self.sessions.get(event.client_id)
             if sess is not None:
                 sess.click_ray(event.ray_origin, event.ray_direction)
+
+    def token_matches(self, text) -> bool:
+        """``text`` is the access token (constant-time comparison; False without a token or text)."""
+        if self.token is None or not isinstance(text, str):
+            return False
+        return hmac.compare_digest(text.strip().encode(), self.token.encode())
+
+    def connection_token(self, client) -> str | None:
+        """The ``token`` query parameter of the tab's websocket URL, if any.
+
+        The viser page connects its websocket to the page URL without the query string, unless the page is
+        opened with ``?websocket=ws://HOST:PORT/?token=TOKEN``: then the token arrives with the websocket
+        request. Reads viser's private connection table; None where that is not available."""
+        from urllib.parse import parse_qs, urlsplit
+
+        try:
+            conn = self.server._websock_server._live_connections[client.client_id]
+            path = conn.request.path
+        except (AttributeError, KeyError, TypeError):
+            return None
+        vals = parse_qs(urlsplit(path).query).get("token")
+        return vals[0] if vals else None
+
+    def open_session(self, client) -> ExplorerSession:
+        """Give a connected tab its session (panels, trip), with the region's preset trip ready to plan."""
+        self.gates.pop(client.client_id, None)
+        sess = ExplorerSession(self, client.scene, client.gui, client)
+        self.sessions[client.client_id] = sess
+        if self.preset_names:  # a preset trip ready to plan
+            try:
+                sess.apply_preset(self.preset_names[0])
+            except ValueError as exc:
+                sess.notify("Preset", str(exc), error=True)
+        return sess
+
+    def close_session(self, client_id: int) -> None:
+        """A tab closed: drop its session and its waiting plan job (a running one finishes unseen)."""
+        self.gates.pop(client_id, None)
+        sess = self.sessions.pop(client_id, None)
+        if sess is not None:
+            sess.closed = True
+            self.queue.cancel(sess)
 
     def warm_up(self) -> dict[str, float]:
         """Run every planner once on a one-edge trip (loads numba caches / model imports) so the first
@@ -306,6 +387,95 @@ class ExplorerApp:
         return server
 
 
+class TokenGate:
+    """What a tab sees while the server wants an access token: a token field and an Unlock button.
+
+    viser has no authentication of its own; the gate keeps the panels (and so every plan and every trip
+    interaction) away from a tab until it enters the token. Each wrong try costs a second and is reported;
+    after ``MAX_TRIES`` the gate stays closed for that tab (reload the page to try again).
+    """
+
+    MAX_TRIES = 5
+    WRONG_DELAY_S = 1.0
+
+    def __init__(self, app: ExplorerApp, gui, client=None, on_unlock=None) -> None:
+        self.app = app
+        self.client = client
+        self.on_unlock = on_unlock
+        self.tries = 0
+        self.unlocked = False
+        self.messages: list[str] = []
+        self._lock = threading.Lock()
+        self._md = gui.add_markdown("**VEGA route explorer**: this server needs an access token. Enter it and "
+                                    "press **Unlock**.")
+        self._field = gui.add_text("Access token", "")
+        self._button = gui.add_button("Unlock", color="orange")
+
+        @self._button.on_click
+        def _(_event) -> None:
+            self.try_token(self._field.value)
+
+    def _say(self, text: str, error: bool = True) -> None:
+        self.messages.append(text)
+        if self.client is not None:
+            try:
+                self.client.add_notification("Access token", text, color="red" if error else None,
+                                             auto_close_seconds=8.0)
+            except Exception:
+                pass
+
+    def try_token(self, text) -> bool:
+        """Check ``text`` against the token (constant time); unlock the tab on a match."""
+        with self._lock:
+            if self.unlocked:
+                return True
+            if self.tries >= self.MAX_TRIES:
+                self._say("too many wrong tokens: reload the page to try again")
+                return False
+            if self.app.token_matches(text):
+                self.unlocked = True
+            else:
+                self.tries += 1
+                time.sleep(self.WRONG_DELAY_S)  # slows guessing down
+                left = self.MAX_TRIES - self.tries
+                self._say(f"wrong token ({left} tries left)" if left else
+                          "wrong token: too many tries, reload the page to try again")
+                if not left:
+                    self._button.disabled = True
+                return False
+        for h in (self._md, self._field, self._button):
+            h.remove()
+        if self.on_unlock is not None:
+            self.on_unlock()
+        return True
+
+
+def check_number(value, lo: float, hi: float, what: str) -> float:
+    """``value`` as a finite float in ``[lo, hi]``; ValueError (saying what is wrong) otherwise."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}: {value!r} is not a number") from None
+    if not math.isfinite(v):
+        raise ValueError(f"{what}: {v} is not a finite number")
+    if not lo <= v <= hi:
+        raise ValueError(f"{what}: {v:g} is outside [{lo:g}, {hi:g}]")
+    return v
+
+
+def check_vector(value, what: str, n: int = 3) -> np.ndarray:
+    """``value`` as a finite float vector of length ``n``; ValueError otherwise."""
+    try:
+        v = np.asarray(value, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what}: {value!r} is not a vector of {n} numbers") from None
+    if v.shape != (n,):
+        raise ValueError(f"{what}: expected {n} numbers, got {v.size}")
+    if not np.all(np.isfinite(v)) or np.abs(v).max() > 1e9:
+        raise ValueError(f"{what}: {v.tolist()} has a non-finite or huge component")
+    return v
+
+
 @dataclass
 class _PlanJob:
     generation: int
@@ -313,7 +483,9 @@ class _PlanJob:
     goal: Endpoint
     vehicle: Any
     options: PlanOptions
-    thread: threading.Thread | None = None
+    names: list[str] = field(default_factory=list)
+    state: str = "queued"  #: queued, running, done, cancelled
+    t_request: float = field(default_factory=time.perf_counter)
     done: threading.Event = field(default_factory=threading.Event)
 
 
@@ -347,7 +519,9 @@ class ExplorerSession:
         self._generation = 0
         self._job: _PlanJob | None = None
         self._vehicle: dict | None = None
+        self.closed = False  #: the tab disconnected
         self.timings: dict = {}  #: seconds of the last plan: per planner, drawing, total (server side)
+        self.queue_positions: list[tuple[int, int]] = []  #: positions shown while the last job waited
         self.panels = build_panels(gui, self)
 
     # ------------------------------------------------------------------ feedback
@@ -362,11 +536,27 @@ class ExplorerSession:
 
     @property
     def planning(self) -> bool:
+        """A plan job of this tab waits in the queue or runs."""
         return self._job is not None
+
+    @property
+    def queued(self) -> bool:
+        job = self._job
+        return job is not None and job.state == "queued"
 
     # ------------------------------------------------------------------ picking a trip
     def click_ray(self, origin, direction) -> int | None:
-        """A map click: the first sets the start, the next the goal, then start again."""
+        """A map click: the first sets the start, the next the goal, then start again.
+
+        A ray with non-finite (or huge) components is reported and ignored."""
+        try:
+            origin = check_vector(origin, "click ray origin")
+            direction = check_vector(direction, "click ray direction")
+            if np.linalg.norm(direction) < 1e-12:
+                raise ValueError("click ray direction: zero vector")
+        except ValueError as exc:
+            self.notify("Click ignored", str(exc), error=True)
+            return None
         node = self.app.snap_ray(origin, direction)
         if node is None:
             return None
@@ -398,6 +588,8 @@ class ExplorerSession:
             self._generation += 1
             self.start, self.goal = start, goal
             self._clear_routes()
+            if self.queued:  # its results would be discarded: give its place in the queue back
+                self.app.queue.cancel(self)
         p = self.panels
         p.start_text.value = f"{start.label} (node {start.node})" if start else "click the map"
         p.goal_text.value = f"{goal.label} (node {goal.node})" if goal else "click the map"
@@ -412,48 +604,149 @@ class ExplorerSession:
         if self.trips and not self.planning:
             self.panels.set_status("Initial SoC or vehicle changed: press **Plan** to re-plan.")
 
+    # ------------------------------------------------------------------ client values (validated)
+    def on_soc(self, value) -> bool:
+        """The SoC slider moved: a finite value in the slider's range, else reported and reverted."""
+        from vega_viz.panels import SOC_RANGE
+
+        p = self.panels
+        try:
+            p.good["soc"] = check_number(value, *SOC_RANGE, "Initial SoC (%)")
+        except ValueError as exc:
+            self.notify("Initial SoC", f"{exc}; kept {p.good['soc']:g} %", error=True)
+            p.soc.value = p.good["soc"]
+            return False
+        self.settings_changed()
+        return True
+
+    def on_time(self, value) -> bool:
+        """The timeline slider moved: a finite time within the trip, else reported and reverted."""
+        p = self.panels
+        try:
+            # the range from the routes, not from the slider's max (a client can send that too)
+            t_max = max(round(max((g.total_h for g in self.geoms.values()), default=0.0), 2), 0.01)
+            t = check_number(value, 0.0, t_max + 1e-6, "Trip time (h)")
+        except ValueError as exc:
+            self.notify("Trip time", f"{exc}; kept {p.good['time']:g} h", error=True)
+            p.time.value = p.good["time"]
+            return False
+        p.good["time"] = t
+        self.set_time(t)
+        return True
+
+    def on_vehicle(self, value) -> bool:
+        """The vehicle dropdown changed: one of the app's vehicles, else reported and reverted."""
+        p = self.panels
+        if not isinstance(value, str) or value not in self.app.vehicles:
+            self.notify("Vehicle", f"unknown vehicle {value!r}: kept {p.good['vehicle']!r}", error=True)
+            p.vehicle.value = p.good["vehicle"]
+            return False
+        p.good["vehicle"] = value
+        self.settings_changed()
+        return True
+
+    def on_preset(self, value) -> bool:
+        """The preset dropdown changed: apply a preset of this region (unknown ones are reported)."""
+        from vega_viz.panels import CUSTOM_TRIP
+
+        if value == CUSTOM_TRIP:
+            return True
+        try:
+            self.apply_preset(value if isinstance(value, str) else repr(value))
+        except ValueError as exc:
+            self.notify("Preset", str(exc), error=True)
+            self.panels.preset.value = CUSTOM_TRIP
+            return False
+        return True
+
     # ------------------------------------------------------------------ planning
     def request_plan(self, blocking: bool = False) -> bool:
-        """Run all planners on the current trip in a worker thread.
+        """Queue a plan job (all ticked planners on the current trip) in the app's plan queue.
 
-        Returns False (and tells the user) when no trip is set or a plan is already running.
+        A job of this tab already waiting is replaced (it keeps its place). Returns False (and tells the
+        user) when no trip is set, a plan of this tab is running, no planner is ticked, or the queue refuses
+        the job (full, or the server above its memory bound). ``blocking`` waits until the job finished.
         """
         p = self.panels
         with self._lock:
             if self.start is None or self.goal is None:
                 self.notify("Plan", "set a start and a goal first (click the map or choose a preset)", error=True)
                 return False
-            if self._job is not None:
+            if self._job is not None and self._job.state == "running":
                 self.notify("Plan", "a plan is already running for this tab; wait for it to finish", error=True)
                 return False
-            if not any(p.planner_enabled(n) for n in self.app.planners):
+            names = [n for n in self.app.planners if p.planner_enabled(n)]
+            if not names:
                 self.notify("Plan", "no planner selected: tick at least one under Planners", error=True)
                 return False
+            vehicle = p.vehicle.value if p.vehicle.value in self.app.vehicles else p.good["vehicle"]
             try:
-                options = PlanOptions(initial_soc_pct=float(p.soc.value))
+                soc = check_number(p.soc.value, *_soc_range(), "Initial SoC (%)")
+            except ValueError:
+                soc = p.good["soc"]  # a bad slider value was reported when it came; plan with the last good one
+            try:
+                options = PlanOptions(initial_soc_pct=soc)
             except ValueError as exc:
                 self.notify("Plan", str(exc), error=True)
                 return False
-            job = _PlanJob(self._generation, self.start, self.goal, self.app.vehicles[p.vehicle.value], options)
+            job = _PlanJob(self._generation, self.start, self.goal, self.app.vehicles[vehicle], options, names)
+            replacing = self._job
             self._job = job
-        p.set_planning(True, 0.0, "Planning …")
-        job.thread = threading.Thread(target=self._run_job, args=(job,), name="vega-plan", daemon=True)
-        job.thread.start()
+            self.queue_positions = []
+            try:
+                self.app.queue.submit(self, lambda: self._run_job(job),
+                                      on_position=lambda k, n: self._show_queued(job, k, n),
+                                      on_cancel=lambda: self._job_cancelled(job))
+            except QueueRefused as exc:
+                self._job = replacing
+                self.notify("Plan not queued", str(exc), error=True)
+                p.set_status(f"**Not queued**: {exc}.")
+                return False
         if blocking:
             job.done.wait()
         return True
 
+    def cancel_plan(self) -> bool:
+        """Drop this tab's waiting plan job (a running one is not interrupted)."""
+        return self.app.queue.cancel(self)
+
+    def _show_queued(self, job: _PlanJob, k: int, n: int) -> None:
+        if job is not self._job or job.state != "queued":
+            return
+        self.queue_positions.append((k, n))
+        running = self.app.queue.n_running
+        self.panels.set_queued(f"**Queued**: position {k} of {n}" +
+                               (f" ({running} running)" if running else "") +
+                               " … press **Plan** again to replace the queued request.")
+
+    def _job_cancelled(self, job: _PlanJob) -> None:
+        job.state = "cancelled"
+        with self._lock:
+            mine = job is self._job
+            if mine:
+                self._job = None
+        if mine:
+            self.panels.set_planning(False, 0.0, "Queued plan cancelled.")
+        job.done.set()
+
     def wait(self, timeout: float | None = None) -> bool:
-        """Block until the running plan (if any) finished; True when none is running."""
+        """Block until the plan job (if any) finished; True when none is waiting or running."""
         job = self._job
         return True if job is None else job.done.wait(timeout)
 
     def _run_job(self, job: _PlanJob) -> None:
+        with self._lock:
+            if job is not self._job or self.closed:  # replaced or the tab closed meanwhile
+                job.state = "cancelled"
+                job.done.set()
+                return
+            job.state = "running"
+        self.panels.set_planning(True, 0.0, "Planning …")
         trips: dict[str, Trip] = {}
         errors: dict[str, str] = {}
-        names = [n for n in self.app.planners if self.panels.planner_enabled(n)]
+        names = job.names
         t_job = time.perf_counter()
-        self.timings = {"planners_s": {}}
+        self.timings = {"planners_s": {}, "queued_s": t_job - job.t_request}
         try:
             done: dict[str, Trip] = {}
 
@@ -472,17 +765,17 @@ class ExplorerSession:
                 finally:
                     self.timings["planners_s"][name] = time.perf_counter() - t0
 
-            # planners run concurrently (nogil numba kernels); the progress bar counts finished planners
-            with ThreadPoolExecutor(max_workers=min(self.app.plan_workers, len(names)),
-                                    thread_name_prefix="vega-planner") as pool:
-                futures = {pool.submit(run, n): n for n in names}
-                self.panels.set_planning(True, 0.0, f"Planning with {', '.join(f'**{n}**' for n in names)} …")
-                for k, fut in enumerate(as_completed(futures)):
-                    fut.result()
-                    left = [n for f, n in futures.items() if not f.done()]
-                    self.panels.set_planning(True, (k + 1) / len(names),
-                                             f"Planned {k + 1}/{len(names)}" +
-                                             (f"; running {', '.join(left)} …" if left else " …"))
+            # planners run concurrently (nogil numba kernels) in the app's shared planner pool, so at most
+            # plan_workers searches run process-wide; the progress bar counts finished planners
+            pool = self.app.queue.planner_pool
+            futures = {pool.submit(run, n): n for n in names}
+            self.panels.set_planning(True, 0.0, f"Planning with {', '.join(f'**{n}**' for n in names)} …")
+            for k, fut in enumerate(as_completed(futures)):
+                fut.result()
+                left = [n for f, n in futures.items() if not f.done()]
+                self.panels.set_planning(True, (k + 1) / len(names),
+                                         f"Planned {k + 1}/{len(names)}" +
+                                         (f"; running {', '.join(left)} …" if left else " …"))
             trips.update((n, done[n]) for n in names if n in done)  # registry order for the panels
             with self._lock:
                 current = job.generation == self._generation
@@ -509,6 +802,7 @@ class ExplorerSession:
                     self.notify("Planner failures", f"{', '.join(bad)}: see Compare for the messages", error=True)
                 self.timings["draw_s"] = time.perf_counter() - t_draw
                 self.timings["total_s"] = time.perf_counter() - t_job
+                self.timings["request_to_routes_s"] = time.perf_counter() - job.t_request
             else:
                 self.panels.set_planning(False, 0.0, "Trip changed while planning: results discarded.")
         except Exception as exc:  # keep the tab usable whatever happens
@@ -516,7 +810,9 @@ class ExplorerSession:
             self.notify("Plan failed", str(exc), error=True)
         finally:
             with self._lock:
-                self._job = None
+                job.state = "done"
+                if self._job is job:
+                    self._job = None
             job.done.set()
 
     # ------------------------------------------------------------------ timeline
@@ -524,14 +820,14 @@ class ExplorerSession:
         if name in self.geoms:
             self.selected = name
             self._draw_selected()
-            self.set_time(float(self.panels.time.value))
+            self.set_time(self.panels.time_h())
 
     def state(self, name: str | None = None, t_h: float | None = None) -> TimelineState | None:
         """Timeline state of a route (default: the selected one) at ``t_h`` (default: the slider)."""
         name = name or self.selected
         if name not in self.geoms:
             return None
-        t = float(self.panels.time.value) if t_h is None else float(t_h)
+        t = self.panels.time_h() if t_h is None else float(t_h)
         return timeline_state(self.trips[name], self.geoms[name], t)
 
     def _atomic(self):
@@ -741,5 +1037,5 @@ class ExplorerSession:
                              anchor="bottom-center", font_screen_scale=0.8)
 
 
-__all__ = ["CHARGER_RGB", "Endpoint", "ExplorerApp", "ExplorerSession", "TimelineState", "TRIP_PRESETS",
-           "timeline_state"]
+__all__ = ["CHARGER_RGB", "Endpoint", "ExplorerApp", "ExplorerSession", "TimelineState", "TokenGate",
+           "TRIP_PRESETS", "check_number", "check_vector", "timeline_state"]

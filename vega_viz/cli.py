@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import ipaddress
+import os
+import sys
 import time
 
 
@@ -18,11 +21,67 @@ def register(subparsers) -> None:
                    help="extra vehicle preset JSON file for the vehicle dropdown (repeatable)")
     p.add_argument("--max-segments", type=int, default=None,
                    help="segment budget of the simplified network drawing (default 12000)")
+    p.add_argument("--plan-workers", type=_positive_int, default=None, metavar="N",
+                   help="plan jobs (and planner searches) run at once, shared by all tabs (default: one per core)")
+    p.add_argument("--max-queued", type=_positive_int, default=None, metavar="N",
+                   help="plan jobs waiting at most; more are refused with a message (default 4 x plan workers)")
+    p.add_argument("--max-rss-mb", type=_positive_float, default=None, metavar="MB",
+                   help="refuse new plan jobs while the server's resident memory is above MB (default: no bound)")
+    p.add_argument("--token", default=None,
+                   help="access token a tab must enter before it can plan (default: $VEGA_TOKEN; none if unset). "
+                        "Prefer VEGA_TOKEN: a command-line argument is visible to other local users")
     p.set_defaults(func=_serve)
 
 
-def build_app(region: str, vehicle_files: list[str] | None = None, max_segments: int | None = None):
-    """An :class:`~vega_viz.app.ExplorerApp` for ``region`` with the presets plus ``vehicle_files``."""
+def _positive_int(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"{v} must be >= 1")
+    return v
+
+
+def _positive_float(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (0.0 < v < float("inf")):
+        raise argparse.ArgumentTypeError(f"{text!r} must be a positive finite number")
+    return v
+
+
+def is_loopback(host: str) -> bool:
+    """``host`` binds to this machine only (localhost, 127.x, ::1)."""
+    h = host.strip().strip("[]").lower()
+    if h in ("localhost", "localhost.localdomain", "ip6-localhost"):
+        return True
+    try:
+        return ipaddress.ip_address(h).is_loopback
+    except ValueError:
+        return False  # a host name: may resolve to a public interface
+
+
+def host_warning(host: str, token: str | None) -> str | None:
+    """The warning printed when the explorer binds beyond loopback (None for a loopback host)."""
+    if is_loopback(host):
+        return None
+    where = "every interface" if host.strip() in ("0.0.0.0", "::", "") else f"{host!r}"
+    msg = (f"warning: vega serve binds {where}: anyone who can reach this machine's port can use the explorer "
+           "(and its CPU and memory) over plain HTTP; viser has no authentication of its own.")
+    if token:
+        msg += (" An access token is required before a tab can plan; it travels unencrypted, so put a TLS "
+                "proxy or an SSH tunnel in front for untrusted networks.")
+    else:
+        msg += " Set an access token with --token or VEGA_TOKEN, or bind 127.0.0.1 and use an SSH tunnel."
+    return msg
+
+
+def build_app(region: str, vehicle_files: list[str] | None = None, max_segments: int | None = None, **kwargs):
+    """An :class:`~vega_viz.app.ExplorerApp` for ``region`` with the presets plus ``vehicle_files``
+    (``kwargs``: plan queue and token options of :class:`~vega_viz.app.ExplorerApp`)."""
     from vega_core.energy.physics import list_presets, load_vehicle
     from vega_core.geo import region_projection
     from vega_core.graph import load_region
@@ -35,18 +94,32 @@ def build_app(region: str, vehicle_files: list[str] | None = None, max_segments:
         vp = load_vehicle(spec)
         vehicles[vp.name if vp.name not in vehicles else f"{vp.name} ({spec})"] = vp
     lod = LodConfig(max_segments=max_segments) if max_segments else None
-    return ExplorerApp(graph, region_projection(region), vehicles=vehicles, lod=lod)
+    return ExplorerApp(graph, region_projection(region), vehicles=vehicles, lod=lod, **kwargs)
 
 
 def _serve(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
-    app = build_app(args.region, args.vehicle, args.max_segments)
+    token = args.token if args.token is not None else os.environ.get("VEGA_TOKEN") or None
+    if token is not None and not token.strip():
+        raise ValueError("--token is empty: give a non-empty token, or leave it out")
+    warning = host_warning(args.host, token)
+    if warning:
+        print(warning, file=sys.stderr, flush=True)
+    app = build_app(args.region, args.vehicle, args.max_segments, plan_workers=args.plan_workers,
+                    max_queued=args.max_queued, max_rss_mb=args.max_rss_mb, token=token)
     server = app.serve(args.host, args.port, verbose=False)
     host = "localhost" if args.host in ("127.0.0.1", "localhost") else args.host
     d = app.drawing
     print(f"VEGA explorer for {args.region!r}: {app.graph.n_nodes:,} nodes, network drawn with "
           f"{d.n_segments:,} of {d.lod.n_input:,} segments, {len(app.planners)} planner(s), "
           f"ready in {time.perf_counter() - t0:.1f} s")
+    q = app.queue
+    print(f"Plan queue: {q.workers} worker(s), up to {q.max_pending} waiting" +
+          (f", refusing new plans above {q.max_rss_mb:,.0f} MB RSS" if q.max_rss_mb else "") +
+          ("; access token required" if token else ""))
+    if token:
+        print(f"Access token required: enter it in the page, or open "
+              f"http://{host}:{server.get_port()}/?websocket=ws://{host}:{server.get_port()}/?token=<TOKEN>")
     print(f"Open http://{host}:{server.get_port()}  (Ctrl+C to stop)")
     try:
         while True:

@@ -7,7 +7,7 @@ to an :class:`~vega_viz.app.ExplorerSession`; the session pushes results back th
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -20,6 +20,7 @@ if TYPE_CHECKING:
 CUSTOM_TRIP = "Custom (click the map)"
 EXPORT_FORMATS = ("GeoJSON", "GPX", "JSON")
 CHART_POINTS = 400  #: samples of the SoC chart's time axis
+SOC_RANGE = (5.0, 100.0)  #: the initial-SoC slider's range, % (client values outside it are refused)
 
 #: compare-table rows: (metric key, label, format)
 METRIC_ROWS = (
@@ -126,10 +127,20 @@ class Panels:
     compare: Any
     export_format: Any
     export: Any
+    #: last accepted client values (a bad value from a client is reverted to these)
+    good: dict[str, Any] = field(default_factory=dict)
 
     def planner_enabled(self, name: str) -> bool:
         box = self.enabled.get(name)
         return bool(box.value) if box is not None else False
+
+    def time_h(self) -> float:
+        """The timeline slider's value, h (the last accepted one when the client sent a bad value)."""
+        try:
+            v = float(self.time.value)
+        except (TypeError, ValueError):
+            v = float("nan")
+        return v if np.isfinite(v) else float(self.good.get("time", 0.0))
 
     def set_status(self, text: str) -> None:
         self.status.content = text
@@ -140,6 +151,13 @@ class Panels:
         self.progress.value = float(np.clip(100.0 * frac, 0.0, 100.0))
         if text:
             self.set_status(text)
+
+    def set_queued(self, text: str) -> None:
+        """Waiting in the plan queue: Plan stays enabled (pressing it again replaces the queued request)."""
+        self.plan.disabled = False
+        self.progress.visible = True
+        self.progress.value = 0.0
+        self.set_status(text)
 
     def show_results(self, session: ExplorerSession) -> None:
         """Refresh route choice, timeline range, chart and compare table after a plan."""
@@ -214,7 +232,7 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
                                   hint="A benchmark trip of this region, or click the map: start, then goal")
         start_text = gui.add_text("Start", "click the map", disabled=True)
         goal_text = gui.add_text("Goal", "click the map", disabled=True)
-        soc = gui.add_slider("Initial SoC (%)", 5.0, 100.0, 1.0, 80.0)
+        soc = gui.add_slider("Initial SoC (%)", *SOC_RANGE, 1.0, 80.0)
         vehicle = gui.add_dropdown("Vehicle", tuple(app.vehicles), initial_value=next(iter(app.vehicles)))
         plan = gui.add_button("Plan", color="orange", hint="Run every registered planner on this trip")
         progress = gui.add_progress_bar(0.0, animated=True, visible=False)
@@ -237,12 +255,13 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
         export = gui.add_button("Download shown route", disabled=True)
 
     panels = Panels(gui, preset, start_text, goal_text, soc, vehicle, plan, progress, status, enabled, route,
-                    time, readout, chart, ("SoC",), compare, export_format, export)
+                    time, readout, chart, ("SoC",), compare, export_format, export,
+                    good={"soc": float(soc.value), "time": 0.0, "vehicle": vehicle.value})
 
+    # every value a client sends is checked by the session (finite, in range, a known choice) before use
     @preset.on_update
     def _(_event) -> None:
-        if preset.value != CUSTOM_TRIP:
-            session.apply_preset(preset.value)
+        session.on_preset(preset.value)
 
     @plan.on_click
     def _(_event) -> None:
@@ -250,15 +269,15 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
 
     @soc.on_update
     def _(_event) -> None:
-        session.settings_changed()
+        session.on_soc(soc.value)
 
     @vehicle.on_update
     def _(_event) -> None:
-        session.settings_changed()
+        session.on_vehicle(vehicle.value)
 
     @time.on_update
     def _(_event) -> None:
-        session.set_time(float(time.value))
+        session.on_time(time.value)
 
     @route.on_update
     def _(_event) -> None:

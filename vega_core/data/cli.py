@@ -11,7 +11,8 @@ Subcommands
 from __future__ import annotations
 
 import argparse
-import json
+
+from vega_core.io import strict_json
 
 INFO_KEYS = ("region", "nodes", "edges", "chargers", "chargers_unsnapped", "charger_source", "components_dropped",
              "nodes_dropped", "bbox", "total_km", "road_km", "build_s", "built_at", "source", "tm_commit",
@@ -25,10 +26,9 @@ def _cmd_sources(args) -> int:
     from vega_core.data.sources import SOURCES
 
     if args.json:
-        print(json.dumps({k: {"description": s.description, "origin": s.origin, "licence": s.licence,
-                              "files": [{"name": f.name, "mirror": f.mirror, "url": f.url, "size": f.size,
-                                         "sha256": f.sha256} for f in s.files]} for k, s in SOURCES.items()},
-                         indent=2))
+        print(strict_json({k: {"description": s.description, "origin": s.origin, "licence": s.licence,
+                               "files": [{"name": f.name, "mirror": f.mirror, "url": f.url, "size": f.size,
+                                          "sha256": f.sha256} for f in s.files]} for k, s in SOURCES.items()}))
         return 0
     t = Table(title="VEGA data sources")
     for c in ("key", "files", "origin", "licence"):
@@ -77,14 +77,14 @@ def region_info(region: str, chargers: str | None = None) -> dict:
 def _cmd_info(args) -> int:
     info = region_info(args.region, args.chargers)
     if args.json:
-        print(json.dumps(info, indent=2))
+        print(strict_json(info))
         return 0
     from rich.console import Console
     from rich.table import Table
 
     t = Table(title=f"region {info['region']}", show_header=False)
     for k, v in info.items():
-        if k == "bbox":
+        if k == "bbox" and v:
             v = "[" + ", ".join(f"{x:.4f}" for x in v) + "]  (min_lat, min_lon, max_lat, max_lon)"
         elif isinstance(v, float):
             v = f"{v:,.1f}"

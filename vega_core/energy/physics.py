@@ -16,6 +16,7 @@ T_cum(b) = w . [b, b^2, b^3, b^4, b^5]   (minutes);  T_chg(b1->b2) = T_cum(b2) -
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
@@ -74,7 +75,10 @@ class VehicleParams:
 
     @classmethod
     def from_dict(cls, d: dict) -> VehicleParams:
-        """Build from a dict; unknown keys are rejected, ``name`` optional."""
+        """Build from a dict; unknown keys are rejected, ``name`` optional; values must be finite numbers."""
+        if not isinstance(d, dict):
+            raise ValueError(f"vehicle parameters must be a JSON object like {{\"Cd\": 0.23, ...}}, "
+                             f"got a {_json_kind(d)} {str(d)[:60]!r}")
         names = {f.name for f in fields(cls)}
         unknown = set(d) - names
         if unknown:
@@ -82,7 +86,18 @@ class VehicleParams:
         missing = names - set(d) - {"name"}
         if missing:
             raise ValueError(f"missing vehicle parameter(s) {sorted(missing)}")
-        return cls(**{k: (str(v) if k == "name" else float(v)) for k, v in d.items()})
+        bad = []
+        for k, v in d.items():
+            if k == "name":
+                if not isinstance(v, str):
+                    bad.append(f"name={v!r} (expected a string)")
+            elif isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                bad.append(f"{k}={v!r} (expected a number)")
+            elif not math.isfinite(v):
+                bad.append(f"{k}={v!r} (expected a finite number)")
+        if bad:
+            raise ValueError(f"bad vehicle parameter value(s): {', '.join(bad)}; fix the vehicle file")
+        return cls(**{k: (v if k == "name" else float(v)) for k, v in d.items()})
 
     def with_(self, **changes) -> VehicleParams:
         return replace(self, **changes)
@@ -94,6 +109,16 @@ PRESETS_FILE = Path(__file__).resolve().parents[2] / "assets" / "vehicles.json"
 
 def list_presets() -> list[str]:
     return list(json.loads(PRESETS_FILE.read_text())["presets"].keys())
+
+
+def _json_kind(x) -> str:
+    """The JSON name of a parsed value's type (for messages)."""
+    if x is None:
+        return "null"
+    for t, name in ((bool, "boolean"), (str, "string"), (list, "array"), (dict, "object"), ((int, float), "number")):
+        if isinstance(x, t):
+            return name
+    return type(x).__name__
 
 
 def load_vehicle(spec: str | Path | None = None) -> VehicleParams:
@@ -113,9 +138,15 @@ def load_vehicle(spec: str | Path | None = None) -> VehicleParams:
     if not p.is_file():
         raise ValueError(f"unknown vehicle {str(spec)!r}: use a preset ({', '.join(presets)}) or a JSON file")
     try:
-        d = json.loads(p.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"vehicle file {p} is not valid JSON: {exc}") from exc
+        d = json.loads(p.read_text(encoding="utf-8-sig"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise ValueError(f"vehicle file {p} is not valid JSON ({exc}): give a JSON object of vehicle "
+                         "parameters (see assets/vehicles.json)") from exc
+    except OSError as exc:
+        raise ValueError(f"cannot read vehicle file {p}: {exc.strerror or exc}") from exc
+    if not isinstance(d, dict):
+        raise ValueError(f"vehicle file {p} holds a JSON {_json_kind(d)}, not an object of vehicle parameters "
+                         "like {\"Cd\": 0.23, \"Crr\": 0.01, ...} (see assets/vehicles.json)")
     for key in ("vehicle", "params"):
         if isinstance(d.get(key), dict) and "Cd" in d[key]:
             d = d[key]

@@ -22,6 +22,13 @@ Pipeline: waypoints -> junction dedupe (coordinates rounded to 1e-6 deg) -> segm
 tie the faster class) -> largest strongly connected component -> CSR -> chargers snapped within
 :data:`~vega_core.data.chargers.SNAP_MAX_KM` -> saved atomically to the user cache as an ``.npz`` whose
 name holds a hash of the inputs and :data:`BUILD_VERSION` (stale caches rebuild automatically).
+
+Cache integrity: the arrays are covered by ``meta["content_hash"]`` (checked by :meth:`RoadGraph.load`) and the
+whole meta, that hash included, by ``meta["meta_sha256"]`` (:func:`meta_digest`), so editing any meta field
+(``region``, ``chargers``, ...) or pairing meta and arrays of different builds is detected; the entry must also
+name its own region and cache file. A cache entry failing any check is treated like every other corruption:
+a warning, then it is rebuilt. Stale partial files (``*.npz.tmp`` of a killed build, found while holding the
+entry's lock or with no process holding it) are removed before a build.
 """
 
 from __future__ import annotations
@@ -43,7 +50,7 @@ import numpy as np
 from vega_core.graph.road_graph import GraphCacheError, RoadGraph
 
 #: bump when the build pipeline changes: every cached graph is rebuilt
-BUILD_VERSION = 4  # 4: names of the 2022 charger CSV repaired from reference lists
+BUILD_VERSION = 5  # 4: names of the 2022 charger CSV repaired from reference lists; 5: meta under meta_sha256
 SPEED_MIN_KMH, SPEED_MAX_KMH = 5.0, 140.0
 
 
@@ -190,6 +197,77 @@ def _file_lock(path: Path):
             yield
         finally:
             fcntl.flock(f, fcntl.LOCK_UN)
+
+
+def _lock_is_free(path: Path) -> bool:
+    """True when no process (this one included) holds the build lock of cache entry ``path``."""
+    lock = path.with_name(path.name + ".lock")
+    if not lock.is_file():
+        return True
+    try:
+        with open(lock, "a") as f:
+            try:
+                fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                return False
+            fcntl.flock(f, fcntl.LOCK_UN)
+            return True
+    except OSError:
+        return False
+
+
+def sweep_graph_partials(out: Path | None = None) -> list[Path]:
+    """Remove leftover ``.tmp`` / ``.part<PID>`` files of killed builds from the graph cache.
+
+    ``out``'s own ``out.tmp`` goes unconditionally (call this while holding ``out``'s lock: no one else may
+    write it); another entry's ``.npz.tmp`` goes when no process holds that entry's lock, or when it is older
+    than :data:`vega_core.paths.STALE_AGE_S`. Never raises.
+    """
+    from vega_core.paths import graphs_dir, is_stale_partial
+
+    removed: list[Path] = []
+    try:
+        d = out.parent if out is not None else graphs_dir()
+        entries = list(d.iterdir())
+    except OSError:
+        return removed
+    for p in entries:
+        try:
+            if not p.name.endswith(".tmp") and not is_stale_partial(p):
+                continue
+            if not p.is_file() or p.is_symlink():
+                continue
+            entry = p.with_name(p.name[:-4]) if p.name.endswith(".tmp") else None
+            mine = out is not None and entry == out
+            if mine or is_stale_partial(p) or (entry is not None and entry.suffix == ".npz"
+                                               and _lock_is_free(entry)):
+                p.unlink()
+                removed.append(p)
+        except OSError:
+            continue
+    return removed
+
+
+def meta_digest(meta: dict) -> str:
+    """sha256 of a graph's meta (canonical JSON, every field but ``meta_sha256`` itself)."""
+    body = {k: v for k, v in meta.items() if k != "meta_sha256"}
+    return hashlib.sha256(json.dumps(body, sort_keys=True, separators=(",", ":"), default=str).encode()).hexdigest()
+
+
+def check_cached_meta(g: RoadGraph, region: str, out: Path) -> None:
+    """Raise :class:`GraphCacheError` when the meta of the cached graph ``out`` was edited or is not its own."""
+    meta = g.meta
+    want = meta.get("meta_sha256")
+    if not want:
+        raise GraphCacheError(f"cached graph {out} has no meta hash (edited, or written by an older VEGA); "
+                              f"rebuild it with 'vega data build'")
+    got = meta_digest(meta)
+    if got != want:
+        raise GraphCacheError(f"cached graph {out} fails its meta hash ({got[:12]} != {str(want)[:12]}): its "
+                              f"metadata was edited; rebuild it with 'vega data build'")
+    if meta.get("region") != region or g.region != region or meta.get("cache_key") != out.name:
+        raise GraphCacheError(f"cached graph {out} belongs to region {meta.get('region')!r} / entry "
+                              f"{meta.get('cache_key')!r}, not {region!r} / {out.name!r}; rebuild it")
 
 
 # ---------------------------------------------------------------------------------------------- graph core
@@ -433,9 +511,15 @@ def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) ->
             "bbox": g.bbox, "total_km": float(g.length_km.sum()),
             "speed_kmh_range": [float(g.speed_kmh.min()), float(g.speed_kmh.max())],
         })
+        meta["region"] = g.region
+        meta["content_hash"] = g.content_hash()
+        meta["meta_sha256"] = meta_digest(meta)
         g.meta = meta
         prog.update(task, description=f"{region}: saving {out.name}")
         g.save(out)
+        if meta_digest(g.meta) != g.meta.get("meta_sha256"):  # save() completed the meta: hash it as written
+            g.meta["meta_sha256"] = meta_digest(g.meta)
+            g.save(out)
         prog.update(task, description=f"{region}: {g.n_nodes:,} nodes, {g.n_edges:,} edges, "
                                        f"{g.charger_node.size:,} chargers ({build_s:.1f} s)")
     return g
@@ -464,9 +548,11 @@ def build_region(region: str, force: bool = False, chargers: str | None = None, 
     region = normalize_region(region)
     out = cache_path(region, chargers)
     with _file_lock(out):
+        sweep_graph_partials(out)
         if out.is_file() and not force:
             try:
                 g = RoadGraph.load(out)
+                check_cached_meta(g, region, out)
             except GraphCacheError as exc:
                 warnings.warn(f"{exc}; rebuilding", stacklevel=2)
                 out.unlink(missing_ok=True)

@@ -12,9 +12,15 @@ re-estimates over growing windows into a rerun recording. All power comes from
 CLI::
 
     vega pino train [--steps N] [--tiny]                  # ~3-5 min on 2 CPU cores -> assets/pino/
-    vega pino estimate --csv FILE [--json] [--save-vehicle OUT.json] [--mass-kg M] [--t0 S --t1 S]
+    vega pino estimate --csv FILE [--json] [--save-vehicle OUT.json] [--mass-kg M] [--t0 S --t1 S] [--force]
     vega pino convergence --csv FILE --rrd OUT.rrd [--svg OUT.svg] [--step-s 30] [--max-s 900]
     vega pino baseline --csv TRAIN [--test-csv TEST] [--json]
+
+Bad input is refused with exit code 2 and a one-line message before anything is written: a corrupt or truncated
+``.gz`` log, an output (``--save-vehicle``, ``--rrd``, ``--svg``) that is a folder or one of the inputs,
+``--battery-kwh`` outside what ``vega plan`` accepts (0.5-1000 kWh), and an estimate whose battery-power fit on
+its own window has R^2 < 0.5 (e.g. the power sign flipped: the message says so) unless ``--force`` is given
+(then the vehicle file carries a ``warnings`` list). Vehicle files are written atomically.
 
 Operator input: the issue/paper describe the map as H(v, a) -> parameters; here the window also carries the
 measured battery power P (plus v*a, v^3, [P > 0] and the fixed area A as channels), because the parameters are
@@ -105,4 +111,12 @@ Measured (``benchmarks/bench_pino.py``, shipped checkpoint, 2-core shared CPU)
 * Convergence, Tesla full log, every 30 s from 2 to 16 min: m, eta, mu within 5 % of their final values from
   the first window (2 min), P_aux after 10 min, Crr after 11 min, Cd after 14.5 min (it wanders 0.25-0.30).
 * Estimation time: ~0.2-3 s per 15-min window; convergence of the Tesla log (28 windows): ~21 s.
+  Estimation runs torch on one thread (``estimate.ESTIMATE_THREADS``): on the shared 2-core CPU a second thread
+  made refinement of 99k samples 20x slower (54 s vs 2.5 s).
+* Big logs (``benchmarks/bench_pino_logs.py``; was 5.1 GB and 3.5 min for 200 MB): a 200 MB Tesla-format CSV
+  (6.0 M rows, 168 h: the real log repeated 630 times) takes 19.8 s and 900 MB peak RSS for the whole
+  ``vega pino estimate`` (load + resample 4.5 s; load average ~2 on 2 cores). The log is streamed, the grid
+  follows the samples (stray time stamps and long gaps cost nothing), logs over 600k samples are refined on an
+  evenly strided subset of 600k (``estimate.MAX_REFINE_SAMPLES``), the operator sees pieces of <= 100k 1-Hz
+  samples and the fit is computed in chunks. Logs up to 600k samples (all in the mirror) are unaffected.
 """

@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
+from vega_core.io import atomic_write_text, check_not_input, check_output_path, finite_float, strict_json
 from vega_core.pino.space import PARAM_NAMES, as_dict
 
 _UNITS = {"Cd": "", "Crr": "", "m_kg": "kg", "P_aux_w": "W", "eta": "", "mu": ""}
+#: usable battery capacities ``vega plan`` accepts, kWh (exclusive; as VehicleParams checks them)
+BATTERY_KWH_RANGE = (0.5, 1000.0)
 
 
 def register(subparsers) -> None:
@@ -22,37 +26,45 @@ def register(subparsers) -> None:
     t.add_argument("--seed", type=int, default=0)
     t.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     t.add_argument("--tiny", action="store_true", help="tiny configuration (seconds; for tests)")
-    t.add_argument("--out", default=None, help="checkpoint path (default: assets/pino/pino_operator.pt)")
+    t.add_argument("--out", default=None, help="checkpoint path (default: $VEGA_CACHE/runs/pino_operator.pt; "
+                                               "the shipped assets/pino/pino_operator.pt only when given explicitly)")
     t.set_defaults(func=_train)
 
     def log_args(q):
         q.add_argument("--csv", required=True, help="drive log (Tesla or BMW i3 format, optionally .gz)")
-        q.add_argument("--area", type=float, default=None, help="frontal area A, m^2 (default per log format)")
-        q.add_argument("--mass-kg", type=float, default=None,
+        q.add_argument("--area", type=finite_float, default=None,
+                       help="frontal area A, m^2 (default per log format)")
+        q.add_argument("--mass-kg", type=finite_float, default=None,
                        help="known vehicle mass anchor, kg (makes eta, mu and Cd identifiable)")
         q.add_argument("--accel", choices=["derived", "measured"], default="derived",
                        help="acceleration from dv/dt (default) or the log's column")
         q.add_argument("--hvac", choices=["keep", "subtract"], default="keep",
                        help="BMW logs: keep cabin heating/AC in P_aux (default) or subtract the logged HVAC power")
-        q.add_argument("--t0", type=float, default=0.0, help="window start, s")
-        q.add_argument("--t1", type=float, default=None, help="window end, s (default: end of log)")
+        q.add_argument("--t0", type=finite_float, default=0.0, help="window start, s")
+        q.add_argument("--t1", type=finite_float, default=None, help="window end, s (default: end of log)")
         q.add_argument("--checkpoint", default=None, help="operator checkpoint (default: shipped)")
 
     e = sub.add_parser("estimate", help="estimate the six parameters from a drive log")
     log_args(e)
     e.add_argument("--json", action="store_true", help="print JSON")
-    e.add_argument("--save-vehicle", default=None, help="write a vehicle file for 'vega plan --vehicle'")
-    e.add_argument("--battery-kwh", type=float, default=None, help="usable battery (default per format)")
+    e.add_argument("--save-vehicle", default=None, help="write a vehicle file for 'vega plan --vehicle' "
+                   "(never the input log or checkpoint)")
+    e.add_argument("--battery-kwh", type=finite_float, default=None,
+                   help=f"usable battery, kWh, {BATTERY_KWH_RANGE[0]:g}-{BATTERY_KWH_RANGE[1]:g} "
+                        "(default per log format)")
     e.add_argument("--name", default=None, help="vehicle name in the saved file")
     e.add_argument("--no-refine", action="store_true", help="raw operator output only")
+    e.add_argument("--force", action="store_true",
+                   help="print/save the estimate even when its battery-power fit is poor (R^2 < 0.5, e.g. a "
+                        "flipped power sign)")
     e.set_defaults(func=_estimate)
 
     c = sub.add_parser("convergence", help="estimates over growing windows -> rerun recording + SVG plot")
     log_args(c)
     c.add_argument("--rrd", required=True, help="output .rrd recording")
     c.add_argument("--svg", default=None, help="output plot (default: next to the .rrd)")
-    c.add_argument("--step-s", type=float, default=30.0)
-    c.add_argument("--max-s", type=float, default=900.0)
+    c.add_argument("--step-s", type=finite_float, default=30.0)
+    c.add_argument("--max-s", type=finite_float, default=900.0)
     c.add_argument("--json", action="store_true")
     c.set_defaults(func=_convergence)
 
@@ -67,10 +79,24 @@ def _load(args):
     from vega_core.pino.logs import load_log
 
     log = load_log(args.csv, accel=args.accel, hvac=args.hvac)
-    t1 = args.t1 if args.t1 is not None else log.duration_s + 1.0
+    # t_s is the log's own time (it jumps over long gaps), so the default end is its last stamp, not duration_s
+    t1 = args.t1 if args.t1 is not None else float(log.t_s[-1]) + 1.0
     if args.t0 or args.t1 is not None:
         log = log.slice_time(args.t0, t1)
     return log
+
+
+def _inputs(args) -> list:
+    """Files this command reads (outputs must never be one of them)."""
+    return [args.csv, getattr(args, "test_csv", None), args.checkpoint]
+
+
+def _check_output(path, what: str, args) -> None:
+    """Before any work: ``path`` must be a writable file path and none of the inputs (ValueError otherwise)."""
+    if path is None:
+        return
+    check_not_input(path, *_inputs(args))
+    check_output_path(path, what)
 
 
 def _model(args):
@@ -88,11 +114,13 @@ def _print_params(title: str, params: dict, fit: dict | None = None) -> None:
 
 
 def _train(args) -> int:
-    from vega_core.pino.train import CHECKPOINT, TrainConfig, train
+    from vega_core.pino.train import TrainConfig, train
 
     cfg = TrainConfig.tiny() if args.tiny else TrainConfig()
     cfg.seed, cfg.threads = args.seed, args.threads
-    cfg.out = args.out if args.out is not None else ("" if args.tiny else str(CHECKPOINT))
+    from vega_core.paths import runs_dir
+
+    cfg.out = args.out if args.out is not None else ("" if args.tiny else str(runs_dir() / "pino_operator.pt"))
     if args.steps is not None:
         cfg.steps = args.steps
     if args.n_synthetic is not None:
@@ -104,27 +132,59 @@ def _train(args) -> int:
     return 0
 
 
-def _estimate(args) -> int:
-    from vega_core.pino.estimate import SOURCE_DEFAULTS, estimate_params, vehicle_json
+def _check_battery_kwh(kwh: float | None) -> None:
+    lo, hi = BATTERY_KWH_RANGE
+    if kwh is not None and not lo < kwh < hi:
+        raise ValueError(f"--battery-kwh {kwh:g} is not a usable battery capacity: give the usable capacity in "
+                         f"kWh, more than {lo:g} and less than {hi:g} (e.g. 75 for a Tesla Model 3 LR)")
 
+
+def _estimate(args) -> int:
+    from vega_core.energy.physics import VehicleParams
+    from vega_core.pino.estimate import (
+        MIN_FIT_R2,
+        SOURCE_DEFAULTS,
+        estimate_params,
+        poor_fit_message,
+        vehicle_json,
+    )
+
+    _check_battery_kwh(args.battery_kwh)
+    _check_output(args.save_vehicle, "--save-vehicle", args)
     log = _load(args)
-    est = estimate_params(log, model=_model(args), area_m2=args.area, mass_kg=args.mass_kg,
-                          do_refine=not args.no_refine)
-    kwh = args.battery_kwh or SOURCE_DEFAULTS.get(log.source, {}).get("battery_kwh")
+    kwh = args.battery_kwh if args.battery_kwh is not None else \
+        SOURCE_DEFAULTS.get(log.source, {}).get("battery_kwh")
     if kwh is None:
-        raise ValueError("pass --battery-kwh for this log format")
+        raise ValueError(f"no default battery capacity for a {log.source!r} log: pass --battery-kwh (usable kWh)")
+    with warnings.catch_warnings():  # a poor fit is handled below (refused without --force)
+        warnings.filterwarnings("ignore", message=".*poor battery-power fit")
+        est = estimate_params(log, model=_model(args), area_m2=args.area, mass_kg=args.mass_kg,
+                              do_refine=not args.no_refine)
+    problems = []
+    r2 = est.fit["r2"]
+    if not r2 >= MIN_FIT_R2:  # also NaN
+        msg = f"{log.name}: {poor_fit_message(log, est.fit)}"
+        if not args.force:
+            raise ValueError(msg + "; the estimate is not usable - fix the log, or pass --force to use it anyway")
+        problems.append(msg)
+        warnings.warn(msg + " (kept because of --force)", stacklevel=1)
     name = args.name or f"PINO estimate from {log.name}"
-    out = vehicle_json(est, kwh, name, extra={"log": {"file": str(args.csv), "duration_s": log.duration_s,
-                                                      "source": log.source, "hvac": args.hvac}})
+    info = {"file": str(args.csv), "duration_s": log.duration_s, "source": log.source, "hvac": args.hvac}
+    info.update({k: v for k, v in log.meta.items() if k != "hvac"})
+    info.update(est.extra)
+    out = vehicle_json(est, kwh, name, extra={"log": info})
+    if problems:
+        out["warnings"] = problems
     if args.hvac == "subtract" and log.p_hvac_w is not None:
         # the fit is on battery power minus logged HVAC; the preset carries base + mean HVAC of this drive
         hv = float(log.p_hvac_w[log.valid].mean())
         out["P_aux_base_w"], out["hvac_mean_w"] = out["params"]["P_aux_w"], hv
         out["params"]["P_aux_w"] = out["params"]["P_aux_w"] + hv
     if args.save_vehicle:
-        Path(args.save_vehicle).write_text(json.dumps(out, indent=1))
+        VehicleParams.from_dict(dict(out["params"]))  # what 'vega plan --vehicle' will check: fail now, not later
+        atomic_write_text(args.save_vehicle, strict_json(out, indent=1))
     if args.json:
-        print(json.dumps(out, indent=1))
+        print(strict_json(out, indent=1))
     else:
         _print_params(f"{log.name}: {log.duration_s:.0f} s, A = {est.area_m2} m^2 (fixed)"
                       + (f", m anchored at {args.mass_kg} kg" if args.mass_kg else ""), est.params, est.fit)
@@ -137,11 +197,14 @@ def _estimate(args) -> int:
 def _convergence(args) -> int:
     from vega_core.pino.convergence import ConvergenceConfig, run_convergence, write_rrd, write_svg
 
+    svg_path = args.svg or Path(args.rrd).with_suffix(".svg")
+    _check_output(args.rrd, "--rrd", args)
+    _check_output(svg_path, "--svg", args)
     log = _load(args)
     res = run_convergence(log, ConvergenceConfig(step_s=args.step_s, max_s=args.max_s), area_m2=args.area,
                           mass_kg=args.mass_kg, model=_model(args))
     rrd = write_rrd(res, args.rrd)
-    svg = write_svg(res, args.svg or Path(args.rrd).with_suffix(".svg"))
+    svg = write_svg(res, svg_path)
     if args.json:
         print(json.dumps(res, indent=1))
     else:

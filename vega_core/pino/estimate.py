@@ -29,6 +29,22 @@ SOURCE_DEFAULTS: dict[str, dict[str, float]] = {
     "bmw": {"A_m2": 2.38, "battery_kwh": 18.8},  # BMW i3 60 Ah (usable)
 }
 OPERATOR_DECIM = 10  #: the operator sees 10 Hz logs block-averaged to 1 Hz
+#: longest operator input (samples after decimation, ~28 h at 1 Hz); longer logs are fed in consecutive pieces
+#: of this length and the estimates averaged (weighted by valid samples), so memory stays bounded
+OPERATOR_MAX_LEN = 100_000
+#: logs up to this many samples (~17 h at 10 Hz: every log in the mirror, even the 35 BMW training trips
+#: joined, 459k) are refined on every sample; longer ones on an evenly strided subset of at most this many.
+#: The loss is a mean over samples, so the subset has the same minimiser up to sampling noise, at bounded time
+#: and memory (600k samples: ~11 s on one shared core).
+MAX_REFINE_SAMPLES = 600_000
+#: battery-power fits of longer logs are computed in pieces of this many samples (bounded temporaries)
+FIT_CHUNK = 1_000_000
+#: torch intra-op threads while estimating. The work is elementwise float64 on <= a few 100k samples, where a
+#: second thread gains little on an idle machine and costs a lot on a busy one: refining 99k samples took 2.5 s
+#: with 1 thread and 54 s with 2 (2-core shared CPU, load ~3). Logs under ~32k samples run on one thread anyway.
+ESTIMATE_THREADS = 1
+#: an estimate whose battery-power fit on its own window is below this R^2 is not a usable vehicle
+MIN_FIT_R2 = 0.5
 
 
 @dataclass
@@ -122,16 +138,66 @@ def default_area(log: DriveLog, area_m2: float | None) -> float:
 
 
 def operator_estimate(model: ParamOperator, log: DriveLog, area_m2: float) -> np.ndarray:
-    """Raw operator z (unit coordinates), shape (6,)."""
+    """Raw operator z (unit coordinates), shape (6,). Inputs longer than :data:`OPERATOR_MAX_LEN` (after
+    decimation) go through in pieces; their z are averaged, weighted by valid samples."""
     d = log.decimate(OPERATOR_DECIM) if log.rate_hz > 1.5 else log
     f = torch.float32
 
     def t(x):
         return torch.as_tensor(np.asarray(x)[None], dtype=f)
 
-    with torch.no_grad():
-        z = model(t(d.v_ms), t(d.a_ms2), t(d.p_bat_w), torch.tensor([area_m2], dtype=f), t(d.valid))
-    return z[0].double().numpy()
+    n = len(d)
+    if n <= OPERATOR_MAX_LEN:
+        with torch.no_grad():
+            z = model(t(d.v_ms), t(d.a_ms2), t(d.p_bat_w), torch.tensor([area_m2], dtype=f), t(d.valid))
+        return z[0].double().numpy()
+    k = -(-n // OPERATOR_MAX_LEN)
+    edges = np.linspace(0, n, k + 1).astype(int)
+    zs, ws = [], []
+    for i0, i1 in zip(edges[:-1], edges[1:], strict=True):
+        w = float(d.valid[i0:i1].sum())
+        if w == 0:
+            continue
+        with torch.no_grad():
+            z = model(t(d.v_ms[i0:i1]), t(d.a_ms2[i0:i1]), t(d.p_bat_w[i0:i1]),
+                      torch.tensor([area_m2], dtype=f), t(d.valid[i0:i1]))
+        zs.append(z[0].double().numpy())
+        ws.append(w)
+    return np.average(np.array(zs), axis=0, weights=ws)
+
+
+def log_fit(theta: np.ndarray, log: DriveLog, area_m2: float) -> dict:
+    """:func:`~vega_core.pino.baseline.fit_metrics` of ``theta`` on ``log``; logs longer than
+    :data:`FIT_CHUNK` samples are evaluated in pieces (same numbers up to float rounding, bounded memory)."""
+    n = len(log)
+    if n <= FIT_CHUNK:
+        return fit_metrics(log_power(theta, log, area_m2), log.p_bat_w, log.valid)
+    pieces = [log._take(slice(i, min(i + FIT_CHUNK, n))) for i in range(0, n, FIT_CHUNK)]
+    cnt = sum(int(pc.valid.sum()) for pc in pieces)
+    if cnt == 0:
+        raise ValueError("fit_metrics: no valid samples")
+    mean_y = sum(float(pc.p_bat_w[pc.valid].sum()) for pc in pieces) / cnt
+    sae = sse = sst = 0.0
+    for pc in pieces:
+        e = (log_power(theta, pc, area_m2) - pc.p_bat_w)[pc.valid]
+        y = pc.p_bat_w[pc.valid]
+        sae += float(np.sum(np.abs(e)))
+        sse += float(np.sum(e**2))
+        sst += float(np.sum((y - mean_y) ** 2))
+    return {"mae_w": sae / cnt, "rmse_w": math.sqrt(sse / cnt), "r2": 1.0 - sse / sst if sst > 0 else float("nan"),
+            "n": cnt}
+
+
+def refine_subset(log: DriveLog, max_samples: int | None = None) -> DriveLog:
+    """``log`` itself, or (when longer than ``max_samples``, default :data:`MAX_REFINE_SAMPLES`) every k-th
+    sample of it, at most ``max_samples`` samples (views, no copies)."""
+    max_samples = MAX_REFINE_SAMPLES if max_samples is None else max_samples
+    if len(log) <= max_samples:
+        return log
+    step = -(-len(log) // max_samples)
+    sub = log._take(slice(None, None, step))
+    sub.meta["refine_stride"] = step
+    return sub
 
 
 def refine(log: DriveLog, area_m2: float, z_ref: np.ndarray, cfg: RefineConfig | None = None,
@@ -211,25 +277,52 @@ def estimate_params(log: DriveLog, model: ParamOperator | None = None, area_m2: 
     check_window(log, min_duration_s)
     area = default_area(log, area_m2)
     model = model or load_operator()
+    threads = torch.get_num_threads()
+    if threads > ESTIMATE_THREADS:
+        torch.set_num_threads(ESTIMATE_THREADS)
+    try:
+        return _estimate(log, model, area, mass_kg, refine_cfg, z_ref, do_refine, z_start)
+    finally:
+        if threads > ESTIMATE_THREADS:
+            torch.set_num_threads(threads)
+
+
+def _estimate(log: DriveLog, model: ParamOperator, area: float, mass_kg: float | None,
+              refine_cfg: RefineConfig | None, z_ref: np.ndarray | None, do_refine: bool,
+              z_start: np.ndarray | None) -> Estimate:
     z_raw = operator_estimate(model, log, area)
     theta_raw = from_unit(z_raw)
     if mass_kg is not None:
         theta_raw = theta_raw.copy()
         theta_raw[2] = mass_kg
-    fit_raw = fit_metrics(log_power(theta_raw, log, area), log.p_bat_w, log.valid)
+    fit_raw = log_fit(theta_raw, log, area)
+    extra: dict = {}
     if do_refine:
-        theta = refine(log, area, z_raw if z_ref is None else z_ref, refine_cfg, mass_kg=mass_kg,
+        sub = refine_subset(log)
+        if sub is not log:
+            extra = {"refine_samples": len(sub), "refine_stride": sub.meta["refine_stride"]}
+        theta = refine(sub, area, z_raw if z_ref is None else z_ref, refine_cfg, mass_kg=mass_kg,
                        z0=z_raw if z_start is None else z_start)
+        del sub
     else:
         theta = theta_raw
-    fit = fit_metrics(log_power(theta, log, area), log.p_bat_w, log.valid)
-    if fit["r2"] < 0.5 or math.isnan(fit["r2"]):
+    fit = log_fit(theta, log, area)
+    if fit["r2"] < MIN_FIT_R2 or math.isnan(fit["r2"]):
         import warnings
 
-        warnings.warn(f"{log.name}: poor battery-power fit (R^2 {fit['r2']:.2f}); check units, sign convention "
-                      "(P > 0 = discharge) and that the log is a real drive", stacklevel=2)
+        warnings.warn(f"{log.name}: {poor_fit_message(log, fit)}", stacklevel=3)
     return Estimate(theta=theta, theta_raw=theta_raw, area_m2=area, fit=fit, fit_raw=fit_raw,
-                    mass_anchor_kg=mass_kg)
+                    mass_anchor_kg=mass_kg, extra=extra)
+
+
+def poor_fit_message(log: DriveLog, fit: dict) -> str:
+    """What a battery-power fit below :data:`MIN_FIT_R2` most likely means, in one line."""
+    msg = f"poor battery-power fit (R^2 {fit['r2']:.2f})"
+    p = log.p_bat_w[log.valid]
+    if p.size and float(np.mean(p)) < 0:
+        return (msg + f": the mean battery power is negative ({np.mean(p) / 1000:.2f} kW), so the power sign "
+                "looks flipped; VEGA expects P > 0 = discharge (negate the BatteryPower column)")
+    return msg + "; check units, sign convention (P > 0 = discharge) and that the log is a real drive"
 
 
 def vehicle_json(est: Estimate, battery_kwh: float, name: str, extra: dict | None = None) -> dict:
@@ -246,5 +339,5 @@ def vehicle_json(est: Estimate, battery_kwh: float, name: str, extra: dict | Non
     return out
 
 
-__all__ = ["PARAM_NAMES", "Estimate", "RefineConfig", "estimate_params", "identifiable", "operator_estimate",
-           "refine", "vehicle_json", "to_unit"]
+__all__ = ["MIN_FIT_R2", "PARAM_NAMES", "Estimate", "RefineConfig", "estimate_params", "identifiable", "log_fit",
+           "operator_estimate", "poor_fit_message", "refine", "refine_subset", "vehicle_json", "to_unit"]

@@ -7,15 +7,25 @@ Formats (detected from the header line)
 ``bmw``    ``;``-separated, latin-1 (TUM BMW i3 trips): ``Time [s]``, ``Velocity [km/h]``, ``Elevation [m]``,
            ``Longitudinal Acceleration [m/s^2]``, ``Battery Voltage [V]``, ``Battery Current [A]`` (negative =
            discharge, so ``P_bat = -V I``), ``SoC [%]``.
-Files may be gzip-compressed (``.gz``).
+Files may be gzip-compressed (``.gz``) and start with a UTF-8 byte-order mark. They are streamed in blocks
+(numpy's C parser; empty fields -> NaN, junk text -> NaN, rows with another field count skipped), keeping only
+the needed columns, so memory is ~8 bytes per row and column whatever the file size (a 200 MB Tesla-format CSV,
+6 M rows: ~10 s and < 0.5 GB to load on a shared 2-core CPU; ``benchmarks/bench_pino_logs.py``). A corrupt or
+truncated ``.gz`` or an unreadable file raises :class:`ValueError` naming the file.
 
 Cleaning
 --------
-Rows whose time is NaN or not increasing are dropped; each channel is linearly interpolated onto a uniform grid
-of ``rate_hz`` (default 10 Hz) across its own NaN holes. Grid samples that fall in a hole of a required channel
-(speed, power) longer than ``max_gap_s`` are flagged ``valid = False`` and excluded from losses and fit metrics.
-An all-NaN required column, a log shorter than a few samples, or a speed column that is clearly km/h while the
-header says m/s raise :class:`ValueError` saying what is wrong.
+Rows whose time is NaN are dropped; rows out of time order are sorted (stable) and of repeated time stamps the
+first row is kept (``meta["rows_out_of_order"]``, ``meta["duplicate_times_dropped"]``). Each channel is
+linearly interpolated onto a uniform grid of ``rate_hz`` (default 10 Hz) across its own NaN holes. Grid
+samples that fall in a hole of a required channel (speed, power) longer than ``max_gap_s`` are flagged
+``valid = False`` and excluded from losses and fit metrics. The grid follows the real samples, not the time
+span: gaps in the time stamps longer than ``MAX_FILL_GAP_S`` (60 s) are left out (``t_s`` jumps there, the
+samples within a derivative window of the jump are flagged invalid, a warning and ``meta["cut_gaps"]`` say so),
+so a stray ``Time=1e12`` costs one sample; a grid over ``MAX_GRID_SAMPLES`` is refused. ``t_s`` is therefore the
+log's own time and ``duration_s`` the logged (covered) time. An all-NaN required column, a log shorter than a few
+samples, or a speed column that is clearly km/h while the header says m/s raise :class:`ValueError` saying what
+is wrong.
 
 HVAC
 ----
@@ -54,7 +64,8 @@ class DriveLog:
 
     Attributes
     ----------
-    t_s : np.ndarray, shape (T,)      time since the start of the log, s (uniform, step ``1/rate_hz``)
+    t_s : np.ndarray, shape (T,)      time since the start of the log, s (step ``1/rate_hz``; jumps over gaps
+                                      longer than ``MAX_FILL_GAP_S``, see ``meta["cut_gaps"]``)
     v_ms : np.ndarray, shape (T,)     vehicle speed, m/s (>= 0)
     a_ms2 : np.ndarray, shape (T,)    longitudinal acceleration used by the physics, m/s^2 (derived from speed
                                       by default, plus ``g * grade`` when the road grade is known)
@@ -90,7 +101,7 @@ class DriveLog:
 
     @property
     def duration_s(self) -> float:
-        """Length of the grid, s."""
+        """Length of the grid (logged time, without cut gaps), s."""
         return float(len(self) / self.rate_hz)
 
     def slice_time(self, t0_s: float, t1_s: float) -> DriveLog:
@@ -144,16 +155,67 @@ def concat_logs(logs: list[DriveLog], name: str = "concat") -> DriveLog:
 
 
 # ---------------------------------------------------------------------------- reading
+#: the log is streamed in blocks of this many bytes; only the needed columns are kept (8 bytes per value)
+READ_CHUNK_BYTES = 4 << 20
+#: longest header line accepted, bytes
+MAX_HEADER_BYTES = 1 << 20
+_BOM_UTF8 = b"\xef\xbb\xbf"
+
+
+class _LogReadError(ValueError):
+    """A drive log that cannot be read (corrupt/truncated compression, unreadable file)."""
+
+
+def _read_errors(path: Path):
+    """Context manager turning gzip/zlib/EOF/OS/Unicode errors while reading ``path`` into one-line ValueErrors."""
+    import contextlib
+    import zlib
+
+    @contextlib.contextmanager
+    def ctx():
+        try:
+            yield
+        except (gzip.BadGzipFile, EOFError, zlib.error) as exc:
+            raise _LogReadError(f"drive log {path.name}: the compressed file is corrupt or truncated "
+                                f"({exc or type(exc).__name__}); copy or download it again") from exc
+        except UnicodeError as exc:
+            raise _LogReadError(f"drive log {path.name}: the header is not readable text ({exc}); "
+                                "save the log as UTF-8 or ASCII CSV") from exc
+        except OSError as exc:
+            raise _LogReadError(f"cannot read drive log {path}: {exc.strerror or exc}; check the path and "
+                                "its permissions") from exc
+
+    return ctx()
+
+
+def _open_log(path: Path):
+    """Binary stream of the log, gunzipped on the fly when the file starts with the gzip magic bytes."""
+    with open(path, "rb") as f:
+        magic = f.read(2)
+    return gzip.open(path, "rb") if magic == b"\x1f\x8b" else open(path, "rb")
+
+
+def _decode_header(line: bytes) -> str:
+    if line.startswith(_BOM_UTF8):  # a UTF-8 byte-order mark (spreadsheet exports)
+        return line[len(_BOM_UTF8):].decode("utf-8", errors="replace")
+    if line[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        raise ValueError("the log is UTF-16 text; save it as UTF-8 or ASCII CSV")
+    return line.decode("latin-1")
+
+
 def _read_text(path: Path, encoding: str) -> str:
-    raw = path.read_bytes()
-    if raw[:2] == b"\x1f\x8b":
-        raw = gzip.decompress(raw)
+    """Whole text of a (possibly gzipped) log; small files only (tests, tools). Errors as in :func:`load_log`."""
+    path = Path(path)
+    with _read_errors(path), _open_log(path) as f:
+        raw = f.read()
+    if raw.startswith(_BOM_UTF8):
+        raw = raw[len(_BOM_UTF8):]
     return raw.decode(encoding)
 
 
 def detect_format(header: str) -> str:
     """``tesla`` or ``bmw`` from a CSV header line; ValueError otherwise."""
-    h = header.strip()
+    h = header.lstrip("\ufeff").strip()
     if "Velocity [km/h]" in h and "Battery Current" in h:
         return "bmw"
     cols = [c.strip() for c in h.split(",")]
@@ -165,33 +227,136 @@ def detect_format(header: str) -> str:
         "'Battery Current [A]')")
 
 
-def _table(text: str, sep: str) -> tuple[list[str], np.ndarray]:
-    lines = text.splitlines()
-    if len(lines) < 2:
-        raise ValueError("drive log has a header but no data rows")
-    header = [c.strip() for c in lines[0].split(sep)]
-    body = "\n".join(ln for ln in lines[1:] if ln.strip())
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        data = np.genfromtxt(io.StringIO(body), delimiter=sep, dtype=np.float64, invalid_raise=False)
-    data = np.atleast_2d(data)
-    if data.shape[1] < len(header):
-        pad = np.full((data.shape[0], len(header) - data.shape[1]), np.nan)
-        data = np.hstack([data, pad])
-    return header, data[:, : len(header)]
+def _data_line(ln: bytes) -> bytes:
+    return ln.split(b"#", 1)[0].strip()
 
 
-def _col(header: list[str], data: np.ndarray, name: str, required: bool = True) -> np.ndarray | None:
-    if name not in header:
-        if required:
-            raise ValueError(f"drive log lacks the column {name!r} (columns: {header})")
-        return None
-    return data[:, header.index(name)]
+def _parse_rows_slow(chunk: bytes, sep: bytes, ncols: int) -> np.ndarray:
+    """Row by row, as ``np.genfromtxt(invalid_raise=False)``: rows with another field count are skipped,
+    fields that are empty or not numbers become NaN."""
+    rows = []
+    for ln in chunk.split(b"\n"):
+        ln = _data_line(ln)
+        if not ln:
+            continue
+        fields = ln.split(sep)
+        if len(fields) != ncols:
+            continue
+        row = []
+        for x in fields:
+            try:
+                row.append(float(x))
+            except ValueError:
+                row.append(np.nan)
+        rows.append(row)
+    return np.array(rows, dtype=np.float64).reshape(len(rows), ncols)
+
+
+def _parse_rows(chunk: bytes, sep: bytes, ncols: int) -> np.ndarray:
+    """Numeric rows of a block of whole lines, shape (n, ncols): numpy's C parser (empty fields -> NaN), and
+    the row-by-row parser for blocks it refuses (junk text, ragged rows)."""
+    s = chunk.replace(b"\r", b"")
+    dd, fill = sep + sep, sep + b"nan" + sep
+    s = s.replace(dd, fill).replace(dd, fill).replace(b"\n" + sep, b"\nnan" + sep).replace(sep + b"\n",
+                                                                                            sep + b"nan\n")
+    if s.startswith(sep):
+        s = b"nan" + s
+    if s.endswith(sep):
+        s = s + b"nan"
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "input contained no data" for blocks of blank lines
+            arr = np.loadtxt(io.BytesIO(s), delimiter=sep.decode(), dtype=np.float64, ndmin=2, comments="#",
+                             encoding="latin-1")
+        if arr.size == 0:
+            return np.empty((0, ncols))
+        if arr.shape[1] == ncols:
+            return arr
+    except ValueError:
+        pass
+    return _parse_rows_slow(chunk, sep, ncols)
+
+
+def _read_columns(path: Path, columns: dict[str, dict[str, bool]]
+                  ) -> tuple[str, list[str], dict[str, np.ndarray | None]]:
+    """Stream a log: ``(format, header, {name: column})`` for ``columns[format]`` (``{name: required}``).
+
+    Only the requested columns are kept, so memory is ~8 bytes per row and column whatever the file size.
+    Missing required columns raise ValueError; missing optional ones are None.
+    """
+    with _read_errors(path), _open_log(path) as f:
+        first = f.readline(MAX_HEADER_BYTES)
+        if len(first) >= MAX_HEADER_BYTES and not first.endswith(b"\n"):
+            raise ValueError(f"drive log {path.name}: no header line in the first {MAX_HEADER_BYTES >> 20} MB; "
+                             "give a CSV file with a header row")
+        header_text = _decode_header(first).rstrip("\r\n")
+        fmt = detect_format(header_text)
+        sep_s = "," if fmt == "tesla" else ";"
+        sep = sep_s.encode()
+        header = [c.strip() for c in header_text.split(sep_s)]
+        want = columns[fmt]
+        for name, required in want.items():
+            if required and name not in header:
+                raise ValueError(f"drive log lacks the column {name!r} (columns: {header})")
+        keep = [n for n in want if n in header]
+        idx = [header.index(n) for n in keep]
+        # rows expected: plain files from their size (~10 bytes per value), gzip ~5x that; grown as needed
+        size = path.stat().st_size
+        cap = (int(size / 8) if isinstance(f, gzip.GzipFile) else int(size / 40)) + 1024
+        out = [np.empty(cap, dtype=np.float64) for _ in idx]
+        n = 0
+        ncols = None
+        rest = b""
+        while True:
+            buf = f.read(READ_CHUNK_BYTES)
+            if buf:
+                buf = rest + buf
+                cut = buf.rfind(b"\n")
+                if cut < 0:
+                    rest = buf
+                    continue
+                block, rest = buf[: cut + 1], buf[cut + 1:]
+            else:
+                block, rest = rest, b""
+            if ncols is None:  # the first data row fixes the field count (as np.genfromtxt does)
+                for ln in block.split(b"\n"):
+                    if _data_line(ln):
+                        ncols = _data_line(ln).count(sep) + 1
+                        break
+            if ncols is not None and block:
+                rows = _parse_rows(block, sep, ncols)
+                m = rows.shape[0]
+                if n + m > cap:  # grow in place (realloc/mremap of large blocks: no copy, no double peak)
+                    cap = max(n + m, int(cap * 1.5) + 1024)
+                    for c in out:
+                        c.resize(cap, refcheck=False)
+                for c, j in zip(out, idx, strict=True):
+                    c[n : n + m] = rows[:, j] if j < ncols else np.nan
+                n += m
+                del rows
+            if not buf:
+                break
+    if n == 0:
+        raise ValueError(f"drive log {path.name} has a header but no data rows")
+    for c in out:
+        c.resize(n, refcheck=False)
+    cols: dict[str, np.ndarray | None] = {name: None for name in want}
+    cols.update(zip(keep, out, strict=True))
+    return fmt, header, cols
+
+
+_TESLA_COLUMNS = {"Time": True, "Speed": True, "BatteryPower": True, "Acceleration": False}
+_BMW_COLUMNS = {"Time [s]": True, "Velocity [km/h]": True, "Battery Voltage [V]": True, "Battery Current [A]": True,
+                "Longitudinal Acceleration [m/s^2]": False, "Elevation [m]": False, "SoC [%]": False,
+                "Heating Power CAN [kW]": False, "AirCon Power [kW]": False}
 
 
 def load_log(path: str | Path, rate_hz: float = 10.0, max_gap_s: float = 2.0, accel: str = "derived",
              accel_window_s: float = 1.1, use_grade: bool = True, hvac: str = "keep") -> DriveLog:
     """Read a Tesla or BMW i3 log (format from its header) onto a uniform grid.
+
+    The file is streamed (any size; only the needed columns are held, ~8 bytes per row and column); a UTF-8
+    byte-order mark before the header is accepted; rows need not be in time order (they are sorted).
 
     Parameters
     ----------
@@ -208,98 +373,194 @@ def load_log(path: str | Path, rate_hz: float = 10.0, max_gap_s: float = 2.0, ac
     Raises
     ------
     ValueError
-        unknown header, missing/all-NaN column, implausible units, too few samples.
+        unknown header, missing/all-NaN column, implausible units, too few samples, a corrupt or truncated
+        compressed file, a time span too long for the grid (see :func:`resample`).
     """
     path = Path(path)
-    if not path.is_file():
+    if path.is_dir():
+        raise ValueError(f"drive log {path} is a folder; give a CSV file (Tesla or BMW i3 format, optionally .gz)")
+    if not path.exists():
         raise FileNotFoundError(f"drive log {path} does not exist")
+    if not path.is_file():
+        raise ValueError(f"drive log {path} is not a regular file; give a CSV file")
     if accel not in ("derived", "measured"):
         raise ValueError(f"accel must be 'derived' or 'measured', not {accel!r}")
-    if rate_hz <= 0:
+    if not (np.isfinite(rate_hz) and rate_hz > 0):
         raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
     if hvac not in ("keep", "subtract"):
         raise ValueError(f"hvac must be 'keep' or 'subtract', not {hvac!r}")
-    text = _read_text(path, "latin-1")
-    first = text.split("\n", 1)[0]
-    fmt = detect_format(first)
+    fmt, _header, c = _read_columns(path, {"tesla": _TESLA_COLUMNS, "bmw": _BMW_COLUMNS})
     name = path.name.split(".")[0]
     if fmt == "tesla":
-        header, data = _table(text, ",")
-        t = _col(header, data, "Time")
-        v = _col(header, data, "Speed")
-        p = _col(header, data, "BatteryPower")
-        a = _col(header, data, "Acceleration", required=False)
+        t, v, p, a = c["Time"], c["Speed"], c["BatteryPower"], c["Acceleration"]
         elev = soc = p_hvac = None
         speed_unit = "m/s"
     else:
-        header, data = _table(text, ";")
-        t = _col(header, data, "Time [s]")
-        v_kmh = _col(header, data, "Velocity [km/h]")
-        u = _col(header, data, "Battery Voltage [V]")
-        i = _col(header, data, "Battery Current [A]")
-        a = _col(header, data, "Longitudinal Acceleration [m/s^2]", required=False)
-        elev = _col(header, data, "Elevation [m]", required=False)
-        soc = _col(header, data, "SoC [%]", required=False)
-        heat = _col(header, data, "Heating Power CAN [kW]", required=False)
-        ac = _col(header, data, "AirCon Power [kW]", required=False)
+        t = c["Time [s]"]
+        u, i = c["Battery Voltage [V]"], c["Battery Current [A]"]
+        a = c["Longitudinal Acceleration [m/s^2]"]
+        elev, soc = c["Elevation [m]"], c["SoC [%]"]
+        heat, ac = c["Heating Power CAN [kW]"], c["AirCon Power [kW]"]
         p_hvac = None if heat is None else 1000.0 * (heat + (0.0 if ac is None else ac))
-        v = v_kmh / KMH_PER_MS
+        v = c["Velocity [km/h]"] / KMH_PER_MS
         p = -u * i
         speed_unit = "km/h"
-    cols = {"time": t, "speed": v, "battery power": p}
-    for k, x in cols.items():
+    del c
+    for k, x in (("time", t), ("speed", v), ("battery power", p)):
         if not np.any(np.isfinite(x)):
             raise ValueError(f"{path.name}: the {k} column is all NaN/empty")
+    del x
     if hvac == "subtract":
         if p_hvac is None:
             raise ValueError(f"{path.name}: hvac='subtract' needs the BMW 'Heating Power CAN [kW]' column")
         p = p - p_hvac
-    log = resample(t, v, p, a_meas=a, elev=elev, soc=soc, rate_hz=rate_hz, max_gap_s=max_gap_s, accel=accel,
-                   accel_window_s=accel_window_s, use_grade=use_grade, source=fmt, name=name,
-                   speed_unit=speed_unit, hvac_w=p_hvac)
+    raw = {"t": t, "v": v, "p": p, "a_meas": a, "elev": elev, "soc": soc, "hvac_w": p_hvac}
+    del t, v, p, a, elev, soc, p_hvac  # _resample releases each raw column once it is on the grid
+    log = _resample(raw, rate_hz=rate_hz, max_gap_s=max_gap_s, accel=accel, accel_window_s=accel_window_s,
+                    use_grade=use_grade, source=fmt, name=name, speed_unit=speed_unit)
     log.meta["hvac"] = hvac
     return log
 
 
-def _interp_channel(tg: np.ndarray, t: np.ndarray, x: np.ndarray, max_gap_s: float):
-    """Interpolate ``x(t)`` onto ``tg``; returns values and a mask of grid points inside long holes."""
+#: time gaps longer than this (s) are left out of the grid: the grid jumps to the next sample (the samples
+#: around the jump are flagged invalid); shorter gaps longer than ``max_gap_s`` are gridded and flagged invalid
+MAX_FILL_GAP_S = 60.0
+#: most grid samples one log may need (~23 days of logged time at 10 Hz; a DriveLog holds ~40 bytes/sample)
+MAX_GRID_SAMPLES = 20_000_000
+#: the km/h-vs-m/s check looks at most at this many raw samples
+UNIT_CHECK_SAMPLES = 1_000_000
+
+
+def _near(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a`` coincides with ``b`` up to the rounding of time stamps (a few ulp, at least 1 microsecond)."""
+    return np.abs(a - b) <= 1e-6 + 1e-15 * np.abs(b)
+
+
+def _bracket_good(tg: np.ndarray, tt: np.ndarray, max_gap_s: float, chunk: int = 1 << 20) -> np.ndarray:
+    """Grid points whose bracketing samples ``tt`` are at most ``max_gap_s`` apart (or that hit a sample)."""
+    good = np.empty(tg.shape, dtype=bool)
+    for s in range(0, tg.size, chunk):
+        g = tg[s : s + chunk]
+        j = np.clip(np.searchsorted(tt, g), 1, tt.size - 1)
+        hi, lo = tt[j], tt[j - 1]
+        good[s : s + chunk] = (((hi - lo) <= max_gap_s + 1e-9) | _near(g, hi) | _near(g, lo)) \
+            & (g >= tt[0] - 1e-9) & (g <= tt[-1] + 1e-9)
+    return good
+
+
+def _interp_channel(tg: np.ndarray, t: np.ndarray, x: np.ndarray, max_gap_s: float, shared: dict | None = None):
+    """Interpolate ``x(t)`` onto ``tg``; returns values and a mask of grid points inside long holes.
+
+    ``shared`` caches the mask of a channel without NaNs (it depends on the time stamps only)."""
     ok = np.isfinite(x)
-    if ok.sum() < 2:
+    n_ok = int(ok.sum())
+    if n_ok < 2:
         return np.zeros_like(tg), np.zeros(tg.shape, dtype=bool)
-    tt, xx = t[ok], x[ok]
+    full = n_ok == x.size
+    tt, xx = (t, x) if full else (t[ok], x[ok])
+    del ok
     val = np.interp(tg, tt, xx)
-    j = np.clip(np.searchsorted(tt, tg), 1, tt.size - 1)
-    gap = tt[j] - tt[j - 1]
-    good = (gap <= max_gap_s + 1e-9) | np.isclose(tg, tt[j]) | np.isclose(tg, tt[j - 1])
-    good &= (tg >= tt[0] - 1e-9) & (tg <= tt[-1] + 1e-9)
+    if full and shared is not None and "good" in shared:
+        return val, shared["good"]
+    good = _bracket_good(tg, tt, max_gap_s)
+    if full and shared is not None:
+        shared["good"] = good
     return val, good
+
+
+def _time_grid(t: np.ndarray, dt: float, max_gap_s: float, name: str, rate_hz: float):
+    """Uniform grid over the sampled stretches of ``t`` (sorted): ``(tg, first index of each stretch, cut gaps)``.
+
+    Gaps longer than ``MAX_FILL_GAP_S`` split the log into stretches; each stretch gets its own grid, so the
+    grid size follows the samples, not the time span (one stray time stamp of 1e12 s costs one sample).
+    """
+    d = np.diff(t)
+    cut = np.flatnonzero(d > max(MAX_FILL_GAP_S, max_gap_s))
+    cut_gaps = d[cut]
+    del d
+    starts = np.concatenate([[0], cut + 1])
+    ends = np.concatenate([cut, [t.size - 1]])
+    span = np.floor((t[ends] - t[starts]) / dt + 1e-9)
+    total = float(span.sum() + span.size)
+    if not total <= MAX_GRID_SAMPLES:
+        raise ValueError(
+            f"{name}: the time stamps cover {float(np.sum(t[ends] - t[starts])):.4g} s of logged time, "
+            f"{total:.4g} grid samples at {rate_hz:g} Hz (at most {MAX_GRID_SAMPLES:,}); check that the time "
+            "column is in seconds, split the log, or use a lower rate_hz")
+    counts = span.astype(np.int64) + 1
+    if counts.size == 1:
+        tg = t[0] + np.arange(int(counts[0])) * dt
+        first = np.zeros(1, dtype=np.int64)
+    else:
+        first = np.cumsum(counts) - counts
+        tg = np.repeat(t[starts], counts) + (np.arange(int(counts.sum())) - np.repeat(first, counts)) * dt
+    return tg, first, cut_gaps
+
+
+def _rows(x, idx):
+    if x is None:
+        return None
+    x = np.asarray(x, dtype=np.float64)
+    return x if idx is None else x[idx]
 
 
 def resample(t, v, p, a_meas=None, elev=None, soc=None, rate_hz: float = 10.0, max_gap_s: float = 2.0,
              accel: str = "derived", accel_window_s: float = 1.1, use_grade: bool = True, source: str = "unknown",
              name: str = "log", speed_unit: str = "m/s", hvac_w=None) -> DriveLog:
-    """Raw samples (seconds, m/s, W, ...) -> :class:`DriveLog` on a uniform grid. See :func:`load_log`."""
-    t = np.asarray(t, dtype=np.float64)
-    v = np.asarray(v, dtype=np.float64)
-    p = np.asarray(p, dtype=np.float64)
+    """Raw samples (seconds, m/s, W, ...) -> :class:`DriveLog` on a uniform grid. See :func:`load_log`.
+
+    Rows need not be in time order: they are sorted by time (stable; of repeated time stamps the first row is
+    kept). The grid covers the sampled stretches only: gaps longer than ``MAX_FILL_GAP_S`` are left out (the
+    grid's ``t_s`` jumps there and ``meta["cut_gaps"]`` counts them), so memory follows the number of samples.
+    """
+    raw = {"t": t, "v": v, "p": p, "a_meas": a_meas, "elev": elev, "soc": soc, "hvac_w": hvac_w}
+    return _resample(raw, rate_hz=rate_hz, max_gap_s=max_gap_s, accel=accel, accel_window_s=accel_window_s,
+                     use_grade=use_grade, source=source, name=name, speed_unit=speed_unit)
+
+
+def _resample(raw: dict, rate_hz: float, max_gap_s: float, accel: str, accel_window_s: float, use_grade: bool,
+              source: str, name: str, speed_unit: str) -> DriveLog:
+    """:func:`resample` on ``raw`` (t, v, p, a_meas, elev, soc, hvac_w); empties ``raw`` to free memory early."""
+    t = np.asarray(raw.pop("t"), dtype=np.float64)
+    v = np.asarray(raw.pop("v"), dtype=np.float64)
+    p = np.asarray(raw.pop("p"), dtype=np.float64)
+    a_meas, elev, soc, hvac_w = (raw.pop(k) for k in ("a_meas", "elev", "soc", "hvac_w"))
     if not (t.shape == v.shape == p.shape):
         raise ValueError(f"time/speed/power lengths differ: {t.shape}, {v.shape}, {p.shape}")
+    if not (np.isfinite(rate_hz) and rate_hz > 0):
+        raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
     for k, x in {"time": t, "speed": v, "battery power": p}.items():
         if not np.any(np.isfinite(x)):
             raise ValueError(f"{name}: the {k} column is all NaN/empty")
-    keep = np.isfinite(t)
-    idx = np.flatnonzero(keep)
-    # drop non-increasing time stamps (duplicates, clock jumps back)
-    tk = t[idx]
-    mono = np.concatenate([[True], tk[1:] > np.maximum.accumulate(tk)[:-1]])
-    idx = idx[mono]
-    if idx.size < 4:
-        raise ValueError(f"{name}: only {idx.size} usable time stamps; a drive log needs many samples")
-    t, v, p = t[idx], v[idx], p[idx]
-    a_meas = None if a_meas is None else np.asarray(a_meas, dtype=np.float64)[idx]
-    elev = None if elev is None else np.asarray(elev, dtype=np.float64)[idx]
-    soc = None if soc is None else np.asarray(soc, dtype=np.float64)[idx]
-    hvac_w = None if hvac_w is None else np.asarray(hvac_w, dtype=np.float64)[idx]
+    meta: dict = {}
+    fin = np.isfinite(t)
+    idx = None if fin.all() else np.flatnonzero(fin)
+    del fin
+    tk = t if idx is None else t[idx]
+    d = np.diff(tk)
+    if np.any(d <= 0):  # out of order (shuffled rows, clock jumps back) or repeated time stamps
+        n_back = int(np.count_nonzero(d < 0))
+        del d
+        if n_back:
+            order = np.argsort(tk, kind="stable")
+            idx = order if idx is None else idx[order]
+            tk = tk[order]
+            del order
+            meta["rows_out_of_order"] = n_back
+        first = np.concatenate([[True], tk[1:] > tk[:-1]])
+        meta["duplicate_times_dropped"] = int(first.size - np.count_nonzero(first))
+        idx = np.flatnonzero(first) if idx is None else idx[first]
+        del first
+    else:
+        del d
+    del tk
+    n_use = t.size if idx is None else idx.size
+    if n_use < 4:
+        raise ValueError(f"{name}: only {n_use} usable time stamps; a drive log needs many samples")
+
+    t, v, p = _rows(t, idx), _rows(v, idx), _rows(p, idx)
+    a_meas, elev, soc, hvac_w = _rows(a_meas, idx), _rows(elev, idx), _rows(soc, idx), _rows(hvac_w, idx)
+    del idx
     vmax = np.nanmax(v)
     if speed_unit == "m/s" and vmax > MAX_PLAUSIBLE_SPEED_MS:
         raise ValueError(
@@ -308,25 +569,42 @@ def resample(t, v, p, a_meas=None, elev=None, soc=None, rate_hz: float = 10.0, m
     if np.nanmin(v) < -0.5:
         raise ValueError(f"{name}: negative speeds down to {np.nanmin(v):.2f} m/s; expected speed >= 0")
     if a_meas is not None and np.sum(np.isfinite(a_meas)) > 50:
-        _check_speed_units(t, v, a_meas, name, speed_unit)
+        k = UNIT_CHECK_SAMPLES
+        _check_speed_units(t[:k], v[:k], a_meas[:k], name, speed_unit)
     dt = 1.0 / rate_hz
-    tg = t[0] + np.arange(int(np.floor((t[-1] - t[0]) / dt + 1e-9)) + 1) * dt
-    vg, okv = _interp_channel(tg, t, v, max_gap_s)
-    pg, okp = _interp_channel(tg, t, p, max_gap_s)
+    tg, seg_first, cut_gaps = _time_grid(t, dt, max_gap_s, name, rate_hz)
+    # each raw channel is dropped as soon as it is on the grid (peak memory ~ raw + grid, not 2x)
+    shared: dict = {}
+    vg, okv = _interp_channel(tg, t, v, max_gap_s, shared)
+    del v
+    pg, okp = _interp_channel(tg, t, p, max_gap_s, shared)
+    del p
     valid = okv & okp
-    vg = np.maximum(vg, 0.0)
-
-    def opt(x):
-        if x is None or np.sum(np.isfinite(x)) < 2:
-            return None
-        return _interp_channel(tg, t, x, max_gap_s)[0]
-
-    ag_meas, eg, sg, hg = opt(a_meas), opt(elev), opt(soc), opt(hvac_w)
+    del okv, okp, shared
+    np.maximum(vg, 0.0, out=vg)
+    extra = {"a_meas": a_meas, "elev": elev, "soc": soc, "hvac_w": hvac_w}
+    del a_meas, elev, soc, hvac_w
+    for k in extra:
+        x = extra[k]
+        extra[k] = None
+        if x is not None and np.sum(np.isfinite(x)) >= 2:
+            extra[k] = _interp_channel(tg, t, x, max_gap_s)[0]
+        del x
+    del t
+    ag_meas, eg, sg, hg = (extra.pop(k) for k in ("a_meas", "elev", "soc", "hvac_w"))
     win = max(5, int(round(accel_window_s * rate_hz)) | 1)
     if tg.size > win:
         a_der = savgol_filter(vg, win, 2, deriv=1, delta=dt)
     else:
         a_der = np.gradient(vg, dt)
+    if seg_first.size > 1:  # grid jumps over long gaps: no derivative window may straddle one
+        h = win // 2 + 1
+        for off in range(-h, h):
+            valid[np.clip(seg_first[1:] + off, 0, tg.size - 1)] = False
+        meta["cut_gaps"] = int(cut_gaps.size)
+        meta["longest_cut_gap_s"] = float(cut_gaps.max())
+        warnings.warn(f"{name}: {cut_gaps.size} gap(s) in the time stamps longer than {MAX_FILL_GAP_S:.0f} s "
+                      f"(longest {cut_gaps.max():.4g} s) are left out of the grid", stacklevel=2)
     if accel == "measured":
         if ag_meas is None:
             raise ValueError(f"{name}: accel='measured' but the log has no acceleration column")
@@ -337,8 +615,10 @@ def resample(t, v, p, a_meas=None, elev=None, soc=None, rate_hz: float = 10.0, m
     if use_grade and eg is not None and np.ptp(eg) > 0:
         grade = road_grade(vg, eg, dt)
         a_use = a_use + G_M_S2 * grade
-    return DriveLog(t_s=tg - tg[0], v_ms=vg, a_ms2=a_use, p_bat_w=pg, valid=valid, rate_hz=rate_hz,
-                    a_meas_ms2=ag_meas, elev_m=eg, soc_pct=sg, p_hvac_w=hg, grade=grade, source=source, name=name)
+    tg -= tg[0]
+    return DriveLog(t_s=tg, v_ms=vg, a_ms2=a_use, p_bat_w=pg, valid=valid, rate_hz=rate_hz,
+                    a_meas_ms2=ag_meas, elev_m=eg, soc_pct=sg, p_hvac_w=hg, grade=grade, source=source, name=name,
+                    meta=meta)
 
 
 def _check_speed_units(t, v, a_meas, name: str, speed_unit: str) -> None:

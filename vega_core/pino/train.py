@@ -268,12 +268,41 @@ def save_checkpoint(model: ParamOperator, cfg: TrainConfig, metrics: dict, path:
 
 
 def load_operator(path: str | Path | None = None) -> ParamOperator:
-    """The operator saved at ``path`` (default: the shipped ``assets/pino/pino_operator.pt``)."""
+    """The operator saved at ``path`` (default: the shipped ``assets/pino/pino_operator.pt``).
+
+    The ``.pt`` holds plain values only (``{"operator": {int fields}, "state_dict": {name: tensor}}``) and is
+    read with ``torch.load(..., weights_only=True)``: a pickle that would import or call Python objects is
+    refused before anything runs. Anything that is not such a checkpoint raises ``ValueError``.
+    """
+    import pickle
+    import warnings
+
     path = Path(path or CHECKPOINT)
+    if path.is_dir():
+        raise ValueError(f"PINO checkpoint {path} is a directory: give a .pt file written by 'vega pino train'")
     if not path.is_file():
         raise FileNotFoundError(f"no PINO checkpoint at {path}; run 'vega pino train' first")
-    ck = torch.load(path, map_location="cpu", weights_only=True)
-    model = ParamOperator(OperatorConfig(**ck["operator"]))
-    model.load_state_dict(ck["state_dict"])
+    try:
+        with warnings.catch_warnings():  # torch warns about pickle protocols it then refuses anyway
+            warnings.simplefilter("ignore", UserWarning)
+            ck = torch.load(path, map_location="cpu", weights_only=True)
+    except pickle.UnpicklingError as exc:
+        from vega_core.rl.policy import weights_only_reason
+
+        raise ValueError(f"refused to load PINO checkpoint {path}: it is not a weights-only checkpoint "
+                         f"({weights_only_reason(exc)}); VEGA never runs code from a file - give a .pt written "
+                         f"by 'vega pino train'") from None
+    except Exception as exc:  # zip reader, EOF, unknown format
+        msg = str(exc).strip().splitlines()[0][:200] if str(exc).strip() else type(exc).__name__
+        raise ValueError(f"PINO checkpoint {path} is not a checkpoint file ({msg}); give a .pt written by "
+                         f"'vega pino train'") from None
+    try:
+        if not isinstance(ck, dict) or not isinstance(ck.get("operator"), dict):
+            raise TypeError("no 'operator' config")
+        model = ParamOperator(OperatorConfig(**ck["operator"]))
+        model.load_state_dict(ck["state_dict"])
+    except (TypeError, KeyError, RuntimeError, ValueError) as exc:
+        raise ValueError(f"PINO checkpoint {path} is not a PINO operator ({str(exc).splitlines()[0][:200]}); "
+                         f"give a .pt written by 'vega pino train'") from None
     model.eval()
     return model

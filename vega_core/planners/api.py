@@ -7,6 +7,8 @@
 
 from __future__ import annotations
 
+from os import PathLike
+
 from vega_core.energy import physics
 from vega_core.energy.physics import VehicleParams
 from vega_core.graph.road_graph import RoadGraph
@@ -18,8 +20,26 @@ from vega_core.planners.trip import PlanOptions, Trip
 MAX_SNAP_KM = 50.0
 
 
-def _vehicle(vehicle: VehicleParams | str | None) -> VehicleParams:
-    return vehicle if isinstance(vehicle, VehicleParams) else physics.load_vehicle(vehicle)
+def _vehicle(vehicle: VehicleParams | dict | str | None) -> VehicleParams:
+    if isinstance(vehicle, VehicleParams):
+        return vehicle
+    if isinstance(vehicle, dict):
+        return VehicleParams.from_dict(vehicle)
+    if vehicle is not None and not isinstance(vehicle, (str, PathLike)):
+        raise ValueError(f"vehicle must be a VehicleParams, a parameter dict, a preset name or a JSON file path, "
+                         f"got {type(vehicle).__name__}")
+    return physics.load_vehicle(vehicle)
+
+
+def _options(options) -> PlanOptions:
+    if isinstance(options, PlanOptions):
+        return options
+    if isinstance(options, dict):
+        try:
+            return PlanOptions(**options)
+        except TypeError as exc:
+            raise ValueError(f"bad plan options {sorted(options)}: {exc}") from None
+    raise ValueError(f"options must be a PlanOptions (or a dict of its fields), got {type(options).__name__}")
 
 
 def plan(graph: RoadGraph, start_node: int, goal_node: int, planner: str = "astar",
@@ -40,7 +60,7 @@ def plan(graph: RoadGraph, start_node: int, goal_node: int, planner: str = "asta
     """
     info = get_planner(planner)
     check_endpoints(graph, int(start_node), int(goal_node))
-    return info.fn(graph, int(start_node), int(goal_node), _vehicle(vehicle), options)
+    return info.fn(graph, int(start_node), int(goal_node), _vehicle(vehicle), _options(options))
 
 
 def resolve(graph: RoadGraph, text: str) -> tuple[int, str]:

@@ -1,34 +1,33 @@
-"""Energy-aware A* (the paper's teacher, ``astar``) and its time-optimal setting (``optimal``).
+"""Energy-aware A* (``astar``) and its time-optimal setting (``optimal``): exact over continuous SoC.
 
-Problem and state space (exactly what is searched)
---------------------------------------------------
-A *label* is ``(node, b, g)``: a road node, the continuous SoC ``b`` (%) on arrival and the cost ``g``.
-Labels are keyed by the **state** ``z = (node, k[, f])`` with the SoC bin ``k = floor(b / q)``
-(``q = 5 %`` by default, the charge-action granularity, so ``0..100 %`` has 21 bins) and, only when a
-per-stop overhead is set, a flag ``f`` = "the last action was a charge here" (so the overhead is paid
-once per stop). Actions from a label:
+Problem (what is searched, by default)
+--------------------------------------
+A plan is a road path from start to goal plus, at chargers on it, stops that charge from the arrival SoC
+to **any** departure SoC up to the cap (continuous, not 5 % steps). Cost: each edge ``w_t T_ij + w_e E_ij``
+(T in h, E in kWh), each stop ``w_t (overhead_min + T_chg(a -> x)) / 60``. Constraints: SoC never below the
+reserve, at least ``arrive`` at the goal. SoC is carried exactly (``b' = b - 100 E_ij / B``,
+physics.soc_after_move_pct); the Trip re-simulation reproduces it.
 
-* **move** along edge ``i -> j``: ``b' = b - 100 E_ij / B`` (physics.soc_after_move_pct), cost
-  ``w_t T_ij + w_e E_ij`` (T in h, E in kWh); pruned when ``b' < reserve`` (paper: "budgeted");
-* **charge** at a charger node with ``b < cap``: ``b' = min(cap, b + 5)``, cost
-  ``(w_t / 60) T_chg(b -> b')`` (+ ``w_t * overhead_min / 60`` when ``f = 0``).
+Every plan any other planner makes (the learned policy's and the binned search's 5 % charge steps,
+Dijkstra + greedy's charge-to-cap) is a plan of this problem, so ``optimal`` is never slower than any of
+them, and never infeasible where one of them arrives (checked by ``benchmarks/bench_exact_fuzz.py`` on 500
+random US trips with random SoC, reserve, cap and overhead, and in ``tests/test_planners_labels.py``).
 
-Each state keeps **one** label, the cheapest that reaches it (ties: first found); its continuous SoC is
-carried on exactly (no rounding), so a returned plan re-simulated with continuous SoC reproduces the
-search's SoC bit for bit and never drops below the reserve (``test_planners`` re-simulates it).
-The search is a label-setting A* on this state graph; with a consistent heuristic it settles each state
-with the same (minimum) cost as Dijkstra, i.e. it is *exact for this problem*: the minimum-cost plan
-among plans in which every state is entered by its own cheapest label. (Keeping one label per bin is
-the paper's discretisation; it can miss a plan that needs a higher-SoC but costlier label inside the
-same 5 % bin. Measured: against exhaustive enumeration of every distinct continuous label on 95 tiny
-synthetic graphs (12 nodes, 4 chargers) it is exactly optimal in 90 and 0.5-9.4 % costlier in 5; against
-(cost, SoC)-Pareto label enumeration on 144 small real cases (130 km cut-outs of the French graph, 15-25
-kWh batteries) it is exactly optimal in 125 and at most 2.3 % costlier in the others; on SF->NY, 1 % bins change the cost by < 0.03 %, and on 14 random feasible US routes
-the 5 % time optimum is within 0.36 % (median 0.06 %) of the 1 % one. Consequently ``astar`` can, by
-chance, find a plan up to ~0.1 % faster in total time than ``optimal`` (seen on 5 of those 14 routes);
-``optimal`` is exact for the binned problem, not for continuous SoC. A finer ``soc_bin_pct`` shrinks that gap; ``quantize=True`` instead rounds SoC down to the
-bin grid after each move, which gives an explicit finite product graph that ``tests/test_planners*``
-solve independently with networkx and compare to this search.)
+``method="labels"`` (default): charging-function labels with lazy charging (Baum et al.), compiled in
+:mod:`vega_core.planners.label_kernel`, where the algorithm, its dominance test and its candidate rule are
+documented. **Guarantee**: the plan's cost is at most ``optimum + dom_eps_h x (labels on the plan)``
+(default 1e-6 h per label: under 0.01 s on SF->NY), reported as ``exactness_bound_h`` in the Trip options;
+the charging curve is tabulated every 0.01 % (interpolation error < 1e-6 min) and interior stop optima
+are refined to 1e-4 %. Measured against an independent Pareto search with 0.2 % charge targets on tiny
+graphs and against the exact optimum of the 5 % step problem on real cut-outs (tests).
+
+``method="binned"``: the paper's (node, SoC bin) search with 5 % charge actions and one label per bin
+(``q = 5 %`` by default; with an overhead, a flag "the last action was a charge here"). Exact for the
+binned state space only: it can miss plans that need a higher-SoC but costlier label inside a bin (with a
+cap of 35 % and a reserve of 11 %, a few bins span the whole window and the loss reached 9.5 %). Kept as
+the behaviour-cloning teacher (its 5 % charge action is the learned policy's) and for the paper's
+numbers; ``quantize=True`` rounds SoC down to the grid after each move (an explicit finite product graph
+that ``tests/test_planners_exact.py`` solves independently with networkx).
 
 Weights and heuristics
 ----------------------
@@ -44,7 +43,10 @@ Dijkstra on ``w_t T + w_e E`` (ignores charging, so admissible; consistent by Be
 energy-efficient per km this is exactly the paper's formula; otherwise the paper's literal ``E~ at v_max``
 overestimates the energy of slower roads (energy per km, ``((rho A Cd v^2/2 + Crr m g)/eta + P_aux/v)``,
 is smallest near 40 km/h for the Model 3, so it grows with speed on all roads) and is not admissible, so we take the edge-wise bound, which is admissible and consistent (triangle
-inequality on the sphere). ``heuristic="zero"`` is plain Dijkstra.
+inequality on the sphere). ``heuristic="zero"`` is plain Dijkstra. The label search adds to either a
+per-label lower bound on the charging still needed (the SoC deficit to the goal over the least-energy road
+path, at the fastest charging rate, plus one overhead per further stop): consistent, so the first goal
+label taken from the heap is still optimal, and it cuts SF->NY from ~580 k to ~250 k labels.
 """
 
 from __future__ import annotations
@@ -59,10 +61,11 @@ from vega_core.energy import physics
 from vega_core.energy.physics import VehicleParams
 from vega_core.geo import haversine_km
 from vega_core.graph.road_graph import RoadGraph
-from vega_core.planners import kernels
+from vega_core.planners import kernels, label_kernel
 from vega_core.planners.registry import register_planner
 from vega_core.planners.simulate import (
     CHARGE,
+    ChargeTo,
     Timer,
     build_trip,
     check_endpoints,
@@ -76,6 +79,11 @@ from vega_core.planners.trip import PlanOptions, Trip
 #: default energy weight, hours per kWh: T_chg(20->80) / (0.6 * 75 kWh) with the paper's curve
 DEFAULT_W_E_H_PER_KWH = 0.012
 HEURISTICS = ("dijkstra", "paper", "zero")
+METHODS = ("labels", "binned")
+#: finest SoC bin of the binned search, % (401 levels)
+MIN_SOC_BIN_PCT = 0.25
+#: the binned search refuses workspaces above this size (bytes; ~25 bytes per state)
+MAX_BINNED_WORKSPACE_BYTES = 4 * 1024**3
 
 
 @dataclass(frozen=True)
@@ -88,12 +96,26 @@ class SearchConfig:
         Cost per hour of driving / charging (> 0).
     w_e : float
         Cost per kWh of energy, hours per kWh (>= 0; 0 = time-optimal).
+    method : str
+        ``"labels"`` (default): the exact continuous-SoC search with charging-function labels
+        (:mod:`vega_core.planners.label_kernel`): stops charge any amount up to the cap.
+        ``"binned"``: the paper's (node, SoC bin) search with 5 % charge actions (one label per bin; the
+        behaviour-cloning teacher, since the learned policy's charge action is a 5 % step).
     soc_bin_pct : float
-        Width ``q`` of an SoC bin, % (default 5, the charge step). Must divide 100.
+        ``binned`` only: width ``q`` of an SoC bin, % (default 5, the charge step). Must divide 100 and be
+        >= :data:`MIN_SOC_BIN_PCT`.
     quantize : bool
-        Round SoC down to the bin grid after every move (explicit finite state graph, conservative).
+        ``binned`` only: round SoC down to the bin grid after every move (explicit finite state graph).
     heuristic : str
         ``"dijkstra"`` (exact remaining move cost), ``"paper"`` (haversine bound) or ``"zero"``.
+    cand_step_pct, dom_step_pct : float
+        ``labels`` only: scan step of the stop candidates and of the dominance test, % (see label_kernel).
+    dom_eps_h : float
+        ``labels`` only: pruning tolerance, h: the plan costs at most ``optimum + dom_eps_h x`` (labels on
+        the plan), reported as ``exactness_bound_h`` in the Trip options.
+    max_labels : int
+        ``labels`` only: memory bound; the search gives up with a clear reason beyond this many labels
+        (~70 bytes each).
     """
 
     w_t: float = 1.0
@@ -101,8 +123,16 @@ class SearchConfig:
     soc_bin_pct: float = physics.CHARGE_STEP_PCT
     quantize: bool = False
     heuristic: str = "dijkstra"
+    method: str = "labels"
+    cand_step_pct: float = 0.5
+    dom_step_pct: float = 1.0
+    max_labels: int = 20_000_000
+    dom_eps_h: float = 1e-6
 
     def __post_init__(self) -> None:
+        for name in ("w_t", "w_e", "soc_bin_pct", "cand_step_pct", "dom_step_pct", "dom_eps_h"):
+            if not np.isfinite(getattr(self, name)):
+                raise ValueError(f"{name} must be a finite number (got {getattr(self, name)})")
         if not self.w_t > 0:
             raise ValueError(f"w_t must be > 0 (got {self.w_t})")
         if not self.w_e >= 0:
@@ -110,8 +140,19 @@ class SearchConfig:
         n = 100.0 / self.soc_bin_pct if self.soc_bin_pct > 0 else 0.0
         if not (0.0 < self.soc_bin_pct <= 100.0 and abs(n - round(n)) < 1e-9):
             raise ValueError(f"soc_bin_pct must divide 100 (got {self.soc_bin_pct})")
+        if self.soc_bin_pct < MIN_SOC_BIN_PCT:
+            raise ValueError(f"soc_bin_pct {self.soc_bin_pct} is below the minimum {MIN_SOC_BIN_PCT} % "
+                             f"(finer bins only matter for the binned search; the default exact search has none)")
         if self.heuristic not in HEURISTICS:
             raise ValueError(f"unknown heuristic {self.heuristic!r}: choose from {', '.join(HEURISTICS)}")
+        if self.method not in METHODS:
+            raise ValueError(f"unknown search method {self.method!r}: choose from {', '.join(METHODS)}")
+        if not 0.0 <= self.dom_eps_h <= 0.01:
+            raise ValueError(f"dom_eps_h must be within 0-0.01 h (got {self.dom_eps_h})")
+        if not (0.01 <= self.cand_step_pct <= 10.0 and 0.01 <= self.dom_step_pct <= 10.0):
+            raise ValueError("cand_step_pct and dom_step_pct must be within 0.01-10 %")
+        if not 1000 <= int(self.max_labels) <= 2**31 - 1:
+            raise ValueError(f"max_labels must be within 1000 .. 2^31-1 (got {self.max_labels})")
 
     @property
     def n_levels(self) -> int:
@@ -120,6 +161,8 @@ class SearchConfig:
 
 ASTAR_CONFIG = SearchConfig()
 OPTIMAL_CONFIG = SearchConfig(w_e=0.0)
+#: the paper's binned A* (5 % charge actions): the behaviour-cloning teacher of the learned policy
+BINNED_ASTAR_CONFIG = SearchConfig(method="binned")
 
 
 @dataclass
@@ -133,17 +176,22 @@ class SearchResult:
     states : np.ndarray     (K,) int64 state ids along the plan
     soc_pct : np.ndarray    (K,) float64 search SoC at each state, %
     cost : float            search cost of the plan (inf when not found)
-    n_expanded : int        states settled
+    n_expanded : int        states (binned) or labels (labels) settled
     reason : str            why no plan (empty when found)
+    n_labels : int          labels created (``labels`` method; 0 for ``binned``)
+
+    For ``method="labels"`` the actions are edge ids and :class:`~vega_core.planners.simulate.ChargeTo`,
+    ``states`` are the node ids of the label chain and ``soc_pct`` the SoC after each action (start first).
     """
 
     found: bool
-    actions: list[int]
+    actions: list
     states: np.ndarray
     soc_pct: np.ndarray
     cost: float
     n_expanded: int
     reason: str = ""
+    n_labels: int = 0
 
 
 def edge_costs(graph: RoadGraph, vehicle: VehicleParams, cfg: SearchConfig) -> np.ndarray:
@@ -220,22 +268,40 @@ def _workspace(graph: RoadGraph, n_states: int):
 
 def search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | None = None,
            options: PlanOptions = PlanOptions(), cfg: SearchConfig = ASTAR_CONFIG, curve=None) -> SearchResult:
-    """Run the (node, SoC-bin) A* from ``start`` to ``goal`` (see module docstring)."""
+    """Run the search of ``cfg.method`` from ``start`` to ``goal`` (see module docstring)."""
     vehicle = vehicle or physics.load_vehicle()
     curve = curve or physics.DEFAULT_CHARGING_CURVE
     check_endpoints(graph, start, goal)
-    em = edge_model(graph, vehicle)
     cost = _edge_costs_cached(graph, vehicle, cfg)
     h = heuristic(graph, vehicle, goal, cfg, cost, start=int(start))
-    n_flags = 2 if options.stop_overhead_min > 0 else 1
-    soc0 = float(options.initial_soc_pct)
-    if cfg.quantize:
-        soc0 = float(np.floor(soc0 / cfg.soc_bin_pct + kernels.SOC_EPS) * cfg.soc_bin_pct)
     if not np.isfinite(h[start]):
         reason = f"the goal (node {goal}) cannot be reached by road from the start (node {start})"
         return SearchResult(False, [], np.array([], np.int64), np.array([]), np.inf, 0, reason)
+    if cfg.method == "labels":
+        return _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h)
+    return _search_binned(graph, start, goal, vehicle, options, cfg, curve, cost, h)
+
+
+def _infeasible_reason(graph: RoadGraph, goal: int, last: int, options: PlanOptions, vehicle: VehicleParams) -> str:
+    d_km = float(haversine_km(graph.lat_deg[last], graph.lon_deg[last], graph.lat_deg[goal], graph.lon_deg[goal]))
+    return (f"no charge-feasible plan: every route runs below the {options.reserve_pct:g}% reserve before "
+            f"the next charger (start SoC {options.initial_soc_pct:g}%, cap {options.charge_cap_pct:g}%, "
+            f"battery {vehicle.battery_kwh:g} kWh); the best attempt ends {d_km:.1f} km from the goal")
+
+
+def _search_binned(graph, start, goal, vehicle, options, cfg, curve, cost, h) -> SearchResult:
+    em = edge_model(graph, vehicle)
+    n_flags = 2 if options.stop_overhead_min > 0 else 1
+    n_states = graph.n_nodes * cfg.n_levels * n_flags
+    if n_states * 25 > MAX_BINNED_WORKSPACE_BYTES or n_states >= 2**31:
+        raise ValueError(f"the binned search would need {n_states * 25 / 1024**3:.1f} GiB for "
+                         f"{n_states:,} states (bin {cfg.soc_bin_pct:g} %): use a coarser --soc-bin, or the "
+                         f"default exact search")
+    soc0 = float(options.initial_soc_pct)
+    if cfg.quantize:
+        soc0 = float(np.floor(soc0 / cfg.soc_bin_pct + kernels.SOC_EPS) * cfg.soc_bin_pct)
     lat_rad, lon_rad = _radians(graph)
-    with _workspace(graph, graph.n_nodes * cfg.n_levels * n_flags) as ws:
+    with _workspace(graph, n_states) as ws:
         found, cost_, n_exp, states, socs, edges = kernels.astar_kernel(
             graph.indptr, graph.indices, cost, em.dsoc_pct, graph.is_charger, h, lat_rad, lon_rad,
             int(start), int(goal), soc0, float(options.reserve_pct), float(options.charge_cap_pct),
@@ -245,12 +311,89 @@ def search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | Non
     actions = [int(e) if e >= 0 else CHARGE for e in edges[1:]]
     reason = ""
     if not found:
-        last = int(states[-1]) // (cfg.n_levels * n_flags)
-        d_km = float(haversine_km(graph.lat_deg[last], graph.lon_deg[last], graph.lat_deg[goal], graph.lon_deg[goal]))
-        reason = (f"no charge-feasible plan: every route runs below the {options.reserve_pct:g}% reserve before "
-                  f"the next charger (start SoC {options.initial_soc_pct:g}%, cap {options.charge_cap_pct:g}%, "
-                  f"battery {vehicle.battery_kwh:g} kWh); the best attempt ends {d_km:.1f} km from the goal")
+        reason = _infeasible_reason(graph, goal, int(states[-1]) // (cfg.n_levels * n_flags), options, vehicle)
     return SearchResult(bool(found), actions, states, socs, float(cost_), int(n_exp), reason)
+
+
+def charger_curves(graph: RoadGraph, curve) -> tuple[np.ndarray, np.ndarray]:
+    """``(curve_of, grids)`` for the label search: the curve row of every node (N,) int32 and the
+    tabulated cumulative minutes (K, G). One curve for every charger here."""
+    grid = _curve_grid_cached(curve)
+    return np.zeros(graph.n_nodes, np.int32), np.ascontiguousarray(grid[None, :])
+
+
+def _min_soc_to_goal(graph: RoadGraph, vehicle: VehicleParams, goal: int, em) -> np.ndarray:
+    """(N,) least SoC (%) any road path from each node to ``goal`` uses (one backward Dijkstra on the edge
+    SoC use; 0 where unreached, which keeps the charging lower bound admissible)."""
+    c = graph.__dict__.setdefault("_vega_planner_cache", {})
+    key = ("emin", vehicle, int(goal))
+    hit = c.get("emin")
+    if hit is not None and hit[0] == key:
+        return hit[1]
+    rev = reversed_graph(graph)
+    w = np.ascontiguousarray(np.maximum(em.dsoc_pct, 0.0)[rev.fwd_edge])
+    dist, _, _, _ = kernels.dijkstra_kernel(rev.indptr, rev.indices, w, w, int(goal), np.inf,
+                                            np.zeros(graph.n_nodes, np.bool_), -1)
+    out = np.where(np.isfinite(dist), dist, 0.0)
+    c["emin"] = (key, out)
+    return out
+
+
+def curve_tables(grids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Slope tables of tabulated curves for the dominance bound of the label search.
+
+    Returns ``(rmax_blk, rmin_blk, r2, grid_step)``: the max / min slope (min per %) of each curve in every
+    1 % SoC block (K, 100), its largest slope change per % (K,) (min per %^2), and the tabulation step (%).
+    """
+    g = np.asarray(grids, dtype=np.float64)
+    step = 100.0 / (g.shape[1] - 1)
+    slope = np.diff(g, axis=1) / step
+    per = int(round(1.0 / step))
+    blk = slope[:, : (slope.shape[1] // per) * per].reshape(g.shape[0], -1, per)
+    r2 = np.abs(np.diff(slope, axis=1)).max(axis=1) / step
+    return (np.ascontiguousarray(blk.max(axis=2)), np.ascontiguousarray(blk.min(axis=2)),
+            np.ascontiguousarray(r2), float(step))
+
+
+def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) -> SearchResult:
+    em = edge_model(graph, vehicle)
+    lat_rad, lon_rad = _radians(graph)
+    curve_of, grids = charger_curves(graph, curve)
+    rmax_blk, rmin_blk, r2, grid_step = curve_tables(grids)
+    cap = float(options.charge_cap_pct)
+    rmin_cost = cfg.w_t / 60.0 * max(0.0, float(rmin_blk[:, : max(1, int(np.ceil(cap)))].min()))
+    emin = _min_soc_to_goal(graph, vehicle, goal, em)
+    soc0 = float(options.initial_soc_pct)
+    arrive = float(getattr(options, "arrive_pct", options.reserve_pct))
+    status, cost_, n_lab, n_exp, nodes, edges, depart, _dbg = label_kernel.label_search_kernel(
+        graph.indptr, graph.indices, cost, em.dsoc_pct, graph.is_charger, curve_of, grids, h, lat_rad, lon_rad,
+        int(start), int(goal), soc0, float(options.reserve_pct), max(arrive, float(options.reserve_pct)),
+        float(options.charge_cap_pct), cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0,
+        float(cfg.cand_step_pct), float(cfg.dom_step_pct), int(cfg.max_labels), rmax_blk, rmin_blk, r2,
+        grid_step, float(cfg.dom_eps_h), emin, rmin_cost)
+    actions: list = []
+    socs = [soc0]
+    b = soc0
+    for k in range(len(nodes)):
+        e = int(edges[k])
+        if e >= 0:
+            actions.append(e)
+            b -= float(em.dsoc_pct[e])
+            socs.append(b)
+        if np.isfinite(depart[k]) and depart[k] > b + kernels.SOC_EPS:
+            b = float(min(depart[k], options.charge_cap_pct))
+            actions.append(ChargeTo(b))
+            socs.append(b)
+    reason = ""
+    if status == 2:
+        reason = (f"search limit: more than {cfg.max_labels:,} labels (memory bound); this trip is too "
+                  f"long or too constrained for the exact search (try a larger SearchConfig.max_labels)")
+    elif status != 1:
+        reason = _infeasible_reason(graph, goal, int(nodes[-1]), options, vehicle)
+    global LAST_DEBUG
+    LAST_DEBUG = _dbg
+    return SearchResult(status == 1, actions, nodes.astype(np.int64), np.asarray(socs), float(cost_),
+                        int(n_exp), reason, n_labels=int(n_lab))
 
 
 def _radians(graph: RoadGraph) -> tuple[np.ndarray, np.ndarray]:
@@ -285,31 +428,37 @@ def _curve_grid_cached(curve) -> np.ndarray:
 def plan_search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | None = None,
                 options: PlanOptions = PlanOptions(), cfg: SearchConfig = ASTAR_CONFIG, planner: str = "astar",
                 curve=None) -> Trip:
-    """:func:`search` + :func:`build_trip`: the Trip of the (node, SoC-bin) search."""
+    """:func:`search` + :func:`build_trip`: the Trip of the search (``search_cost`` is ``None`` when
+    no plan was found, so the Trip's JSON stays strict)."""
     vehicle = vehicle or physics.load_vehicle()
     with Timer() as t:
         res = search(graph, start, goal, vehicle, options, cfg, curve)
-    extra = {"search": asdict(cfg), "search_cost": res.cost, "states_expanded": res.n_expanded}
+    extra = {"search": asdict(cfg), "search_cost": res.cost if np.isfinite(res.cost) else None,
+             "states_expanded": res.n_expanded}
+    if cfg.method == "labels":
+        extra["labels_created"] = res.n_labels
+        extra["exactness_bound_h"] = cfg.dom_eps_h * len(res.states) if res.found else None
     return build_trip(graph, planner, vehicle, options, start, goal, res.actions, feasible=res.found,
                       reason=res.reason, planning_s=t.s, curve=curve, extra_options=extra)
 
 
-@register_planner("astar", "energy-aware A* over (node, 5 % SoC bin), cost w_t T + w_e E (the paper's teacher)")
+@register_planner("astar", "energy-aware A*, cost w_t T + w_e E, exact over continuous SoC (charge any amount)")
 def plan_astar(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | None = None,
                options: PlanOptions = PlanOptions()) -> Trip:
     return plan_search(graph, start, goal, vehicle, options, ASTAR_CONFIG, "astar")
 
 
-@register_planner("optimal", "time-optimal setting of the same search (w_e = 0): minimum driving + charging time")
+@register_planner("optimal", "time-optimal setting of the same exact search (w_e = 0): minimum total trip time")
 def plan_optimal(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | None = None,
                  options: PlanOptions = PlanOptions()) -> Trip:
     return plan_search(graph, start, goal, vehicle, options, OPTIMAL_CONFIG, "optimal")
 
 
 def teacher_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | None = None,
-                    options: PlanOptions = PlanOptions(), cfg: SearchConfig = ASTAR_CONFIG
+                    options: PlanOptions = PlanOptions(), cfg: SearchConfig = BINNED_ASTAR_CONFIG
                     ) -> list[tuple[int, str, int, float]]:
-    """The A* teacher's decisions for behaviour cloning.
+    """The A* teacher's decisions for behaviour cloning (the binned search: 5 % charge actions, the
+    learned policy's action space).
 
     Returns
     -------
@@ -317,6 +466,8 @@ def teacher_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePar
     (``"move"`` to ``next_node`` or ``"charge"``, then ``next_node == node``). Empty when infeasible.
     """
     vehicle = vehicle or physics.load_vehicle()
+    if cfg.method != "binned":
+        raise ValueError("teacher_actions needs the binned search (5 % charge actions)")
     res = search(graph, start, goal, vehicle, options, cfg)
     if not res.found:
         return []

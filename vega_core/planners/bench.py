@@ -209,9 +209,9 @@ SWEEP_BIN_PCT = (5.0, 2.5, 1.0)
 
 def run_sweep(routes=ROUTES[:2], w_es=SWEEP_W_E, overheads=SWEEP_OVERHEAD_MIN, vehicle: str = "model3-pino",
               out_dir: Path = DEFAULT_OUT, stem: str = "planners_sweep") -> dict:
-    """Sensitivity of the (node, SoC-bin) search to ``w_e`` (overhead 0), of the time-optimal plan to the
-    per-stop overhead, and of both to the SoC bin width (how much the one-label-per-bin discretisation
-    costs). Writes ``{stem}.json`` and ``{stem}.md``."""
+    """Sensitivity of the exact search to ``w_e`` (overhead 0), of the time-optimal plan to the per-stop
+    overhead, and of the paper's binned search to the SoC bin width (how much the one-label-per-bin
+    discretisation costs against the exact search). Writes ``{stem}.json`` and ``{stem}.md``."""
     from vega_core.graph import load_region
     from vega_core.planners.astar import SearchConfig, plan_search
 
@@ -229,9 +229,14 @@ def run_sweep(routes=ROUTES[:2], w_es=SWEEP_W_E, overheads=SWEEP_OVERHEAD_MIN, v
                                  planner="optimal").metrics()
             for ov in overheads}
         rows = {}
+        for name, w in (("astar", SearchConfig().w_e), ("optimal", 0.0)):  # the exact search, for reference
+            t = plan_search(graph, a, b, vp, PlanOptions(), SearchConfig(w_e=w), planner=name)
+            rows[f"{name} exact"] = dict(t.metrics(), search_cost=t.options["search_cost"],
+                                         states_expanded=t.options["states_expanded"])
         for q in SWEEP_BIN_PCT:
             for name, w in (("astar", SearchConfig().w_e), ("optimal", 0.0)):
-                t = plan_search(graph, a, b, vp, PlanOptions(), SearchConfig(w_e=w, soc_bin_pct=q), planner=name)
+                t = plan_search(graph, a, b, vp, PlanOptions(), SearchConfig(w_e=w, soc_bin_pct=q, method="binned"),
+                                planner=name)
                 rows[f"{name} q={q:g}"] = dict(t.metrics(), search_cost=t.options["search_cost"],
                                                states_expanded=t.options["states_expanded"])
         out["bins"][route.key] = rows

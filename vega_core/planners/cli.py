@@ -8,10 +8,13 @@ from pathlib import Path
 
 
 def _add_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--soc", type=float, default=80.0, help="initial SoC, %% (default 80)")
-    p.add_argument("--reserve", type=float, default=0.0, help="minimum SoC anywhere, %% (default 0)")
-    p.add_argument("--cap", type=float, default=80.0, help="charge cap, %% (default 80)")
-    p.add_argument("--overhead", type=float, default=0.0, help="minutes added per charging stop (default 0)")
+    from vega_core.io import finite_float
+
+    p.add_argument("--soc", type=finite_float, default=80.0, help="initial SoC, %% (default 80)")
+    p.add_argument("--reserve", type=finite_float, default=0.0, help="minimum SoC anywhere, %% (default 0)")
+    p.add_argument("--cap", type=finite_float, default=80.0, help="charge cap, %% (default 80)")
+    p.add_argument("--overhead", type=finite_float, default=0.0,
+                   help="minutes added per charging stop (default 0)")
     p.add_argument("--vehicle", default="model3-pino", help="vehicle preset or JSON file (default model3-pino)")
 
 
@@ -22,9 +25,44 @@ def _options(args):
                        stop_overhead_min=args.overhead)
 
 
+def _check_exports(args) -> None:
+    """Validate the --geojson / --gpx paths before planning, so nothing is written when one is bad."""
+    from vega_core.io import check_not_input, check_output_path
+
+    vehicle_file = args.vehicle if args.vehicle and Path(args.vehicle).is_file() else None
+    for opt, path in (("--geojson", args.geojson), ("--gpx", args.gpx)):
+        if path is None:
+            continue
+        check_output_path(path, opt)
+        try:
+            check_not_input(path, vehicle_file)
+        except ValueError:
+            raise ValueError(f"{opt} {path!r} is the --vehicle file: refusing to overwrite an input; "
+                             "choose another output path") from None
+    if args.geojson and args.gpx:
+        try:
+            check_not_input(args.gpx, args.geojson)
+        except ValueError:
+            raise ValueError(f"--geojson and --gpx are the same file {args.gpx!r}: give two different paths") from None
+
+
+def _write_exports(args, trip) -> None:
+    """Write --geojson and --gpx all-or-nothing (temp files beside them, then os.replace)."""
+    from vega_core.io import atomic_write_texts
+
+    files = []
+    if args.geojson:
+        files.append((args.geojson, json.dumps(trip.to_geojson(), allow_nan=False)))
+    if args.gpx:
+        files.append((args.gpx, trip.to_gpx()))
+    if files:
+        atomic_write_texts(files)
+
+
 def cmd_plan(args) -> int:
     from vega_core.planners.api import plan_places
 
+    _check_exports(args)
     if args.w_e is not None or args.soc_bin is not None:
         if args.planner not in ("astar", "optimal"):
             raise ValueError("--w-e / --soc-bin apply to the astar and optimal planners only")
@@ -35,7 +73,8 @@ def cmd_plan(args) -> int:
 
         base = ASTAR_CONFIG if args.planner == "astar" else OPTIMAL_CONFIG
         cfg = SearchConfig(w_e=base.w_e if args.w_e is None else args.w_e,
-                           soc_bin_pct=base.soc_bin_pct if args.soc_bin is None else args.soc_bin)
+                           soc_bin_pct=base.soc_bin_pct if args.soc_bin is None else args.soc_bin,
+                           method="labels" if args.soc_bin is None else "binned")
         graph = load_region(args.region)
         a, la = resolve(graph, args.from_)
         b, lb = resolve(graph, args.to)
@@ -46,10 +85,7 @@ def cmd_plan(args) -> int:
     else:
         trip = plan_places(args.region, args.from_, args.to, planner=args.planner, vehicle=args.vehicle,
                            options=_options(args))
-    if args.geojson:
-        Path(args.geojson).write_text(json.dumps(trip.to_geojson()))
-    if args.gpx:
-        Path(args.gpx).write_text(trip.to_gpx())
+    _write_exports(args, trip)
     if args.json:
         print(trip.to_json())
     else:
@@ -68,14 +104,16 @@ def cmd_plan(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    from vega_core.paths import runs_dir
     from vega_core.planners.bench import ROUTES, BenchConfig, run_bench, run_sweep, to_markdown
     from vega_core.planners.registry import available_planners
 
+    # tracked results (benchmarks/results) are only replaced with an explicit --out
+    out = Path(args.out) if args.out else runs_dir() / "bench"
     if args.sweep:
         routes = tuple(r for r in ROUTES if r.region in (args.region or ("us", "fr")))
-        kw = {"out_dir": Path(args.out)} if args.out else {}
-        run_sweep(routes=routes, vehicle=args.vehicle, **kw)
-        print(f"wrote {Path(args.out) if args.out else 'benchmarks/results'}/planners_sweep.md and .json")
+        run_sweep(routes=routes, vehicle=args.vehicle, out_dir=out)
+        print(f"wrote {out}/planners_sweep.md and .json")
         return 0
 
     routes = tuple(r for r in ROUTES if r.region == "fr") if args.quick else ROUTES
@@ -83,15 +121,23 @@ def cmd_bench(args) -> int:
         routes = tuple(r for r in ROUTES if r.region in args.region)
     planners = tuple(args.planners) if args.planners else tuple(
         p for p in ("astar", "optimal", "dijkstra", "vega") if p in available_planners())
-    out = Path(args.out) if args.out else None
     cfg = BenchConfig(routes=routes, planners=planners, runs=args.runs, options=_options(args),
                       vehicle=args.vehicle, stem="planners_quick" if args.quick else "planners")
-    if out:
-        cfg.out_dir = out
+    cfg.out_dir = out
     res = run_bench(cfg)
     print(to_markdown(res))
     print(f"wrote {cfg.out_dir / (cfg.stem + '.json')} and .md")
     return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {text!r}")
+    return n
 
 
 def register(sub) -> None:
@@ -102,9 +148,13 @@ def register(sub) -> None:
     p.add_argument("--to", required=True, metavar="PLACE", help="a named place or 'lat,lon'")
     p.add_argument("--planner", default="astar", help="astar (default), optimal, dijkstra, vega")
     _add_options(p)
-    p.add_argument("--w-e", type=float, default=None,
+    from vega_core.io import finite_float
+
+    p.add_argument("--w-e", type=finite_float, default=None,
                    help="astar/optimal: energy weight, h per kWh (default 0.012 for astar, 0 for optimal)")
-    p.add_argument("--soc-bin", type=float, default=None, help="astar/optimal: SoC bin width, %% (default 5)")
+    p.add_argument("--soc-bin", type=finite_float, default=None,
+                   help="astar/optimal: use the paper's binned search (one label per SoC bin, 5 %% charge "
+                        "steps) with this bin width, %% (>= 0.25; default: the exact continuous-SoC search)")
     p.add_argument("--json", action="store_true", help="print the full Trip as JSON")
     p.add_argument("--geojson", metavar="FILE", help="write the route (per-vertex SoC) and chargers as GeoJSON")
     p.add_argument("--gpx", metavar="FILE", help="write the route and charging stops as GPX")
@@ -116,8 +166,9 @@ def register(sub) -> None:
     b.add_argument("--quick", action="store_true", help="only Paris->Toulouse (fr)")
     b.add_argument("--region", nargs="+", choices=("us", "fr", "jp"), help="only these regions")
     b.add_argument("--planners", nargs="+", help="planner names (default: all registered)")
-    b.add_argument("--runs", type=int, default=5, help="warm runs per planner for the median time (default 5)")
-    b.add_argument("--out", help="output folder (default benchmarks/results)")
+    b.add_argument("--runs", type=_positive_int, default=5, help="warm runs per planner for the median time (default 5)")
+    b.add_argument("--out", help="output folder (default $VEGA_CACHE/runs/bench; pass benchmarks/results to "
+                                 "replace the tracked results)")
     b.add_argument("--sweep", action="store_true",
                    help="instead: w_e and stop-overhead sensitivity tables (planners_sweep.md/json)")
     _add_options(b)

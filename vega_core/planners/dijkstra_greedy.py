@@ -5,7 +5,10 @@ The algorithm, with every choice made explicit
 1. One backward Dijkstra on travel time from the goal gives, for every node, the next edge of its
    shortest-time route to the goal and the SoC that route uses to the goal (``rem``).
 2. Drive along that route. Before each edge, check whether it would take SoC below the **trigger**
-   (``GreedyConfig.trigger_pct`` = 20 %, paper). If so, and the rest of the route cannot be finished
+   (``GreedyConfig.trigger_pct``; the paper's rule is a fixed 20 %, which with a reserve of 10-20 % leaves
+   no SoC to reach a charger: the default is therefore the reserve plus a margin,
+   ``reserve + min(20, (cap - reserve) / 2)``, which is exactly 20 % in the paper's setting, reserve 0
+   and cap 80). If so, and the rest of the route cannot be finished
    at or above the reserve with the current SoC (``b - rem >= reserve``; we do not charge when the goal
    is already in reach), the car **detours**:
 
@@ -51,23 +54,37 @@ class GreedyConfig:
 
     Attributes
     ----------
-    trigger_pct : float  SoC below which the car detours to a charger, % (paper: 20)
+    trigger_pct : float or None  SoC below which the car detours to a charger, %; ``None`` (default):
+                         ``reserve + min(trigger_margin_pct, (cap - reserve) / 2)``; the paper: a fixed 20
+    trigger_margin_pct : float  margin above the reserve of the default trigger, % (paper setting: 20)
     choose : str         ``"detour"`` (least extra time to the goal) or ``"nearest"`` (least time from here)
     max_stops : int      give up (infeasible) after this many charging stops
     """
 
-    trigger_pct: float = 20.0
+    trigger_pct: float | None = None
+    trigger_margin_pct: float = 20.0
     choose: str = "detour"
     max_stops: int = 1000
 
     def __post_init__(self) -> None:
         if self.choose not in ("detour", "nearest"):
             raise ValueError(f"GreedyConfig.choose must be 'detour' or 'nearest' (got {self.choose!r})")
-        if not 0.0 <= self.trigger_pct <= 100.0:
+        if self.trigger_pct is not None and not 0.0 <= self.trigger_pct <= 100.0:
             raise ValueError(f"trigger {self.trigger_pct}% is outside 0-100 %")
+        if not 0.0 <= self.trigger_margin_pct <= 100.0:
+            raise ValueError(f"trigger margin {self.trigger_margin_pct}% is outside 0-100 %")
+
+    def trigger_for(self, options: PlanOptions) -> float:
+        """The trigger SoC (%) under ``options``."""
+        if self.trigger_pct is not None:
+            return float(self.trigger_pct)
+        r, cap = options.reserve_pct, options.charge_cap_pct
+        return float(r + min(self.trigger_margin_pct, (cap - r) / 2.0))
 
 
 GREEDY_CONFIG = GreedyConfig()
+#: the paper's literal rule: detour below a fixed 20 % whatever the reserve
+PAPER_GREEDY_CONFIG = GreedyConfig(trigger_pct=20.0)
 
 
 def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams,
@@ -84,6 +101,7 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
         return [], False, f"the goal (node {goal}) cannot be reached by road from the start (node {start})"
     next_edge = np.where(pedge_rev >= 0, rev.fwd_edge[np.maximum(pedge_rev, 0)], -1)
     reserve, cap = options.reserve_pct, options.charge_cap_pct
+    trigger = cfg.trigger_for(options)
     is_ch = graph.is_charger
     used = np.zeros(graph.n_nodes, np.bool_)  # chargers already used on this trip
     actions: list[int] = []
@@ -94,7 +112,7 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
             return actions, False, "the greedy baseline did not reach the goal (loop guard)"
         e = int(next_edge[u])
         nb = b - em.dsoc_pct[e]
-        if nb < cfg.trigger_pct and b - rem[u] < reserve:
+        if nb < trigger and b - rem[u] < reserve:
             if is_ch[u] and not used[u] and b < cap - 1e-9:
                 stops += 1
                 if stops > cfg.max_stops:
@@ -135,11 +153,11 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
     return actions, True, ""
 
 
-@register_planner("dijkstra", "shortest-time Dijkstra + greedy charging (detour below 20 %, charge to 80 %)")
+@register_planner("dijkstra", "shortest-time Dijkstra + greedy charging (detour below reserve + 20 %, charge to cap)")
 def plan_dijkstra_greedy(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | None = None,
                          options: PlanOptions = PlanOptions(), cfg: GreedyConfig = GREEDY_CONFIG) -> Trip:
     vehicle = vehicle or physics.load_vehicle()
     with Timer() as t:
         actions, ok, reason = greedy_actions(graph, start, goal, vehicle, options, cfg)
     return build_trip(graph, "dijkstra", vehicle, options, start, goal, actions, feasible=ok, reason=reason,
-                      planning_s=t.s, extra_options={"greedy": asdict(cfg)})
+                      planning_s=t.s, extra_options={"greedy": {**asdict(cfg), "trigger_used_pct": cfg.trigger_for(options)}})

@@ -23,6 +23,15 @@ from vega_core.planners.trip import PlanOptions, Step, Trip, endpoint
 #: action code for a 5 % charge action in an action list (a move is its edge id >= 0)
 CHARGE = -1
 
+
+@dataclass(frozen=True)
+class ChargeTo:
+    """Action: charge at the current node (a charger) up to ``soc_pct`` (%), any amount up to the cap.
+
+    The exact search returns its stops this way; ``CHARGE`` is the paper's fixed 5 % step."""
+
+    soc_pct: float
+
 #: tabulation step of the charging curve used by the compiled search, % (interpolation error < 1e-6 min)
 CURVE_GRID_PCT = 0.01
 
@@ -123,10 +132,11 @@ def build_trip(graph: RoadGraph, planner: str, vehicle: VehicleParams, options: 
 
     Parameters
     ----------
-    actions : sequence of int
-        Edge ids to move along (>= 0) or :data:`CHARGE`. Each edge must leave the current node.
-        A charge action at or above the cap (possible only for plans made on a coarser SoC grid) is
-        dropped, since it is masked in the continuous dynamics.
+    actions : sequence of int or ChargeTo
+        Edge ids to move along (>= 0), :data:`CHARGE` (5 % step) or :class:`ChargeTo` (charge up to a
+        SoC). Each edge must leave the current node. A charge action at or above the cap (possible only
+        for plans made on a coarser SoC grid) is dropped, since it is masked in the continuous dynamics;
+        a ``ChargeTo`` at or below the current SoC is dropped too (nothing to charge).
     feasible : bool
         The planner's verdict; it is downgraded to False (with a reason) when the re-simulation drops
         below the reserve, ends off the goal, or charges off a charger.
@@ -140,14 +150,20 @@ def build_trip(graph: RoadGraph, planner: str, vehicle: VehicleParams, options: 
     problems: list[str] = []
     prev_charge = False
     for a in actions:
+        target = None
+        if isinstance(a, ChargeTo):
+            target = float(a.soc_pct)
+            if not np.isfinite(target) or target > cap + 1e-6:
+                raise ValueError(f"charge target {target}% is above the cap {cap}% (or not finite)")
+            a = CHARGE
         a = int(a)
         if a == CHARGE:
             if not graph.is_charger[node]:
                 problems.append(f"charge action at node {node}, which has no charger")
                 break
-            if b >= cap - 1e-9:
-                continue  # masked in continuous SoC
-            nb = physics.charge_step(b, cap)
+            if b >= cap - 1e-9 or (target is not None and target <= b + 1e-9):
+                continue  # masked in continuous SoC / nothing to charge
+            nb = physics.charge_step(b, cap) if target is None else min(target, cap)
             dt_min = float(curve.charge_time_min(b, nb))
             if not prev_charge:
                 dt_min += options.stop_overhead_min

@@ -7,7 +7,8 @@ are *derived* from the steps, never stored separately, so they always add up.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+import math
+from dataclasses import asdict, dataclass, field, fields
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -35,6 +36,12 @@ class PlanOptions:
     stop_overhead_min: float = 0.0
 
     def __post_init__(self) -> None:
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+                raise ValueError(f"PlanOptions.{f.name} must be a number, got {v!r} ({type(v).__name__})")
+            if not math.isfinite(v):
+                raise ValueError(f"PlanOptions.{f.name} must be a finite number, got {v!r}: give a real value")
         if not 0.0 <= self.initial_soc_pct <= 100.0:
             raise ValueError(f"initial SoC {self.initial_soc_pct}% is outside 0-100 %")
         if not 0.0 <= self.reserve_pct < 100.0:
@@ -142,10 +149,11 @@ class Trip:
             d["options"] = self.options
         if not self.feasible:
             d["reason"] = self.reason
-        return d
+        return _json_safe(d)
 
     def to_json(self, indent: int | None = 2) -> str:
-        return json.dumps(self.to_dict(), indent=indent)
+        """Strict JSON (no NaN/Infinity tokens): non-finite numbers are ``null``, listed in ``non_finite``."""
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
     def to_geojson(self) -> dict:
         """FeatureCollection: the route LineString (per-vertex SoC in ``properties.soc_pct``) and chargers."""
@@ -157,12 +165,16 @@ class Trip:
                 socs.append(s.soc_pct)
             else:
                 socs[-1] = s.soc_pct  # SoC after charging at this vertex
+        props = {"planner": self.planner, "feasible": bool(self.feasible)}
+        if not self.feasible:
+            props["reason"] = self.reason or "infeasible"
+        props.update({"soc_pct": socs, **self.metrics()})
         feats = [{"type": "Feature", "geometry": {"type": "LineString", "coordinates": coords},
-                  "properties": {"planner": self.planner, "soc_pct": socs, **self.metrics()}}]
+                  "properties": props}]
         for c in self.charges():
             feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": [c["lon"], c["lat"]]},
                           "properties": {k: c[k] for k in ("name", "soc_in_pct", "soc_out_pct", "dwell_min")}})
-        return {"type": "FeatureCollection", "features": feats}
+        return _json_safe({"type": "FeatureCollection", "feasible": bool(self.feasible), "features": feats})
 
     def to_gpx(self) -> str:
         from xml.sax.saxutils import escape
@@ -173,9 +185,25 @@ class Trip:
             f'  <wpt lat="{c["lat"]:.6f}" lon="{c["lon"]:.6f}"><name>{escape(c["name"] or "charger")}</name>'
             f'<desc>{c["soc_in_pct"]:.1f}% to {c["soc_out_pct"]:.1f}%, {c["dwell_min"]:.1f} min</desc></wpt>'
             for c in self.charges())
+        status = "feasible" if self.feasible else f"INFEASIBLE: {self.reason or 'no plan found'}"
+        desc = escape(f"{self.planner} {self.start.get('label', '')} -> {self.goal.get('label', '')}: {status}")
         return (f'<?xml version="1.0" encoding="UTF-8"?>\n<gpx version="1.1" creator="vega" '
-                f'xmlns="http://www.topografix.com/GPX/1/1">\n{wpts}\n  <trk><name>{escape(self.planner)}</name>'
+                f'xmlns="http://www.topografix.com/GPX/1/1">\n  <metadata><desc>{desc}</desc></metadata>\n'
+                f'{wpts}\n  <trk><name>{escape(self.planner)}</name><desc>{desc}</desc>'
                 f'<trkseg>\n{trk}\n  </trkseg></trk>\n</gpx>\n')
+
+
+def _json_safe(d: dict) -> dict:
+    """:func:`vega_core.io.sanitize_json` of ``d`` plus a ``non_finite`` field naming what became ``null``."""
+    from vega_core.io import sanitize_json
+
+    found: dict[str, str] = {}
+    out = sanitize_json(d, found)
+    if found:
+        out["non_finite"] = {k: f"{v}: not a finite number, written as null"
+                             + (" (the search found no route)" if k.endswith("search_cost") and v == "inf" else "")
+                             for k, v in found.items()}
+    return out
 
 
 def endpoint(graph: RoadGraph, node: int) -> dict:

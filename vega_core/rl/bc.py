@@ -1,6 +1,7 @@
 """Phase A: teacher trajectories and behaviour cloning, ``L_BC = -sum log pi(a_teacher | s)`` (paper eq. bc_loss).
 
-The teacher is the energy-aware A* planner (``"astar"`` from the planner registry) when it is available,
+The teacher is the energy-aware A* planner (``"astar"``, in its binned setting with the policy's 5 % charge
+actions: :data:`~vega_core.planners.astar.BINNED_ASTAR_CONFIG`) when it is available,
 otherwise :func:`fastest_path_teacher` (time-shortest path + charge-when-needed). Each teacher trip is
 replayed in :class:`~vega_core.rl.env.EVRoutingEnv`; a move maps to the slot of the teacher's next node among
 the 8 ranked candidates. When that node is not among them (a node with more than 8 out-neighbours) the
@@ -112,7 +113,12 @@ def collect_teacher_data(graph, tables, pairs: list[tuple[int, int]], options: P
         info = available_planners().get("astar")
         if info is None and teacher == "astar":
             raise ValueError("teacher 'astar' is not registered (vega_core.planners.astar missing); use 'path'")
-        plan = info.fn if info is not None else None
+        if info is not None:  # the paper's binned A*: 5 % charge actions, the policy's own action space
+            from functools import partial
+
+            from vega_core.planners.astar import BINNED_ASTAR_CONFIG, plan_search
+
+            plan = partial(plan_search, cfg=BINNED_ASTAR_CONFIG, planner="astar")
     elif teacher != "path":
         raise ValueError(f"unknown teacher {teacher!r}: use 'auto', 'astar' or 'path'")
     used = "astar" if plan is not None else "path"

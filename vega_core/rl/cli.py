@@ -34,7 +34,15 @@ def _bool(s: str) -> bool:
     raise argparse.ArgumentTypeError(f"expected true/false, got {s!r}")
 
 
+def _int(s: str) -> int:
+    try:
+        return int(s)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {s!r}") from None
+
+
 def register(subparsers) -> None:
+    from vega_core.io import finite_float
     from vega_core.rl.ppo import CONFIGS, Args
 
     p = subparsers.add_parser(
@@ -48,7 +56,7 @@ def register(subparsers) -> None:
     for f in fields(Args):
         if f.name == "config":
             continue
-        typ = {"bool": _bool, "int": int, "float": float}.get(str(f.type), str)
+        typ = {"bool": _bool, "int": _int, "float": finite_float}.get(str(f.type), str)
         default = f.default if f.default is not MISSING else None
         if f.type == "bool" or f.type is bool:
             p.add_argument(f"--{f.name.replace('_', '-')}", dest=f.name, type=_bool, nargs="?", const=True,
@@ -59,13 +67,35 @@ def register(subparsers) -> None:
     p.set_defaults(func=_cmd_train)
 
 
+def _check_outputs(args) -> None:
+    """Before training: --out / --rrd / --checkpoint must be writable files, distinct, and not the --vehicle file."""
+    from pathlib import Path
+
+    from vega_core.io import check_not_input, check_output_path
+
+    outs = [(f"--{k}", getattr(args, k, "")) for k in ("out", "rrd", "checkpoint")]
+    outs = [(opt, v) for opt, v in outs if v]
+    vehicle = getattr(args, "vehicle", None)
+    vehicle_file = vehicle if vehicle and Path(str(vehicle)).is_file() else None
+    for i, (opt, path) in enumerate(outs):
+        check_output_path(path, opt)
+        for other_opt, other in [("--vehicle", vehicle_file)] + outs[:i]:
+            try:
+                check_not_input(path, other)
+            except ValueError:
+                raise ValueError(f"{opt} {path!r} is the same file as {other_opt}: give different paths") from None
+
+
 def _cmd_train(ns: argparse.Namespace) -> int:
+    from vega_core.io import sanitize_json
     from vega_core.rl.ppo import Args, make_args, train
 
     over = {f.name: getattr(ns, f.name) for f in fields(Args) if f.name != "config"}
     args = make_args(ns.config, **over)
+    _check_outputs(args)
     s = train(args)
     final = s["history"][-1] if s.get("history") else {}
-    print(json.dumps({"out": s["out"], "teacher": s.get("teacher"), "bc": s.get("bc"), "final": final,
-                      "global_step": s["global_step"], "wall_s": round(s["wall_s"], 1)}, indent=2, default=str))
+    print(json.dumps(sanitize_json({"out": s["out"], "teacher": s.get("teacher"), "bc": s.get("bc"),
+                                    "final": final, "global_step": s["global_step"],
+                                    "wall_s": round(s["wall_s"], 1)}), indent=2, default=str, allow_nan=False))
     return 0

@@ -6,6 +6,12 @@ Run with ``vega train [--config default|quick|tiny] [--minutes N] [--rrd FILE] .
 restart). With ``minutes > 0`` training progress (curriculum stage, learning-rate annealing) is the larger of
 ``global_step / total_timesteps`` and ``elapsed / minutes``, so a time-boxed run still walks the whole
 curriculum; without it a run is deterministic for a seed (single thread).
+
+A training checkpoint ``C`` (``--checkpoint``) is weights-only like a policy (:mod:`vega_core.rl.policy`):
+``C`` holds tensors only (``{"policy": state_dict, "optimizer": state_dict, "torch_rng": uint8 tensor}``,
+read with ``torch.load(..., weights_only=True)``) and ``C.json`` (``C`` + ``.json``) the rest: counters,
+elapsed PPO time, the environments' numpy RNG states, the summary so far (history included), the hidden
+width and the sha256 of ``C``. A file that is not such a pair is refused with a ``ValueError``.
 """
 
 from __future__ import annotations
@@ -21,7 +27,6 @@ import torch
 from torch import nn
 
 from vega_core.paths import cache_dir
-from vega_core.rl import DEFAULT_POLICY
 from vega_core.rl.env import env_kwargs
 
 
@@ -107,8 +112,9 @@ class Args:
     """updates between checkpoints"""
     resume: bool = False
     """continue from the checkpoint if it exists"""
-    out: str = str(DEFAULT_POLICY)
-    """where the final policy is written"""
+    out: str = ""
+    """where the final policy is written (default: $VEGA_CACHE/runs/vega_policy-<config>-seed<seed>.pt;
+    the shipped assets/policy/vega_policy.pt only when given explicitly)"""
     rrd: str = ""
     """rerun recording of training curves and sample rollouts ('' = none)"""
     threads: int = 1
@@ -135,14 +141,62 @@ def make_args(config: str = "default", **overrides) -> Args:
     if bad:
         raise ValueError(f"unknown training argument(s) {sorted(bad)}")
     a = replace(Args(), **CONFIGS[config])
-    return replace(a, **{k: v for k, v in overrides.items() if v is not None})
+    a = replace(a, **{k: v for k, v in overrides.items() if v is not None})
+    if not a.out:  # never the shipped policy unless asked for explicitly
+        from vega_core.paths import runs_dir
+
+        a = replace(a, out=str(runs_dir() / f"vega_policy-{a.config}-seed{a.seed}.pt"))
+    return a
 
 
-def _save_atomic(obj: dict, path: Path) -> None:
+def _save_atomic(tensors: dict, state: dict, path: Path) -> None:
+    """Write the checkpoint ``path`` (tensors only) and ``path.json`` (everything else), each atomically."""
+    from vega_core.rl.policy import CKPT_FORMAT, _sha256, write_json_atomic
+
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp")
-    torch.save(obj, tmp)
+    torch.save(tensors, tmp)
+    write_json_atomic(ckpt_meta_path(path), {"format": CKPT_FORMAT, "version": 2, **state,
+                                              "weights_sha256": _sha256(tmp)})
     os.replace(tmp, path)
+
+
+def ckpt_meta_path(path: str | Path) -> Path:
+    """The JSON beside a training checkpoint (``C`` -> ``C.json``)."""
+    return Path(path).with_name(Path(path).name + ".json")
+
+
+def load_checkpoint(path: str | Path) -> tuple[dict, dict]:
+    """``(tensors, state)`` of a training checkpoint written by :func:`train` (weights-only, see above).
+
+    Raises
+    ------
+    ValueError
+        when ``path`` is not a VEGA training checkpoint (pickle with Python objects, random bytes, JSON, a
+        directory, missing or mismatching ``.json``).
+    """
+    from vega_core.rl.policy import CKPT_FORMAT, load_weights, read_json_sidecar
+
+    path = Path(path)
+    if path.is_dir():
+        raise ValueError(f"checkpoint {path} is a directory: give a checkpoint file written by 'vega train'")
+    ck = load_weights(path, "checkpoint")
+    if not isinstance(ck, dict) or not isinstance(ck.get("policy"), dict) or \
+            not isinstance(ck.get("optimizer"), dict) or not isinstance(ck.get("torch_rng"), torch.Tensor):
+        raise ValueError(f"checkpoint {path} is not a VEGA training checkpoint (expected policy, optimizer and "
+                         f"RNG state); give a file written by 'vega train --checkpoint'")
+    tensors = {k: ck[k] for k in ("policy", "optimizer", "torch_rng")}
+    if "global_step" in ck:  # single file of earlier versions (plain values, read weights-only as well)
+        state = {k: ck[k] for k in ck if k not in tensors}
+    else:
+        state = read_json_sidecar(ckpt_meta_path(path), path, "checkpoint")
+        if state.get("format") != CKPT_FORMAT:
+            raise ValueError(f"{ckpt_meta_path(path)} is not VEGA training-checkpoint metadata "
+                             f"(format {state.get('format')!r})")
+    missing = [k for k in ("global_step", "update", "ppo_elapsed", "env_rng") if k not in state]
+    if missing:
+        raise ValueError(f"checkpoint {path} lacks {', '.join(missing)}; give a file written by 'vega train'")
+    return tensors, state
 
 
 class _Recorder:
@@ -209,6 +263,8 @@ def train(args: Args, graph=None) -> dict:
     ckpt_path = Path(args.checkpoint) if args.checkpoint else \
         cache_dir() / "rl" / f"{args.config}-seed{args.seed}.ckpt"
 
+    if ckpt_path.is_dir():
+        raise ValueError(f"checkpoint {ckpt_path} is a directory: give a file path for --checkpoint")
     policy = MaskedPolicy(args.hidden)
     optimizer = torch.optim.Adam(policy.parameters(), lr=args.learning_rate, eps=1e-5)
     rec = _Recorder(args.rrd)
@@ -216,11 +272,15 @@ def train(args: Args, graph=None) -> dict:
     global_step, update, ppo_elapsed = 0, 0, 0.0
     env_rng_states = None
     if args.resume and ckpt_path.is_file():
-        ck = torch.load(ckpt_path, map_location="cpu", weights_only=False)
-        policy.load_state_dict(ck["policy"])
-        optimizer.load_state_dict(ck["optimizer"])
-        torch.set_rng_state(ck["torch_rng"])
-        global_step, update, ppo_elapsed = ck["global_step"], ck["update"], ck["ppo_elapsed"]
+        tensors, ck = load_checkpoint(ckpt_path)
+        try:
+            policy.load_state_dict(tensors["policy"])
+            optimizer.load_state_dict(tensors["optimizer"])
+            torch.set_rng_state(tensors["torch_rng"])
+        except (RuntimeError, ValueError, KeyError, TypeError) as exc:
+            raise ValueError(f"checkpoint {ckpt_path} does not fit this run (hidden={args.hidden}): "
+                             f"{str(exc).splitlines()[0][:200]}") from None
+        global_step, update, ppo_elapsed = int(ck["global_step"]), int(ck["update"]), float(ck["ppo_elapsed"])
         env_rng_states = ck["env_rng"]
         summary.update(ck.get("summary", {}))
         summary["resumed_from_update"] = update
@@ -399,7 +459,8 @@ def train(args: Args, graph=None) -> dict:
             if update % args.checkpoint_every == 0:
                 summary["history"] = history
                 _save_atomic({"policy": policy.state_dict(), "optimizer": optimizer.state_dict(),
-                              "torch_rng": torch.get_rng_state(), "global_step": global_step, "update": update,
+                              "torch_rng": torch.get_rng_state()},
+                             {"global_step": global_step, "update": update,
                               "ppo_elapsed": ppo_elapsed + time.time() - t_phase,
                               "env_rng": [e.np_random.bit_generator.state for e in envs],
                               "summary": summary, "hidden": args.hidden}, ckpt_path)

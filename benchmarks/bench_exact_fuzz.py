@@ -1,0 +1,83 @@
+"""Exactness fuzz of the ``optimal`` planner (issue 16): seeded random pairs with random SoC, reserve, cap
+and overhead; every planner runs on every case and ``optimal`` must never be infeasible where another
+arrives, nor slower than another by more than 0.1 % in total time.
+
+Usage::
+
+    VEGA_MIRROR=../shared/data .venv/bin/python benchmarks/bench_exact_fuzz.py --pairs 500 --out benchmarks/results
+
+Without ``--out`` the JSON / Markdown go to a temporary folder (printed), so tracked results are only
+replaced on request.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import tempfile
+import time
+from dataclasses import asdict
+from pathlib import Path
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--region", default="us")
+    ap.add_argument("--pairs", type=int, default=500)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--min-km", type=float, default=100.0)
+    ap.add_argument("--max-km", type=float, default=3000.0)
+    ap.add_argument("--planners", nargs="+", default=["optimal", "astar", "dijkstra", "vega"])
+    ap.add_argument("--out", help="output folder (default: a new temporary folder)")
+    args = ap.parse_args(argv)
+
+    from rich.progress import track
+
+    from vega_core.graph import load_region
+    from vega_core.planners.bench import machine_info
+    from vega_core.planners.fuzz import DEFAULT_TOL_REL, random_cases, run_case, summarise
+
+    planners = ["optimal"] + [p for p in args.planners if p != "optimal"]
+    g = load_region(args.region, quiet=True)
+    cases = random_cases(g, args.pairs, seed=args.seed, min_km=args.min_km, max_km=args.max_km)
+    run_case(g, cases[0], planners)  # warm the JIT caches
+    load0 = os.getloadavg()
+    t0 = time.perf_counter()
+    rows = [run_case(g, c, planners) for c in track(cases, description=f"fuzz {args.region}")]
+    wall = time.perf_counter() - t0
+    summary = summarise(rows, planners)
+    summary.update({"region": args.region, "seed": args.seed, "pairs": args.pairs, "min_km": args.min_km,
+                    "max_km": args.max_km, "tol_rel": DEFAULT_TOL_REL, "wall_s": wall,
+                    "load_before": load0, "load_after": os.getloadavg(), "machine": machine_info()})
+    out = Path(args.out) if args.out else Path(tempfile.mkdtemp(prefix="vega-fuzz-"))
+    out.mkdir(parents=True, exist_ok=True)
+    detail = [{"case": {**asdict(r.case), "options": asdict(r.case.options)}, "results": r.results,
+               "violations": r.violations} for r in rows]
+    (out / "exact_fuzz.json").write_text(json.dumps({"summary": summary, "rows": detail}, indent=1))
+    lines = [f"# Exactness fuzz: {args.pairs} random {args.region} pairs ({args.min_km:g}-{args.max_km:g} km), seed {args.seed}",
+             "", "Random options per pair: reserve U(0,20) %, cap U(reserve+15,100) %, start SoC U(reserve,100) %, "
+             "overhead 0 (25 %) or U(0,15) min. Gap = planner total time / optimal - 1 on trips both complete.",
+             "", f"**Violations** (optimal infeasible where another arrives, or slower by > {DEFAULT_TOL_REL:.1%}): "
+             f"**{summary['violations']}**", "",
+             "| planner | feasible | gap min | gap median | gap max | planning median (s) | planning max (s) |",
+             "|---|---|---|---|---|---|---|"]
+    for name, s in summary["planners"].items():
+        def pct(v):
+            return "" if v is None else f"{100 * v:+.3f} %"
+        lines.append(f"| {name} | {s['feasible']}/{len(rows)} | {pct(s['gap_vs_optimal_min'])} | "
+                     f"{pct(s['gap_vs_optimal_median'])} | {pct(s['gap_vs_optimal_max'])} | "
+                     f"{s['planning_s_median']:.3f} | {s['planning_s_max']:.3f} |")
+    lines += ["", f"Wall {wall:.0f} s; load average before {load0[0]:.2f}, after {os.getloadavg()[0]:.2f}; "
+              f"{summary['machine']}"]
+    bad = [(r.case, v) for r in rows for v in r.violations]
+    if bad:
+        lines += ["", "## Violations", ""] + [f"- {c.start}->{c.goal} {asdict(c.options)}: {v}" for c, v in bad[:50]]
+    (out / "exact_fuzz.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"wrote {out / 'exact_fuzz.json'} and .md")
+    return 0 if not bad else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

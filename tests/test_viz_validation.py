@@ -1,0 +1,176 @@
+"""Explorer callbacks with crafted client values: NaN, infinity, out-of-range numbers and unknown choices are
+reported in the tab and reverted; the tab's trip and its next plan stay intact.
+
+A crafted client is emulated the way viser's server handles a ``GuiUpdateMessage`` (``_handle_gui_updates``):
+the value is cast to the handle's type, stored, and the update callbacks run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from vega_core.planners.registry import PlannerInfo
+from vega_viz.app import ExplorerApp, ExplorerSession, check_number, check_vector
+
+viser = pytest.importorskip("viser")
+from viser._gui_handles import GuiEvent  # noqa: E402
+from viz_standin import LaeaProjection, grid_graph, toy_planner  # noqa: E402
+
+BAD_NUMBERS = (float("nan"), float("inf"), float("-inf"), 1e300, -5.0)
+
+
+@pytest.fixture(scope="module")
+def server():
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()
+
+
+@pytest.fixture(scope="module")
+def app():
+    planners = {n: PlannerInfo(n, n, toy_planner(n, w)) for n, w in (("astar", "length"), ("optimal", "time"))}
+    return ExplorerApp(grid_graph(n=10), LaeaProjection(46.5, 2.5), planners=planners, plan_workers=2)
+
+
+def crafted_update(handle, value) -> None:
+    """What viser does with a client's ``GuiUpdateMessage(uuid, {"value": value})``: cast, store, call back."""
+    impl = handle._impl
+    value = type(impl.value)(value)
+    impl.value = value
+    for cb in list(impl.update_cb):
+        cb(GuiEvent(client=None, client_id=0, target=handle))
+
+
+def planned_session(app, server) -> ExplorerSession:
+    s = ExplorerSession(app, server.scene, server.gui)
+    s.set_trip(app.endpoint(0), app.endpoint(99))
+    assert s.request_plan(blocking=True)
+    assert set(s.geoms) == {"astar", "optimal"}
+    return s
+
+
+def test_check_number_and_vector():
+    assert check_number("42.5", 0, 100, "x") == 42.5
+    for bad in (*BAD_NUMBERS, "abc", None, [1]):
+        with pytest.raises(ValueError, match="x:"):
+            check_number(bad, 0, 100, "x")
+    assert check_vector([1, 2, 3], "ray").tolist() == [1.0, 2.0, 3.0]
+    for bad in ([1, 2], [1, float("nan"), 3], [float("inf"), 0, 0], [1e12, 0, 0], "abc", None):
+        with pytest.raises(ValueError, match="ray:"):
+            check_vector(bad, "ray")
+
+
+@pytest.mark.parametrize("bad", BAD_NUMBERS)
+def test_bad_soc_slider_is_reverted_and_next_plan_uses_last_good(app, server, bad):
+    s = planned_session(app, server)
+    crafted_update(s.panels.soc, 60.0)  # a good value is taken
+    assert s.panels.soc.value == 60.0 and "re-plan" in s.panels.status.content
+    n_msgs = len(s.messages)
+    crafted_update(s.panels.soc, bad)
+    assert len(s.messages) > n_msgs and s.messages[-1].startswith("Initial SoC")
+    assert s.panels.soc.value == 60.0, "reverted to the last good value"
+    assert set(s.geoms) == {"astar", "optimal"}, "shown routes untouched"
+    assert s.request_plan(blocking=True)
+    assert s.trips["astar"].initial_soc_pct == 60.0 and not s.errors
+    assert all(math.isfinite(t.metrics()["total_h"]) for t in s.trips.values())
+
+
+def test_plan_ignores_bad_soc_not_yet_reverted(app, server):
+    """Even if a bad value is read before its callback reverted it, the plan uses the last good value."""
+    s = planned_session(app, server)
+    s.panels.soc._impl.value = float("nan")  # stored, callbacks not yet run
+    assert s.request_plan(blocking=True)
+    assert s.trips["astar"].initial_soc_pct == 80.0 and not s.errors
+
+
+@pytest.mark.parametrize("bad", (float("nan"), float("inf"), float("-inf"), 1e300, -1.0))
+def test_bad_time_slider_is_reverted(app, server, bad):
+    s = planned_session(app, server)
+    crafted_update(s.panels.time, 0.5)
+    good = s.state()
+    assert good is not None and good.t_h == pytest.approx(0.5)
+    crafted_update(s.panels.time, bad)
+    assert s.messages[-1].startswith("Trip time")
+    assert s.panels.time.value == pytest.approx(0.5)
+    st = s.state()
+    assert st is not None and np.isfinite(st.soc_pct) and st.t_h == pytest.approx(0.5)
+    assert "nan" not in s.panels.readout.content.lower()
+    assert s.request_plan(blocking=True) and set(s.geoms) == {"astar", "optimal"}
+    assert s.panels.time.value == 0.0 and s.state().t_h == 0.0
+
+
+def test_unknown_vehicle_and_preset_are_refused(app, server):
+    s = planned_session(app, server)
+    good = s.panels.vehicle.value
+    crafted_update(s.panels.vehicle, "evil vehicle")
+    assert "unknown vehicle" in s.messages[-1] and s.panels.vehicle.value == good
+    crafted_update(s.panels.preset, "Nowhere → Atlantis")
+    assert "unknown preset" in s.messages[-1]
+    assert s.start.node == 0 and s.goal.node == 99
+    assert s.request_plan(blocking=True)
+    assert s.trips["astar"].vehicle["name"] == app.vehicles[good].name
+
+
+@pytest.mark.parametrize("origin, direction", [
+    ((float("nan"), 0.0, 10.0), (0.0, 0.0, -1.0)),
+    ((0.0, 0.0, 10.0), (0.0, float("inf"), -1.0)),
+    ((0.0, 0.0, 10.0), (0.0, 0.0, 0.0)),
+    ((1e200, 0.0, 10.0), (0.0, 0.0, -1.0)),
+    ((0.0, 0.0), (0.0, 0.0, -1.0)),
+])
+def test_bad_click_ray_is_ignored(app, server, origin, direction):
+    s = planned_session(app, server)
+    assert s.click_ray(origin, direction) is None
+    assert s.messages[-1].startswith("Click ignored")
+    assert s.start.node == 0 and s.goal.node == 99 and set(s.geoms) == {"astar", "optimal"}
+    # a good click still works afterwards
+    x, y = app.node_xy[5]
+    assert s.click_ray((x, y, 30.0), (0.0, 0.0, -1.0)) == 5
+
+
+def test_real_app_nan_soc_then_plan(mirror, server):
+    """On the real fr graph and planners: a NaN slider value does not reach PlanOptions."""
+    from vega_core.geo import region_projection
+    from vega_core.graph import load_region
+
+    fr = ExplorerApp(load_region("fr"), region_projection("fr"),
+                     planners={k: v for k, v in __import__("vega_core.planners.registry", fromlist=["x"])
+                               .available_planners().items() if k == "astar"})
+    s = ExplorerSession(fr, server.scene, server.gui)
+    s.apply_preset("Paris → Toulouse")
+    crafted_update(s.panels.soc, float("nan"))
+    assert s.panels.soc.value == 80.0
+    assert s.request_plan(blocking=True)
+    t = s.trips["astar"]
+    assert t.feasible and t.initial_soc_pct == 80.0 and math.isfinite(t.metrics()["total_h"])
+
+
+def test_unknown_route_and_export_format_are_harmless(app, server):
+    s = planned_session(app, server)
+    crafted_update(s.panels.route, "no such route")
+    assert s.selected == "astar" and set(s.geoms) == {"astar", "optimal"}
+    crafted_update(s.panels.export_format, "exe")
+    crafted_update(s.panels.export, True)  # the button: click with the crafted format
+    assert "unknown export format" in s.messages[-1] and s.last_download is None
+    crafted_update(s.panels.soc, "nan")  # a string the cast turns into NaN
+    assert s.panels.soc.value == 80.0
+    assert s.request_plan(blocking=True) and s.trips["astar"].initial_soc_pct == 80.0
+
+
+def test_scene_click_with_bad_ray_from_server_callback(app, server):
+    """The scene click callback (``attach``) passes the client's ray through the same checks."""
+    s = planned_session(app, server)
+    assert s.click_ray(None, None) is None and s.messages[-1].startswith("Click ignored")
+    assert s.click_ray(("a", "b", "c"), (0, 0, -1)) is None
+    assert s.start.node == 0 and s.goal.node == 99
+
+
+def test_crafted_slider_max_does_not_widen_the_time_range(app, server):
+    """viser stores any property a client sends (``max`` too); the time range comes from the routes."""
+    s = planned_session(app, server)
+    s.panels.time._impl.max = 1e300
+    crafted_update(s.panels.time, 1e200)
+    assert s.messages[-1].startswith("Trip time") and s.panels.time.value == 0.0

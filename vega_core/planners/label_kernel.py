@@ -1,0 +1,527 @@
+"""Compiled (numba) loop of the exact continuous-SoC search: charging-function labels (lazy charging).
+
+The problem
+-----------
+A plan is a road path plus, at any charger on it, a stop that charges from the arrival SoC ``a`` to any
+departure SoC ``x`` with ``a < x <= cap`` (continuous, not 5 % steps). Costs, in hours: each edge
+``w_t T_e + w_e E_e``; each stop ``overhead + (w_t / 60) (T_c(x) - T_c(a))`` with the cumulative charging
+minutes ``T_c`` of that charger (one curve per charger class, e.g. per site power). Constraints: SoC never
+below ``reserve`` (on arrival at every node) and at least ``arrive`` at the goal. Every plan of the other
+planners (5 % charge steps, charge to the cap, ...) is a plan of this problem, so its optimum is never
+worse than any of them.
+
+Labels (Baum et al., "Shortest feasible paths with charging stops", charging-function propagation)
+-------------------------------------------------------------------------------------------------
+How much to charge at a stop is decided *lazily*. A label at node ``v`` remembers its pending charger
+``c`` (the last stop, or -1 before any charger), the cost ``G`` and SoC ``a`` on arrival there plus the
+driving cost since, the SoC used since ``c`` (``C``), and the largest prefix of it (``M``, for the reserve).
+Its departure SoC at ``c`` is still free in ``[xlo, xhi]`` with ``xlo = max(a, reserve + M)``, so the label
+is a *curve* of (cost, SoC) pairs at ``v``: ``x -> (G + chg_c(x), x - C)``. A label is discarded when
+another label at the same node *dominates* its whole curve (reaches every SoC of it at no higher cost);
+the check is sufficient by construction (``_dominates``): it never discards a label that is needed.
+
+When a label with pending ``c`` is expanded at another charger ``w``, it may also *stop* at ``w``: that
+fixes ``x`` at ``c``. For a final departure SoC ``y`` at ``w`` the best ``x`` minimises
+``phi(x) = chg_c(x) - (w_t / 60) T_w(x - C)`` on ``[xlo, min(xhi, y + C)]``; the minimisers over all ``y`` are
+``xlo``, ``xhi`` and the record-setting local minima of ``phi`` in between (a minimiser at the upper end
+``y + C`` means "no charge at ``w``", which the label that passes ``w`` already covers). ``phi`` is scanned
+every ``cand_step`` % and each local minimum is refined by golden-section search to ``1e-4`` %; with
+smooth (or piecewise-polynomial) curves the refinement error is second order (< 1e-6 h per stop).
+
+Pruning: a *new* label is dropped when an existing label dominates it up to ``dom_eps`` hours; an
+existing label is removed only by exact dominance. A plan of ``K`` labels therefore costs at most
+``optimum + K * dom_eps`` (each pruned label on the optimal plan is replaced by one that is at most
+``dom_eps`` worse for the same continuation); with the default 1e-6 h and a few thousand labels on the
+longest US trips that is below a second.
+
+The search is label-setting A* on ``key = cost at xlo + h(v)`` with a consistent heuristic ``h`` (exact
+remaining driving cost, charging ignored): the first goal label taken from the heap is optimal.
+"""
+
+from __future__ import annotations
+
+import heapq
+
+import numpy as np
+from numba import njit
+
+from vega_core.planners.kernels import SOC_EPS, _haversine_rad, tcum_interp
+
+#: golden-section iterations when refining an interior minimum of phi (interval shrinks by 0.618 each)
+GOLDEN_ITERS = 24
+#: cost tolerance of the dominance test, h (absorbs round-off; ties keep the older label)
+COST_EPS = 1e-12
+
+
+@njit(cache=True, nogil=True)
+def _xhi(c, a, cap):
+    """Highest departure SoC of a label: ``a`` when there is no pending charger or ``a >= cap``."""
+    if c < 0 or a >= cap - SOC_EPS:
+        return a
+    return cap
+
+
+@njit(cache=True, nogil=True)
+def _cost_at(G, c, a, x, grids, curve_of, ovh, cpm):
+    """Cost of a label when it departs its pending charger with SoC ``x`` (h)."""
+    if c < 0 or x <= a + SOC_EPS:
+        return G
+    k = curve_of[c]
+    return G + ovh + cpm * (tcum_interp(grids[k], x) - tcum_interp(grids[k], a))
+
+
+@njit(cache=True, nogil=True)
+def _cost_cont(G, c, a, x, grids, curve_of, ovh, cpm):
+    """Cost on the charging branch at ``x`` (right limit at ``x = a``: overhead paid)."""
+    if c < 0:
+        return G
+    k = curve_of[c]
+    return G + ovh + cpm * (tcum_interp(grids[k], x) - tcum_interp(grids[k], a))
+
+
+@njit(cache=True, nogil=True)
+def _min_cost_for(sigma, G, c, a, C, xlo, xhi, grids, curve_of, ovh, cpm):
+    """Least cost for the label to be at the node with SoC >= ``sigma`` (inf when impossible)."""
+    x = sigma + C
+    if x < xlo:
+        x = xlo
+    if x > xhi + SOC_EPS:
+        return np.inf
+    return _cost_at(G, c, a, x, grids, curve_of, ovh, cpm)
+
+
+@njit(cache=True, nogil=True)
+def _slope_range(rmax_blk, rmin_blk, k, u0, u1):
+    """(max, min) slope of curve ``k`` (min per %) over SoC ``[u0, u1]`` (%), from 1 % block tables."""
+    nb = rmax_blk.shape[1]
+    j0 = int(np.floor(u0))
+    j1 = int(np.floor(u1))
+    j0 = 0 if j0 < 0 else (nb - 1 if j0 > nb - 1 else j0)
+    j1 = 0 if j1 < 0 else (nb - 1 if j1 > nb - 1 else j1)
+    hi = rmax_blk[k, j0]
+    lo = rmin_blk[k, j0]
+    for j in range(j0 + 1, j1 + 1):
+        if rmax_blk[k, j] > hi:
+            hi = rmax_blk[k, j]
+        if rmin_blk[k, j] < lo:
+            lo = rmin_blk[k, j]
+    return hi, lo
+
+
+@njit(cache=True, nogil=True)
+def _dominates(i, j, l_G, l_c, l_a, l_C, l_xlo, cap, grids, curve_of, ovh, cpm, dom_step,
+               rmax_blk, rmin_blk, r2, grid_step, eps):
+    """True when label ``i`` dominates label ``j`` (same node) up to ``eps`` (h): for every SoC ``s`` on
+    ``j``'s curve, ``i`` reaches SoC >= ``s`` at a cost <= ``cost_j(s) + eps``.
+
+    The test is *sufficient* (it may keep a dominated label, never drops one it cannot prove): the point
+    and constant parts are compared exactly; where both labels are on their charging branches, the
+    difference ``D(s)`` is sampled every ``dom_step`` % and bounded in between by its Lipschitz constant
+    (``max D <= (D_0 + D_1) / 2 + L h / 2``), with ``L`` from the slope tables of the two curves (same
+    curve: ``r2 (|C_i - C_j| + grid_step)``); same curve and same ``C``: ``D`` is constant.
+    """
+    Gi, ci, ai, Ci, xli = l_G[i], l_c[i], l_a[i], l_C[i], l_xlo[i]
+    Gj, cj, aj, Cj, xlj = l_G[j], l_c[j], l_a[j], l_C[j], l_xlo[j]
+    xhi_i = _xhi(ci, ai, cap)
+    xhi_j = _xhi(cj, aj, cap)
+    s_lo = xlj - Cj
+    s_hi = xhi_j - Cj
+    if xhi_i - Ci < s_hi - SOC_EPS:
+        return False
+    c_lo = _cost_at(Gj, cj, aj, xlj, grids, curve_of, ovh, cpm)
+    if _min_cost_for(s_lo, Gi, ci, ai, Ci, xli, xhi_i, grids, curve_of, ovh, cpm) > c_lo + eps:
+        return False
+    if s_hi <= s_lo + SOC_EPS:
+        return True
+    if _min_cost_for(s_hi, Gi, ci, ai, Ci, xli, xhi_i, grids, curve_of, ovh, cpm) <= c_lo + eps:
+        return True
+    # j is on its charging branch on (s_lo, s_hi]; i is constant (F0) up to s0i, then on its branch
+    kj = curve_of[cj]
+    s0i = xli - Ci
+    lo = s_lo
+    if s0i > s_lo + SOC_EPS:
+        F0 = _cost_at(Gi, ci, ai, xli, grids, curve_of, ovh, cpm)
+        if F0 > _cost_cont(Gj, cj, aj, xlj, grids, curve_of, ovh, cpm) + eps:
+            return False
+        if s0i >= s_hi - SOC_EPS:
+            return True
+        lo = s0i
+    if ci < 0:
+        return False
+    ki = curve_of[ci]
+    base = (Gi - cpm * tcum_interp(grids[ki], ai)) - (Gj - cpm * tcum_interp(grids[kj], aj))
+    if ki == kj and abs(Ci - Cj) <= 1e-12:
+        return base <= eps
+    n = int(np.ceil((s_hi - lo) / dom_step))
+    h = (s_hi - lo) / n
+    d_prev = base + cpm * (tcum_interp(grids[ki], lo + Ci) - tcum_interp(grids[kj], lo + Cj))
+    if d_prev > eps:
+        return False
+    for m in range(1, n + 1):
+        s = lo + (s_hi - lo) * m / n
+        d = base + cpm * (tcum_interp(grids[ki], s + Ci) - tcum_interp(grids[kj], s + Cj))
+        if d > eps:
+            return False
+        hi_i, lo_i = _slope_range(rmax_blk, rmin_blk, ki, s - h + Ci, s + Ci)
+        hi_j, lo_j = _slope_range(rmax_blk, rmin_blk, kj, s - h + Cj, s + Cj)
+        L = hi_i - lo_j
+        if hi_j - lo_i > L:
+            L = hi_j - lo_i
+        if ki == kj:
+            L2 = r2[ki] * (abs(Ci - Cj) + grid_step)
+            if L2 < L:
+                L = L2
+        if 0.5 * (d_prev + d) + 0.5 * cpm * L * h > eps:
+            return False
+        d_prev = d
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _phi(x, G, c, a, C, w, grids, curve_of, ovh, cpm):
+    """Cost of departing ``c`` with ``x`` minus the charging-curve value at ``w`` on arrival (h)."""
+    return _cost_at(G, c, a, x, grids, curve_of, ovh, cpm) - cpm * tcum_interp(grids[curve_of[w]], x - C)
+
+
+@njit(cache=True, nogil=True)
+def _golden_min(lo, hi, G, c, a, C, w, grids, curve_of, ovh, cpm):
+    """Minimiser of ``phi`` on ``[lo, hi]`` (golden-section; phi is unimodal there by construction)."""
+    r = 0.6180339887498949
+    x1 = hi - r * (hi - lo)
+    x2 = lo + r * (hi - lo)
+    f1 = _phi(x1, G, c, a, C, w, grids, curve_of, ovh, cpm)
+    f2 = _phi(x2, G, c, a, C, w, grids, curve_of, ovh, cpm)
+    for _ in range(GOLDEN_ITERS):
+        if f1 <= f2:
+            hi = x2
+            x2 = x1
+            f2 = f1
+            x1 = hi - r * (hi - lo)
+            f1 = _phi(x1, G, c, a, C, w, grids, curve_of, ovh, cpm)
+        else:
+            lo = x1
+            x1 = x2
+            f1 = f2
+            x2 = lo + r * (hi - lo)
+            f2 = _phi(x2, G, c, a, C, w, grids, curve_of, ovh, cpm)
+    return 0.5 * (lo + hi)
+
+
+@njit(cache=True, nogil=True)
+def stop_candidates(G, c, a, C, xlo, xhi, w, grids, curve_of, ovh, cpm, cand_step, xs, fs, out):
+    """Departure SoCs at the pending charger ``c`` worth trying when stopping at charger ``w`` (see module
+    docstring): ``xlo``, the record-setting local minima of ``phi`` (refined) and ``xhi`` when it is a
+    record. Writes them to ``out`` and returns how many (``xs``, ``fs``: scratch buffers of at least
+    ``100 / cand_step + 3`` values)."""
+    out[0] = xlo
+    k_out = 1
+    if c < 0 or xhi <= xlo + SOC_EPS:
+        return k_out
+    n = int(np.ceil((xhi - xlo) / cand_step))
+    if n < 2:
+        n = 2
+    for k in range(n + 1):
+        xs[k] = xlo + (xhi - xlo) * k / n
+        fs[k] = _phi(xs[k], G, c, a, C, w, grids, curve_of, ovh, cpm)
+    # the charging branch starts right of xlo (at xlo = a the no-charge point is isolated: overhead jump)
+    f_first = fs[0]
+    if xlo <= a + SOC_EPS:
+        fs[0] = _cost_cont(G, c, a, xlo, grids, curve_of, ovh, cpm) - cpm * tcum_interp(grids[curve_of[w]], xlo - C)
+    best = f_first
+    for k in range(1, n + 1):
+        if k < n and fs[k] <= fs[k - 1] and fs[k] <= fs[k + 1] and fs[k] < best - COST_EPS:
+            x = _golden_min(xs[k - 1], xs[k + 1], G, c, a, C, w, grids, curve_of, ovh, cpm)
+            fx = _phi(x, G, c, a, C, w, grids, curve_of, ovh, cpm)
+            if fx > fs[k]:
+                x, fx = xs[k], fs[k]
+            if fx < best - COST_EPS:
+                out[k_out] = x
+                k_out += 1
+                best = fx
+        elif k == n and fs[n] < best - COST_EPS:
+            out[k_out] = xs[n]
+            k_out += 1
+            best = fs[n]
+    return k_out
+
+
+@njit(cache=True, nogil=True)
+def _h_charge(emin, sigma, room, arrive, rmin_cost, ovh, window):
+    """Lower bound on the charging cost still to pay (h): the SoC deficit to the goal
+    (``emin + arrive - sigma``, with ``emin`` the least SoC any road path to the goal uses) charged at the
+    fastest rate of any curve (``rmin_cost``, h per %), plus one overhead per further stop (a stop adds at
+    most ``window = cap - reserve``; ``room`` = what the pending stop can still add without a new overhead).
+    Consistent: a move lowers it by at most the move's cost, a stop by at most what the stop costs."""
+    d = emin + arrive - sigma
+    if d <= 0.0:
+        return 0.0
+    out = rmin_cost * d
+    if d > room + SOC_EPS and window > 0.0:
+        out += ovh * np.ceil((d - room) / window - 1e-9)
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _key(G, c, a, C, xlo, cap, hv, emin, arrive, rmin_cost, ovh, window, grids, curve_of, cpm):
+    """Heap key of a label: cost at ``xlo`` + driving heuristic + charging lower bound (h)."""
+    room = 0.0
+    if c >= 0 and xlo > a + SOC_EPS:
+        room = _xhi(c, a, cap) - xlo
+    return (_cost_at(G, c, a, xlo, grids, curve_of, ovh, cpm) + hv
+            + _h_charge(emin, xlo - C, room, arrive, rmin_cost, ovh, window))
+
+
+@njit(cache=True, nogil=True)
+def _grow(arr, n):
+    out = np.empty(n, arr.dtype)
+    out[:arr.shape[0]] = arr
+    return out
+
+
+@njit(cache=True, nogil=True)
+def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve_of, grids, h_node,
+                        lat_rad, lon_rad, start, goal, soc0, reserve, arrive, cap, overhead_cost,
+                        charge_cost_per_min, cand_step, dom_step, max_labels, rmax_blk, rmin_blk, r2,
+                        grid_step, dom_eps, emin_node, rmin_cost):
+    """Exact continuous-SoC A* with charging-function labels (see module docstring).
+
+    Parameters
+    ----------
+    indptr : (N+1,) int64, indices : (E,) int32     CSR graph
+    edge_cost : (E,) float64    move cost ``w_t T + w_e E`` (h, >= 0)
+    edge_dsoc : (E,) float64    SoC used by each edge, %
+    is_charger : (N,) bool
+    curve_of : (N,) int32       row of ``grids`` holding each charger's curve
+    grids : (K, G) float64      cumulative charging minutes tabulated uniformly on [0, 100] %
+    h_node : (N,) float64       consistent heuristic (h), ``inf`` = goal unreachable
+    lat_rad, lon_rad : (N,)     node coordinates (only to report the best partial attempt)
+    soc0, reserve, arrive, cap : float   start SoC, floor everywhere, floor at the goal, charge cap (%)
+    overhead_cost : float       cost added once per stop (h)
+    charge_cost_per_min : float cost per charging minute (``w_t / 60``)
+    cand_step, dom_step : float scan step of the stop candidates and of the dominance test (%)
+    max_labels : int            give up (status 2) beyond this many labels (memory bound)
+    rmax_blk, rmin_blk : (K, 100) float64   max / min slope of each curve per 1 % SoC block (min per %)
+    r2 : (K,) float64           largest slope change of each curve per % (min per %^2), see ``curve_tables``
+    grid_step : float           tabulation step of ``grids`` (%)
+    emin_node : (N,) float64    least SoC (%) any road path from the node to the goal uses (0 = no bound)
+    rmin_cost : float           fastest charging rate of any curve, h per % (``w_t / 60`` x min per %)
+    dom_eps : float             a new label is dropped when an existing one dominates it up to ``dom_eps``
+                                (h); an existing label is removed only by exact dominance (``eps = 0``), so
+                                the losses do not chain at a node: the plan found costs at most
+                                ``optimum + dom_eps * (labels on the plan)``
+
+    Returns
+    -------
+    (status, cost, n_labels, n_expanded, nodes, edges, depart)
+        status 1 found, 0 infeasible, 2 label limit; ``nodes``/``edges`` (K,) along the plan from the start
+        (``edges[k]`` enters ``nodes[k]``: an edge id, -1 for "stop here", -2 the start), ``depart`` (K,)
+        the departure SoC chosen at a stop (NaN elsewhere). When not found, the plan to the settled label
+        nearest the goal.
+    """
+    n_nodes = indptr.shape[0] - 1
+    capL = 1 << 16
+    l_node = np.empty(capL, np.int32)
+    l_c = np.empty(capL, np.int32)
+    l_G = np.empty(capL)
+    l_a = np.empty(capL)
+    l_C = np.empty(capL)
+    l_M = np.empty(capL)
+    l_xlo = np.empty(capL)
+    l_parent = np.empty(capL, np.int32)
+    l_edge = np.empty(capL, np.int32)
+    l_xfix = np.empty(capL)
+    l_alive = np.empty(capL, np.bool_)
+    l_next = np.empty(capL, np.int32)
+    l_cmin = np.empty(capL)  # cost at xlo (least cost of the label)
+    l_shi = np.empty(capL)  # highest SoC the label reaches at its node (xhi - C)
+    head = np.full(n_nodes, -1, np.int32)
+    n = 0
+    # start label: pending at the start when it is a charger
+    c0 = start if is_charger[start] else -1
+    l_node[0] = start
+    l_c[0] = c0
+    l_G[0] = 0.0
+    l_a[0] = soc0
+    l_C[0] = 0.0
+    l_M[0] = 0.0
+    l_xlo[0] = soc0
+    l_parent[0] = -1
+    l_edge[0] = -2
+    l_xfix[0] = np.nan
+    l_alive[0] = True
+    l_next[0] = -1
+    l_cmin[0] = 0.0
+    l_shi[0] = _xhi(c0, soc0, cap)
+    head[start] = 0
+    n = 1
+    window = cap - reserve
+    nbuf = int(np.ceil(100.0 / cand_step)) + 3
+    buf_x = np.empty(nbuf)
+    buf_f = np.empty(nbuf)
+    cand = np.empty(nbuf)
+    heap = [(_key(0.0, c0, soc0, 0.0, soc0, cap, h_node[start], emin_node[start], arrive, rmin_cost,
+                  overhead_cost, window, grids, curve_of, charge_cost_per_min), np.int32(0))]
+    best_lab = 0
+    best_d = _haversine_rad(lat_rad[start], lon_rad[start], lat_rad[goal], lon_rad[goal])
+    n_exp = 0
+    status = 0
+    final = -1
+    while len(heap) > 0:
+        item = heapq.heappop(heap)
+        lid = item[1]
+        if not l_alive[lid]:
+            continue
+        u = l_node[lid]
+        if u == goal:
+            final = lid
+            status = 1
+            break
+        n_exp += 1
+        Gs, cs, as_, Cs, Ms, xls = l_G[lid], l_c[lid], l_a[lid], l_C[lid], l_M[lid], l_xlo[lid]
+        xhs = _xhi(cs, as_, cap)
+        dn = _haversine_rad(lat_rad[u], lon_rad[u], lat_rad[goal], lon_rad[goal])
+        if dn < best_d:
+            best_d = dn
+            best_lab = lid
+        # successors: (a) stop at this charger (fixing the pending departure SoC), (b) move along edges
+        n_new = 0
+        if is_charger[u] and cs != u:
+            n_new = stop_candidates(Gs, cs, as_, Cs, xls, xhs, u, grids, curve_of, overhead_cost,
+                                    charge_cost_per_min, cand_step, buf_x, buf_f, cand)
+        deg = indptr[u + 1] - indptr[u]
+        if n + n_new + deg > capL:
+            if n + n_new + deg > max_labels:
+                status = 2
+                break
+            newcap = max(2 * capL, n + n_new + deg)
+            l_node = _grow(l_node, newcap)
+            l_c = _grow(l_c, newcap)
+            l_G = _grow(l_G, newcap)
+            l_a = _grow(l_a, newcap)
+            l_C = _grow(l_C, newcap)
+            l_M = _grow(l_M, newcap)
+            l_xlo = _grow(l_xlo, newcap)
+            l_parent = _grow(l_parent, newcap)
+            l_edge = _grow(l_edge, newcap)
+            l_xfix = _grow(l_xfix, newcap)
+            l_alive = _grow(l_alive, newcap)
+            l_next = _grow(l_next, newcap)
+            l_cmin = _grow(l_cmin, newcap)
+            l_shi = _grow(l_shi, newcap)
+            capL = newcap
+        for q in range(n_new + deg):
+            if q < n_new:  # stop at u: departure x at the pending charger, arrive at u with x - C
+                x = cand[q]
+                a2 = x - Cs
+                if a2 >= cap - SOC_EPS:
+                    continue
+                v = u
+                l_c[n] = u
+                l_G[n] = _cost_at(Gs, cs, as_, x, grids, curve_of, overhead_cost, charge_cost_per_min)
+                l_a[n] = a2
+                l_C[n] = 0.0
+                l_M[n] = 0.0
+                l_xlo[n] = a2
+                l_edge[n] = -1
+                l_xfix[n] = x
+                key = _key(l_G[n], u, a2, 0.0, a2, cap, h_node[u], emin_node[u], arrive, rmin_cost,
+                           overhead_cost, window, grids, curve_of, charge_cost_per_min)
+            else:
+                e = indptr[u] + (q - n_new)
+                v = indices[e]
+                hv = h_node[v]
+                if hv == np.inf:
+                    continue
+                C2 = Cs + edge_dsoc[e]
+                M2 = Ms if Ms > C2 else C2
+                xl2 = xls
+                if reserve + M2 + SOC_EPS > xl2:  # SOC_EPS: round-off never dips below the reserve
+                    xl2 = reserve + M2 + SOC_EPS
+                if v == goal and arrive + C2 + SOC_EPS > xl2:
+                    xl2 = arrive + C2 + SOC_EPS
+                if xl2 > xhs + SOC_EPS:
+                    continue
+                if xl2 > xhs:
+                    xl2 = xhs
+                l_c[n] = cs
+                l_G[n] = Gs + edge_cost[e]
+                l_a[n] = as_
+                l_C[n] = C2
+                l_M[n] = M2
+                l_xlo[n] = xl2
+                l_edge[n] = e
+                l_xfix[n] = np.nan
+                key = _key(l_G[n], cs, as_, C2, xl2, cap, hv, emin_node[v], arrive, rmin_cost, overhead_cost,
+                           window, grids, curve_of, charge_cost_per_min)
+            l_node[n] = v
+            l_parent[n] = lid
+            cmin_n = _cost_at(l_G[n], l_c[n], l_a[n], l_xlo[n], grids, curve_of, overhead_cost,
+                              charge_cost_per_min)
+            shi_n = _xhi(l_c[n], l_a[n], cap) - l_C[n]
+            l_cmin[n] = cmin_n
+            l_shi[n] = shi_n
+            # dominance against the labels at v (cheap necessary conditions first: i can dominate j only
+            # if it is no dearer at its cheapest and reaches at least j's highest SoC)
+            dominated = False
+            prev = -1
+            t = head[v]
+            while t >= 0:
+                if not l_alive[t]:  # unlink dead labels lazily
+                    t = l_next[t]
+                    if prev >= 0:
+                        l_next[prev] = t
+                    else:
+                        head[v] = t
+                    continue
+                if (l_cmin[t] <= cmin_n + dom_eps and l_shi[t] >= shi_n - SOC_EPS
+                        and _dominates(t, n, l_G, l_c, l_a, l_C, l_xlo, cap, grids, curve_of, overhead_cost,
+                                       charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step,
+                                       dom_eps)):
+                    dominated = True
+                    break
+                prev = t
+                t = l_next[t]
+            if dominated:
+                continue
+            t = head[v]
+            while t >= 0:
+                if (l_alive[t] and cmin_n <= l_cmin[t] and shi_n >= l_shi[t] - SOC_EPS
+                        and _dominates(n, t, l_G, l_c, l_a, l_C, l_xlo, cap, grids, curve_of, overhead_cost,
+                                       charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step,
+                                       0.0)):
+                    l_alive[t] = False
+                t = l_next[t]
+            l_alive[n] = True
+            l_next[n] = head[v]
+            head[v] = n
+            heapq.heappush(heap, (key, np.int32(n)))
+            n += 1
+    last = final if status == 1 else best_lab
+    # trace back
+    k = 0
+    t = last
+    while t >= 0:
+        k += 1
+        t = l_parent[t]
+    nodes = np.empty(k, np.int64)
+    edges = np.empty(k, np.int64)
+    depart = np.full(k, np.nan)
+    t = last
+    for i in range(k - 1, -1, -1):
+        nodes[i] = l_node[t]
+        edges[i] = l_edge[t]
+        t = l_parent[t]
+    # departure SoC of every stop: fixed by the next stop label, or the final label's xlo
+    t = last
+    pending_x = l_xlo[last]
+    for i in range(k - 1, -1, -1):
+        if l_edge[t] == -1 or (l_edge[t] == -2 and l_c[t] >= 0):
+            depart[i] = pending_x
+            if l_edge[t] == -1:
+                pending_x = l_xfix[t]
+        t = l_parent[t]
+    cost = np.inf
+    if status == 1:
+        cost = _cost_at(l_G[last], l_c[last], l_a[last], l_xlo[last], grids, curve_of, overhead_cost,
+                        charge_cost_per_min)
+    return status, cost, n, n_exp, nodes, edges, depart, (l_node[:n], l_c[:n], l_alive[:n], l_edge[:n], l_G[:n], l_C[:n])
