@@ -30,6 +30,7 @@ def main(argv=None) -> int:
     ap.add_argument("--max-km", type=float, default=3000.0)
     ap.add_argument("--planners", nargs="+", default=["optimal", "astar", "dijkstra", "vega"])
     ap.add_argument("--out", help="output folder (default: a new temporary folder)")
+    ap.add_argument("--log", help="append one progress line per case to this file")
     args = ap.parse_args(argv)
 
     from rich.progress import track
@@ -44,7 +45,13 @@ def main(argv=None) -> int:
     run_case(g, cases[0], planners)  # warm the JIT caches
     load0 = os.getloadavg()
     t0 = time.perf_counter()
-    rows = [run_case(g, c, planners) for c in track(cases, description=f"fuzz {args.region}")]
+    rows = []
+    for i, c in enumerate(track(cases, description=f"fuzz {args.region}")):
+        t1 = time.perf_counter()
+        rows.append(run_case(g, c, planners))
+        if args.log:
+            with open(args.log, "a") as f:
+                f.write(f"{i} {time.perf_counter() - t1:.2f}s {rows[-1].results['optimal']} {rows[-1].violations}\n")
     wall = time.perf_counter() - t0
     summary = summarise(rows, planners)
     summary.update({"region": args.region, "seed": args.seed, "pairs": args.pairs, "min_km": args.min_km,

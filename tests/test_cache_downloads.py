@@ -263,6 +263,9 @@ def test_user_osm_urls_are_https_only_unless_allowed(tmp_path, monkeypatch, mirr
     want = sha256_file(mirror / "osm" / "monaco_osrm.osm.pbf")
     assert sha256_file(p) == want and want in p.with_name(p.name + ".source.json").read_text()
     p.unlink()
+    assert main(["data", "fetch", url, "--allow-http"]) == 0  # the CLI flag
+    assert sha256_file(p) == want
+    p.unlink()
     monkeypatch.setenv("VEGA_ALLOW_HTTP", "1")
     p = fetch_osm_url(f"{base}/redirect/osm/monaco_osrm.osm.pbf")  # http -> http redirect: allowed with http
     assert sha256_file(p) == want

@@ -81,9 +81,9 @@ def test_search_plan_invariants(seed, kwh, soc0, reserve, overhead, w_e, h, meth
     m = trip.metrics()
     assert res.cost == pytest.approx(cfg.w_t * m["total_h"] + cfg.w_e * m["energy_kwh"], rel=1e-6, abs=1e-9)
     # every heuristic gives the same optimum as plain Dijkstra (consistent heuristics); the label search
-    # within its pruning bound dom_eps_h per label of the plan
+    # within its pruning bound dom_abs_h per label of the plan
     res0 = search(g, a, b, car, options, SearchConfig(w_e=w_e, heuristic="zero", method=method))
-    tol = 1e-9 * res.cost if method == "binned" else cfg.dom_eps_h * (len(res.states) + len(res0.states))
+    tol = 1e-9 * res.cost if method == "binned" else cfg.dom_abs_h * (len(res.states) + len(res0.states))
     assert res0.cost == pytest.approx(res.cost, abs=tol + 1e-12)
     if method == "binned":
         assert res.n_expanded <= res0.n_expanded

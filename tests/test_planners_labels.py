@@ -85,7 +85,7 @@ def test_label_search_matches_reference_on_tiny_graphs():
         stops = sum(isinstance(a, ChargeTo) for a in res.actions)
         n_stop += stops > 0
         # never worse than the 0.2 % lattice (up to the pruning bound) ...
-        assert res.cost <= ref + OPT.dom_eps_h * len(res.states) + 1e-9
+        assert res.cost <= ref + OPT.dom_abs_h * len(res.states) + 1e-9
         # ... and never better than the lattice can explain (~0.2 % of charging per stop, <= 1.2 min per %)
         assert res.cost >= ref - (stops + 1) * GRID * 1.2 / 60.0 - 1e-9
         trip = build_trip(g, "optimal", car, options, 0, goal, res.actions)
@@ -201,12 +201,18 @@ def test_infeasible_and_label_limit_explain_themselves():
     res = search(g, 0, 2, car, PlanOptions(), OPT)
     assert not res.found and "no charge-feasible plan" in res.reason
     g2 = random_graph(400, seed=5, n_chargers=80, span_deg=8.0)
-    res2 = search(g2, 0, 399, physics.load_vehicle().with_(battery_kwh=15.0), PlanOptions(),
-                  SearchConfig(w_e=0.0, max_labels=1000))
-    assert res2.found or res2.reason
+    car = physics.load_vehicle().with_(battery_kwh=15.0)
+    full = search(g2, 0, 399, car, PlanOptions(), OPT)
+    assert full.n_labels > 1000
+    # the memory bound: a clear warning and the binned search's plan, flagged as not exact
+    with pytest.warns(RuntimeWarning, match="memory bound"):
+        res2 = search(g2, 0, 399, car, PlanOptions(), SearchConfig(w_e=0.0, max_labels=1000))
+    assert not res2.exact and (res2.found or "memory bound" in res2.reason)
+    if res2.found and full.found:
+        assert res2.cost >= full.cost - 1e-9
 
 
-@pytest.mark.parametrize("bad", [dict(dom_eps_h=float("nan")), dict(cand_step_pct=0.0), dict(method="grid"),
+@pytest.mark.parametrize("bad", [dict(dom_abs_h=float("nan")), dict(cand_step_pct=0.0), dict(method="grid"),
                                  dict(max_labels=10), dict(soc_bin_pct=0.0001)])
 def test_search_config_rejects_bad_values(bad):
     with pytest.raises(ValueError):

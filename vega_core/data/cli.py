@@ -47,7 +47,7 @@ def _cmd_fetch(args) -> int:
         raise ValueError("name a source (see 'vega data sources'), an OSM extract URL, or use --all")
     for k in keys:
         if "://" in k:
-            p = fetch_osm_url(k, force=args.force)
+            p = fetch_osm_url(k, force=args.force, allow_http=True if args.allow_http else None)
             print(f"{k}: {p}  (build it with: vega data build osm:{p})")
             continue
         for p in fetch(k, force=args.force):
@@ -110,6 +110,8 @@ def register(subparsers) -> None:
     f.add_argument("source", nargs="*", help="source keys (see 'vega data sources') or URLs of .osm.pbf extracts")
     f.add_argument("--all", action="store_true", help="fetch every source")
     f.add_argument("--force", action="store_true", help="fetch again even when present")
+    f.add_argument("--allow-http", action="store_true",
+                   help="accept plain http:// OSM URLs (no integrity or authenticity; default: https only)")
     f.set_defaults(func=_cmd_fetch)
 
     b = sub.add_parser("build", help="build a region graph into the user cache")

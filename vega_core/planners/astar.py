@@ -15,8 +15,9 @@ random US trips with random SoC, reserve, cap and overhead, and in ``tests/test_
 
 ``method="labels"`` (default): charging-function labels with lazy charging (Baum et al.), compiled in
 :mod:`vega_core.planners.label_kernel`, where the algorithm, its dominance test and its candidate rule are
-documented. **Guarantee**: the plan's cost is at most ``optimum + dom_eps_h x (labels on the plan)``
-(default 1e-6 h per label: under 0.01 s on SF->NY), reported as ``exactness_bound_h`` in the Trip options;
+documented. **Guarantee**: the plan's cost is at most the optimum + ``dom_abs_h`` (default 1e-4 h = 0.36 s) per label
+of the optimal plan (about one per road edge), reported as ``exactness_bound_h`` in the Trip options
+(computed with the found plan's labels: 0.1 h on SF->NY; the measured gaps are far smaller, see the fuzz);
 the charging curve is tabulated every 0.01 % (interpolation error < 1e-6 min) and interior stop optima
 are refined to 1e-4 %. Measured against an independent Pareto search with 0.2 % charge targets on tiny
 graphs and against the exact optimum of the 5 % step problem on real cut-outs (tests).
@@ -53,7 +54,7 @@ from __future__ import annotations
 
 import threading
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -110,9 +111,11 @@ class SearchConfig:
         ``"dijkstra"`` (exact remaining move cost), ``"paper"`` (haversine bound) or ``"zero"``.
     cand_step_pct, dom_step_pct : float
         ``labels`` only: scan step of the stop candidates and of the dominance test, % (see label_kernel).
-    dom_eps_h : float
-        ``labels`` only: pruning tolerance, h: the plan costs at most ``optimum + dom_eps_h x`` (labels on
-        the plan), reported as ``exactness_bound_h`` in the Trip options.
+    dom_abs_h, dom_rel : float
+        ``labels`` only: pruning tolerance of a new label, ``dom_abs_h + dom_rel x cost(edge)`` (h): the
+        plan costs at most the optimum + the tolerance summed over the labels of the optimal plan (about
+        one per road edge; default 1e-4 h = 0.36 s each), reported as ``exactness_bound_h`` (computed with
+        the found plan's labels) in the Trip options.
     max_labels : int
         ``labels`` only: memory bound; the search gives up with a clear reason beyond this many labels
         (~70 bytes each).
@@ -126,11 +129,12 @@ class SearchConfig:
     method: str = "labels"
     cand_step_pct: float = 0.5
     dom_step_pct: float = 1.0
-    max_labels: int = 20_000_000
-    dom_eps_h: float = 1e-6
+    max_labels: int = 4_000_000
+    dom_abs_h: float = 1e-4
+    dom_rel: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("w_t", "w_e", "soc_bin_pct", "cand_step_pct", "dom_step_pct", "dom_eps_h"):
+        for name in ("w_t", "w_e", "soc_bin_pct", "cand_step_pct", "dom_step_pct", "dom_abs_h", "dom_rel"):
             if not np.isfinite(getattr(self, name)):
                 raise ValueError(f"{name} must be a finite number (got {getattr(self, name)})")
         if not self.w_t > 0:
@@ -147,8 +151,8 @@ class SearchConfig:
             raise ValueError(f"unknown heuristic {self.heuristic!r}: choose from {', '.join(HEURISTICS)}")
         if self.method not in METHODS:
             raise ValueError(f"unknown search method {self.method!r}: choose from {', '.join(METHODS)}")
-        if not 0.0 <= self.dom_eps_h <= 0.01:
-            raise ValueError(f"dom_eps_h must be within 0-0.01 h (got {self.dom_eps_h})")
+        if not (0.0 <= self.dom_rel <= 0.01 and 0.0 <= self.dom_abs_h <= 0.01):
+            raise ValueError(f"dom_abs_h and dom_rel must be within 0-0.01 (got {self.dom_abs_h}, {self.dom_rel})")
         if not (0.01 <= self.cand_step_pct <= 10.0 and 0.01 <= self.dom_step_pct <= 10.0):
             raise ValueError("cand_step_pct and dom_step_pct must be within 0.01-10 %")
         if not 1000 <= int(self.max_labels) <= 2**31 - 1:
@@ -179,6 +183,8 @@ class SearchResult:
     n_expanded : int        states (binned) or labels (labels) settled
     reason : str            why no plan (empty when found)
     n_labels : int          labels created (``labels`` method; 0 for ``binned``)
+    exact : bool            False when the label search hit ``max_labels`` and the binned search's plan is
+                            returned instead
 
     For ``method="labels"`` the actions are edge ids and :class:`~vega_core.planners.simulate.ChargeTo`,
     ``states`` are the node ids of the label chain and ``soc_pct`` the SoC after each action (start first).
@@ -192,6 +198,7 @@ class SearchResult:
     n_expanded: int
     reason: str = ""
     n_labels: int = 0
+    exact: bool = True
 
 
 def edge_costs(graph: RoadGraph, vehicle: VehicleParams, cfg: SearchConfig) -> np.ndarray:
@@ -361,16 +368,28 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
     curve_of, grids = charger_curves(graph, curve)
     rmax_blk, rmin_blk, r2, grid_step = curve_tables(grids)
     cap = float(options.charge_cap_pct)
-    rmin_cost = cfg.w_t / 60.0 * max(0.0, float(rmin_blk[:, : max(1, int(np.ceil(cap)))].min()))
-    emin = _min_soc_to_goal(graph, vehicle, goal, em)
     soc0 = float(options.initial_soc_pct)
     arrive = float(getattr(options, "arrive_pct", options.reserve_pct))
-    status, cost_, n_lab, n_exp, nodes, edges, depart, _dbg = label_kernel.label_search_kernel(
+    rmin_cost = cfg.w_t / 60.0 * max(0.0, float(rmin_blk[:, : max(1, int(np.ceil(cap)))].min()))
+    emin = _min_soc_to_goal(graph, vehicle, goal, em)
+    rev = reversed_graph(graph)
+    arrive_ = max(arrive, float(options.reserve_pct))
+    need = label_kernel.need_soc_kernel(rev.indptr, rev.indices, rev.fwd_edge, em.dsoc_pct, graph.is_charger,
+                                        int(goal), float(options.reserve_pct), arrive_, cap)
+    if not need[start] <= soc0 + kernels.SOC_EPS:  # no plan at all: say so without a search
+        best = label_kernel.reach_kernel(graph.indptr, graph.indices, em.dsoc_pct, graph.is_charger, int(start),
+                                         soc0, float(options.reserve_pct), cap)
+        ok = np.flatnonzero(np.isfinite(best))
+        d = haversine_km(graph.lat_deg[ok], graph.lon_deg[ok], graph.lat_deg[goal], graph.lon_deg[goal])
+        last = int(ok[np.argmin(d)]) if ok.size else int(start)
+        return SearchResult(False, [], np.array([start], np.int64), np.array([soc0]), np.inf, 0,
+                            _infeasible_reason(graph, goal, last, options, vehicle))
+    status, cost_, n_lab, n_exp, nodes, edges, depart = label_kernel.label_search_kernel(
         graph.indptr, graph.indices, cost, em.dsoc_pct, graph.is_charger, curve_of, grids, h, lat_rad, lon_rad,
-        int(start), int(goal), soc0, float(options.reserve_pct), max(arrive, float(options.reserve_pct)),
+        int(start), int(goal), soc0, float(options.reserve_pct), arrive_,
         float(options.charge_cap_pct), cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0,
         float(cfg.cand_step_pct), float(cfg.dom_step_pct), int(cfg.max_labels), rmax_blk, rmin_blk, r2,
-        grid_step, float(cfg.dom_eps_h), emin, rmin_cost)
+        grid_step, float(cfg.dom_abs_h), float(cfg.dom_rel), emin, rmin_cost, need)
     actions: list = []
     socs = [soc0]
     b = soc0
@@ -385,13 +404,20 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
             actions.append(ChargeTo(b))
             socs.append(b)
     reason = ""
-    if status == 2:
-        reason = (f"search limit: more than {cfg.max_labels:,} labels (memory bound); this trip is too "
-                  f"long or too constrained for the exact search (try a larger SearchConfig.max_labels)")
-    elif status != 1:
+    if status == 2:  # memory bound hit: fall back to the binned search (a plan, flagged as not exact)
+        import warnings
+
+        fb = _search_binned(graph, start, goal, vehicle, options, replace(cfg, method="binned"), curve, cost, h)
+        fb.n_labels = int(n_lab)
+        fb.exact = False
+        msg = (f"exact search stopped at {cfg.max_labels:,} labels (memory bound); the plan is the binned "
+               f"search's (not proven optimal; raise SearchConfig.max_labels)")
+        warnings.warn(msg, RuntimeWarning, stacklevel=3)
+        if not fb.found:
+            fb.reason = msg + "; " + fb.reason
+        return fb
+    if status != 1:
         reason = _infeasible_reason(graph, goal, int(nodes[-1]), options, vehicle)
-    global LAST_DEBUG
-    LAST_DEBUG = _dbg
     return SearchResult(status == 1, actions, nodes.astype(np.int64), np.asarray(socs), float(cost_),
                         int(n_exp), reason, n_labels=int(n_lab))
 
@@ -437,7 +463,9 @@ def plan_search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams 
              "states_expanded": res.n_expanded}
     if cfg.method == "labels":
         extra["labels_created"] = res.n_labels
-        extra["exactness_bound_h"] = cfg.dom_eps_h * len(res.states) if res.found else None
+        extra["exact"] = res.exact
+        extra["exactness_bound_h"] = (cfg.dom_abs_h * len(res.states) + cfg.dom_rel * res.cost) / cfg.w_t \
+            if res.found else None
     return build_trip(graph, planner, vehicle, options, start, goal, res.actions, feasible=res.found,
                       reason=res.reason, planning_s=t.s, curve=curve, extra_options=extra)
 

@@ -28,11 +28,14 @@ fixes ``x`` at ``c``. For a final departure SoC ``y`` at ``w`` the best ``x`` mi
 every ``cand_step`` % and each local minimum is refined by golden-section search to ``1e-4`` %; with
 smooth (or piecewise-polynomial) curves the refinement error is second order (< 1e-6 h per stop).
 
-Pruning: a *new* label is dropped when an existing label dominates it up to ``dom_eps`` hours; an
-existing label is removed only by exact dominance. A plan of ``K`` labels therefore costs at most
-``optimum + K * dom_eps`` (each pruned label on the optimal plan is replaced by one that is at most
-``dom_eps`` worse for the same continuation); with the default 1e-6 h and a few thousand labels on the
-longest US trips that is below a second.
+Pruning: a *new* label is dropped when an existing label dominates it up to a tolerance ``tol``
+(``dom_abs + dom_rel x cost(e)`` for a move along ``e``); an existing label is removed only by exact
+dominance. Each pruned label on the optimal plan is replaced by one at most ``tol`` worse for the same
+continuation, so the plan found costs at most the optimum + the sum of ``tol`` over the labels of the
+optimal plan (default 1e-4 h per label, about one label per road edge). Without a tolerance,
+near-identical alternatives (parallel roads a fraction of a second apart) multiply the labels: on one
+2,800 km US trip 1e-4 h takes 2 s and 380 k labels, 2.5e-5 h 26 s and 730 k labels, all three the same
+plan cost.
 
 The search is label-setting A* on ``key = cost at xlo + h(v)`` with a consistent heuristic ``h`` (exact
 remaining driving cost, charging ignored): the first goal label taken from the heap is optimal.
@@ -272,6 +275,65 @@ def _key(G, c, a, C, xlo, cap, hv, emin, arrive, rmin_cost, ovh, window, grids, 
 
 
 @njit(cache=True, nogil=True)
+def need_soc_kernel(rev_indptr, rev_indices, rev_fwd, edge_dsoc, is_charger, goal, reserve, arrive, cap):
+    """(N,) least SoC (%) on *arrival* at each node from which the goal is still reachable when every charger
+    on the way may charge up to ``cap`` (``inf``: never). Backward label-correcting search from the goal: an
+    edge ``u -> v`` needs ``need[v] + dsoc`` on departure from ``u`` (at least the reserve); a charger whose
+    departure need is within the cap needs only the reserve on arrival."""
+    n = rev_indptr.shape[0] - 1
+    need = np.full(n, np.inf)
+    need[goal] = arrive
+    heap = [(arrive, np.int64(goal))]
+    while len(heap) > 0:
+        item = heapq.heappop(heap)
+        v = item[1]
+        if item[0] > need[v]:
+            continue
+        for r in range(rev_indptr[v], rev_indptr[v + 1]):
+            u = np.int64(rev_indices[r])
+            if u == goal:
+                continue
+            nu = need[v] + edge_dsoc[rev_fwd[r]]
+            if nu < reserve:
+                nu = reserve
+            if is_charger[u] and nu <= cap + SOC_EPS:
+                nu = reserve
+            if nu > 100.0 + SOC_EPS:
+                continue
+            if nu < need[u] - 1e-12:
+                need[u] = nu
+                heapq.heappush(heap, (nu, u))
+    return need
+
+
+@njit(cache=True, nogil=True)
+def reach_kernel(indptr, indices, edge_dsoc, is_charger, start, soc0, reserve, cap):
+    """(N,) highest SoC (%) on arrival at each node reachable from the start when every charger on the way
+    charges up to ``cap`` (``-inf``: unreachable above the reserve). Used to explain infeasible trips."""
+    n = indptr.shape[0] - 1
+    best = np.full(n, -np.inf)
+    best[start] = soc0
+    heap = [(-soc0, np.int64(start))]
+    while len(heap) > 0:
+        item = heapq.heappop(heap)
+        u = item[1]
+        b = -item[0]
+        if b < best[u]:
+            continue
+        if is_charger[u] and b < cap:
+            b = cap
+        for e in range(indptr[u], indptr[u + 1]):
+            nb = b - edge_dsoc[e]
+            if nb < reserve:
+                continue
+            j = np.int64(indices[e])
+            if nb > best[j] + 1e-12:
+                best[j] = nb
+                heapq.heappush(heap, (-nb, j))
+    return best
+
+
+@njit(cache=True, nogil=True)
 def _grow(arr, n):
     out = np.empty(n, arr.dtype)
     out[:arr.shape[0]] = arr
@@ -282,7 +344,7 @@ def _grow(arr, n):
 def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve_of, grids, h_node,
                         lat_rad, lon_rad, start, goal, soc0, reserve, arrive, cap, overhead_cost,
                         charge_cost_per_min, cand_step, dom_step, max_labels, rmax_blk, rmin_blk, r2,
-                        grid_step, dom_eps, emin_node, rmin_cost):
+                        grid_step, dom_abs, dom_rel, emin_node, rmin_cost, need_node):
     """Exact continuous-SoC A* with charging-function labels (see module docstring).
 
     Parameters
@@ -305,10 +367,13 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
     grid_step : float           tabulation step of ``grids`` (%)
     emin_node : (N,) float64    least SoC (%) any road path from the node to the goal uses (0 = no bound)
     rmin_cost : float           fastest charging rate of any curve, h per % (``w_t / 60`` x min per %)
-    dom_eps : float             a new label is dropped when an existing one dominates it up to ``dom_eps``
-                                (h); an existing label is removed only by exact dominance (``eps = 0``), so
-                                the losses do not chain at a node: the plan found costs at most
-                                ``optimum + dom_eps * (labels on the plan)``
+    need_node : (N,) float64    least arrival SoC from which the goal is reachable (:func:`need_soc_kernel`):
+                                a label that cannot reach it even charging to the cap is dropped
+    dom_abs, dom_rel : float    a new label made by a move along edge ``e`` is dropped when an existing one
+                                dominates it up to ``dom_abs + dom_rel * edge_cost[e]`` (h; a stop label: up
+                                to ``dom_abs``); an existing label is removed only by exact dominance, so the
+                                losses do not chain at a node: the plan found costs at most the optimum plus
+                                the tolerances of the labels of the optimal plan
 
     Returns
     -------
@@ -424,6 +489,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                 l_xlo[n] = a2
                 l_edge[n] = -1
                 l_xfix[n] = x
+                tol = dom_abs
                 key = _key(l_G[n], u, a2, 0.0, a2, cap, h_node[u], emin_node[u], arrive, rmin_cost,
                            overhead_cost, window, grids, curve_of, charge_cost_per_min)
             else:
@@ -443,6 +509,8 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                     continue
                 if xl2 > xhs:
                     xl2 = xhs
+                if xhs - C2 < need_node[v] - SOC_EPS:  # even a full charge at the pending stop is not enough
+                    continue
                 l_c[n] = cs
                 l_G[n] = Gs + edge_cost[e]
                 l_a[n] = as_
@@ -451,6 +519,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                 l_xlo[n] = xl2
                 l_edge[n] = e
                 l_xfix[n] = np.nan
+                tol = dom_abs + dom_rel * edge_cost[e]
                 key = _key(l_G[n], cs, as_, C2, xl2, cap, hv, emin_node[v], arrive, rmin_cost, overhead_cost,
                            window, grids, curve_of, charge_cost_per_min)
             l_node[n] = v
@@ -473,10 +542,10 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                     else:
                         head[v] = t
                     continue
-                if (l_cmin[t] <= cmin_n + dom_eps and l_shi[t] >= shi_n - SOC_EPS
+                if (l_cmin[t] <= cmin_n + tol and l_shi[t] >= shi_n - SOC_EPS
                         and _dominates(t, n, l_G, l_c, l_a, l_C, l_xlo, cap, grids, curve_of, overhead_cost,
                                        charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step,
-                                       dom_eps)):
+                                       tol)):
                     dominated = True
                     break
                 prev = t
@@ -524,4 +593,4 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
     if status == 1:
         cost = _cost_at(l_G[last], l_c[last], l_a[last], l_xlo[last], grids, curve_of, overhead_cost,
                         charge_cost_per_min)
-    return status, cost, n, n_exp, nodes, edges, depart, (l_node[:n], l_c[:n], l_alive[:n], l_edge[:n], l_G[:n], l_C[:n])
+    return status, cost, n, n_exp, nodes, edges, depart
