@@ -195,21 +195,22 @@ def test_charges_just_enough_for_the_goal():
     assert trip.steps[-1].soc_pct == pytest.approx(3.0, abs=1e-6)
 
 
-def test_infeasible_and_label_limit_explain_themselves():
+def test_infeasible_and_label_limit_explain_themselves(graph_fr):
     g = _line(1)
     car = physics.load_vehicle().with_(battery_kwh=5.0)  # 40 km legs need more than a full battery
     res = search(g, 0, 2, car, PlanOptions(), OPT)
     assert not res.found and "no charge-feasible plan" in res.reason
-    g2 = random_graph(400, seed=5, n_chargers=80, span_deg=8.0)
-    car = physics.load_vehicle().with_(battery_kwh=15.0)
-    full = search(g2, 0, 399, car, PlanOptions(), OPT)
-    assert full.n_labels > 1000
+    from vega_core.planners.api import resolve
+
+    a, _ = resolve(graph_fr, "Paris")
+    b, _ = resolve(graph_fr, "Toulouse")
+    options = PlanOptions(reserve_pct=10.0, stop_overhead_min=5.0)
+    full = search(graph_fr, a, b, None, options, OPT)
+    assert full.found and full.exact and full.n_labels > 1000
     # the memory bound: a clear warning and the binned search's plan, flagged as not exact
     with pytest.warns(RuntimeWarning, match="memory bound"):
-        res2 = search(g2, 0, 399, car, PlanOptions(), SearchConfig(w_e=0.0, max_labels=1000))
-    assert not res2.exact and (res2.found or "memory bound" in res2.reason)
-    if res2.found and full.found:
-        assert res2.cost >= full.cost - 1e-9
+        res2 = search(graph_fr, a, b, None, options, SearchConfig(w_e=0.0, max_labels=1000))
+    assert not res2.exact and res2.found and res2.cost >= full.cost - 1e-9
 
 
 @pytest.mark.parametrize("bad", [dict(dom_abs_h=float("nan")), dict(cand_step_pct=0.0), dict(method="grid"),

@@ -384,7 +384,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
         nearest the goal.
     """
     n_nodes = indptr.shape[0] - 1
-    capL = 1 << 16
+    capL = min(1 << 16, max(16, max_labels))
     l_node = np.empty(capL, np.int32)
     l_c = np.empty(capL, np.int32)
     l_G = np.empty(capL)
