@@ -36,6 +36,17 @@ def finite_float(text: str) -> float:
     return x
 
 
+def positive_int(text: str) -> int:
+    """argparse ``type=``: a whole number >= 1, refused with a clear message otherwise."""
+    try:
+        n = int(text)
+    except (TypeError, ValueError):
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {text!r}")
+    return n
+
+
 def _non_finite_label(x: float) -> str:
     return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
 

@@ -34,13 +34,9 @@ def register(subparsers) -> None:
 
 
 def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"{v} must be >= 1")
-    return v
+    from vega_core.io import positive_int
+
+    return positive_int(text)
 
 
 def _positive_float(text: str) -> float:

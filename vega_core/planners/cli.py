@@ -131,13 +131,9 @@ def cmd_bench(args) -> int:
 
 
 def _positive_int(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {text!r}")
-    return n
+    from vega_core.io import positive_int
+
+    return positive_int(text)
 
 
 def register(sub) -> None:
