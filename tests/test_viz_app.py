@@ -385,7 +385,7 @@ def test_vega_serve_starts_and_serves_http(mirror):
     finally:
         proc.send_signal(signal.SIGINT)
         try:
-            proc.wait(15)
+            proc.wait(60)  # a cold start may still be warming up planners (numba compile, torch import)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait(5)

@@ -193,6 +193,7 @@ class ExplorerApp:
         from scipy.spatial import cKDTree
 
         self.graph = graph
+        self._warm_stop = threading.Event()
         self.frame = MapFrame.fit(projection, graph.lat_deg, graph.lon_deg)
         node_xy_km = self.frame.xy_km(graph.lat_deg, graph.lon_deg)
         self.node_xy = node_xy_km / self.frame.km_per_unit
@@ -368,6 +369,8 @@ class ExplorerApp:
         a, b = int(g.edge_source[0]), int(g.indices[0])
         vp = next(iter(self.vehicles.values()))
         for name, info in self.planners.items():
+            if self._warm_stop.is_set():
+                break
             t0 = time.perf_counter()
             try:
                 info.fn(g, a, b, vp, PlanOptions())
@@ -383,8 +386,17 @@ class ExplorerApp:
         server = viser.ViserServer(host=host, port=port, verbose=verbose)
         self.attach(server)
         if warm_up:
-            threading.Thread(target=self.warm_up, name="vega-warm-up", daemon=True).start()
+            self._warm_thread = threading.Thread(target=self.warm_up, name="vega-warm-up", daemon=True)
+            self._warm_thread.start()
         return server
+
+    def stop_warm_up(self, timeout_s: float = 60.0) -> None:
+        """Stop the warm-up between planners and wait for it: a daemon thread left inside an import (torch,
+        numba compilation) when the interpreter shuts down can deadlock the exit."""
+        self._warm_stop.set()
+        t = getattr(self, "_warm_thread", None)
+        if t is not None and t.is_alive():
+            t.join(timeout_s)
 
 
 class TokenGate:

@@ -104,24 +104,27 @@ def _serve(args: argparse.Namespace) -> int:
     app = build_app(args.region, args.vehicle, args.max_segments, plan_workers=args.plan_workers,
                     max_queued=args.max_queued, max_rss_mb=args.max_rss_mb, token=token)
     server = app.serve(args.host, args.port, verbose=False)
-    host = "localhost" if args.host in ("127.0.0.1", "localhost") else args.host
-    d = app.drawing
-    print(f"VEGA explorer for {args.region!r}: {app.graph.n_nodes:,} nodes, network drawn with "
-          f"{d.n_segments:,} of {d.lod.n_input:,} segments, {len(app.planners)} planner(s), "
-          f"ready in {time.perf_counter() - t0:.1f} s")
-    q = app.queue
-    print(f"Plan queue: {q.workers} worker(s), up to {q.max_pending} waiting" +
-          (f", refusing new plans above {q.max_rss_mb:,.0f} MB RSS" if q.max_rss_mb else "") +
-          ("; access token required" if token else ""))
-    if token:
-        print(f"Access token required: enter it in the page, or open "
-              f"http://{host}:{server.get_port()}/?websocket=ws://{host}:{server.get_port()}/?token=<TOKEN>")
-    print(f"Open http://{host}:{server.get_port()}  (Ctrl+C to stop)")
-    try:
+    try:  # from here on a Ctrl+C (even during the banner) stops the server threads
+        host = "localhost" if args.host in ("127.0.0.1", "localhost") else args.host
+        d = app.drawing
+        print(f"VEGA explorer for {args.region!r}: {app.graph.n_nodes:,} nodes, network drawn with "
+              f"{d.n_segments:,} of {d.lod.n_input:,} segments, {len(app.planners)} planner(s), "
+              f"ready in {time.perf_counter() - t0:.1f} s")
+        q = app.queue
+        print(f"Plan queue: {q.workers} worker(s), up to {q.max_pending} waiting" +
+              (f", refusing new plans above {q.max_rss_mb:,.0f} MB RSS" if q.max_rss_mb else "") +
+              ("; access token required" if token else ""))
+        if token:
+            print(f"Access token required: enter it in the page, or open "
+                  f"http://{host}:{server.get_port()}/?websocket=ws://{host}:{server.get_port()}/?token=<TOKEN>")
+        print(f"Open http://{host}:{server.get_port()}  (Ctrl+C to stop)")
         while True:
             time.sleep(3600)
     except KeyboardInterrupt:
         pass
     finally:
         server.stop()
+        stop = getattr(app, "stop_warm_up", None)
+        if stop is not None:
+            stop()
     return 0
