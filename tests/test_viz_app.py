@@ -368,9 +368,12 @@ def test_vega_serve_starts_and_serves_http(mirror):
     from pathlib import Path
 
     repo = Path(__file__).resolve().parent.parent
+    # started with SIGINT ignored, as a background job of a non-interactive shell is (CI): the server must
+    # still stop on Ctrl+C (it used to sleep forever)
     proc = subprocess.Popen([sys.executable, "-m", "vega_core.cli", "serve", "--region", "fr", "--port", "0"],
                             cwd=repo, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"},
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     try:
         lines = []
         for line in proc.stdout:

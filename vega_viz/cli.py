@@ -5,7 +5,9 @@ from __future__ import annotations
 import argparse
 import ipaddress
 import os
+import signal
 import sys
+import threading
 import time
 
 
@@ -104,6 +106,7 @@ def _serve(args: argparse.Namespace) -> int:
     app = build_app(args.region, args.vehicle, args.max_segments, plan_workers=args.plan_workers,
                     max_queued=args.max_queued, max_rss_mb=args.max_rss_mb, token=token)
     server = app.serve(args.host, args.port, verbose=False)
+    prev_handlers = _stop_on_signals()
     try:  # from here on a Ctrl+C (even during the banner) stops the server threads
         host = "localhost" if args.host in ("127.0.0.1", "localhost") else args.host
         d = app.drawing
@@ -127,4 +130,19 @@ def _serve(args: argparse.Namespace) -> int:
         stop = getattr(app, "stop_warm_up", None)
         if stop is not None:
             stop()
+        for sig, handler in prev_handlers.items():
+            signal.signal(sig, handler)
     return 0
+
+
+def _stop_on_signals() -> dict:
+    """SIGINT and SIGTERM stop the server (raise KeyboardInterrupt in the main thread), also when the parent
+    process started us with SIGINT ignored (background jobs of a non-interactive shell: Python then leaves
+    Ctrl+C ignored and the server would never stop). Returns the previous handlers."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+
+    def _stop(signum, frame):
+        raise KeyboardInterrupt
+
+    return {sig: signal.signal(sig, _stop) for sig in (signal.SIGINT, signal.SIGTERM)}
