@@ -111,9 +111,8 @@ class SearchConfig:
         ``"dijkstra"`` (exact remaining move cost), ``"paper"`` (haversine bound) or ``"zero"``.
     cand_step_pct, dom_step_pct : float
         ``labels`` only: scan step of the stop candidates and of the dominance test, % (see label_kernel).
-    dom_abs_h, dom_rel : float
-        ``labels`` only: pruning tolerance of a new label, ``dom_abs_h + dom_rel x cost(edge)`` (h): the
-        plan costs at most the optimum + the tolerance summed over the labels of the optimal plan (about
+    dom_abs_h : float
+        ``labels`` only: pruning tolerance of a new label (h): the plan costs at most the optimum + the tolerance summed over the labels of the optimal plan (about
         one per road edge; default 1e-4 h = 0.36 s each), reported as ``exactness_bound_h`` (computed with
         the found plan's labels) in the Trip options.
     max_labels : int
@@ -131,10 +130,9 @@ class SearchConfig:
     dom_step_pct: float = 1.0
     max_labels: int = 4_000_000
     dom_abs_h: float = 1e-4
-    dom_rel: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("w_t", "w_e", "soc_bin_pct", "cand_step_pct", "dom_step_pct", "dom_abs_h", "dom_rel"):
+        for name in ("w_t", "w_e", "soc_bin_pct", "cand_step_pct", "dom_step_pct", "dom_abs_h"):
             if not np.isfinite(getattr(self, name)):
                 raise ValueError(f"{name} must be a finite number (got {getattr(self, name)})")
         if not self.w_t > 0:
@@ -151,8 +149,8 @@ class SearchConfig:
             raise ValueError(f"unknown heuristic {self.heuristic!r}: choose from {', '.join(HEURISTICS)}")
         if self.method not in METHODS:
             raise ValueError(f"unknown search method {self.method!r}: choose from {', '.join(METHODS)}")
-        if not (0.0 <= self.dom_rel <= 0.01 and 0.0 <= self.dom_abs_h <= 0.01):
-            raise ValueError(f"dom_abs_h and dom_rel must be within 0-0.01 (got {self.dom_abs_h}, {self.dom_rel})")
+        if not 0.0 <= self.dom_abs_h <= 0.01:
+            raise ValueError(f"dom_abs_h must be within 0-0.01 h (got {self.dom_abs_h})")
         if not (0.01 <= self.cand_step_pct <= 10.0 and 0.01 <= self.dom_step_pct <= 10.0):
             raise ValueError("cand_step_pct and dom_step_pct must be within 0.01-10 %")
         if not 1000 <= int(self.max_labels) <= 2**31 - 1:
@@ -369,13 +367,12 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
     rmax_blk, rmin_blk, r2, grid_step = curve_tables(grids)
     cap = float(options.charge_cap_pct)
     soc0 = float(options.initial_soc_pct)
-    arrive = float(getattr(options, "arrive_pct", options.reserve_pct))
+    arrive = max(float(getattr(options, "arrive_pct", options.reserve_pct)), float(options.reserve_pct))
     rmin_cost = cfg.w_t / 60.0 * max(0.0, float(rmin_blk[:, : max(1, int(np.ceil(cap)))].min()))
     emin = _min_soc_to_goal(graph, vehicle, goal, em)
     rev = reversed_graph(graph)
-    arrive_ = max(arrive, float(options.reserve_pct))
     need = label_kernel.need_soc_kernel(rev.indptr, rev.indices, rev.fwd_edge, em.dsoc_pct, graph.is_charger,
-                                        int(goal), float(options.reserve_pct), arrive_, cap)
+                                        int(goal), float(options.reserve_pct), arrive, cap)
     if not need[start] <= soc0 + kernels.SOC_EPS:  # no plan at all: say so without a search
         best = label_kernel.reach_kernel(graph.indptr, graph.indices, em.dsoc_pct, graph.is_charger, int(start),
                                          soc0, float(options.reserve_pct), cap)
@@ -386,10 +383,22 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
                             _infeasible_reason(graph, goal, last, options, vehicle))
     status, cost_, n_lab, n_exp, nodes, edges, depart = label_kernel.label_search_kernel(
         graph.indptr, graph.indices, cost, em.dsoc_pct, graph.is_charger, curve_of, grids, h, lat_rad, lon_rad,
-        int(start), int(goal), soc0, float(options.reserve_pct), arrive_,
-        float(options.charge_cap_pct), cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0,
+        int(start), int(goal), soc0, float(options.reserve_pct), arrive, cap,
+        cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0,
         float(cfg.cand_step_pct), float(cfg.dom_step_pct), int(cfg.max_labels), rmax_blk, rmin_blk, r2,
-        grid_step, float(cfg.dom_abs_h), float(cfg.dom_rel), emin, rmin_cost, need)
+        grid_step, float(cfg.dom_abs_h), emin, rmin_cost, need)
+    if status == 2:  # memory bound hit: fall back to the binned search (a plan, flagged as not exact)
+        import warnings
+
+        fb = _search_binned(graph, start, goal, vehicle, options, replace(cfg, method="binned"), curve, cost, h)
+        fb.n_labels = int(n_lab)
+        fb.exact = False
+        msg = (f"exact search stopped at {cfg.max_labels:,} labels (memory bound); the plan is the binned "
+               f"search's (not proven optimal; raise SearchConfig.max_labels)")
+        warnings.warn(msg, RuntimeWarning, stacklevel=3)
+        if not fb.found:
+            fb.reason = msg + "; " + fb.reason
+        return fb
     actions: list = []
     socs = [soc0]
     b = soc0
@@ -404,21 +413,9 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
             actions.append(ChargeTo(b))
             socs.append(b)
     reason = ""
-    if status == 2:  # memory bound hit: fall back to the binned search (a plan, flagged as not exact)
-        import warnings
-
-        fb = _search_binned(graph, start, goal, vehicle, options, replace(cfg, method="binned"), curve, cost, h)
-        fb.n_labels = int(n_lab)
-        fb.exact = False
-        msg = (f"exact search stopped at {cfg.max_labels:,} labels (memory bound); the plan is the binned "
-               f"search's (not proven optimal; raise SearchConfig.max_labels)")
-        warnings.warn(msg, RuntimeWarning, stacklevel=3)
-        if not fb.found:
-            fb.reason = msg + "; " + fb.reason
-        return fb
     if status != 1:
         reason = _infeasible_reason(graph, goal, int(nodes[-1]), options, vehicle)
-    return SearchResult(status == 1, actions, nodes.astype(np.int64), np.asarray(socs), float(cost_),
+    return SearchResult(status == 1, actions, nodes, np.asarray(socs), float(cost_),
                         int(n_exp), reason, n_labels=int(n_lab))
 
 
@@ -464,8 +461,7 @@ def plan_search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams 
     if cfg.method == "labels":
         extra["labels_created"] = res.n_labels
         extra["exact"] = res.exact
-        extra["exactness_bound_h"] = (cfg.dom_abs_h * len(res.states) + cfg.dom_rel * res.cost) / cfg.w_t \
-            if res.found else None
+        extra["exactness_bound_h"] = cfg.dom_abs_h * len(res.states) / cfg.w_t if res.found else None
     return build_trip(graph, planner, vehicle, options, start, goal, res.actions, feasible=res.found,
                       reason=res.reason, planning_s=t.s, curve=curve, extra_options=extra)
 

@@ -28,11 +28,10 @@ fixes ``x`` at ``c``. For a final departure SoC ``y`` at ``w`` the best ``x`` mi
 every ``cand_step`` % and each local minimum is refined by golden-section search to ``1e-4`` %; with
 smooth (or piecewise-polynomial) curves the refinement error is second order (< 1e-6 h per stop).
 
-Pruning: a *new* label is dropped when an existing label dominates it up to a tolerance ``tol``
-(``dom_abs + dom_rel x cost(e)`` for a move along ``e``); an existing label is removed only by exact
-dominance. Each pruned label on the optimal plan is replaced by one at most ``tol`` worse for the same
-continuation, so the plan found costs at most the optimum + the sum of ``tol`` over the labels of the
-optimal plan (default 1e-4 h per label, about one label per road edge). Without a tolerance,
+Pruning: a *new* label is dropped when an existing label dominates it up to a tolerance ``dom_abs``
+(h); an existing label is removed only by exact dominance. Each pruned label on the optimal plan is
+replaced by one at most ``dom_abs`` worse for the same continuation, so the plan found costs at most the
+optimum + ``dom_abs`` x (labels of the optimal plan) (default 1e-4 h per label, about one label per road edge). Without a tolerance,
 near-identical alternatives (parallel roads a fraction of a second apart) multiply the labels: on one
 2,800 km US trip 1e-4 h takes 2 s and 380 k labels, 2.5e-5 h 26 s and 730 k labels, all three the same
 plan cost.
@@ -48,7 +47,7 @@ import heapq
 import numpy as np
 from numba import njit
 
-from vega_core.planners.kernels import SOC_EPS, _haversine_rad, tcum_interp
+from vega_core.planners.kernels import SOC_EPS, _haversine_rad, tcum_interp, trace_states
 
 #: golden-section iterations when refining an interior minimum of phi (interval shrinks by 0.618 each)
 GOLDEN_ITERS = 24
@@ -69,8 +68,7 @@ def _cost_at(G, c, a, x, grids, curve_of, ovh, cpm):
     """Cost of a label when it departs its pending charger with SoC ``x`` (h)."""
     if c < 0 or x <= a + SOC_EPS:
         return G
-    k = curve_of[c]
-    return G + ovh + cpm * (tcum_interp(grids[k], x) - tcum_interp(grids[k], a))
+    return _cost_cont(G, c, a, x, grids, curve_of, ovh, cpm)
 
 
 @njit(cache=True, nogil=True)
@@ -344,7 +342,7 @@ def _grow(arr, n):
 def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve_of, grids, h_node,
                         lat_rad, lon_rad, start, goal, soc0, reserve, arrive, cap, overhead_cost,
                         charge_cost_per_min, cand_step, dom_step, max_labels, rmax_blk, rmin_blk, r2,
-                        grid_step, dom_abs, dom_rel, emin_node, rmin_cost, need_node):
+                        grid_step, dom_abs, emin_node, rmin_cost, need_node):
     """Exact continuous-SoC A* with charging-function labels (see module docstring).
 
     Parameters
@@ -369,9 +367,8 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
     rmin_cost : float           fastest charging rate of any curve, h per % (``w_t / 60`` x min per %)
     need_node : (N,) float64    least arrival SoC from which the goal is reachable (:func:`need_soc_kernel`):
                                 a label that cannot reach it even charging to the cap is dropped
-    dom_abs, dom_rel : float    a new label made by a move along edge ``e`` is dropped when an existing one
-                                dominates it up to ``dom_abs + dom_rel * edge_cost[e]`` (h; a stop label: up
-                                to ``dom_abs``); an existing label is removed only by exact dominance, so the
+    dom_abs : float             a new label is dropped when an existing one dominates it up to ``dom_abs``
+                                (h); an existing label is removed only by exact dominance, so the
                                 losses do not chain at a node: the plan found costs at most the optimum plus
                                 the tolerances of the labels of the optimal plan
 
@@ -489,7 +486,6 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                 l_xlo[n] = a2
                 l_edge[n] = -1
                 l_xfix[n] = x
-                tol = dom_abs
                 key = _key(l_G[n], u, a2, 0.0, a2, cap, h_node[u], emin_node[u], arrive, rmin_cost,
                            overhead_cost, window, grids, curve_of, charge_cost_per_min)
             else:
@@ -519,7 +515,6 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                 l_xlo[n] = xl2
                 l_edge[n] = e
                 l_xfix[n] = np.nan
-                tol = dom_abs + dom_rel * edge_cost[e]
                 key = _key(l_G[n], cs, as_, C2, xl2, cap, hv, emin_node[v], arrive, rmin_cost, overhead_cost,
                            window, grids, curve_of, charge_cost_per_min)
             l_node[n] = v
@@ -542,10 +537,10 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                     else:
                         head[v] = t
                     continue
-                if (l_cmin[t] <= cmin_n + tol and l_shi[t] >= shi_n - SOC_EPS
+                if (l_cmin[t] <= cmin_n + dom_abs and l_shi[t] >= shi_n - SOC_EPS
                         and _dominates(t, n, l_G, l_c, l_a, l_C, l_xlo, cap, grids, curve_of, overhead_cost,
                                        charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step,
-                                       tol)):
+                                       dom_abs)):
                     dominated = True
                     break
                 prev = t
@@ -567,19 +562,11 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
             n += 1
     last = final if status == 1 else best_lab
     # trace back
-    k = 0
-    t = last
-    while t >= 0:
-        k += 1
-        t = l_parent[t]
-    nodes = np.empty(k, np.int64)
-    edges = np.empty(k, np.int64)
+    chain = trace_states(l_parent, np.int64(last))
+    k = chain.shape[0]
+    nodes = l_node[chain].astype(np.int64)
+    edges = l_edge[chain].astype(np.int64)
     depart = np.full(k, np.nan)
-    t = last
-    for i in range(k - 1, -1, -1):
-        nodes[i] = l_node[t]
-        edges[i] = l_edge[t]
-        t = l_parent[t]
     # departure SoC of every stop: fixed by the next stop label, or the final label's xlo
     t = last
     pending_x = l_xlo[last]
