@@ -7,9 +7,13 @@ planning time; gaps are ``total_h / total_h(reference) - 1`` on trips where both
 
 Usage::
 
-    VEGA_MIRROR=../shared/data .venv/bin/python benchmarks/bench_agent.py [--pairs 50] [--policy FILE]
+    VEGA_MIRROR=../shared/data .venv/bin/python benchmarks/bench_agent.py [--pairs 50] [--policy FILE] \
+        [--setting default|paper] [--out benchmarks/results/agent.json]
 
-Writes ``benchmarks/results/agent.json`` and ``agent.md``.
+``--setting default`` (the default) runs every planner under the realistic defaults (``PlanOptions()``: 10 %
+reserve and arrival, 5 min per stop, site power, the most recent charger list); ``--setting paper`` under
+``PlanOptions.paper()``. Writes ``$VEGA_CACHE/runs/bench_agent/agent-<setting>.json`` and ``.md`` unless
+``--out`` names the file (pass ``benchmarks/results/agent.json`` to replace the tracked results).
 """
 
 from __future__ import annotations
@@ -46,10 +50,10 @@ def run_one(graph, planner: str, s: int, g: int, vp, opts) -> dict:
         return {"feasible": False, "reason": str(exc), "planning_s": time.perf_counter() - t0}
     m = trip.metrics()
     socs = [trip.initial_soc_pct] + [st.soc_pct for st in trip.steps]
-    ok = bool(trip.feasible and trip.nodes[-1] == g and min(socs) > 0.0)
+    ok = bool(trip.feasible and trip.nodes[-1] == g and min(socs) > 0.0)  # the trip checks reserve and arrival
     return {"feasible": ok, "reason": trip.reason, "total_h": m["total_h"], "driving_h": m["driving_h"],
             "charging_h": m["charging_h"], "stops": m["charging_stops"], "distance_km": m["distance_km"],
-            "min_soc_pct": m["min_soc_pct"], "planning_s": m["planning_s"], "decisions": trip.options.get("decisions")}
+            "min_soc_pct": m["min_soc_pct"], "arrival_soc_pct": m["arrival_soc_pct"], "planning_s": m["planning_s"], "decisions": trip.options.get("decisions")}
 
 
 def gap(a: dict, ref: dict) -> float | None:
@@ -86,22 +90,29 @@ def main(argv=None) -> int:
                                                     "optimal"])
     ap.add_argument("--policy", help="policy checkpoint (default: the shipped one / $VEGA_POLICY)")
     ap.add_argument("--no-named", action="store_true", help="skip SF-NY / Paris-Toulouse / Tokyo-Fukuoka")
-    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "agent.json"))
+    ap.add_argument("--setting", choices=("default", "paper"), default="default",
+                    help="trip options: the realistic defaults or the paper's setting (default: default)")
+    ap.add_argument("--out", help="output JSON (default $VEGA_CACHE/runs/bench_agent/agent-SETTING.json)")
     a = ap.parse_args(argv)
     if a.policy:
         os.environ["VEGA_POLICY"] = a.policy
+    from dataclasses import asdict
+
     from rich.progress import track
 
+    from vega_core.paths import runs_dir
     from vega_core.rl.curriculum import PairSampler
     from vega_core.rl.policy_planner import get_tables, policy_path
 
     vp = load_vehicle("model3-pino")
-    opts = PlanOptions()
+    opts = PlanOptions() if a.setting == "default" else PlanOptions.paper()
+    out = Path(a.out) if a.out else runs_dir() / "bench_agent" / f"agent-{a.setting}.json"
     result: dict = {"machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count()},
-                    "policy": str(policy_path()), "planners": a.planners, "named": {}, "pairs": {}}
+                    "policy": str(policy_path()), "planners": a.planners, "setting": a.setting,
+                    "options": asdict(opts), "named": {}, "pairs": {}}
     if not a.no_named:
         for key, region, (la1, lo1), (la2, lo2) in NAMED:
-            g = load_region(region)
+            g = load_region(region, chargers=opts.chargers)
             s, _ = g.nearest_node(la1, lo1)
             t, _ = g.nearest_node(la2, lo2)
             row = {p: run_one(g, p, s, t, vp, opts) for p in a.planners}
@@ -120,7 +131,7 @@ def main(argv=None) -> int:
                                        if k in ("feasible", "total_h", "stops", "min_soc_pct", "planning_s",
                                                 "gap_astar", "gap_optimal")} for p, r in row.items()}))
     if a.pairs > 0:
-        g = load_region("us")
+        g = load_region("us", chargers=opts.chargers)
         sampler = PairSampler(get_tables(g, vp))
         rng = np.random.default_rng(a.seed)
         rows = []
@@ -133,7 +144,6 @@ def main(argv=None) -> int:
         result["pairs"] = {"n": a.pairs, "min_km": a.min_km, "max_km": a.max_km, "seed": a.seed,
                            "summary": summarise(rows, a.planners), "rows": rows}
         print(json.dumps(result["pairs"]["summary"], indent=1))
-    out = Path(a.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=1, default=str))
     out.with_suffix(".md").write_text(markdown(result))
@@ -142,7 +152,8 @@ def main(argv=None) -> int:
 
 
 def markdown(r: dict) -> str:
-    lines = [f"# VEGA agent benchmark\n\npolicy `{r['policy']}`, machine {r['machine']}\n"]
+    lines = [f"# VEGA agent benchmark\n\npolicy `{r['policy']}`, machine {r['machine']}, setting "
+             f"`{r.get('setting', 'paper')}`: {r.get('options')}\n"]
     if r["named"]:
         lines.append("| route | planner | feasible | total h | stops | min SoC % | plan s | gap vs astar | gap vs optimal |")
         lines.append("|---|---|---|---|---|---|---|---|---|")

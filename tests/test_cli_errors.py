@@ -67,13 +67,17 @@ def test_feasible_exit_0_and_strict_json(capsys):
 
 @pytest.mark.parametrize("planner", ["astar", "optimal", "dijkstra"])
 def test_infeasible_exit_1_and_strict_json(capsys, planner):
-    rc, out, _ = run(capsys, PARIS_TOULOUSE + ["--planner", planner, "--soc", "1", "--json"])
+    # the paper's setting (reserve 0, 2022 chargers): 1 % reaches no charger; with the 2026 list and the defaults
+    # a Paris Supercharger is in reach (and --soc 1 is below the default 10 % reserve: bad input)
+    rc, out, _ = run(capsys, PARIS_TOULOUSE + ["--planner", planner, "--soc", "1", "--paper", "--json"])
     assert rc == 1
     assert "Infinity" not in out and "NaN" not in out
     d = strict_loads(out)
     assert d["feasible"] is False and d["reason"]
     if planner in ("astar", "optimal"):  # the search cost of a failed search is infinite: null, never Infinity
         assert d["options"]["search_cost"] is None
+    rc, _, err = run(capsys, PARIS_TOULOUSE + ["--planner", planner, "--soc", "1"])
+    assert_bad_input(rc, err, "initial SoC", "reserve")
 
 
 def test_tiny_battery_vehicle_is_infeasible_and_strict(capsys, tmp_path):
@@ -275,7 +279,7 @@ def test_write_failure_mid_way_is_all_or_nothing(tmp_path, monkeypatch):
 # ------------------------------------------------------------------------------------------------ exports
 def test_infeasible_exports_are_marked(capsys, tmp_path):
     gj, gpx = tmp_path / "trip.geojson", tmp_path / "trip.gpx"
-    rc, _, _ = run(capsys, PARIS_TOULOUSE + ["--planner", "optimal", "--soc", "1", "--geojson", str(gj),
+    rc, _, _ = run(capsys, PARIS_TOULOUSE + ["--planner", "optimal", "--soc", "1", "--paper", "--geojson", str(gj),
                                              "--gpx", str(gpx)])
     assert rc == 1
     g = strict_loads(gj.read_text())

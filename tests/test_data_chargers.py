@@ -1,4 +1,4 @@
-"""Supercharger readers (all four schemas) and snapping."""
+"""Supercharger readers (all four schemas), the per-region / per-year choice of list, and snapping."""
 
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from vega_core.data.chargers import (
     read_csv_2022,
     read_sites_json,
     repair_names,
+    resolve_chargers,
     snap_to_graph,
 )
 
@@ -36,10 +37,37 @@ def test_readers_keep_open_sites(mirror):
         assert (s.stalls > 0).mean() > 0.9 and (s.kw > 0).mean() > 0.9
 
 
-def test_default_set_is_closest_to_the_paper():
-    # paper: 2,011 US Superchargers; open US sites: csv-2022 1,791, allSites-2021 1,223, 2026 3,167
-    assert DEFAULT_CHARGERS["us"] == "sc-csv-2022"
+def test_default_is_the_most_recent_list_and_years_resolve():
+    assert DEFAULT_CHARGERS["us"] == DEFAULT_CHARGERS["us-core"] == "sc-us-2026"
+    assert DEFAULT_CHARGERS["fr"] == "sc-eu-2026"
+    assert DEFAULT_CHARGERS["jp"] == DEFAULT_CHARGERS["jp-mlit"] == DEFAULT_CHARGERS["osm"] == "sc-csv-2022"
+    for region in ("us", "us-core", "fr", "jp", "jp-mlit", "osm", "osm:/x/y.osm.pbf"):
+        assert resolve_chargers(region, None) == DEFAULT_CHARGERS["osm" if region.startswith("osm") else region]
+        assert resolve_chargers(region, "2022") == resolve_chargers(region, 2022) == "sc-csv-2022"
+        assert resolve_chargers(region, "none") is None
+        assert resolve_chargers(region, "sc-allsites-2021") == "sc-allsites-2021"
+    assert resolve_chargers("us", "2026") == resolve_chargers("us-core", " 2026 ") == "sc-us-2026"
+    assert resolve_chargers("fr", "2026") == "sc-eu-2026"
+    with pytest.raises(ValueError, match="no 2026 charger list covers jp; use 2022"):
+        resolve_chargers("jp", "2026")
+    with pytest.raises(ValueError, match="unknown charger source"):
+        resolve_chargers("us", "2030")
+    # paper: 2,011 US Superchargers; open US sites: csv-2022 1,791, allSites-2021 1,223, 2026 3,167:
+    # the 2022 list ('--chargers 2022') stays the closest to the paper
     assert abs(1791 - 2011) < min(abs(1223 - 2011), abs(3167 - 2011))
+
+
+def test_charger_year_spellings_share_one_graph(graph_fr):
+    from vega_core.graph import build as gb
+    from vega_core.graph import load_region
+
+    assert load_region("fr", chargers="2026") is graph_fr is load_region("fr", chargers="sc-eu-2026")
+    assert gb.cache_path("fr", "2022") == gb.cache_path("fr", "sc-csv-2022") != gb.cache_path("fr")
+    g22 = load_region("fr", chargers="2022", quiet=True)
+    assert g22 is load_region("fr", chargers="sc-csv-2022")
+    assert g22.meta["charger_source"] == "sc-csv-2022" and g22.meta["charger_sites_considered"] == 145
+    with pytest.raises(ValueError, match="no 2026 charger list covers jp"):
+        load_region("jp", chargers="2026")
 
 
 def test_bad_charger_files(tmp_path):
@@ -113,9 +141,14 @@ def test_repair_rules_never_invent_names():
 
 
 def test_graph_meta_reports_repaired_names(graph_fr, graph_jp, graph_us):
-    assert "Châteauroux, France" in graph_fr.charger_name
-    assert graph_fr.meta["charger_names_repaired"] >= 20
+    from vega_core.graph import load_region
+
+    fr22 = load_region("fr", chargers="2022", quiet=True)  # only the 2022 CSV lost its non-ASCII characters
+    assert "Châteauroux, France" in fr22.charger_name and "Châteauroux, France" in graph_fr.charger_name
+    assert fr22.meta["charger_names_repaired"] >= 20 and graph_fr.meta["charger_names_repaired"] == 0
+    assert graph_jp.meta["charger_source"] == "sc-csv-2022"
     assert graph_jp.meta["charger_names_repaired"] >= 1 and "Hamamatsu 浜松, Japan" in graph_jp.charger_name
-    assert graph_us.meta["charger_names_repaired"] >= 1
-    for g in (graph_fr, graph_jp, graph_us):
+    us22 = load_region("us", chargers="2022", quiet=True)
+    assert us22.meta["charger_names_repaired"] >= 1
+    for g in (graph_fr, graph_jp, graph_us, fr22, us22):
         assert not [n for n in g.charger_name if "??" in n]

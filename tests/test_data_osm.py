@@ -67,8 +67,15 @@ def test_harrisburg_mph_and_oneway(mirror):
     path = mirror / "osm" / "valhalla_harrisburg.osm.pbf"
     g = build_region(f"osm:{path}", quiet=True)
     assert np.any(np.isclose(g.speed_kmh, 88.5, atol=0.05)), "55 mph maxspeeds must come out as 88.5 km/h"
-    # every edge must be allowed by some way's direction; 55 mph ways give 88.5 km/h edges
-    key = set(zip(g.edge_source.tolist(), g.indices.tolist(), strict=True))
+    # every road edge must be allowed by some way's direction; 55 mph ways give 88.5 km/h edges. Charging
+    # stations are nodes of their own, joined by two-way "access" legs (no OSM way): checked apart
+    access = np.asarray(g.road_class) == g.meta["road_classes"].index("access")
+    legs = set(zip(g.edge_source[access].tolist(), g.indices[access].tolist(), strict=True))
+    site = g.is_site_node
+    assert g.meta["chargers"] >= 1 and len(legs) == 2 * int(site.sum())
+    assert all(site[a] != site[b] and (b, a) in legs for a, b in legs)  # site <-> road, both ways
+    assert g.meta["charger_split_nodes"] == 0  # no road edge split here: every road node is an OSM node
+    key = set(zip(g.edge_source[~access].tolist(), g.indices[~access].tolist(), strict=True))
     speed = dict(zip(zip(g.edge_source.tolist(), g.indices.tolist(), strict=True), g.speed_kmh.tolist(), strict=True))
     allowed: set[tuple[int, int]] = set()
     oneway_pairs: list[tuple[int, int]] = []

@@ -32,13 +32,14 @@ def _check_invariants(g: RoadGraph):
     ncomp, _ = connected_components(g.to_scipy(), directed=True, connection="strong")
     assert ncomp == 1
     assert g.charger_node.size == len(g.charger_name) == g.charger_kw.size == g.charger_stalls.size
-    if g.charger_node.size:
-        from vega_core.geo import haversine_km
-
-        d = haversine_km(g.charger_lat_deg, g.charger_lon_deg, g.lat_deg[g.charger_node], g.lon_deg[g.charger_node])
-        assert d.max() <= g.meta["charger_snap_max_km"]
+    if g.charger_node.size:  # each site is its own node, at the raw site coordinate, off a road point
+        assert np.array_equal(g.lat_deg[g.charger_node], g.charger_lat_deg)
+        assert np.array_equal(g.lon_deg[g.charger_node], g.charger_lon_deg)
+        assert g.charger_attach_km.size == g.charger_node.size
+        assert g.charger_attach_km.max() <= g.meta["charger_attach_max_km"]
+        assert g.meta["chargers"] + g.meta["chargers_unattached"] == g.meta["charger_sites_considered"]
     for k in ("nodes", "edges", "chargers", "bbox", "total_km", "build_s", "components_dropped",
-              "chargers_unsnapped", "content_hash", "road_classes", "source"):
+              "chargers_unattached", "content_hash", "road_classes", "source"):
         assert k in g.meta, k
 
 
@@ -49,7 +50,7 @@ def test_regions_table():
 def test_fr(graph_fr):
     _check_invariants(graph_fr)
     assert 600 <= _shortest_km(graph_fr, "Paris", "Toulouse") <= 720
-    assert graph_fr.meta["road_classes"] == ["autoroute", "voie_rapide", "nationale"]
+    assert graph_fr.meta["road_classes"] == ["autoroute", "voie_rapide", "nationale", "access"]
     assert graph_fr.charger_node.size > 100
     assert graph_fr.meta["tm_commit"] == "3d7993c9cb603f57706bf3bcf705eb25895e8526"
 
@@ -65,7 +66,7 @@ def test_us(graph_us):
     assert graph_us.n_nodes > 200_000
     assert 4500 <= _shortest_km(graph_us, "San Francisco", "New York") <= 5000
     assert graph_us.charger_node.size > 1500
-    assert graph_us.meta["charger_source"] == "sc-csv-2022"
+    assert graph_us.meta["charger_source"] == "sc-us-2026"  # the most recent US list
     lat0, lon0, lat1, lon1 = graph_us.bbox
     assert lat0 > 24 and lat1 < 49.5 and lon0 > -125 and lon1 < -66  # contiguous 48 + DC
     assert set(graph_us.meta["road_classes"]) >= {"interstate", "us_route", "state_highway"}
@@ -81,7 +82,7 @@ def test_us_core():
 def test_jp_mlit_expressways():
     g = load_region("jp-mlit", quiet=True)
     _check_invariants(g)
-    assert g.n_nodes > 100_000 and g.meta["road_classes"] == ["expressway"]
+    assert g.n_nodes > 100_000 and g.meta["road_classes"] == ["expressway", "access"]
     assert 1000 <= _shortest_km(g, "Tokyo", "Fukuoka") <= 1200
     # haversine along the dense geometry agrees with MLIT's own section lengths within 1 %
     assert g.meta["geometry_km"] == pytest.approx(g.meta["mlit_length_km"], rel=0.01)
@@ -165,8 +166,13 @@ def test_cli_info_json(graph_fr, capsys):
 
     assert main(["data", "info", "fr", "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
-    for k in ("nodes", "edges", "chargers", "bbox", "total_km"):
+    for k in ("nodes", "edges", "chargers", "bbox", "total_km", "chargers_unattached", "charger_sites_considered",
+              "charger_attach_max_km", "charger_attach_mean_km", "charger_leg_detour_factor",
+              "charger_leg_speed_kmh", "charger_edges_split", "charger_attach_mode"):
         assert k in info
+        assert info[k] == graph_fr.meta[k]
+    assert not [k for k in info if "snap" in k]
+    assert info["charger_attach_mode"] == "edge-split" and info["charger_source"] == "sc-eu-2026"
     assert info["nodes"] == graph_fr.n_nodes and len(info["bbox"]) == 4
     assert info["bbox"][0] < info["bbox"][2] and info["bbox"][1] < info["bbox"][3]
     assert main(["data", "info", "nowhere"]) == 2

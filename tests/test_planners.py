@@ -67,7 +67,7 @@ def check_plan(g, trip, res, options, per_node, binned=True):
 def test_search_plan_invariants(seed, kwh, soc0, reserve, overhead, w_e, h, method):
     g = random_graph(25, seed=seed, n_chargers=6)
     a, b = far_pair(g, seed)
-    options = PlanOptions(initial_soc_pct=soc0, reserve_pct=reserve, stop_overhead_min=overhead)
+    options = PlanOptions.paper(initial_soc_pct=soc0, reserve_pct=reserve, stop_overhead_min=overhead)
     cfg = SearchConfig(w_e=w_e, heuristic=h, method=method)
     car = small_car(kwh)
     res = search(g, a, b, car, options, cfg)
@@ -106,7 +106,7 @@ def test_heuristic_admissible_and_consistent(seed, w_e, h):
     assert np.all(hv <= exact + 1e-12)
     start = int((goal + 7) % g.n_nodes)
     if start != goal:
-        res = search(g, start, goal, VEHICLE, PlanOptions(), cfg)
+        res = search(g, start, goal, VEHICLE, PlanOptions.paper(), cfg)
         assert res.found and hv[start] <= res.cost + 1e-12
 
 
@@ -136,7 +136,7 @@ def test_charging_forced_and_cap_respected():
     length = haversine_km(lat[src], lon[src], lat[dst], lon[dst])
     g = from_edges("line", lat, lon, src, dst, length, np.full(src.size, 100.0), [1, 2, 3, 4])
     car = small_car(15.0)  # ~39 km at 100 km/h uses ~6 kWh = 40 %
-    options = PlanOptions(initial_soc_pct=50.0)
+    options = PlanOptions.paper(initial_soc_pct=50.0)
     for name in ("astar", "optimal", "dijkstra"):
         trip = plan(g, 0, 5, name, car, options)
         assert trip.feasible, (name, trip.reason)
@@ -157,7 +157,7 @@ def test_stop_overhead_reduces_stops():
     car = small_car(25.0)
     stops = []
     for ov in (0.0, 10.0, 30.0):
-        trip = plan(g, a, b, "optimal", car, PlanOptions(stop_overhead_min=ov))
+        trip = plan(g, a, b, "optimal", car, PlanOptions.paper(stop_overhead_min=ov))
         assert trip.feasible
         stops.append(trip.metrics()["charging_stops"])
         first = [s for k, s in enumerate(trip.steps) if s.action == "charge"
@@ -172,8 +172,8 @@ def test_greedy_rules():
     a, b = far_pair(g, 1)
     car = small_car(25.0)
     for choose in ("detour", "nearest"):
-        actions, ok, reason = greedy_actions(g, a, b, car, PlanOptions(), GreedyConfig(choose=choose))
-        trip = build_trip(g, "dijkstra", car, PlanOptions(), a, b, actions, feasible=ok, reason=reason)
+        actions, ok, reason = greedy_actions(g, a, b, car, PlanOptions.paper(), GreedyConfig(choose=choose))
+        trip = build_trip(g, "dijkstra", car, PlanOptions.paper(), a, b, actions, feasible=ok, reason=reason)
         if not trip.feasible:
             continue
         # every stop charges to the cap, in 5 % steps
@@ -203,9 +203,9 @@ def test_bad_input_messages():
         plan(g, 0, 1, "teleport")
     for bad in (-5.0, 120.0):
         with pytest.raises(ValueError, match="outside 0-100"):
-            PlanOptions(initial_soc_pct=bad)
+            PlanOptions.paper(initial_soc_pct=bad)
     with pytest.raises(ValueError, match="below the reserve"):
-        PlanOptions(initial_soc_pct=5.0, reserve_pct=10.0)
+        PlanOptions.paper(initial_soc_pct=5.0, reserve_pct=10.0)
     with pytest.raises(ValueError, match="divide 100"):
         SearchConfig(soc_bin_pct=3.0)
     with pytest.raises(ValueError, match="unknown place"):
@@ -226,9 +226,9 @@ def test_quantized_mode_is_conservative():
     a, b = far_pair(g, 4)
     car = small_car(40.0)
     cfg = SearchConfig(quantize=True, method="binned")
-    res = search(g, a, b, car, PlanOptions(), cfg)
+    res = search(g, a, b, car, PlanOptions.paper(), cfg)
     assert res.found
-    trip = build_trip(g, "astar", car, PlanOptions(), a, b, res.actions)
+    trip = build_trip(g, "astar", car, PlanOptions.paper(), a, b, res.actions)
     assert trip.feasible
     socs = np.array([80.0] + [s.soc_pct for s in trip.steps])
     # dropped (masked) charges make the lists differ in length only when capping happened
@@ -251,9 +251,9 @@ def test_bounded_heuristic_and_workspace_reuse():
         assert hb[start] == pytest.approx(full[start])
     car = small_car(20.0)
     binned = SearchConfig(method="binned")
-    r1 = search(g, a, b, car, PlanOptions(), binned)
-    r2 = search(g, b, a, car, PlanOptions(stop_overhead_min=2.0), binned)
-    r3 = search(g, a, b, car, PlanOptions(), binned)  # reuses the pooled workspace: must be reset
+    r1 = search(g, a, b, car, PlanOptions.paper(), binned)
+    r2 = search(g, b, a, car, PlanOptions.paper(stop_overhead_min=2.0), binned)
+    r3 = search(g, a, b, car, PlanOptions.paper(), binned)  # reuses the pooled workspace: must be reset
     assert r1.cost == r3.cost and r1.actions == r3.actions and r1.n_expanded == r3.n_expanded
     for ws_list in g.__dict__["_vega_astar_ws"].values():
         for ws in ws_list:
@@ -267,7 +267,7 @@ def test_bounded_heuristic_and_workspace_reuse():
 def test_greedy_plan_invariants(seed, kwh, soc0, reserve, choose):
     g = random_graph(30, seed=seed, n_chargers=8, span_deg=3.0)
     a, b = far_pair(g, seed)
-    options = PlanOptions(initial_soc_pct=soc0, reserve_pct=reserve)
+    options = PlanOptions.paper(initial_soc_pct=soc0, reserve_pct=reserve)
     car = small_car(kwh)
     actions, ok, reason = greedy_actions(g, a, b, car, options, GreedyConfig(choose=choose))
     trip = build_trip(g, "dijkstra", car, options, a, b, actions, feasible=ok, reason=reason)

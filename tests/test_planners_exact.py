@@ -55,7 +55,7 @@ def pairs(g, n=5, seed=0):
         a, b = (int(x) for x in rng.integers(g.n_nodes, size=2))
         d = haversine_km(g.lat_deg[a], g.lon_deg[a], g.lat_deg[b], g.lon_deg[b])
         if 80 <= d <= 200:
-            r = search(g, a, b, CAR, PlanOptions(), BinnedConfig())
+            r = search(g, a, b, CAR, PlanOptions.paper(), BinnedConfig())
             if r.found and -1 in r.actions:
                 out.append((a, b))
         if len(out) == n:
@@ -178,11 +178,11 @@ def pareto_optimum(g, start, goal, options, cfg, bound):
 
 
 CASES = [
-    (PlanOptions(), BinnedConfig(quantize=True, soc_bin_pct=1.0)),
-    (PlanOptions(), BinnedConfig(quantize=True, soc_bin_pct=1.0, w_e=0.0)),
-    (PlanOptions(reserve_pct=2.0, stop_overhead_min=5.0), BinnedConfig(quantize=True, soc_bin_pct=1.0)),
-    (PlanOptions(), BinnedConfig(quantize=True, soc_bin_pct=2.5, heuristic="paper")),
-    (PlanOptions(), BinnedConfig(quantize=True, soc_bin_pct=5.0)),
+    (PlanOptions.paper(), BinnedConfig(quantize=True, soc_bin_pct=1.0)),
+    (PlanOptions.paper(), BinnedConfig(quantize=True, soc_bin_pct=1.0, w_e=0.0)),
+    (PlanOptions.paper(reserve_pct=2.0, stop_overhead_min=5.0), BinnedConfig(quantize=True, soc_bin_pct=1.0)),
+    (PlanOptions.paper(), BinnedConfig(quantize=True, soc_bin_pct=2.5, heuristic="paper")),
+    (PlanOptions.paper(), BinnedConfig(quantize=True, soc_bin_pct=5.0)),
 ]
 
 
@@ -208,7 +208,7 @@ def test_continuous_astar_equals_reference_and_bounds_optimum(lyon, overhead):
     gaps = []
     for w_e in (0.0, 0.012):
         cfg = BinnedConfig(w_e=w_e)
-        options = PlanOptions(stop_overhead_min=overhead)
+        options = PlanOptions.paper(stop_overhead_min=overhead)
         for a, b in pairs(lyon, n=4, seed=1):
             res = search(lyon, a, b, CAR, options, cfg)
             ref = python_bin_search(lyon, a, b, options, cfg)
@@ -262,7 +262,7 @@ def test_bins_vs_true_optimum_on_tiny_graphs():
         d = (g.lat_deg - g.lat_deg[0]) ** 2 + (g.lon_deg - g.lon_deg[0]) ** 2
         goal = int(np.argmax(d))
         car = physics.load_vehicle().with_(battery_kwh=float(rng.uniform(15, 40)))
-        options = PlanOptions(initial_soc_pct=float(rng.uniform(20, 80)))
+        options = PlanOptions.paper(initial_soc_pct=float(rng.uniform(20, 80)))
         cfg = BinnedConfig(w_e=0.0)
         res = search(g, 0, goal, car, options, cfg)
         if not res.found:

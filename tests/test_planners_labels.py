@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import heapq
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -72,7 +73,7 @@ def test_label_search_matches_reference_on_tiny_graphs():
         goal = int(np.argmax(d))
         car = physics.load_vehicle().with_(battery_kwh=float(rng.uniform(12, 40)))
         reserve = float(rng.choice([0.0, 7.5]))
-        options = PlanOptions(initial_soc_pct=float(rng.uniform(reserve + 5, 80)), reserve_pct=reserve,
+        options = PlanOptions.paper(initial_soc_pct=float(rng.uniform(reserve + 5, 80)), reserve_pct=reserve,
                               charge_cap_pct=float(rng.uniform(reserve + 20, 95)),
                               stop_overhead_min=float(rng.choice([0.0, 4.0])))
         res = search(g, 0, goal, car, options, OPT)
@@ -106,7 +107,7 @@ def test_label_search_never_worse_than_binned_on_real_cutout(lyon):
 
     car = physics.load_vehicle().with_(battery_kwh=20.0)
     n_better = 0
-    for options in (PlanOptions(), PlanOptions(reserve_pct=10.0, stop_overhead_min=5.0, charge_cap_pct=60.0)):
+    for options in (PlanOptions.paper(), PlanOptions.paper(reserve_pct=10.0, stop_overhead_min=5.0, charge_cap_pct=60.0)):
         for w_e in (0.0, 0.012):
             cfg = SearchConfig(w_e=w_e)
             for a, b in pairs(lyon, n=4, seed=2):
@@ -141,39 +142,73 @@ def _line(n_mid: int = 3):
     return from_edges("line", lat, lon, src, dst, length, np.full(src.size, 110.0), list(range(1, k - 1)))
 
 
-def test_stop_goes_to_the_faster_site(monkeypatch):
-    """Two chargers on the way: a 50 kW-class site (curve x2.5 slower) and a fast one. The exact search
-    charges at the fast one, whichever comes first, and its cost depends on the site."""
-    g = _line(2)
-    car = physics.load_vehicle().with_(battery_kwh=20.0)
-    slow = physics.PolynomialChargingCurve(w=tuple(2.5 * w for w in CURVE.w), name="slow site")
-    fast_grid = astar._curve_grid_cached(CURVE)
-    slow_grid = astar._curve_grid_cached(slow)
-    options = PlanOptions(initial_soc_pct=80.0, reserve_pct=5.0, stop_overhead_min=2.0)
-    for slow_node in (1, 2):
-        def curves(graph, curve, slow_node=slow_node):
-            cof = np.zeros(graph.n_nodes, np.int32)
-            cof[slow_node] = 1
-            return cof, np.ascontiguousarray(np.stack([fast_grid, slow_grid]))
+def _two_sites(slow_first: bool, kw_fast: float = 250.0, kw_slow: float = 72.0):
+    """start - A (300 km) - B (310 km) - goal (450 km), both ways, 110 km/h; chargers A and B: one 72 kW
+    site and one 250 kW site (``slow_first``: A is the slow one). A 75 kWh Model 3 must stop once."""
+    from vega_core.geo import haversine_km
 
-        monkeypatch.setattr(astar, "charger_curves", curves)
+    km = np.array([0.0, 300.0, 310.0, 450.0])
+    lat = np.full(4, 45.0)
+    lon = 2.0 + km / (111.195 * np.cos(np.radians(45.0)))
+    src = np.r_[0, 1, 2, 1, 2, 3]
+    dst = np.r_[1, 2, 3, 0, 1, 2]
+    length = haversine_km(lat[src], lon[src], lat[dst], lon[dst])
+    kw = [kw_slow, kw_fast] if slow_first else [kw_fast, kw_slow]
+    return from_edges("two-sites", lat, lon, src, dst, length, np.full(6, 110.0), [1, 2],
+                      ["A", "B"], charger_kw=kw)
+
+
+def test_stop_goes_to_the_faster_site():
+    """Two sites on the way, 72 kW and 250 kW, 10 km apart: with site power the exact search charges at the
+    fast one whichever comes first, the trip records its power, and the cost depends on the site."""
+    car = physics.load_vehicle()
+    options = PlanOptions(initial_soc_pct=80.0, reserve_pct=5.0, arrive_pct=5.0, stop_overhead_min=2.0)
+    for slow_first in (True, False):
+        g = _two_sites(slow_first)
+        slow_node = 1 if slow_first else 2
         res = search(g, 0, 3, car, options, OPT)
         assert res.found
-        where = []
-        node = 0
+        where, node = [], 0
         for a in res.actions:
             if isinstance(a, ChargeTo):
                 where.append(node)
             else:
                 node = int(g.indices[a])
-        assert where and slow_node not in where, (slow_node, where)
-        monkeypatch.undo()
-    # with both sites fast the plan is no dearer than with one slow site
-    both_fast = search(g, 0, 3, car, options, OPT)
-    monkeypatch.setattr(astar, "charger_curves", lambda graph, curve: (
-        np.ones(graph.n_nodes, np.int32), np.ascontiguousarray(np.stack([fast_grid, slow_grid]))))
-    both_slow = search(g, 0, 3, car, options, OPT)
-    assert both_slow.found and both_slow.cost > both_fast.cost + 1e-3
+        assert where and slow_node not in where, (slow_first, where)
+        trip = build_trip(g, "optimal", car, options, 0, 3, res.actions)
+        assert trip.feasible and [c["site_kw"] for c in trip.charges()] == [250.0]
+        assert trip.metrics()["total_h"] == pytest.approx(res.cost, abs=1e-6)
+        # the paper's setting (one curve for every site) does not see the difference
+        paper = search(g, 0, 3, car, replace(options, site_power=False), OPT)
+        assert paper.found and paper.cost <= res.cost + 1e-9
+    # both sites slow: dearer than one fast site; and the exact search equals a brute-force scan
+    slow = _two_sites(True, kw_fast=72.0)
+    both_slow = search(slow, 0, 3, car, options, OPT)
+    assert both_slow.found and both_slow.cost > res.cost + 1e-3
+    for g in (_two_sites(True), slow):
+        best = _brute_one_stop(g, car, options)
+        got = search(g, 0, 3, car, options, OPT).cost
+        assert got <= best + 1e-6 and got >= best - 1e-3, (got, best)
+
+
+def _brute_one_stop(g, car, options) -> float:
+    """Least total time over every single stop at A or B, departure SoC scanned every 0.01 %."""
+    from vega_core.planners.simulate import charging_table
+
+    em = edge_model(g, car)
+    tab = charging_table(g, car, options)
+    e = {(int(g.edge_source[k]), int(g.indices[k])): k for k in range(g.n_edges)}
+    path = [e[(0, 1)], e[(1, 2)], e[(2, 3)]]
+    t_drive = float(sum(em.time_h[k] for k in path))
+    best = np.inf
+    for stop_at, used_before in ((1, em.dsoc_pct[path[0]]), (2, em.dsoc_pct[path[0]] + em.dsoc_pct[path[1]])):
+        arrive = options.initial_soc_pct - used_before
+        rest = float(sum(em.dsoc_pct[k] for k in path)) - used_before
+        need = options.arrive_floor_pct + rest
+        for x in np.arange(max(need, arrive), options.charge_cap_pct + 1e-9, 0.01):
+            t = t_drive + (options.stop_overhead_min + tab.charge_time_min(stop_at, arrive, x)) / 60.0
+            best = min(best, t)
+    return best
 
 
 def test_charges_just_enough_for_the_goal():
@@ -184,7 +219,7 @@ def test_charges_just_enough_for_the_goal():
     e01 = int(np.flatnonzero((g.edge_source == 0) & (g.indices == 1))[0])
     e12 = int(np.flatnonzero((g.edge_source == 1) & (g.indices == 2))[0])
     soc0 = float(em.dsoc_pct[e01]) + 3.0
-    options = PlanOptions(initial_soc_pct=soc0, reserve_pct=3.0)
+    options = PlanOptions.paper(initial_soc_pct=soc0, reserve_pct=3.0)
     res = search(g, 0, 2, car, options, OPT)
     assert res.found
     stop = [a for a in res.actions if isinstance(a, ChargeTo)]
@@ -198,13 +233,13 @@ def test_charges_just_enough_for_the_goal():
 def test_infeasible_and_label_limit_explain_themselves(graph_fr):
     g = _line(1)
     car = physics.load_vehicle().with_(battery_kwh=5.0)  # 40 km legs need more than a full battery
-    res = search(g, 0, 2, car, PlanOptions(), OPT)
+    res = search(g, 0, 2, car, PlanOptions.paper(), OPT)
     assert not res.found and "no charge-feasible plan" in res.reason
     from vega_core.planners.api import resolve
 
-    a, _ = resolve(graph_fr, "Paris")
-    b, _ = resolve(graph_fr, "Toulouse")
-    options = PlanOptions(reserve_pct=10.0, stop_overhead_min=5.0)
+    a, _ = resolve(graph_fr, "50.63,3.06")  # Lille -> Nice: the longest French trips need > 1,000 labels
+    b, _ = resolve(graph_fr, "43.70,7.27")
+    options = PlanOptions.paper(reserve_pct=10.0, stop_overhead_min=5.0)
     full = search(graph_fr, a, b, None, options, OPT)
     assert full.found and full.exact and full.n_labels > 1000
     # the memory bound: a clear warning and the binned search's plan, flagged as not exact
@@ -224,7 +259,7 @@ def test_binned_workspace_is_bounded(graph_fr, monkeypatch):
     """``--soc-bin 0.0001`` used to allocate 54 GiB: bins are bounded, and so is the workspace."""
     monkeypatch.setattr(astar, "MAX_BINNED_WORKSPACE_BYTES", 1024)
     with pytest.raises(ValueError, match="coarser --soc-bin"):
-        search(graph_fr, 0, 1, None, PlanOptions(), SearchConfig(method="binned"))
+        search(graph_fr, 0, 1, None, PlanOptions.paper(), SearchConfig(method="binned"))
 
 
 def test_seeded_fuzz_on_france(graph_fr):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import asdict
 
 import numpy as np
 import pytest
@@ -55,11 +56,28 @@ def test_fr_jp_routes(region, src, dst, lo, hi, request):
 
 
 def test_stop_overhead_and_reserve_are_honoured(graph_fr):
-    base = plan_places(graph_fr, "Paris", "Toulouse", planner="optimal")
-    ov = plan_places(graph_fr, "Paris", "Toulouse", planner="optimal", options=PlanOptions(stop_overhead_min=10))
-    assert ov.metrics()["charging_stops"] <= base.metrics()["charging_stops"]
+    from vega_core.graph import load_region
+
+    # the defaults (5 min per stop) on the default graph: more overhead, fewer (or as many) stops, each one at
+    # least the overhead long
+    stops = []
+    for ov in (0.0, PlanOptions().stop_overhead_min, 20.0):
+        t = plan_places(graph_fr, "Paris", "Toulouse", planner="optimal", options=PlanOptions(stop_overhead_min=ov))
+        assert t.feasible and all(c["dwell_min"] >= ov for c in t.charges())
+        stops.append(t.metrics()["charging_stops"])
+    assert stops == sorted(stops, reverse=True)
     for name in PLANNERS:
-        t = plan_places(graph_fr, "Paris", "Toulouse", planner=name, options=PlanOptions(reserve_pct=10))
+        t = plan_places(graph_fr, "Paris", "Toulouse", planner=name, options=PlanOptions(reserve_pct=20))
+        m = t.metrics()
+        assert t.feasible and m["min_soc_pct"] >= 20 - 1e-9 and m["arrival_soc_pct"] >= 20 - 1e-9
+    # the paper's setting on its own (2022) graph
+    fr22 = load_region("fr", chargers="2022", quiet=True)
+    base = plan_places(fr22, "Paris", "Toulouse", planner="optimal", options=PlanOptions.paper())
+    ov = plan_places(fr22, "Paris", "Toulouse", planner="optimal", options=PlanOptions.paper(stop_overhead_min=10))
+    assert ov.metrics()["charging_stops"] <= base.metrics()["charging_stops"]
+    assert all(c["dwell_min"] >= 10 for c in ov.charges())
+    for name in PLANNERS:
+        t = plan_places(fr22, "Paris", "Toulouse", planner=name, options=PlanOptions.paper(reserve_pct=10))
         assert t.feasible and t.metrics()["min_soc_pct"] >= 10 - 1e-9
 
 
@@ -88,10 +106,17 @@ def test_cli_plan_json_geojson_gpx(tmp_path, capsys, graph_fr):
             "charges"} <= set(d)
     assert d["planner"] == "dijkstra" and d["region"] == "fr" and d["initial_soc_pct"] == 70.0
     assert set(d["metrics"]) == {"distance_km", "driving_h", "charging_h", "total_h", "charging_stops",
-                                 "avg_dwell_min", "energy_kwh", "intensity_wh_per_km", "min_soc_pct", "planning_s"}
+                                 "avg_dwell_min", "energy_kwh", "intensity_wh_per_km", "min_soc_pct", "planning_s",
+                                 "arrival_soc_pct", "access_km"}
     assert set(d["steps"][0]) == {"action", "node", "lat", "lon", "length_km", "speed_kmh", "energy_kwh", "dt_h",
-                                  "soc_pct"}
-    assert set(d["charges"][0]) == {"node", "lat", "lon", "name", "soc_in_pct", "soc_out_pct", "dwell_min"}
+                                  "soc_pct", "leg"}
+    assert set(d["charges"][0]) == {"node", "lat", "lon", "name", "soc_in_pct", "soc_out_pct", "dwell_min",
+                                    "site_kw", "stalls", "power_cap_kw"}
+    # the defaults: stations reached over access legs, 10 % reserve and arrival
+    assert d["options"]["reserve_pct"] == 10.0 and d["options"]["arrive_pct"] == 10.0
+    assert d["metrics"]["arrival_soc_pct"] == d["steps"][-1]["soc_pct"] >= 10.0
+    assert d["metrics"]["access_km"] == pytest.approx(sum(st["length_km"] for st in d["steps"] if st["leg"]))
+    assert d["metrics"]["access_km"] > 0
     assert d["vehicle"]["m_kg"] == 1977.0  # default vehicle: paper PINO preset
     g = json.loads(gj.read_text())
     line = g["features"][0]
@@ -118,11 +143,30 @@ def test_cli_bench_quick_and_sweep(tmp_path, capsys, graph_fr):
                "dijkstra"])
     assert rc == 0
     res = json.loads((tmp_path / "planners_quick.json").read_text())
-    rr = res["routes"]["paris-toulouse"]
-    assert set(rr["planners"]) == set(PLANNERS) and len(rr["planners"]["astar"]["planning_runs_s"]) == 2
-    assert all(p["feasible"] for p in rr["planners"].values())
+    assert list(res["settings"]) == ["paper", "default"]  # both settings without an option flag
+    for sname, options, source in (("paper", PlanOptions.paper(), "sc-csv-2022"),
+                                   ("default", PlanOptions(), "sc-eu-2026")):
+        st = res["settings"][sname]
+        assert st["options"] == asdict(options)
+        rr = st["routes"]["paris-toulouse"]
+        assert rr["charger_source"] == source
+        assert set(rr["planners"]) == set(PLANNERS) and len(rr["planners"]["astar"]["planning_runs_s"]) == 2
+        assert all(p["feasible"] for p in rr["planners"].values())
+        assert bool(rr["paper"]) == (sname == "paper")  # the paper's columns only next to its own setting
+        for p in rr["planners"].values():
+            assert p["metrics"]["arrival_soc_pct"] >= options.arrive_floor_pct - 1e-9
     md = (tmp_path / "planners_quick.md").read_text()
     assert "paper vega" in md and "643.05" in md and res["machine"]["cores"]
+    assert "# Setting `paper`" in md and "# Setting `default`" in md
+    # any option flag: that one setting only ("paper" for --paper alone, else "custom")
+    for flags, name, options in ((["--paper"], "paper", PlanOptions.paper()),
+                                 (["--paper", "--overhead", "2"], "custom", PlanOptions.paper(stop_overhead_min=2)),
+                                 (["--reserve", "5"], "custom", PlanOptions(reserve_pct=5))):
+        rc = main(["bench", "--quick", "--runs", "1", "--out", str(tmp_path), "--planners", "optimal", *flags])
+        assert rc == 0
+        res = json.loads((tmp_path / "planners_quick.json").read_text())
+        assert list(res["settings"]) == [name] and res["settings"][name]["options"] == asdict(options)
+        assert res["settings"][name]["routes"]["paris-toulouse"]["planners"]["optimal"]["feasible"]
     rc = main(["bench", "--sweep", "--region", "fr", "--out", str(tmp_path)])
     assert rc == 0
     sw = json.loads((tmp_path / "planners_sweep.json").read_text())

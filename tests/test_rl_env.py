@@ -95,7 +95,7 @@ def test_observation_definitions_hand_built(hand):
 
 def test_masks_and_charging_physics(hand):
     g, tb = hand
-    env = EVRoutingEnv(tb, record=True)
+    env = EVRoutingEnv(tb, record=True, options=PlanOptions.paper())  # no per-stop overhead: curve time only
     env.reset(options={"start": 2, "goal": 5, "soc": 42.0})
     m = env.action_masks()
     assert m.shape == (9,)
@@ -116,6 +116,15 @@ def test_masks_and_charging_physics(hand):
     _, r, *_ , info = env.step(CHARGE_ACTION)
     assert info["invalid"] and env.soc == 50.0 and env.node == 1 and env.t == 1
     assert info["reward_parts"]["chg"] == -RewardConfig().invalid_charge_penalty
+    # the defaults add the 5 min per-stop overhead once, on the first charge action of a stop
+    env = EVRoutingEnv(tb, record=True)
+    assert env.plan_options == PlanOptions()
+    env.reset(options={"start": 2, "goal": 5, "soc": 42.0})
+    env.step(CHARGE_ACTION)
+    env.step(CHARGE_ACTION)
+    assert env.soc == 52.0
+    overhead_h = PlanOptions().stop_overhead_min / 60.0
+    assert env.time_h == pytest.approx(DEFAULT_CHARGING_CURVE.charge_time_min(42.0, 52.0) / 60.0 + overhead_h)
 
 
 def test_move_soc_and_time_match_energy_model(fr):
@@ -187,12 +196,16 @@ def test_termination_arrival_depletion_timeout(hand):
 
 def test_deployment_masks(hand):
     g, tb = hand
-    env = EVRoutingEnv(tb, feasibility_mask=True)
+    env = EVRoutingEnv(tb, feasibility_mask=True, options=PlanOptions.paper())  # reserve 0
     env.reset(options={"start": 3, "goal": 0, "soc": 5.0})
     m = env.action_masks()
     slot5 = int(np.flatnonzero(env.cand_nodes == 5)[0])
     slot2 = int(np.flatnonzero(env.cand_nodes == 2)[0])
     assert not m[slot5] and m[slot2]  # 55 km edge would deplete; 7.9 km edge is fine
+    env = EVRoutingEnv(tb, feasibility_mask=True)  # the defaults: the same 5 % above the 10 % reserve
+    env.reset(options={"start": 3, "goal": 0, "soc": PlanOptions().reserve_pct + 5.0})
+    m = env.action_masks()
+    assert not m[slot5] and m[slot2]
     env = EVRoutingEnv(tb, loop_guard="visited")
     env.reset(options={"start": 1, "goal": 5, "soc": 80.0})
     env.step(int(np.flatnonzero(env.cand_nodes == 0)[0]))  # 1 -> 0
@@ -215,7 +228,7 @@ def test_deployment_masks(hand):
     from vega_core.rl.env import env_kwargs
 
     for reserve, allowed in ((0.0, False), (50.0, True)):
-        env = EVRoutingEnv(tb, topup_guard_pct=50.0, topup_need=True, options=PlanOptions(reserve_pct=reserve),
+        env = EVRoutingEnv(tb, topup_guard_pct=50.0, topup_need=True, options=PlanOptions.paper(reserve_pct=reserve),
                            **env_kwargs("extended-need"))
         env.reset(options={"start": 2, "goal": 5, "soc": 55.0})
         assert 5.0 < env.need_ahead()[0] < 50.0
@@ -251,13 +264,13 @@ def test_extended_need_features(hand, fr):
     from vega_core.rl.env import env_kwargs
 
     g, tb = hand
-    env = EVRoutingEnv(tb, options=PlanOptions(), **env_kwargs("extended-need"))
+    env = EVRoutingEnv(tb, options=PlanOptions.paper(), **env_kwargs("extended-need"))
     x, _ = env.reset(options={"start": 0, "goal": 5, "soc": 60.0})
     e01, e12 = (int(tb.nbr_edge[u, list(tb.nbr[u, :tb.degree[u]]).index(v)]) for u, v in ((0, 1), (1, 2)))
     need = 100.0 * (tb.edge_energy_kwh[e01] + tb.edge_energy_kwh[e12]) / tb.battery_kwh
     assert x[12] == pytest.approx(need / 5.0) and x[25] == pytest.approx(need)
     assert x[IDX["soc_pct"]] == 60.0 and x[IDX["dist_goal_km"]] == pytest.approx(tb.dist_km(0, 5))
-    plain = EVRoutingEnv(tb, options=PlanOptions(), **env_kwargs("extended"))
+    plain = EVRoutingEnv(tb, options=PlanOptions.paper(), **env_kwargs("extended"))
     y, _ = plain.reset(options={"start": 0, "goal": 5, "soc": 60.0})
     keep = [i for i in range(OBS_DIM) if i not in (12, 25)]
     np.testing.assert_allclose(x[keep], y[keep])  # only the two redundant slots change
@@ -285,7 +298,7 @@ def test_extended_need_features(hand, fr):
 
 def test_bad_input(hand):
     g, tb = hand
-    env = EVRoutingEnv(tb, options=PlanOptions())
+    env = EVRoutingEnv(tb, options=PlanOptions.paper())
     with pytest.raises(ValueError, match="reset"):
         env.reset()
     env.reset(options={"start": 0, "goal": 5})
@@ -314,8 +327,8 @@ def test_macro_progress_guard():
     def edge(u, v):
         return int(tb.nbr_edge[u, list(tb.nbr[u, :tb.degree[u]]).index(v)])
 
-    def macro(guard, soc):
-        env = EVRoutingEnv(tb, macro_guard=guard, **env_kwargs("extended"))
+    def macro(guard, soc):  # the paper's reserve 0: ``low`` below is an absolute SoC
+        env = EVRoutingEnv(tb, macro_guard=guard, options=PlanOptions.paper(), **env_kwargs("extended"))
         env.reset(options={"start": 2, "goal": 5, "soc": soc})
         assert env.t2g[1] > env.t2g[2] > env.t2g[6]  # charger 1 is behind, charger 6 ahead
         need = env.need_ahead()[0]
@@ -347,7 +360,7 @@ def test_charge_exit_margin_guard(hand, fr):
 
     g, tb = hand
     for reserve in (0.0, 10.0):
-        env = EVRoutingEnv(tb, charge_exit_margin_pct=5.0, options=PlanOptions(reserve_pct=reserve),
+        env = EVRoutingEnv(tb, charge_exit_margin_pct=5.0, options=PlanOptions.paper(reserve_pct=reserve),
                            **env_kwargs("extended-need"))
         env.reset(options={"start": 2, "goal": 5, "soc": reserve + 2.0})
         need = env.need_goal()
@@ -366,14 +379,16 @@ def test_charge_exit_margin_guard(hand, fr):
     free.step(CHARGE_ACTION)
     assert free.in_session and free.action_masks()[CHARGE_ACTION]  # no guard: the session may go on to the cap
     assert free.charge_exit_level_pct() == np.inf
-    # a goal beyond one charge: the level is the need to the nearest charger ahead
+    # a goal beyond one charge: the level is the need to the nearest charger ahead (above the defaults' 10 %
+    # reserve; no site-charging table, so no efficient-stop floor)
     g, tb = fr
     env = EVRoutingEnv(tb, charge_exit_margin_pct=5.0, **env_kwargs("extended-need"))
+    assert env.plan_options == PlanOptions() and env.efficient_level_pct() == 0.0
     chargers = np.flatnonzero(tb.is_charger)
     far = [(int(c), int(d)) for c in chargers for d in chargers if tb.dist_km(int(c), int(d)) > 600.0][0]
     env.reset(options={"start": far[0], "goal": far[1], "soc": 20.0})
-    assert env.need_goal() + 5.0 > 80.0
-    assert env.charge_exit_level_pct() == pytest.approx(5.0 + env.need_ahead()[0])
+    assert 10.0 + 5.0 + env.need_goal() > 80.0
+    assert env.charge_exit_level_pct() == pytest.approx(10.0 + 5.0 + env.need_ahead()[0])
     with pytest.raises(ValueError, match="charge_exit_margin_pct"):
         EVRoutingEnv(tb, charge_exit_margin_pct=5.0)  # haversine ranking
     with pytest.raises(ValueError, match="charge_exit_margin_pct"):
@@ -386,7 +401,7 @@ def test_strand_guard_forces_the_macro_when_the_next_charger_is_out_of_reach():
     from vega_core.rl.env import env_kwargs
 
     tb = GraphTables.build(detour_graph(), VP)
-    env = EVRoutingEnv(tb, strand_guard=True, **env_kwargs("extended-need"))
+    env = EVRoutingEnv(tb, strand_guard=True, options=PlanOptions.paper(), **env_kwargs("extended-need"))
     env.reset(options={"start": 2, "goal": 5, "soc": 60.0})
     need = env.need_ahead()[0]
     assert env.action_masks()[:8].any() and 60.0 > need  # enough for the leg ahead: the policy drives
@@ -395,7 +410,7 @@ def test_strand_guard_forces_the_macro_when_the_next_charger_is_out_of_reach():
     assert m[CHARGE_ACTION] and not m[:8].any()  # out of reach: drive to a charger first
     env.step(CHARGE_ACTION)
     assert tb.is_charger[env.node]
-    free = EVRoutingEnv(tb, **env_kwargs("extended-need"))
+    free = EVRoutingEnv(tb, options=PlanOptions.paper(), **env_kwargs("extended-need"))
     free.reset(options={"start": 2, "goal": 5, "soc": need / 2})
     assert free.action_masks()[:8].any()
     env.reset(options={"start": 2, "goal": 5, "soc": 0.01})  # no charger in range: the macro fails, moves come back

@@ -38,7 +38,7 @@ def test_sf_to_ny_with_shipped_policy():
     g = load_region("us")
     s, _ = g.nearest_node(37.7749, -122.4194)
     t, _ = g.nearest_node(40.7128, -74.0060)
-    trip = get_planner("vega").fn(g, s, t, VP, PlanOptions())
+    trip = get_planner("vega").fn(g, s, t, VP, PlanOptions.paper())
     assert trip.feasible, trip.reason
     assert trip.nodes[-1] == t
     assert _resimulated_min_soc(trip) > 0.0
@@ -55,7 +55,7 @@ def test_zero_shot_regions_return_a_consistent_trip(region, a, b):
     g = load_region(region)
     s, _ = g.nearest_node(*a)
     t, _ = g.nearest_node(*b)
-    trip = get_planner("vega").fn(g, s, t, VP, PlanOptions())
+    trip = get_planner("vega").fn(g, s, t, VP, PlanOptions.paper())
     assert trip.planner == "vega" and trip.steps
     low = _resimulated_min_soc(trip)
     if trip.feasible:
@@ -78,5 +78,5 @@ def test_shipped_policies_default_run_and_quick():
     g = load_region("fr")
     s, _ = g.nearest_node(48.8566, 2.3522)
     t, _ = g.nearest_node(43.6047, 1.4442)
-    trip = rollout(g, s, t, VP, PlanOptions(), policy=QUICK_POLICY, name="vega")
+    trip = rollout(g, s, t, VP, PlanOptions.paper(), policy=QUICK_POLICY, name="vega")
     assert trip.feasible and trip.nodes[-1] == t and _resimulated_min_soc(trip) > 0.0

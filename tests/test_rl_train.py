@@ -19,8 +19,10 @@ VP = load_vehicle("model3-pino")
 @pytest.fixture(scope="module")
 def fr():
     from vega_core.graph import load_region
+    from vega_core.rl.stations_view import fold_stations
 
-    g = load_region("fr")
+    # the graph `vega train` uses in the paper setting: the 2022 chargers, stations folded onto the road
+    g = fold_stations(load_region("fr", chargers=PlanOptions.paper().chargers)).graph
     return g, GraphTables.build(g, VP)
 
 
@@ -42,11 +44,11 @@ def test_teacher_data_and_bc(fr):
     for (a, b), d in zip(pairs, (25.0, 50.0, 100.0, 200.0), strict=True):
         assert tb.giant_mask[a] and tb.giant_mask[b]
         assert 0.8 * d <= tb.dist_km(a, b) <= 1.2 * d
-    steps = fastest_path_teacher(g, tb, pairs[0][0], pairs[0][1], PlanOptions())
+    steps = fastest_path_teacher(g, tb, pairs[0][0], pairs[0][1], PlanOptions.paper())
     assert steps and steps[-1] == ("move", pairs[0][1])
     for teacher in ("path", "astar"):
         for aset in ("paper", "extended", "extended-need"):
-            data = collect_teacher_data(g, tb, pairs, PlanOptions(initial_soc_pct=40.0), VP, teacher=teacher,
+            data = collect_teacher_data(g, tb, pairs, PlanOptions.paper(initial_soc_pct=40.0), VP, teacher=teacher,
                                         progress=False, env_kwargs=env_kwargs(aset))
             st = data.stats
             assert st["teacher"] == teacher and st["trips"] == len(pairs)
@@ -83,7 +85,7 @@ def test_tiny_training_via_cli_and_planner(tmp_path, fr, monkeypatch):
     s, _ = g.nearest_node(48.8566, 2.3522)
     t, _ = g.nearest_node(48.0, 2.0)
     for name in ("vega", "vega-noexit", "vega-noprogress", "vega-raw", "vega-paper", "vega-paper-guarded"):
-        trip = get_planner(name).fn(g, s, t, VP, PlanOptions())
+        trip = get_planner(name).fn(g, s, t, VP, PlanOptions.paper())
         assert trip.planner == name and trip.steps
         soc = trip.initial_soc_pct
         for st in trip.steps:  # SoC follows the shared energy model

@@ -83,7 +83,7 @@ def test_crafted_vega_policy_env_refused_by_planner_and_cli(tmp_path, monkeypatc
         s, _ = graph_fr.nearest_node(48.8566, 2.3522)
         t, _ = graph_fr.nearest_node(48.0, 2.0)
         with pytest.raises(ValueError, match="refused to load policy"):
-            get_planner("vega").fn(graph_fr, s, t, load_vehicle("model3-pino"), PlanOptions())
+            get_planner("vega").fn(graph_fr, s, t, load_vehicle("model3-pino"), PlanOptions.paper())
         capsys.readouterr()
         rc = main(["plan", "--region", "fr", "--from", "Paris", "--to", "Toulouse", "--planner", "vega"])
         err = capsys.readouterr().err

@@ -38,17 +38,17 @@ def strict_loads(text: str):
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf, np.float64("nan")])
 def test_plan_options_refuse_non_finite(name, bad):
     with pytest.raises(ValueError, match=name):
-        PlanOptions(**{name: bad})
+        PlanOptions.paper(**{name: bad})
 
 
 @pytest.mark.parametrize("bad", ["80", None, [80.0], True])
 def test_plan_options_refuse_wrong_types(bad):
     with pytest.raises(ValueError, match="must be a number"):
-        PlanOptions(initial_soc_pct=bad)
+        PlanOptions.paper(initial_soc_pct=bad)
 
 
 def test_plan_options_accept_numbers():
-    o = PlanOptions(initial_soc_pct=60, reserve_pct=np.float32(10.0), charge_cap_pct=80.0, stop_overhead_min=5)
+    o = PlanOptions.paper(initial_soc_pct=60, reserve_pct=np.float32(10.0), charge_cap_pct=80.0, stop_overhead_min=5)
     assert o.initial_soc_pct == 60
 
 

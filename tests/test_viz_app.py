@@ -346,7 +346,7 @@ def test_map_frame_spans_region():
     assert np.allclose(p[:, :2].min(axis=0), -np.ptp(p[:, :2], axis=0) / 2)
     geom = RouteGeometry.from_trip(toy_planner("x")(g, 0, 24, __import__(
         "vega_core.energy.physics", fromlist=["load_vehicle"]).load_vehicle(), __import__(
-        "vega_core.planners.trip", fromlist=["PlanOptions"]).PlanOptions()), f)
+        "vega_core.planners.trip", fromlist=["PlanOptions"]).PlanOptions.paper()), f)
     assert geom.t_h[0] == 0 and np.all(np.diff(geom.t_h) >= 0)
 
 

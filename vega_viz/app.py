@@ -697,7 +697,10 @@ class ExplorerSession:
             except ValueError:
                 soc = p.good["soc"]  # a bad slider value was reported when it came; plan with the last good one
             try:
-                options = PlanOptions(initial_soc_pct=soc)
+                paper = bool(getattr(p.paper, "value", False))
+                # the paper's options on this server's graph (its charger network is chosen at 'vega serve')
+                options = PlanOptions.paper(initial_soc_pct=soc, chargers=None) if paper \
+                    else PlanOptions(initial_soc_pct=soc)
             except ValueError as exc:
                 self.notify("Plan", str(exc), error=True)
                 return False

@@ -21,6 +21,11 @@ def register(subparsers) -> None:
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; the next free one is used)")
     p.add_argument("--vehicle", action="append", default=[], metavar="FILE",
                    help="extra vehicle preset JSON file for the vehicle dropdown (repeatable)")
+    p.add_argument("--chargers", default=None, metavar="YEAR",
+                   help="charger network: 2022 or 2026 (default: the most recent list covering the region)")
+    p.add_argument("--paper", action="store_true",
+                   help="serve the paper's 2022 charger list (the 'Paper setting' box then gives the paper's setting "
+                        "exactly)")
     p.add_argument("--max-segments", type=int, default=None,
                    help="segment budget of the simplified network drawing (default 12000)")
     p.add_argument("--plan-workers", type=_positive_int, default=None, metavar="N",
@@ -77,16 +82,18 @@ def host_warning(host: str, token: str | None) -> str | None:
     return msg
 
 
-def build_app(region: str, vehicle_files: list[str] | None = None, max_segments: int | None = None, **kwargs):
-    """An :class:`~vega_viz.app.ExplorerApp` for ``region`` with the presets plus ``vehicle_files``
-    (``kwargs``: plan queue and token options of :class:`~vega_viz.app.ExplorerApp`)."""
+def build_app(region: str, vehicle_files: list[str] | None = None, max_segments: int | None = None,
+              chargers: str | None = None, **kwargs):
+    """An :class:`~vega_viz.app.ExplorerApp` for ``region`` (charger network ``chargers``: ``"2022"``, ``"2026"``
+    or None for the region's default) with the presets plus ``vehicle_files`` (``kwargs``: plan queue and
+    token options of :class:`~vega_viz.app.ExplorerApp`)."""
     from vega_core.energy.physics import list_presets, load_vehicle
     from vega_core.geo import region_projection
     from vega_core.graph import load_region
     from vega_viz.app import ExplorerApp
     from vega_viz.lod import LodConfig
 
-    graph = load_region(region)
+    graph = load_region(region, chargers=chargers)
     vehicles = {}
     for spec in [*list_presets(), *(vehicle_files or [])]:
         vp = load_vehicle(spec)
@@ -103,7 +110,8 @@ def _serve(args: argparse.Namespace) -> int:
     warning = host_warning(args.host, token)
     if warning:
         print(warning, file=sys.stderr, flush=True)
-    app = build_app(args.region, args.vehicle, args.max_segments, plan_workers=args.plan_workers,
+    app = build_app(args.region, args.vehicle, args.max_segments, chargers="2022" if args.paper else args.chargers,
+                    plan_workers=args.plan_workers,
                     max_queued=args.max_queued, max_rss_mb=args.max_rss_mb, token=token)
     server = app.serve(args.host, args.port, verbose=False)
     prev_handlers = _stop_on_signals()

@@ -129,6 +129,8 @@ class Panels:
     export: Any
     #: last accepted client values (a bad value from a client is reverted to these)
     good: dict[str, Any] = field(default_factory=dict)
+    #: "Paper setting" checkbox (None in stand-ins without it)
+    paper: Any = None
 
     def planner_enabled(self, name: str) -> bool:
         box = self.enabled.get(name)
@@ -223,6 +225,19 @@ def is_variant(planner: str) -> bool:
     return planner.startswith("vega-")
 
 
+def _paper_hint() -> str:
+    from vega_core.planners.trip import PlanOptions
+
+    d = PlanOptions()
+    return (f"Off (default): {d.reserve_pct:g} % reserve at every charger, {d.arrive_pct:g} % on arrival, "
+            f"{d.stop_overhead_min:g} min per stop, each site's own power. On: the paper's lab setting (reserve 0, "
+            "arrival 0, no overhead, one charging curve for every site) on this server's charger network "
+            "(start 'vega serve --paper' for the paper's 2022 list)")
+
+
+PAPER_HINT = _paper_hint()
+
+
 def build_panels(gui, session: ExplorerSession) -> Panels:
     """Create one tab's control panel in ``gui`` and wire it to ``session``."""
     app = session.app
@@ -234,6 +249,7 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
         goal_text = gui.add_text("Goal", "click the map", disabled=True)
         soc = gui.add_slider("Initial SoC (%)", *SOC_RANGE, 1.0, 80.0)
         vehicle = gui.add_dropdown("Vehicle", tuple(app.vehicles), initial_value=next(iter(app.vehicles)))
+        paper = gui.add_checkbox("Paper setting", False, hint=PAPER_HINT)
         plan = gui.add_button("Plan", color="orange", hint="Run every registered planner on this trip")
         progress = gui.add_progress_bar(0.0, animated=True, visible=False)
         status = gui.add_markdown("_Pick a preset or click the map, then press **Plan**._")
@@ -256,7 +272,7 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
 
     panels = Panels(gui, preset, start_text, goal_text, soc, vehicle, plan, progress, status, enabled, route,
                     time, readout, chart, ("SoC",), compare, export_format, export,
-                    good={"soc": float(soc.value), "time": 0.0, "vehicle": vehicle.value})
+                    good={"soc": float(soc.value), "time": 0.0, "vehicle": vehicle.value}, paper=paper)
 
     # every value a client sends is checked by the session (finite, in range, a known choice) before use
     @preset.on_update

@@ -1,4 +1,4 @@
-"""Tesla Supercharger site lists: readers for the supercharge.info schemas and snapping to a road graph.
+"""Tesla Supercharger site lists: readers for the supercharge.info schemas, the per-region choice of list.
 
 Readers return a :class:`ChargerSites` of *open* sites:
 
@@ -28,29 +28,40 @@ from pathlib import Path
 
 import numpy as np
 
-#: the per-region default charger set (the choice made explicit). Paper: 2,011 US Superchargers.
-#: us: 2022 CSV, 1,791 open US sites (|1791-2011| = 220) is closer than allSites 2021 (1,223 OPEN) and than
-#:     the 2026 list (3,167); fr/jp/osm: the same 2022-09 snapshot for one consistent vintage across regions.
+#: the per-region default charger set: the most recent list covering the region (the choice made explicit).
+#: us/us-core: the 2026-07-24 US list (3,167 sites); fr: the 2026-08-03 EU list filtered to FR (263 open
+#: sites); jp (and osm extracts, anywhere): the 2022-09 CSV, the most recent list that covers Japan and
+#: the world. Older vintages stay available by year (:func:`resolve_chargers`, ``--chargers 2022``).
 DEFAULT_CHARGERS: dict[str, str] = {
-    "us": "sc-csv-2022",
-    "us-core": "sc-csv-2022",
-    "fr": "sc-csv-2022",
+    "us": "sc-us-2026",
+    "us-core": "sc-us-2026",
+    "fr": "sc-eu-2026",
     "jp": "sc-csv-2022",
     "jp-mlit": "sc-csv-2022",
     "osm": "sc-csv-2022",  # all countries, sites inside the extract's bbox
 }
 
+#: charger list per network year and region (``"*"``: every region); a region missing from a year has no
+#: list of that year (:func:`resolve_chargers` raises)
+YEAR_CHARGERS: dict[str, dict[str, str]] = {
+    "2021": {"*": "sc-allsites-2021"},
+    "2022": {"*": "sc-csv-2022"},
+    "2026": {"us": "sc-us-2026", "us-core": "sc-us-2026", "fr": "sc-eu-2026"},
+}
+
 #: why each default was chosen (stored in graph meta as ``charger_choice``)
-CHOICE_NOTE = ("paper: 2,011 US Superchargers; open US sites per source: sc-csv-2022 1,791 (closest), "
-               "sc-allsites-2021 1,223, sc-us-2026 3,167; fr/jp use the same 2022-09 snapshot "
-               "(FR 145, JP 71 open) for one consistent vintage")
+CHOICE_NOTE = ("most recent list covering the region: us/us-core sc-us-2026 (3,167 sites, 2026-07-24), "
+               "fr sc-eu-2026 (FR 263 open, 2026-08-03), jp/osm sc-csv-2022 (2022-09, JP 71 open; no later "
+               "list covers Japan); the paper's 2,011 US sites are closest to sc-csv-2022 (1,791 open US): "
+               "use --chargers 2022 for that vintage")
 
 #: lists with proper UTF-8 names used to repair the damaged names of the 2022 CSV
 NAME_REFERENCES: tuple[str, ...] = ("sc-allsites-2021", "sc-eu-2026")
 #: a reference site farther than this from a CSV site is never used for its name (km)
 NAME_REPAIR_KM = 0.3
 
-#: snap threshold: a site farther than this from every graph node is reported as unsnapped (km)
+#: snap threshold of :func:`snap_to_graph` (km). The region build no longer snaps: it gives every site its own
+#: node (:mod:`vega_core.graph.stations`, threshold ``ATTACH_MAX_KM``)
 SNAP_MAX_KM = 5.0
 
 _COUNTRY = {"USA": "US", "United States": "US", "France": "FR", "Japan": "JP", "Canada": "CA", "Mexico": "MX",
@@ -191,6 +202,45 @@ READERS = {
 }
 
 
+def resolve_chargers(region: str, year_or_key: str | int | None = None) -> str | None:
+    """The charger source key a region uses for ``year_or_key``.
+
+    Parameters
+    ----------
+    region : str
+        Region key (``us``, ``us-core``, ``fr``, ``jp``, ``jp-mlit``, ``osm`` or ``osm:PATH``).
+    year_or_key : str, int or None
+        ``None``: the region's default (:data:`DEFAULT_CHARGERS`); a network year (``"2021"``, ``"2022"``,
+        ``"2026"``, see :data:`YEAR_CHARGERS`); a source key of :data:`READERS`; ``"none"``: no chargers.
+
+    Returns
+    -------
+    The source key, or None for no chargers.
+
+    Raises
+    ------
+    ValueError
+        for an unknown source or year, or a year with no list covering the region.
+    """
+    reg = "osm" if str(region).lower().startswith("osm") else str(region).strip().lower()
+    if year_or_key is None:
+        return DEFAULT_CHARGERS.get(reg)
+    x = str(year_or_key).strip().lower()
+    if x == "none":
+        return None
+    if x in READERS:
+        return x
+    if x in YEAR_CHARGERS:
+        by = YEAR_CHARGERS[x]
+        key = by.get(reg, by.get("*"))
+        if key is None:
+            latest = max(y for y, t in YEAR_CHARGERS.items() if reg in t or "*" in t)
+            raise ValueError(f"no {x} charger list covers {reg}; use {latest}")
+        return key
+    raise ValueError(f"unknown charger source {year_or_key!r}; use a year ({', '.join(YEAR_CHARGERS)}), "
+                     f"a source key ({', '.join(READERS)}) or 'none'")
+
+
 _DAMAGE = ("?", "\ufffd")
 
 
@@ -292,7 +342,7 @@ def load_chargers(source_key: str, countries: tuple[str, ...] | None = None,
 
 @dataclass
 class SnapResult:
-    """Sites snapped to graph nodes."""
+    """Sites snapped to graph nodes (:func:`snap_to_graph`; not used by the region build any more)."""
 
     sites: ChargerSites
     """the snapped sites (subset of the input)"""
@@ -307,6 +357,9 @@ class SnapResult:
 def snap_to_graph(sites: ChargerSites, lat_deg: np.ndarray, lon_deg: np.ndarray,
                   max_km: float = SNAP_MAX_KM) -> SnapResult:
     """Snap each site to its nearest node (within ``max_km``) using a unit-sphere KD-tree.
+
+    Kept as a helper: region graphs give each site its own node instead
+    (:func:`vega_core.graph.stations.attach_stations`).
 
     Parameters
     ----------

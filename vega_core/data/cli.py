@@ -5,7 +5,11 @@ Subcommands
 ``vega data sources``                 the source table (key, files, origin, licence)
 ``vega data fetch [SOURCE ...|--all]`` copy from ``$VEGA_MIRROR`` or download (progress, size/sha256 check)
 ``vega data build REGION [--force]``  build a region graph into the user cache (us, us-core, fr, jp, osm:PATH)
-``vega data info REGION [--json]``    nodes, edges, chargers, components dropped, bbox, total km, build time
+``vega data info REGION [--json]``    nodes, edges, chargers (attached / unattached, access legs), components
+                                      dropped, bbox, total km, build time
+
+``--chargers`` (build, info): a network year (``2022``, ``2026``), a source key (``vega data sources``) or
+``none``; default: the most recent list covering the region.
 """
 
 from __future__ import annotations
@@ -14,7 +18,9 @@ import argparse
 
 from vega_core.io import strict_json
 
-INFO_KEYS = ("region", "nodes", "edges", "chargers", "chargers_unsnapped", "charger_source", "components_dropped",
+INFO_KEYS = ("region", "nodes", "edges", "chargers", "chargers_unattached", "charger_sites_considered",
+             "charger_source", "charger_attach_mode", "charger_attach_max_km", "charger_attach_mean_km",
+             "charger_attach_worst_km", "charger_edges_split", "charger_leg_detour_factor", "charger_leg_speed_kmh", "components_dropped",
              "nodes_dropped", "bbox", "total_km", "road_km", "build_s", "built_at", "source", "tm_commit",
              "road_classes", "cache_file")
 
@@ -87,7 +93,7 @@ def _cmd_info(args) -> int:
         if k == "bbox" and v:
             v = "[" + ", ".join(f"{x:.4f}" for x in v) + "]  (min_lat, min_lon, max_lat, max_lon)"
         elif isinstance(v, float):
-            v = f"{v:,.1f}"
+            v = f"{v:,.1f}" if abs(v) >= 100 else f"{v:.3f}"
         elif isinstance(v, int):
             v = f"{v:,}"
         t.add_row(k, str(v))
@@ -118,11 +124,13 @@ def register(subparsers) -> None:
     b.add_argument("region", help="us, us-core, fr, jp or osm:PATH")
     b.add_argument("--force", action="store_true", help="rebuild even when cached")
     b.add_argument("--chargers", default=None,
-                   help="charger source key (default per region; 'none' for no chargers)")
+                   help="charger list: a year (2022, 2026), a source key, or 'none' (default: the most recent "
+                        "list covering the region)")
     b.set_defaults(func=_cmd_build)
 
     i = sub.add_parser("info", help="statistics of a region graph (builds it on first use)")
     i.add_argument("region", help="us, us-core, fr, jp or osm:PATH")
     i.add_argument("--json", action="store_true", help="print JSON (keys nodes, edges, chargers, bbox, total_km, ...)")
-    i.add_argument("--chargers", default=None, help="charger source key (default per region)")
+    i.add_argument("--chargers", default=None,
+                   help="charger list: a year (2022, 2026), a source key, or 'none' (default per region)")
     i.set_defaults(func=_cmd_info)

@@ -43,6 +43,8 @@ class VehicleParams:
     mu : float       regenerative recovery factor, [0, 1]
     battery_kwh : float  usable battery capacity B (kWh)
     name : str       label for reports
+    dc_max_kw : float or None  the vehicle's DC fast-charging maximum, kW (optional; None: the charging
+                     curve alone limits the power; see :mod:`vega_core.energy.charging`)
     """
 
     Cd: float
@@ -54,6 +56,7 @@ class VehicleParams:
     mu: float
     battery_kwh: float
     name: str = "custom"
+    dc_max_kw: float | None = None
 
     def __post_init__(self) -> None:
         checks = {
@@ -65,6 +68,7 @@ class VehicleParams:
             "eta": 0.0 < self.eta <= 1.0,
             "mu": 0.0 <= self.mu <= 1.0,
             "battery_kwh": 0.5 < self.battery_kwh < 1000.0,
+            "dc_max_kw": self.dc_max_kw is None or 1.0 <= self.dc_max_kw <= 2000.0,
         }
         bad = [f"{k}={getattr(self, k)!r}" for k, ok in checks.items() if not ok]
         if bad:
@@ -83,7 +87,7 @@ class VehicleParams:
         unknown = set(d) - names
         if unknown:
             raise ValueError(f"unknown vehicle parameter(s) {sorted(unknown)}; expected {sorted(names)}")
-        missing = names - set(d) - {"name"}
+        missing = names - set(d) - {"name", "dc_max_kw"}
         if missing:
             raise ValueError(f"missing vehicle parameter(s) {sorted(missing)}")
         bad = []
@@ -91,13 +95,15 @@ class VehicleParams:
             if k == "name":
                 if not isinstance(v, str):
                     bad.append(f"name={v!r} (expected a string)")
+            elif k == "dc_max_kw" and v is None:
+                continue
             elif isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
                 bad.append(f"{k}={v!r} (expected a number)")
             elif not math.isfinite(v):
                 bad.append(f"{k}={v!r} (expected a finite number)")
         if bad:
             raise ValueError(f"bad vehicle parameter value(s): {', '.join(bad)}; fix the vehicle file")
-        return cls(**{k: (v if k == "name" else float(v)) for k, v in d.items()})
+        return cls(**{k: (v if k == "name" or v is None else float(v)) for k, v in d.items()})
 
     def with_(self, **changes) -> VehicleParams:
         return replace(self, **changes)
@@ -208,58 +214,13 @@ def energy_to_soc_pct(energy_kwh, battery_kwh):
 
 
 # ---------------------------------------------------------------------------- charging
-CHARGE_STEP_PCT = 5.0  #: SoC gained per charge action, % (paper: Delta b_chg = 5)
-CHARGE_CAP_PCT = 80.0  #: default charge cap b_max, %
-
-
-@dataclass(frozen=True)
-class PolynomialChargingCurve:
-    """Cumulative charging time ``T_cum(b) = sum_k w_k b^k`` (k = 1..5), minutes; b in %.
-
-    The default coefficients are the paper's Tesla Model 3 LR fit (Sec. V-A).
-    """
-
-    w: tuple[float, ...] = (5.123e-1, -1.889e-2, 5.136e-4, -5.500e-6, 2.461e-8)
-    name: str = "tesla-model3-lr-paper"
-
-    def cumulative_min(self, soc_pct):
-        b = np.asarray(soc_pct, dtype=np.float64)
-        out = np.zeros_like(b)
-        for k, wk in enumerate(self.w, start=1):
-            out = out + wk * b**k
-        return out
-
-    def charge_time_min(self, soc_from_pct, soc_to_pct):
-        """Minutes to charge from ``soc_from_pct`` to ``soc_to_pct`` (vectorised)."""
-        return self.cumulative_min(soc_to_pct) - self.cumulative_min(soc_from_pct)
-
-
-@dataclass(frozen=True)
-class TabulatedChargingCurve:
-    """Cumulative charging time interpolated from a measured table (SoC %, minutes), e.g. a real curve."""
-
-    soc_pct: tuple[float, ...]
-    minutes: tuple[float, ...]
-    name: str = "tabulated"
-
-    def __post_init__(self) -> None:
-        s = np.asarray(self.soc_pct)
-        t = np.asarray(self.minutes)
-        if s.shape != t.shape or s.size < 2 or np.any(np.diff(s) <= 0) or np.any(np.diff(t) < 0):
-            raise ValueError("tabulated charging curve needs increasing SoC and non-decreasing minutes")
-
-    def cumulative_min(self, soc_pct):
-        return np.interp(np.asarray(soc_pct, dtype=np.float64), self.soc_pct, self.minutes)
-
-    def charge_time_min(self, soc_from_pct, soc_to_pct):
-        return self.cumulative_min(soc_to_pct) - self.cumulative_min(soc_from_pct)
-
-
-DEFAULT_CHARGING_CURVE = PolynomialChargingCurve()
-
-
-def charge_step(soc_pct: float, cap_pct: float = CHARGE_CAP_PCT, step_pct: float = CHARGE_STEP_PCT) -> float:
-    """SoC after one charge action: ``min(cap, b + step)``. Raises when ``soc_pct >= cap_pct``."""
-    if soc_pct >= cap_pct:
-        raise ValueError(f"charge action masked: SoC {soc_pct:.2f}% is already at or above the cap {cap_pct}%")
-    return min(cap_pct, soc_pct + step_pct)
+# The charge model (vehicle curves, site power, the 5 % action) lives in vega_core.energy.charging;
+# re-exported here so ``physics.DEFAULT_CHARGING_CURVE`` etc. keep working.
+from vega_core.energy.charging import (  # noqa: E402, F401
+    CHARGE_CAP_PCT,
+    CHARGE_STEP_PCT,
+    DEFAULT_CHARGING_CURVE,
+    PolynomialChargingCurve,
+    TabulatedChargingCurve,
+    charge_step,
+)

@@ -19,9 +19,16 @@ national routes with junctions that share identical coordinates across routes. M
 
 Pipeline: waypoints -> junction dedupe (coordinates rounded to 1e-6 deg) -> segments (consecutive waypoints)
 -> both directions for two-way roads -> drop self-loops -> dedupe parallel edges (keep the shortest; on a
-tie the faster class) -> largest strongly connected component -> CSR -> chargers snapped within
-:data:`~vega_core.data.chargers.SNAP_MAX_KM` -> saved atomically to the user cache as an ``.npz`` whose
-name holds a hash of the inputs and :data:`BUILD_VERSION` (stale caches rebuild automatically).
+tie the faster class) -> largest strongly connected component -> CSR -> charger sites as their own nodes
+(:mod:`vega_core.graph.stations`: each site within :data:`~vega_core.graph.stations.ATTACH_MAX_KM` of a road
+gets a node at its raw coordinate, joined by two access legs to the nearest road point, the edge split
+there) -> CSR again -> saved atomically to the user cache as an ``.npz`` whose name holds a hash of the
+inputs, the attach parameters and :data:`BUILD_VERSION` (stale caches rebuild automatically).
+
+Charger lists: ``chargers=None`` takes the region's most recent list
+(:data:`~vega_core.data.chargers.DEFAULT_CHARGERS`); a year (``"2022"``, ``"2026"``), a source key or
+``"none"`` pick another (:func:`~vega_core.data.chargers.resolve_chargers`). Every spelling is resolved to the
+source key first, so ``"2022"`` and ``"sc-csv-2022"`` share one cache entry and one in-process memo.
 
 Cache integrity: the arrays are covered by ``meta["content_hash"]`` (checked by :meth:`RoadGraph.load`) and the
 whole meta, that hash included, by ``meta["meta_sha256"]`` (:func:`meta_digest`), so editing any meta field
@@ -50,7 +57,9 @@ import numpy as np
 from vega_core.graph.road_graph import GraphCacheError, RoadGraph
 
 #: bump when the build pipeline changes: every cached graph is rebuilt
-BUILD_VERSION = 5  # 4: names of the 2022 charger CSV repaired from reference lists; 5: meta under meta_sha256
+#: 4: names of the 2022 charger CSV repaired from reference lists; 5: meta under meta_sha256;
+#: 6: charger sites are their own nodes joined by access legs (edges split), not snapped to road nodes
+BUILD_VERSION = 6
 SPEED_MIN_KMH, SPEED_MAX_KMH = 5.0, 140.0
 
 
@@ -146,26 +155,28 @@ def normalize_region(region: str) -> str:
 
 
 def _charger_key(region: str, chargers: str | None) -> str | None:
-    from vega_core.data.chargers import DEFAULT_CHARGERS, READERS
+    """Source key of ``chargers`` (None, a year, a key or 'none') for ``region`` (None: no chargers)."""
+    from vega_core.data.chargers import resolve_chargers
 
-    if chargers is None:
-        return DEFAULT_CHARGERS.get(region)
-    if chargers == "none":
-        return None
-    if chargers not in READERS:
-        raise ValueError(f"unknown charger source {chargers!r}; use one of {', '.join(READERS)} or 'none'")
-    return chargers
+    return resolve_chargers("osm" if region.startswith("osm:") else region, chargers)
+
+
+def _memo_key(region: str, chargers: str | None) -> tuple[str, str]:
+    """In-process memo key: the normalised region and the resolved charger source ('none' for none)."""
+    region = normalize_region(region)
+    return region, _charger_key(region, chargers) or "none"
 
 
 def cache_key(region: str, chargers: str | None = None) -> str:
     """Hash of everything a region's graph depends on (inputs, speed table, build version)."""
-    from vega_core.data.chargers import NAME_REFERENCES, NAME_REPAIR_KM, SNAP_MAX_KM
+    from vega_core.data.chargers import NAME_REFERENCES, NAME_REPAIR_KM
     from vega_core.data.sources import source_identity
+    from vega_core.graph.stations import ATTACH_PARAMS
 
     region = normalize_region(region)
-    ck = _charger_key(region if not region.startswith("osm:") else "osm", chargers)
-    parts: dict = {"v": BUILD_VERSION, "region": region, "speeds": _assets_sha(), "snap_km": SNAP_MAX_KM,
-                   "chargers": source_identity(ck) if ck else None}
+    ck = _charger_key(region, chargers)
+    parts: dict = {"v": BUILD_VERSION, "region": region, "speeds": _assets_sha(),
+                   "attach": ATTACH_PARAMS if ck else None, "chargers": source_identity(ck) if ck else None}
     if ck == "sc-csv-2022":  # its names are repaired from the reference lists
         parts["charger_name_refs"] = [source_identity(k) for k in NAME_REFERENCES] + [NAME_REPAIR_KM]
     if region.startswith("osm:"):
@@ -436,16 +447,17 @@ def _osm_edges(path: Path) -> tuple[tuple, dict]:
     return edges, info
 
 
-def _fixes(snapped, code: int) -> int:
-    fix = snapped.sites.name_fix if snapped else None
+def _fixes(sites, code: int) -> int:
+    fix = sites.name_fix if sites is not None else None
     return int((fix == code).sum()) if fix is not None else 0
 
 
 def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) -> RoadGraph:
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    from vega_core.data.chargers import CHOICE_NOTE, SNAP_MAX_KM, load_chargers, snap_to_graph
+    from vega_core.data.chargers import CHOICE_NOTE, load_chargers
     from vega_core.data.sources import TM_COMMIT, get_source
+    from vega_core.graph.stations import ATTACH_MODE, attach_stations
 
     t0 = time.perf_counter()
     with Progress(SpinnerColumn(), TextColumn("[bold]build[/] {task.description}"), BarColumn(),
@@ -475,39 +487,40 @@ def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) ->
         g, stats = finish_graph(region, *edges)
         if g.n_edges == 0:
             raise ValueError(f"region {region!r} has no usable road segments (all zero-length or self-loops)")
-        ck = _charger_key("osm" if spec is None else region, chargers)
-        snapped = None
+        ck = _charger_key(region, chargers)
+        attached = None
+        charger_meta: dict = {"chargers": 0, "chargers_unattached": 0, "charger_sites_considered": 0}
         if ck:
-            prog.update(task, description=f"{region}: snapping chargers ({ck})")
+            prog.update(task, description=f"{region}: attaching charger sites ({ck})")
             sites = load_chargers(ck, (spec.charger_country,) if spec else None)
             if spec is None:  # OSM: keep sites inside the extract's bbox (+ threshold margin)
                 bb = g.bbox
                 m = 0.1
                 sites = sites.select((sites.lat_deg >= bb[0] - m) & (sites.lat_deg <= bb[2] + m)
                                      & (sites.lon_deg >= bb[1] - m) & (sites.lon_deg <= bb[3] + m))
-            snapped = snap_to_graph(sites, g.lat_deg, g.lon_deg, SNAP_MAX_KM)
-            g.charger_node = snapped.node
-            g.charger_lat_deg = snapped.sites.lat_deg
-            g.charger_lon_deg = snapped.sites.lon_deg
-            g.charger_stalls = snapped.sites.stalls
-            g.charger_kw = snapped.sites.kw
-            g.charger_name = list(snapped.sites.name)
+            att = attach_stations(g, sites, info["road_classes"], info.get("class_speed_kmh"))
+            g, attached = att.graph, att.sites
+            charger_meta = att.meta
+            info["road_classes"] = att.road_classes
+            if "class_speed_kmh" in info:  # OSM has per-way speeds, no class table: leave it out there too
+                info["class_speed_kmh"] = att.class_speed_kmh
         build_s = time.perf_counter() - t0
         meta.update(info)
-        meta.update(stats)
+        meta.update(stats)  # drops and road_km of the road network (before the access legs)
+        meta.update(charger_meta)
         meta.update({
             "region": region, "build_version": BUILD_VERSION, "cache_key": out.name,
             "built_at": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
             "build_s": round(build_s, 3), "nodes": g.n_nodes, "edges": g.n_edges,
             "chargers": int(g.charger_node.size), "charger_source": ck,
-            "charger_choice": CHOICE_NOTE if chargers is None else "explicit --chargers",
-            "charger_sites_considered": (len(snapped.sites) + snapped.unsnapped) if snapped else 0,
-            "chargers_unsnapped": snapped.unsnapped if snapped else 0,
-            # names of the snapped sites repaired from a reference list / with '?' words dropped
-            "charger_names_repaired": _fixes(snapped, 1),
-            "charger_names_stripped": _fixes(snapped, 2),
-            "charger_snap_max_km": SNAP_MAX_KM,
-            "charger_snap_mean_km": float(snapped.dist_km.mean()) if snapped and snapped.dist_km.size else None,
+            "charger_attach_mode": ATTACH_MODE if ck else None,
+            # the same entry serves chargers=None and an explicit spelling of the default: say which list
+            "charger_choice": (CHOICE_NOTE if ck == _charger_key(region, None)
+                               else f"explicit --chargers ({ck or 'none'})"),
+            # names of the attached sites repaired from a reference list / with '?' words dropped
+            "charger_names_repaired": _fixes(attached, 1),
+            "charger_names_stripped": _fixes(attached, 2),
+            # every directed edge, access legs included (road_km: the roads alone, each two-way pair once)
             "bbox": g.bbox, "total_km": float(g.length_km.sum()),
             "speed_kmh_range": [float(g.speed_kmh.min()), float(g.speed_kmh.max())],
         })
@@ -536,16 +549,19 @@ def build_region(region: str, force: bool = False, chargers: str | None = None, 
     force : bool
         Rebuild even when a valid cache exists.
     chargers : str, optional
-        Charger source key (default: :data:`vega_core.data.chargers.DEFAULT_CHARGERS`; ``"none"`` for none).
+        Charger list: None for the region's default (:data:`vega_core.data.chargers.DEFAULT_CHARGERS`), a
+        year (``"2022"``, ``"2026"``), a source key, or ``"none"``
+        (:func:`vega_core.data.chargers.resolve_chargers`).
     quiet : bool
         No progress output.
 
     Raises
     ------
     ValueError
-        for an unknown region or a missing/corrupt source (no cache file is written then).
+        for an unknown region or charger list, or a missing/corrupt source (no cache file is written then).
     """
-    region = normalize_region(region)
+    memo = _memo_key(region, chargers)
+    region = memo[0]
     out = cache_path(region, chargers)
     with _file_lock(out):
         sweep_graph_partials(out)
@@ -557,10 +573,10 @@ def build_region(region: str, force: bool = False, chargers: str | None = None, 
                 warnings.warn(f"{exc}; rebuilding", stacklevel=2)
                 out.unlink(missing_ok=True)
             else:
-                _MEMO[(region, chargers)] = g
+                _MEMO[memo] = g
                 return g
         g = _build(region, chargers, out, quiet=quiet)
-    _MEMO[(region, chargers)] = g
+    _MEMO[memo] = g
     return g
 
 
@@ -570,7 +586,7 @@ def load_region(region: str, chargers: str | None = None, quiet: bool = False) -
     A cached file that fails its content hash is removed and rebuilt with a warning.
     The returned object is shared between callers in the process: do not modify it in place.
     """
-    key = (normalize_region(region), chargers)
+    key = _memo_key(region, chargers)
     g = _MEMO.get(key)
     if g is not None:
         return g

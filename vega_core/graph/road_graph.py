@@ -6,8 +6,11 @@ Conventions
 - Out-edges of node ``i`` are ``indptr[i]:indptr[i+1]``; ``indices[e]`` is the head node of edge ``e``.
 - Per-edge ``length_km`` (haversine along the geometry, km) and ``speed_kmh`` (speed limit, km/h);
   ``road_class[e]`` indexes ``meta["road_classes"]`` (names such as ``"motorway"``).
-- Chargers are *sites* (one row per snapped site) with ``charger_node`` the graph node they sit on;
-  :attr:`is_charger` is the per-node boolean view.
+- Chargers are *sites* (one row per attached site) with ``charger_node`` the graph node they sit on. Built
+  region graphs give every site its own node at the site's raw coordinate, joined to the road network by
+  two access legs (road class ``"access"``, see :mod:`vega_core.graph.stations`); ``charger_attach_km`` is
+  the straight-line distance from the site to its road attach point. :attr:`is_charger` is the per-node
+  boolean view.
 - SI conversion happens in :mod:`vega_core.energy`; this container stores km and km/h as sources do.
 """
 
@@ -35,7 +38,12 @@ ARRAY_FIELDS: dict[str, str] = {
     "charger_lon_deg": "float64",
     "charger_stalls": "int32",
     "charger_kw": "float32",
+    "charger_attach_km": "float64",
 }
+
+#: arrays that older files may lack: loaded as empty arrays, and left out of the content hash while empty
+#: (so graphs without them hash, save and load exactly as before the field existed)
+OPTIONAL_ARRAY_FIELDS: frozenset[str] = frozenset({"charger_attach_km"})
 
 
 class GraphCacheError(RuntimeError):
@@ -72,6 +80,9 @@ class RoadGraph:
         Peak power, kW (0 when unknown).
     charger_name : list[str]
         Site names, length C.
+    charger_attach_km : (C,) float64
+        Straight-line (haversine) distance from each site to the road point its access legs join, km
+        (empty when unknown, e.g. graphs built by hand or before sites had their own nodes).
     meta : dict
         Provenance and statistics (source, commit, region, counts, bbox, build time, hash, ...).
     """
@@ -90,6 +101,7 @@ class RoadGraph:
     charger_stalls: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
     charger_kw: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
     charger_name: list[str] = field(default_factory=list)
+    charger_attach_km: np.ndarray = field(default_factory=lambda: np.zeros(0))
     meta: dict = field(default_factory=dict)
 
     # ------------------------------------------------------------------ basic views
@@ -115,7 +127,7 @@ class RoadGraph:
 
     @cached_property
     def charger_site_of_node(self) -> dict[int, int]:
-        """node -> index of the (first, largest) charger site snapped to it."""
+        """node -> index of the (first, largest) charger site at it."""
         out: dict[int, int] = {}
         order = np.argsort(-self.charger_stalls.astype(np.int64), kind="stable")
         for s in order:
@@ -148,15 +160,30 @@ class RoadGraph:
         w = self.length_km if weight is None else weight
         return csr_matrix((w, self.indices, self.indptr), shape=(self.n_nodes, self.n_nodes))
 
+    @cached_property
+    def is_site_node(self) -> np.ndarray:
+        """(N,) bool: the node is a charging site of its own, joined to the road by access legs (graphs built
+        with stations as nodes, road class ``"access"``); all False for graphs whose chargers sit on road nodes."""
+        m = np.zeros(self.n_nodes, dtype=bool)
+        if "access" in self.meta.get("road_classes", []):
+            m[self.charger_node] = True
+        return m
+
     # ------------------------------------------------------------------ spatial index
+    @cached_property
+    def _road_nodes(self) -> np.ndarray:
+        return np.flatnonzero(~self.is_site_node)
+
     @cached_property
     def _kdtree(self):
         from scipy.spatial import cKDTree
 
-        return cKDTree(_unit_xyz(self.lat_deg, self.lon_deg))
+        r = self._road_nodes
+        return cKDTree(_unit_xyz(self.lat_deg[r], self.lon_deg[r]))
 
     def nearest_node(self, lat_deg, lon_deg, max_km: float | None = None):
-        """Nearest graph node(s) to the given coordinates.
+        """Nearest road node(s) to the given coordinates (charging-site nodes are never returned: a place is
+        on the road; a trip reaches a station over its access leg).
 
         Parameters
         ----------
@@ -174,6 +201,7 @@ class RoadGraph:
         scalar = np.ndim(lat_deg) == 0
         q = _unit_xyz(np.atleast_1d(lat_deg), np.atleast_1d(lon_deg))
         chord, idx = self._kdtree.query(q)
+        idx = self._road_nodes[idx]
         dist_km = 2.0 * EARTH_RADIUS_KM * np.arcsin(np.clip(chord / 2.0, 0.0, 1.0))
         if max_km is not None and np.any(dist_km > max_km):
             worst = int(np.argmax(dist_km))
@@ -194,6 +222,8 @@ class RoadGraph:
         """sha256 over all arrays and charger names (hex)."""
         h = hashlib.sha256()
         for k, a in self.arrays().items():
+            if k in OPTIONAL_ARRAY_FIELDS and a.size == 0:
+                continue
             h.update(k.encode())
             h.update(a.tobytes())
         h.update("\x00".join(self.charger_name).encode())
@@ -229,7 +259,7 @@ class RoadGraph:
             raise GraphCacheError(f"no cached graph at {path}")
         try:
             with np.load(path, allow_pickle=False) as z:
-                arrays = {k: z[k] for k in ARRAY_FIELDS}
+                arrays = {k: z[k] for k in ARRAY_FIELDS if k not in OPTIONAL_ARRAY_FIELDS or k in z.files}
                 names = [str(s) for s in z["charger_name"]]
                 meta = json.loads(bytes(z["meta_json"]).decode())
         except Exception as exc:  # zip/np errors: corrupt or truncated file

@@ -56,11 +56,28 @@ def plan(graph: RoadGraph, start_node: int, goal_node: int, planner: str = "asta
     vehicle : VehicleParams, preset name or JSON path, optional
         Default: the paper's PINO estimate (``model3-pino``).
     options : PlanOptions
-        Initial SoC, reserve, charge cap, per-stop overhead.
+        Initial SoC, reserve, arrival minimum, charge cap, per-stop overhead, site power, charger network
+        (default: the realistic defaults; ``PlanOptions.paper()`` for the paper's setting).
     """
     info = get_planner(planner)
     check_endpoints(graph, int(start_node), int(goal_node))
-    return info.fn(graph, int(start_node), int(goal_node), _vehicle(vehicle), _options(options))
+    options = _options(options)
+    check_charger_network(graph, options)
+    return info.fn(graph, int(start_node), int(goal_node), _vehicle(vehicle), options)
+
+
+def check_charger_network(graph: RoadGraph, options: PlanOptions) -> None:
+    """Raise ``ValueError`` when ``options.chargers`` names another network than the one ``graph`` was built
+    with (graphs without a recorded ``charger_source``, e.g. synthetic ones, are not checked)."""
+    if options.chargers is None or "charger_source" not in graph.meta:
+        return
+    from vega_core.data.chargers import resolve_chargers
+
+    want = resolve_chargers(graph.region if not graph.region.startswith("osm:") else "osm", options.chargers)
+    have = graph.meta.get("charger_source")
+    if want != have:
+        raise ValueError(f"options ask for the {options.chargers} chargers ({want}) but the graph was built with "
+                         f"{have}: load it with load_region({graph.region!r}, chargers={options.chargers!r})")
 
 
 def resolve(graph: RoadGraph, text: str) -> tuple[int, str]:
@@ -74,12 +91,13 @@ def resolve(graph: RoadGraph, text: str) -> tuple[int, str]:
 def plan_places(region: str | RoadGraph, from_text: str, to_text: str, planner: str = "astar",
                 vehicle: VehicleParams | str | None = None, options: PlanOptions = PlanOptions()) -> Trip:
     """Plan between two places (names or ``"lat,lon"``) of a region (``"us"``, ``"fr"``, ``"jp"``) or graph."""
+    options = _options(options)
     if isinstance(region, RoadGraph):
         graph = region
     else:
         from vega_core.graph import load_region
 
-        graph = load_region(region)
+        graph = load_region(region, chargers=options.chargers)
     a, la = resolve(graph, from_text)
     b, lb = resolve(graph, to_text)
     if a == b:

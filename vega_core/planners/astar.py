@@ -69,8 +69,8 @@ from vega_core.planners.simulate import (
     ChargeTo,
     Timer,
     build_trip,
+    charging_table,
     check_endpoints,
-    curve_grid,
     edge_chord_km,
     edge_model,
     reversed_graph,
@@ -306,12 +306,13 @@ def _search_binned(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
     if cfg.quantize:
         soc0 = float(np.floor(soc0 / cfg.soc_bin_pct + kernels.SOC_EPS) * cfg.soc_bin_pct)
     lat_rad, lon_rad = _radians(graph)
+    table = charging_table(graph, vehicle, options, curve)
     with _workspace(graph, n_states) as ws:
         found, cost_, n_exp, states, socs, edges = kernels.astar_kernel(
             graph.indptr, graph.indices, cost, em.dsoc_pct, graph.is_charger, h, lat_rad, lon_rad,
-            int(start), int(goal), soc0, float(options.reserve_pct), float(options.charge_cap_pct),
-            physics.CHARGE_STEP_PCT, float(cfg.soc_bin_pct), cfg.n_levels, n_flags,
-            cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0, _curve_grid_cached(curve),
+            int(start), int(goal), soc0, float(options.reserve_pct), options.arrive_floor_pct,
+            float(options.charge_cap_pct), physics.CHARGE_STEP_PCT, float(cfg.soc_bin_pct), cfg.n_levels, n_flags,
+            cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0, table.curve_of, table.grids,
             bool(cfg.quantize), *ws)
     actions = [int(e) if e >= 0 else CHARGE for e in edges[1:]]
     reason = ""
@@ -320,11 +321,13 @@ def _search_binned(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
     return SearchResult(bool(found), actions, states, socs, float(cost_), int(n_exp), reason)
 
 
-def charger_curves(graph: RoadGraph, curve) -> tuple[np.ndarray, np.ndarray]:
-    """``(curve_of, grids)`` for the label search: the curve row of every node (N,) int32 and the
-    tabulated cumulative minutes (K, G). One curve for every charger here."""
-    grid = _curve_grid_cached(curve)
-    return np.zeros(graph.n_nodes, np.int32), np.ascontiguousarray(grid[None, :])
+def charger_curves(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions,
+                   curve=None) -> tuple[np.ndarray, np.ndarray]:
+    """``(curve_of, grids)`` for the searches: the curve row of every node (N,) int32 and the tabulated
+    cumulative minutes (K, G), from :func:`vega_core.planners.simulate.charging_table` (each site's own
+    power unless ``options.site_power`` is false)."""
+    table = charging_table(graph, vehicle, options, curve)
+    return table.curve_of, table.grids
 
 
 def _min_soc_to_goal(graph: RoadGraph, vehicle: VehicleParams, goal: int, em) -> np.ndarray:
@@ -363,11 +366,11 @@ def curve_tables(grids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
 def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) -> SearchResult:
     em = edge_model(graph, vehicle)
     lat_rad, lon_rad = _radians(graph)
-    curve_of, grids = charger_curves(graph, curve)
-    rmax_blk, rmin_blk, r2, grid_step = curve_tables(grids)
+    curve_of, grids = charger_curves(graph, vehicle, options, curve)
+    rmax_blk, rmin_blk, r2, grid_step = _curve_tables_cached(grids)
     cap = float(options.charge_cap_pct)
     soc0 = float(options.initial_soc_pct)
-    arrive = max(float(getattr(options, "arrive_pct", options.reserve_pct)), float(options.reserve_pct))
+    arrive = options.arrive_floor_pct
     rmin_cost = cfg.w_t / 60.0 * max(0.0, float(rmin_blk[:, : max(1, int(np.ceil(cap)))].min()))
     emin = _min_soc_to_goal(graph, vehicle, goal, em)
     rev = reversed_graph(graph)
@@ -386,7 +389,9 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
         int(start), int(goal), soc0, float(options.reserve_pct), arrive, cap,
         cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0,
         float(cfg.cand_step_pct), float(cfg.dom_step_pct), int(cfg.max_labels), rmax_blk, rmin_blk, r2,
-        grid_step, float(cfg.dom_abs_h), emin, rmin_cost, need)
+        grid_step, float(cfg.dom_abs_h), emin, rmin_cost, need, _leaf_sites(graph),
+        _stop_rate_cached(grids, float(options.reserve_pct), cap, cfg.w_t * options.stop_overhead_min / 60.0,
+                          cfg.w_t / 60.0))
     if status == 2:  # memory bound hit: fall back to the binned search (a plan, flagged as not exact)
         import warnings
 
@@ -419,6 +424,37 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
                         int(n_exp), reason, n_labels=int(n_lab))
 
 
+_RATES: dict = {}
+
+
+def _stop_rate_cached(grids: np.ndarray, reserve: float, cap: float, ovh_cost: float, cpm: float) -> float:
+    """:func:`label_kernel.stop_rate_bound`, cached by the (cached) grids' identity and the options."""
+    key = (id(grids), reserve, cap, ovh_cost, cpm)
+    hit = _RATES.get(key)
+    if hit is None or hit[0] is not grids:
+        if len(_RATES) > 64:
+            _RATES.clear()
+        hit = (grids, label_kernel.stop_rate_bound(grids, reserve, cap, ovh_cost, cpm))
+        _RATES[key] = hit
+    return hit[1]
+
+
+def _leaf_sites(graph: RoadGraph) -> np.ndarray:
+    """(N,) bool: station nodes whose only out-edge leads back to their only in-edge's tail (cached)."""
+    c = graph.__dict__.setdefault("_vega_planner_cache", {})
+    if "leaf_sites" not in c:
+        site = graph.is_site_node.copy()
+        deg = np.diff(graph.indptr)
+        rev = reversed_graph(graph)
+        ideg = np.diff(rev.indptr)
+        cand = np.flatnonzero(site & (deg == 1) & (ideg == 1))
+        ok = graph.indices[graph.indptr[cand]] == rev.indices[rev.indptr[cand]]
+        leaf = np.zeros(graph.n_nodes, np.bool_)
+        leaf[cand[ok]] = True
+        c["leaf_sites"] = leaf
+    return c["leaf_sites"]
+
+
 def _radians(graph: RoadGraph) -> tuple[np.ndarray, np.ndarray]:
     c = graph.__dict__.setdefault("_vega_planner_cache", {})
     if "rad" not in c:
@@ -436,16 +472,19 @@ def _edge_costs_cached(graph: RoadGraph, vehicle: VehicleParams, cfg: SearchConf
     return c[key]
 
 
-_CURVES: dict = {}
+_TABLES: dict = {}
 
 
-def _curve_grid_cached(curve) -> np.ndarray:
-    try:
-        if curve not in _CURVES:
-            _CURVES[curve] = curve_grid(curve)
-        return _CURVES[curve]
-    except TypeError:  # unhashable custom curve
-        return curve_grid(curve)
+def _curve_tables_cached(grids: np.ndarray):
+    """:func:`curve_tables` of ``grids``, cached by the array's identity (the charging tables are cached)."""
+    key = id(grids)
+    hit = _TABLES.get(key)
+    if hit is None or hit[0] is not grids:
+        if len(_TABLES) > 16:
+            _TABLES.clear()
+        hit = (grids, curve_tables(grids))
+        _TABLES[key] = hit
+    return hit[1]
 
 
 def plan_search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | None = None,

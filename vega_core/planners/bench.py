@@ -24,8 +24,13 @@ from vega_core.planners.trip import PlanOptions
 PAPER_RESULTS_FILE = ASSETS_DIR / "paper_results.json"
 DEFAULT_OUT = REPO_ROOT / "benchmarks" / "results"
 
-METRICS = ("distance_km", "driving_h", "charging_h", "total_h", "charging_stops", "avg_dwell_min",
-           "energy_kwh", "intensity_wh_per_km", "min_soc_pct", "planning_s")
+METRICS = ("distance_km", "access_km", "driving_h", "charging_h", "total_h", "charging_stops", "avg_dwell_min",
+           "energy_kwh", "intensity_wh_per_km", "min_soc_pct", "arrival_soc_pct", "planning_s")
+
+
+def default_settings() -> dict[str, PlanOptions]:
+    """The two settings ``vega bench`` prints: the paper's lab setting and the realistic defaults."""
+    return {"paper": PlanOptions.paper(), "default": PlanOptions()}
 
 
 @dataclass(frozen=True)
@@ -60,7 +65,7 @@ class BenchConfig:
     routes : tuple of Route  routes to run (default: the paper's three)
     planners : tuple of str  planner names (default: astar, optimal, dijkstra + any other registered)
     runs : int               warm runs per planner for the median planning time
-    options : PlanOptions    initial SoC etc. (paper: defaults, 80 %)
+    settings : dict          name -> PlanOptions, each run in turn (default: ``paper`` and ``default``)
     vehicle : str            vehicle preset or JSON
     out_dir : Path           where planners.json / planners.md go
     """
@@ -68,7 +73,7 @@ class BenchConfig:
     routes: tuple = ROUTES
     planners: tuple = ("astar", "optimal", "dijkstra")
     runs: int = 5
-    options: PlanOptions = field(default_factory=PlanOptions)
+    settings: dict = field(default_factory=default_settings)
     vehicle: str = "model3-pino"
     out_dir: Path = DEFAULT_OUT
     stem: str = "planners"
@@ -96,7 +101,9 @@ def paper_results() -> dict:
 
 
 def run_bench(cfg: BenchConfig, progress: bool = True) -> dict:
-    """Run the benchmark; returns the result dict (also written to ``cfg.out_dir``)."""
+    """Run the benchmark in every setting; returns the result dict (also written to ``cfg.out_dir``)."""
+    from dataclasses import asdict
+
     from rich.progress import Progress
 
     from vega_core.graph import load_region
@@ -104,57 +111,71 @@ def run_bench(cfg: BenchConfig, progress: bool = True) -> dict:
     vehicle = physics.load_vehicle(cfg.vehicle)
     paper = paper_results()
     results: dict = {"machine": machine_info(), "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
-                     "vehicle": vehicle.to_dict(), "options": cfg.options.__dict__, "runs": cfg.runs, "routes": {}}
-    total = len(cfg.routes) * len(cfg.planners) * (cfg.runs + 1)
+                     "vehicle": vehicle.to_dict(), "runs": cfg.runs, "settings": {}}
+    total = len(cfg.settings) * len(cfg.routes) * len(cfg.planners) * (cfg.runs + 1)
     with Progress(disable=not progress, transient=True) as bar:
         task = bar.add_task("bench", total=total)
-        for route in cfg.routes:
-            bar.update(task, description=f"loading {route.region}")
-            with Timer() as tl:
-                graph = load_region(route.region)
-            a, _ = resolve(graph, route.origin)
-            b, _ = resolve(graph, route.dest)
-            rr: dict = {"region": route.region, "from": route.origin, "to": route.dest, "start_node": a,
-                        "goal_node": b, "graph_load_s": tl.s, "graph_nodes": graph.n_nodes,
-                        "graph_edges": graph.n_edges, "planners": {}, "paper": paper.get(route.key, {})}
-            for name in cfg.planners:
-                bar.update(task, description=f"{route.key}: {name}")
-                times = []
-                trip = None
-                first = None
-                try:
-                    for k in range(cfg.runs + 1):
-                        trip = plan(graph, a, b, name, vehicle, cfg.options)
-                        if k == 0:
-                            first = trip.planning_s
-                        else:
-                            times.append(trip.planning_s)
-                        bar.advance(task)
-                except (ValueError, RuntimeError, FileNotFoundError) as exc:  # e.g. no trained policy yet
-                    rr["planners"][name] = {"feasible": False, "reason": f"planner failed: {exc}", "metrics": {},
-                                            "first_call_s": None, "planning_runs_s": [], "states_expanded": None}
-                    continue
-                m = trip.metrics()
-                m["planning_s"] = statistics.median(times) if times else first
-                rr["planners"][name] = {"feasible": trip.feasible, "reason": trip.reason, "metrics": m,
-                                        "first_call_s": first, "planning_runs_s": times,
-                                        "states_expanded": trip.options.get("states_expanded")}
-            results["routes"][route.key] = rr
+        for sname, options in cfg.settings.items():
+            routes: dict = {}
+            results["settings"][sname] = {"options": asdict(options), "routes": routes}
+            for route in cfg.routes:
+                bar.update(task, description=f"{sname}: loading {route.region}")
+                with Timer() as tl:
+                    graph = load_region(route.region, chargers=options.chargers)
+                a, _ = resolve(graph, route.origin)
+                b, _ = resolve(graph, route.dest)
+                rr: dict = {"region": route.region, "from": route.origin, "to": route.dest, "start_node": a,
+                            "goal_node": b, "graph_load_s": tl.s, "graph_nodes": graph.n_nodes,
+                            "graph_edges": graph.n_edges, "charger_source": graph.meta.get("charger_source"),
+                            "chargers": int(graph.charger_node.size), "planners": {},
+                            "paper": paper.get(route.key, {}) if options.is_paper() else {}}
+                for name in cfg.planners:
+                    bar.update(task, description=f"{sname} {route.key}: {name}")
+                    rr["planners"][name] = _bench_one(graph, a, b, name, vehicle, options, cfg.runs,
+                                                      lambda: bar.advance(task))
+                routes[route.key] = rr
     cfg.out_dir.mkdir(parents=True, exist_ok=True)
     (cfg.out_dir / f"{cfg.stem}.json").write_text(json.dumps(results, indent=2))
     (cfg.out_dir / f"{cfg.stem}.md").write_text(to_markdown(results))
     return results
 
 
+def _bench_one(graph, a: int, b: int, name: str, vehicle, options: PlanOptions, runs: int, tick) -> dict:
+    """One planner on one route: the first call and the median of ``runs`` warm calls."""
+    times = []
+    trip = None
+    first = None
+    try:
+        for k in range(runs + 1):
+            trip = plan(graph, a, b, name, vehicle, options)
+            if k == 0:
+                first = trip.planning_s
+            else:
+                times.append(trip.planning_s)
+            tick()
+    except (ValueError, RuntimeError, FileNotFoundError) as exc:  # e.g. no trained policy yet
+        return {"feasible": False, "reason": f"planner failed: {exc}", "metrics": {},
+                "first_call_s": None, "planning_runs_s": [], "states_expanded": None}
+    m = trip.metrics()
+    m["planning_s"] = statistics.median(times) if times else first
+    return {"feasible": trip.feasible, "reason": trip.reason, "metrics": m, "first_call_s": first,
+            "planning_runs_s": times, "states_expanded": trip.options.get("states_expanded"),
+            "charges": [{k: c.get(k) for k in ("name", "lat", "lon", "site_kw", "soc_in_pct", "soc_out_pct",
+                                                "dwell_min")} for c in trip.charges()]}
+
+
 NOTES = """Notes
 -----
-* `optimal` is the time-optimal setting of the (node, 5 % SoC bin) search (w_e = 0): its total time is the
+* Settings: `paper` = the paper's lab setting (`--paper`: reserve 0, arrival 0, no per-stop overhead, the 2022
+  charger list, one charging curve for every site); `default` = the realistic defaults (10 % reserve at every
+  charger and 10 % on arrival, 5 min per stop, each site's own power, the most recent charger list). Both drive
+  to the stations over access legs (`access_km`).
+* `optimal` is the time-optimal setting of the exact continuous-SoC search (w_e = 0): its total time is the
   reference optimum; `astar` adds w_e = 0.012 h/kWh (energy priced as the time to recharge it).
-* Without a per-stop overhead (the paper's default) the time-optimal plan makes many short stops in the
+* Without a per-stop overhead (the paper's setting) the time-optimal plan makes many short stops in the
   cheap part of the charging curve (marginal 0.24 min/% near 25 % SoC vs 1.1 min/% at 80 %) and arrives
-  at chargers nearly empty; see `planners_sweep.md` for stops vs overhead and vs w_e.
-* `dijkstra` charges from below 20 % to 80 % at every stop (60 % = 45 kWh), so its stop count is about
-  (trip energy - initial usable energy) / 45 kWh.
+  at chargers nearly empty; the 5 min overhead of the defaults makes fewer, longer stops.
+* `dijkstra` charges to the cap (80 %) at every stop, detouring when the SoC falls below its trigger.
 * Distances and times depend on the graph (Travel Mapping geometry, speeds from `assets/road_speeds.json`),
   not on the planner; the paper's graph and speeds are not published.
 """
@@ -171,34 +192,42 @@ def _fmt(v) -> str:
 
 
 def to_markdown(results: dict) -> str:
-    """Markdown tables: per route, our planners next to the paper's columns."""
+    """Markdown tables: per setting and route, our planners (next to the paper's columns in the paper setting)."""
     m = results["machine"]
     lines = ["# Planner benchmark", "",
              f"Machine: {m['cpu']} ({m['cores']} cores), Python {m['python']}; {results['date_utc']}; "
              f"load average at start {m.get('loadavg_1_5_15')} (the machine is shared: timings scale with load).",
-             f"Vehicle: {results['vehicle']['name']}; options: {results['options']}.",
+             f"Vehicle: {results['vehicle']['name']}.",
              f"Planning time = median of {results['runs']} warm runs (first call listed separately).", ""]
-    for key, rr in results["routes"].items():
-        failed = {n: p["reason"] for n, p in rr["planners"].items() if not p["metrics"]}
-        names = [n for n in rr["planners"] if n not in failed]
-        pnames = [p for p in ("astar", "dijkstra", "vega", "tesla") if p in rr["paper"]]
-        lines += [f"## {key} ({rr['region']}: {rr['from']} -> {rr['to']}, graph {rr['graph_nodes']:,} nodes)", ""]
-        head = ["metric"] + names + [f"paper {p}" for p in pnames]
-        lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-        lines.append("| feasible | " + " | ".join(str(rr["planners"][n]["feasible"]) for n in names)
-                     + " |" + " |" * len(pnames))
-        for met in METRICS:
-            row = [met] + [_fmt(rr["planners"][n]["metrics"].get(met)) for n in names]
-            row += [_fmt(rr["paper"][p].get(met)) for p in pnames]
-            lines.append("| " + " | ".join(row) + " |")
-        row = ["first call s"] + [_fmt(rr["planners"][n]["first_call_s"]) for n in names] + ["-"] * len(pnames)
-        lines.append("| " + " | ".join(row) + " |")
-        row = ["states expanded"] + [_fmt(rr["planners"][n]["states_expanded"]) for n in names]
-        lines.append("| " + " | ".join(row + ["-"] * len(pnames)) + " |")
-        for n, why in failed.items():
-            lines.append(f"\n`{n}`: {why}")
-        lines.append("")
+    for sname, st in results["settings"].items():
+        lines += [f"# Setting `{sname}`", "", f"Options: {st['options']}.", ""]
+        for key, rr in st["routes"].items():
+            lines += _route_table(key, rr)
     return "\n".join(lines) + "\n" + NOTES
+
+
+def _route_table(key: str, rr: dict) -> list[str]:
+    failed = {n: p["reason"] for n, p in rr["planners"].items() if not p["metrics"]}
+    names = [n for n in rr["planners"] if n not in failed]
+    pnames = [p for p in ("astar", "dijkstra", "vega", "tesla") if p in rr["paper"]]
+    lines = [f"## {key} ({rr['region']}: {rr['from']} -> {rr['to']}, graph {rr['graph_nodes']:,} nodes, "
+             f"{rr.get('chargers', '?')} chargers from {rr.get('charger_source')})", ""]
+    head = ["metric"] + names + [f"paper {p}" for p in pnames]
+    lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines.append("| feasible | " + " | ".join(str(rr["planners"][n]["feasible"]) for n in names)
+                 + " |" + " |" * len(pnames))
+    for met in METRICS:
+        row = [met] + [_fmt(rr["planners"][n]["metrics"].get(met)) for n in names]
+        row += [_fmt(rr["paper"][p].get(met)) for p in pnames]
+        lines.append("| " + " | ".join(row) + " |")
+    row = ["first call s"] + [_fmt(rr["planners"][n]["first_call_s"]) for n in names] + ["-"] * len(pnames)
+    lines.append("| " + " | ".join(row) + " |")
+    row = ["states expanded"] + [_fmt(rr["planners"][n]["states_expanded"]) for n in names]
+    lines.append("| " + " | ".join(row + ["-"] * len(pnames)) + " |")
+    for n, why in failed.items():
+        lines.append(f"\n`{n}`: {why}")
+    lines.append("")
+    return lines
 
 
 # ---------------------------------------------------------------------------- sensitivity sweep
@@ -219,23 +248,23 @@ def run_sweep(routes=ROUTES[:2], w_es=SWEEP_W_E, overheads=SWEEP_OVERHEAD_MIN, v
     out: dict = {"machine": machine_info(), "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
                  "vehicle": vp.to_dict(), "w_e": {}, "overhead": {}, "bins": {}}
     for route in routes:
-        graph = load_region(route.region)
+        graph = load_region(route.region, chargers=PlanOptions.paper().chargers)
         a, _ = resolve(graph, route.origin)
         b, _ = resolve(graph, route.dest)
-        out["w_e"][route.key] = {str(w): plan_search(graph, a, b, vp, PlanOptions(), SearchConfig(w_e=w)).metrics()
+        out["w_e"][route.key] = {str(w): plan_search(graph, a, b, vp, PlanOptions.paper(), SearchConfig(w_e=w)).metrics()
                                  for w in w_es}
         out["overhead"][route.key] = {
-            str(ov): plan_search(graph, a, b, vp, PlanOptions(stop_overhead_min=ov), SearchConfig(w_e=0.0),
+            str(ov): plan_search(graph, a, b, vp, PlanOptions.paper(stop_overhead_min=ov), SearchConfig(w_e=0.0),
                                  planner="optimal").metrics()
             for ov in overheads}
         rows = {}
         for name, w in (("astar", SearchConfig().w_e), ("optimal", 0.0)):  # the exact search, for reference
-            t = plan_search(graph, a, b, vp, PlanOptions(), SearchConfig(w_e=w), planner=name)
+            t = plan_search(graph, a, b, vp, PlanOptions.paper(), SearchConfig(w_e=w), planner=name)
             rows[f"{name} exact"] = dict(t.metrics(), search_cost=t.options["search_cost"],
                                          states_expanded=t.options["states_expanded"])
         for q in SWEEP_BIN_PCT:
             for name, w in (("astar", SearchConfig().w_e), ("optimal", 0.0)):
-                t = plan_search(graph, a, b, vp, PlanOptions(), SearchConfig(w_e=w, soc_bin_pct=q, method="binned"),
+                t = plan_search(graph, a, b, vp, PlanOptions.paper(), SearchConfig(w_e=w, soc_bin_pct=q, method="binned"),
                                 planner=name)
                 rows[f"{name} q={q:g}"] = dict(t.metrics(), search_cost=t.options["search_cost"],
                                                states_expanded=t.options["states_expanded"])
@@ -243,7 +272,8 @@ def run_sweep(routes=ROUTES[:2], w_es=SWEEP_W_E, overheads=SWEEP_OVERHEAD_MIN, v
     cols = ("distance_km", "driving_h", "charging_h", "total_h", "charging_stops", "avg_dwell_min", "energy_kwh",
             "intensity_wh_per_km", "min_soc_pct", "planning_s")
     lines = ["# Planner sensitivity", "", f"Machine: {out['machine']['cpu']}; {out['date_utc']}; "
-             f"vehicle {vp.name}; initial SoC 80 %, reserve 0 %, cap 80 %.", ""]
+             f"vehicle {vp.name}; the paper's setting (PlanOptions.paper()): initial SoC 80 %, reserve 0 %, "
+             "cap 80 %, one curve for every site, 2022 chargers.", ""]
     for kind, label in (("w_e", "w_e (h/kWh), overhead 0"), ("overhead", "stop overhead (min), time-optimal"),
                         ("bins", "SoC bin width q (%): search cost (h) vs bin width")):
         cc = cols + (("search_cost", "states_expanded") if kind == "bins" else ())

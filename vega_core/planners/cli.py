@@ -8,21 +8,54 @@ from pathlib import Path
 
 
 def _add_options(p: argparse.ArgumentParser) -> None:
+    """Trip options; every default is :class:`~vega_core.planners.trip.PlanOptions`' (shown in ``--help``)."""
     from vega_core.io import finite_float
+    from vega_core.planners.trip import PlanOptions
 
-    p.add_argument("--soc", type=finite_float, default=80.0, help="initial SoC, %% (default 80)")
-    p.add_argument("--reserve", type=finite_float, default=0.0, help="minimum SoC anywhere, %% (default 0)")
-    p.add_argument("--cap", type=finite_float, default=80.0, help="charge cap, %% (default 80)")
-    p.add_argument("--overhead", type=finite_float, default=0.0,
-                   help="minutes added per charging stop (default 0)")
+    d, pp = PlanOptions(), PlanOptions.paper()
+    p.add_argument("--soc", type=finite_float, default=None,
+                   help=f"initial SoC, %% (default {d.initial_soc_pct:g})")
+    p.add_argument("--reserve", type=finite_float, default=None,
+                   help=f"minimum SoC anywhere, also on arrival at every charger, %% (default {d.reserve_pct:g}; "
+                        f"paper {pp.reserve_pct:g})")
+    p.add_argument("--arrive", type=finite_float, default=None,
+                   help=f"minimum SoC on arrival at the destination, %% (default {d.arrive_pct:g}; "
+                        f"paper {pp.arrive_pct:g})")
+    p.add_argument("--cap", type=finite_float, default=None, help=f"charge cap, %% (default {d.charge_cap_pct:g})")
+    p.add_argument("--overhead", type=finite_float, default=None,
+                   help=f"minutes added per charging stop: park, plug, pay (default {d.stop_overhead_min:g}; "
+                        f"paper {pp.stop_overhead_min:g})")
+    p.add_argument("--chargers", default=None, metavar="YEAR",
+                   help="charger network: 2022 or 2026 (or a source key; default: the most recent list that "
+                        "covers the region: us 2026, fr 2026, jp 2022; paper 2022)")
+    p.add_argument("--uniform-power", action="store_true",
+                   help="one charging curve for every site (ignore each site's power; the paper's setting)")
+    p.add_argument("--paper", action="store_true",
+                   help="the paper's setting: reserve 0, arrival 0, overhead 0, the 2022 chargers, one curve for "
+                        "all sites (flags given with it still apply)")
     p.add_argument("--vehicle", default="model3-pino", help="vehicle preset or JSON file (default model3-pino)")
 
 
 def _options(args):
+    """PlanOptions from the CLI flags: the defaults (or ``--paper``), then every flag given explicitly."""
     from vega_core.planners.trip import PlanOptions
 
-    return PlanOptions(initial_soc_pct=args.soc, reserve_pct=args.reserve, charge_cap_pct=args.cap,
-                       stop_overhead_min=args.overhead)
+    base = PlanOptions.paper() if getattr(args, "paper", False) else PlanOptions()
+    changes = {f: getattr(args, a) for a, f in (("soc", "initial_soc_pct"), ("reserve", "reserve_pct"),
+                                                 ("arrive", "arrive_pct"), ("cap", "charge_cap_pct"),
+                                                 ("overhead", "stop_overhead_min"), ("chargers", "chargers"))
+               if getattr(args, a, None) is not None}
+    if getattr(args, "uniform_power", False):
+        changes["site_power"] = False
+    from dataclasses import replace
+
+    return replace(base, **changes)
+
+
+def custom_flags(args) -> bool:
+    """Whether any trip option flag other than ``--paper`` was given."""
+    return args.uniform_power or any(getattr(args, a) is not None
+                                     for a in ("soc", "reserve", "arrive", "cap", "overhead", "chargers"))
 
 
 def _check_exports(args) -> None:
@@ -75,12 +108,13 @@ def cmd_plan(args) -> int:
         cfg = SearchConfig(w_e=base.w_e if args.w_e is None else args.w_e,
                            soc_bin_pct=base.soc_bin_pct if args.soc_bin is None else args.soc_bin,
                            method="labels" if args.soc_bin is None else "binned")
-        graph = load_region(args.region)
+        opts = _options(args)
+        graph = load_region(args.region, chargers=opts.chargers)
         a, la = resolve(graph, args.from_)
         b, lb = resolve(graph, args.to)
         if a == b:
             raise ValueError(f"{args.from_!r} and {args.to!r} snap to the same graph node {a}")
-        trip = plan_search(graph, a, b, load_vehicle(args.vehicle), _options(args), cfg, planner=args.planner)
+        trip = plan_search(graph, a, b, load_vehicle(args.vehicle), opts, cfg, planner=args.planner)
         trip.start["label"], trip.goal["label"] = la, lb
     else:
         trip = plan_places(args.region, args.from_, args.to, planner=args.planner, vehicle=args.vehicle,
@@ -94,11 +128,13 @@ def cmd_plan(args) -> int:
         print(f"{trip.planner} {trip.start.get('label', '')} -> {trip.goal.get('label', '')} ({trip.region}): {status}")
         print(f"  {m['distance_km']:,.1f} km, driving {m['driving_h']:.2f} h + charging {m['charging_h']:.2f} h "
               f"= {m['total_h']:.2f} h; {m['charging_stops']} stops (avg {m['avg_dwell_min']:.1f} min); "
-              f"{m['energy_kwh']:.1f} kWh ({m['intensity_wh_per_km']:.1f} Wh/km); min SoC {m['min_soc_pct']:.1f}%; "
-              f"planned in {m['planning_s']:.3f} s")
+              f"{m['energy_kwh']:.1f} kWh ({m['intensity_wh_per_km']:.1f} Wh/km); min SoC {m['min_soc_pct']:.1f}%, "
+              f"arrival {m['arrival_soc_pct']:.1f}%; planned in {m['planning_s']:.3f} s")
         for c in trip.charges():
             where = c["name"] or f"node {c['node']}"
-            print(f"  charge at {where}: {c['soc_in_pct']:.1f}% -> "
+            kw = f", {c['site_kw']:g} kW" if c.get("site_kw") else ""
+            stalls = f", {c['stalls']} stalls" if c.get("stalls") else ""
+            print(f"  charge at {where}{kw}{stalls}: {c['soc_in_pct']:.1f}% -> "
                   f"{c['soc_out_pct']:.1f}% ({c['dwell_min']:.1f} min)")
     return 0 if trip.feasible else 1
 
@@ -121,8 +157,12 @@ def cmd_bench(args) -> int:
         routes = tuple(r for r in ROUTES if r.region in args.region)
     planners = tuple(args.planners) if args.planners else tuple(
         p for p in ("astar", "optimal", "dijkstra", "vega") if p in available_planners())
-    cfg = BenchConfig(routes=routes, planners=planners, runs=args.runs, options=_options(args),
-                      vehicle=args.vehicle, stem="planners_quick" if args.quick else "planners")
+    custom = args.paper or custom_flags(args)
+    settings = {"paper" if args.paper and not custom_flags(args) else "custom": _options(args)} if custom else None
+    cfg = BenchConfig(routes=routes, planners=planners, runs=args.runs, vehicle=args.vehicle,
+                      stem="planners_quick" if args.quick else "planners")
+    if settings:
+        cfg.settings = settings
     cfg.out_dir = out
     res = run_bench(cfg)
     print(to_markdown(res))
@@ -158,7 +198,8 @@ def register(sub) -> None:
 
     b = sub.add_parser("bench", help="benchmark the planners on the paper's routes (JSON + Markdown)",
                        description="Run every planner on SF->NY, Paris->Toulouse and Tokyo->Fukuoka and "
-                                   "compare with the paper's Table III / V.")
+                                   "compare with the paper's Table III / V, in the paper's setting and "
+                                   "with the realistic defaults (any option flag: that one setting only).")
     b.add_argument("--quick", action="store_true", help="only Paris->Toulouse (fr)")
     b.add_argument("--region", nargs="+", choices=("us", "fr", "jp"), help="only these regions")
     b.add_argument("--planners", nargs="+", help="planner names (default: all registered)")

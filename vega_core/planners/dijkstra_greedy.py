@@ -9,8 +9,8 @@ The algorithm, with every choice made explicit
    no SoC to reach a charger: the default is therefore the reserve plus a margin,
    ``reserve + min(20, (cap - reserve) / 2)``, which is exactly 20 % in the paper's setting, reserve 0
    and cap 80). If so, and the rest of the route cannot be finished
-   at or above the reserve with the current SoC (``b - rem >= reserve``; we do not charge when the goal
-   is already in reach), the car **detours**:
+   with at least the arrival minimum with the current SoC (``b - rem >= max(arrive, reserve)``; we do not
+   charge when the goal is already in reach), the car **detours**:
 
    * at a charger node (with SoC below the cap) it charges right there;
    * otherwise a forward Dijkstra on travel time, bounded by the SoC left above the reserve, lists the
@@ -102,6 +102,7 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
     next_edge = np.where(pedge_rev >= 0, rev.fwd_edge[np.maximum(pedge_rev, 0)], -1)
     reserve, cap = options.reserve_pct, options.charge_cap_pct
     trigger = cfg.trigger_for(options)
+    floor_goal = options.arrive_floor_pct  # the goal is in reach when b - rem >= this
     is_ch = graph.is_charger
     used = np.zeros(graph.n_nodes, np.bool_)  # chargers already used on this trip
     actions: list[int] = []
@@ -112,7 +113,7 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
             return actions, False, "the greedy baseline did not reach the goal (loop guard)"
         e = int(next_edge[u])
         nb = b - em.dsoc_pct[e]
-        if nb < trigger and b - rem[u] < reserve:
+        if nb < trigger and b - rem[u] < floor_goal:
             if is_ch[u] and not used[u] and b < cap - 1e-9:
                 stops += 1
                 if stops > cfg.max_stops:

@@ -86,8 +86,8 @@ def _relax(g, soc, parent, pedge, closed, s, t, ng, nb, e):
 
 @njit(cache=True, nogil=True)
 def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, lat_rad, lon_rad,
-                 start, goal, soc0, reserve, cap, step, q, n_levels, n_flags,
-                 overhead_cost, charge_cost_per_min, tcum_grid, quantize,
+                 start, goal, soc0, reserve, arrive, cap, step, q, n_levels, n_flags,
+                 overhead_cost, charge_cost_per_min, curve_of, grids, quantize,
                  g, soc, parent, pedge, closed):
     """A* over the product state space (node, SoC bin[, charging flag]).
 
@@ -105,15 +105,17 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, lat_
     lat_rad, lon_rad : (N,) float64
         Node coordinates, radians (only used to pick the best partial attempt).
     start, goal : int
-    soc0, reserve, cap, step, q : float
-        Initial SoC, reserve, charge cap, charge step and bin width, all %.
+    soc0, reserve, arrive, cap, step, q : float
+        Initial SoC, reserve, SoC floor at the goal, charge cap, charge step and bin width, all %.
     n_levels, n_flags : int
         Number of SoC bins and of charging-flag values (1, or 2 when ``overhead_cost > 0``).
     overhead_cost : float
         Cost added to a charge action taken from a state entered by a move (start of a stop).
     charge_cost_per_min : float
         Cost per charging minute (``w_t / 60``).
-    tcum_grid : (K,) float64
+    curve_of : (N,) int32
+        Row of ``grids`` holding each charger's curve (its site power).
+    grids : (K, G) float64
         Cumulative charging minutes tabulated uniformly on [0, 100] %.
     quantize : bool
         True: SoC is rounded down to the bin grid after every move (explicit finite state graph).
@@ -153,7 +155,7 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, lat_
         flag = s % n_flags
         b = soc[s]
         gs = g[s]
-        if node == goal:
+        if node == goal and b >= arrive - SOC_EPS:
             last = s
             break
         dn = _haversine_rad(lat_rad[node], lon_rad[node], lat_rad[goal], lon_rad[goal])
@@ -180,7 +182,8 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, lat_
         # charge successor: +step, capped, only at chargers below the cap
         if is_charger[node] and b < cap - SOC_EPS:
             nb = min(cap, b + step)
-            c = charge_cost_per_min * (tcum_interp(tcum_grid, nb) - tcum_interp(tcum_grid, b))
+            grid = grids[curve_of[node]]
+            c = charge_cost_per_min * (tcum_interp(grid, nb) - tcum_interp(grid, b))
             if flag == 0:
                 c += overhead_cost
             t = (node * n_levels + soc_level(nb, q, n_levels)) * n_flags + (n_flags - 1)

@@ -247,29 +247,41 @@ def stop_candidates(G, c, a, C, xlo, xhi, w, grids, curve_of, ovh, cpm, cand_ste
 
 
 @njit(cache=True, nogil=True)
-def _h_charge(emin, sigma, room, arrive, rmin_cost, ovh, window):
-    """Lower bound on the charging cost still to pay (h): the SoC deficit to the goal
-    (``emin + arrive - sigma``, with ``emin`` the least SoC any road path to the goal uses) charged at the
-    fastest rate of any curve (``rmin_cost``, h per %), plus one overhead per further stop (a stop adds at
-    most ``window = cap - reserve``; ``room`` = what the pending stop can still add without a new overhead).
-    Consistent: a move lowers it by at most the move's cost, a stop by at most what the stop costs."""
+def _h_charge(emin, sigma, room, arrive, rmin_cost, ovh, window, rstar_cost):
+    """Lower bound on the charging cost still to pay (h) for the SoC deficit to the goal
+    ``d = emin + arrive - sigma`` (``emin`` the least SoC any road path to the goal uses); ``room`` = what the
+    pending stop can still add without a new overhead. The larger of two admissible bounds:
+
+    - ``d`` at the fastest rate of any curve (``rmin_cost``, h per %), plus one overhead per further stop (a
+      stop adds at most ``window = cap - reserve``);
+    - the part the pending stop can add (``min(d, room)``) at ``rmin_cost``, the rest at ``rstar_cost``: the
+      least cost per % of any stop, overhead included (:func:`stop_rate_bound`), since every new stop costs at
+      least ``rstar_cost`` times what it adds.
+
+    Both are admissible (never above the true remaining charging cost), so the first goal label taken from the
+    heap is optimal; the first is also consistent, the second not always across a stop (the search re-expands
+    nothing: labels are only dropped by dominance, which does not depend on the key)."""
     d = emin + arrive - sigma
     if d <= 0.0:
         return 0.0
     out = rmin_cost * d
-    if d > room + SOC_EPS and window > 0.0:
-        out += ovh * np.ceil((d - room) / window - 1e-9)
+    if d > room + SOC_EPS:
+        if window > 0.0:
+            out += ovh * np.ceil((d - room) / window - 1e-9)
+        alt = rmin_cost * room + rstar_cost * (d - room)
+        if alt > out:
+            out = alt
     return out
 
 
 @njit(cache=True, nogil=True)
-def _key(G, c, a, C, xlo, cap, hv, emin, arrive, rmin_cost, ovh, window, grids, curve_of, cpm):
+def _key(G, c, a, C, xlo, cap, hv, emin, arrive, rmin_cost, ovh, window, grids, curve_of, cpm, rstar_cost):
     """Heap key of a label: cost at ``xlo`` + driving heuristic + charging lower bound (h)."""
     room = 0.0
     if c >= 0 and xlo > a + SOC_EPS:
         room = _xhi(c, a, cap) - xlo
     return (_cost_at(G, c, a, xlo, grids, curve_of, ovh, cpm) + hv
-            + _h_charge(emin, xlo - C, room, arrive, rmin_cost, ovh, window))
+            + _h_charge(emin, xlo - C, room, arrive, rmin_cost, ovh, window, rstar_cost))
 
 
 @njit(cache=True, nogil=True)
@@ -342,7 +354,7 @@ def _grow(arr, n):
 def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve_of, grids, h_node,
                         lat_rad, lon_rad, start, goal, soc0, reserve, arrive, cap, overhead_cost,
                         charge_cost_per_min, cand_step, dom_step, max_labels, rmax_blk, rmin_blk, r2,
-                        grid_step, dom_abs, emin_node, rmin_cost, need_node):
+                        grid_step, dom_abs, emin_node, rmin_cost, need_node, site_node, rstar_cost):
     """Exact continuous-SoC A* with charging-function labels (see module docstring).
 
     Parameters
@@ -365,8 +377,12 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
     grid_step : float           tabulation step of ``grids`` (%)
     emin_node : (N,) float64    least SoC (%) any road path from the node to the goal uses (0 = no bound)
     rmin_cost : float           fastest charging rate of any curve, h per % (``w_t / 60`` x min per %)
+    rstar_cost : float          least cost per % of any stop, overhead included (h per %, :func:`stop_rate_bound`)
     need_node : (N,) float64    least arrival SoC from which the goal is reachable (:func:`need_soc_kernel`):
                                 a label that cannot reach it even charging to the cap is dropped
+    site_node : (N,) bool       the node is a station of its own whose only road is its access leg back:
+                                a label that reached it without stopping there only stops (driving back
+                                unchanged is dominated exactly by the label that drove in)
     dom_abs : float             a new label is dropped when an existing one dominates it up to ``dom_abs``
                                 (h); an existing label is removed only by exact dominance, so the
                                 losses do not chain at a node: the plan found costs at most the optimum plus
@@ -422,7 +438,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
     buf_f = np.empty(nbuf)
     cand = np.empty(nbuf)
     heap = [(_key(0.0, c0, soc0, 0.0, soc0, cap, h_node[start], emin_node[start], arrive, rmin_cost,
-                  overhead_cost, window, grids, curve_of, charge_cost_per_min), np.int32(0))]
+                  overhead_cost, window, grids, curve_of, charge_cost_per_min, rstar_cost), np.int32(0))]
     best_lab = 0
     best_d = _haversine_rad(lat_rad[start], lon_rad[start], lat_rad[goal], lon_rad[goal])
     n_exp = 0
@@ -451,6 +467,8 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
             n_new = stop_candidates(Gs, cs, as_, Cs, xls, xhs, u, grids, curve_of, overhead_cost,
                                     charge_cost_per_min, cand_step, buf_x, buf_f, cand)
         deg = indptr[u + 1] - indptr[u]
+        if site_node[u] and cs != u and u != start:
+            deg = 0  # at a station leaf without a stop here: only the stop candidates
         if n + n_new + deg > capL:
             if n + n_new + deg > max_labels:
                 status = 2
@@ -487,7 +505,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                 l_edge[n] = -1
                 l_xfix[n] = x
                 key = _key(l_G[n], u, a2, 0.0, a2, cap, h_node[u], emin_node[u], arrive, rmin_cost,
-                           overhead_cost, window, grids, curve_of, charge_cost_per_min)
+                           overhead_cost, window, grids, curve_of, charge_cost_per_min, rstar_cost)
             else:
                 e = indptr[u] + (q - n_new)
                 v = indices[e]
@@ -516,7 +534,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                 l_edge[n] = e
                 l_xfix[n] = np.nan
                 key = _key(l_G[n], cs, as_, C2, xl2, cap, hv, emin_node[v], arrive, rmin_cost, overhead_cost,
-                           window, grids, curve_of, charge_cost_per_min)
+                           window, grids, curve_of, charge_cost_per_min, rstar_cost)
             l_node[n] = v
             l_parent[n] = lid
             cmin_n = _cost_at(l_G[n], l_c[n], l_a[n], l_xlo[n], grids, curve_of, overhead_cost,
@@ -581,3 +599,41 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
         cost = _cost_at(l_G[last], l_c[last], l_a[last], l_xlo[last], grids, curve_of, overhead_cost,
                         charge_cost_per_min)
     return status, cost, n, n_exp, nodes, edges, depart
+
+
+def stop_rate_bound(grids: np.ndarray, reserve: float, cap: float, overhead_cost: float, cost_per_min: float,
+                    x_step: float = 0.1) -> float:
+    """A lower bound on the cost per % of any stop (h per %), overhead included:
+    ``min over curves k and reserve <= x < y <= cap of (overhead + cpm (T_k(y) - T_k(x))) / (y - x)``.
+
+    Exact over ``y`` on the tabulation grid; for ``x`` in ``[x_i, x_i + x_step]`` the cost is bounded below by
+    ``T(y) - T(x_i + x_step)`` over ``y - x_i`` (T non-decreasing), so the returned value never exceeds the
+    true minimum (with a linear interpolation between grid points, ``T(y) - T(x)`` on a grid cell is linear in
+    ``y`` and the ratio is monotone there, so grid values of ``y`` suffice).
+    """
+    g = np.asarray(grids, dtype=np.float64)
+    n = g.shape[1]
+    step = 100.0 / (n - 1)
+    lo = int(np.floor(reserve / step + 1e-9))
+    hi = int(np.ceil(cap / step - 1e-9))
+    if hi <= lo:
+        return 0.0
+    ys = np.arange(lo, hi + 1) * step
+    if overhead_cost <= 0.0:  # no overhead: the least average slope of any interval is the least slope
+        return max(0.0, cost_per_min * float((np.diff(g[:, lo:hi + 1], axis=1) / step).min()))
+    xs = np.arange(ys[0], ys[-1], x_step)
+    xr = np.minimum(xs + x_step, ys[-1])
+    best = np.inf
+    for k in range(g.shape[0]):
+        t = g[k, lo:hi + 1]
+        slope_min = float((np.diff(t) / step).min())  # bounds the average slope of every interval
+        # y in (x, x_i + x_step]: the stop adds at most x_step and costs at least the overhead
+        best = min(best, overhead_cost / x_step + cost_per_min * slope_min)
+        t_xr = np.interp(xr, ys, t)
+        for a in range(0, xs.size, 64):  # blocks of x values: (64, G) at a time
+            xa, ta, ra = xs[a:a + 64, None], t_xr[a:a + 64, None], xr[a:a + 64, None]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                r = np.where(ys[None, :] > ra + 1e-12,
+                             (overhead_cost + cost_per_min * (t[None, :] - ta)) / (ys[None, :] - xa), np.inf)
+            best = min(best, float(r.min()))
+    return max(0.0, best)

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from vega_core.energy import physics
+from vega_core.energy import charging, physics
 from vega_core.energy.physics import VehicleParams
 from vega_core.geo import haversine_km
 from vega_core.graph.road_graph import RoadGraph
@@ -33,7 +33,7 @@ class ChargeTo:
     soc_pct: float
 
 #: tabulation step of the charging curve used by the compiled search, % (interpolation error < 1e-6 min)
-CURVE_GRID_PCT = 0.01
+CURVE_GRID_PCT = charging.GRID_PCT
 
 
 @dataclass(frozen=True)
@@ -112,8 +112,66 @@ def edge_chord_km(graph: RoadGraph) -> np.ndarray:
 
 def curve_grid(curve) -> np.ndarray:
     """The charging curve's cumulative minutes tabulated on [0, 100] % every :data:`CURVE_GRID_PCT`."""
-    n = int(round(100.0 / CURVE_GRID_PCT)) + 1
-    return np.ascontiguousarray(curve.cumulative_min(np.linspace(0.0, 100.0, n)), dtype=np.float64)
+    return charging.tabulate(curve)
+
+
+def node_site_kw(graph: RoadGraph) -> np.ndarray:
+    """(N,) rated power of the charger site at each node, kW (the largest when several share a node; 0 elsewhere)."""
+    c = _cache(graph)
+    if "site_kw" not in c:
+        kw = np.zeros(graph.n_nodes)
+        if graph.charger_node.size:
+            np.maximum.at(kw, graph.charger_node, np.asarray(graph.charger_kw, np.float64))
+            kw[graph.charger_node[np.asarray(graph.charger_kw) <= 0]] = np.nan  # unrated: the documented default
+        c["site_kw"] = kw
+    return c["site_kw"]
+
+
+def charging_table(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions,
+                   curve=None) -> charging.SiteCharging:
+    """The per-node charging table every planner uses (:func:`vega_core.energy.charging.site_charging`):
+    each site's own power when ``options.site_power``, else one curve for all (cached on the graph)."""
+    curve = curve or physics.DEFAULT_CHARGING_CURVE
+    c = _cache(graph)
+    key = ("charging", vehicle.battery_kwh, vehicle.dc_max_kw, bool(options.site_power), curve)
+    try:
+        hit = c.get(key)
+    except TypeError:  # unhashable custom curve
+        key, hit = None, None
+    if hit is None:
+        hit = charging.site_charging(node_site_kw(graph), vehicle.battery_kwh, curve, vehicle.dc_max_kw,
+                                     bool(options.site_power))
+        if key is not None:
+            for k in [k for k in c if isinstance(k, tuple) and k[0] == "charging"][:-7]:
+                c.pop(k)
+            c[key] = hit
+    return hit
+
+
+def access_edges(graph: RoadGraph) -> np.ndarray:
+    """(E,) bool: the edge is a station access leg (road class ``"access"``; none in graphs without it)."""
+    c = _cache(graph)
+    if "access" not in c:
+        names = list(graph.meta.get("road_classes", []))
+        c["access"] = (graph.road_class == names.index("access")) if "access" in names \
+            else np.zeros(graph.n_edges, bool)
+    return c["access"]
+
+
+def site_info(graph: RoadGraph, node: int, table: charging.SiteCharging | None = None) -> dict:
+    """``{name, site_kw, stalls, site_lat, site_lon}`` of the charger site at ``node`` (the list's values;
+    ``site_kw`` null when the list gives none, ``power_cap_kw`` the cap the plan used, null when uncapped)."""
+    s = graph.charger_site_of_node.get(int(node))
+    if s is None:
+        return {"name": "", "site_kw": None, "stalls": None}
+    kw = float(graph.charger_kw[s])
+    out = {"name": graph.charger_name[s], "site_kw": kw if kw > 0 else None,
+           "stalls": int(graph.charger_stalls[s]) if graph.charger_stalls[s] > 0 else None,
+           "site_lat": float(graph.charger_lat_deg[s]), "site_lon": float(graph.charger_lon_deg[s])}
+    if table is not None:
+        cap = float(table.cap_kw[table.curve_of[node]])
+        out["power_cap_kw"] = cap if np.isfinite(cap) else None
+    return out
 
 
 def check_endpoints(graph: RoadGraph, start: int, goal: int) -> None:
@@ -141,8 +199,9 @@ def build_trip(graph: RoadGraph, planner: str, vehicle: VehicleParams, options: 
         The planner's verdict; it is downgraded to False (with a reason) when the re-simulation drops
         below the reserve, ends off the goal, or charges off a charger.
     """
-    curve = curve or physics.DEFAULT_CHARGING_CURVE
+    table = charging_table(graph, vehicle, options, curve)
     em = edge_model(graph, vehicle)
+    leg = access_edges(graph)
     cap = options.charge_cap_pct
     node = int(start)
     b = float(options.initial_soc_pct)
@@ -164,7 +223,7 @@ def build_trip(graph: RoadGraph, planner: str, vehicle: VehicleParams, options: 
             if b >= cap - 1e-9 or (target is not None and target <= b + 1e-9):
                 continue  # masked in continuous SoC / nothing to charge
             nb = physics.charge_step(b, cap) if target is None else min(target, cap)
-            dt_min = float(curve.charge_time_min(b, nb))
+            dt_min = table.charge_time_min(node, b, nb)
             if not prev_charge:
                 dt_min += options.stop_overhead_min
             steps.append(Step("charge", node, float(graph.lat_deg[node]), float(graph.lon_deg[node]),
@@ -178,7 +237,7 @@ def build_trip(graph: RoadGraph, planner: str, vehicle: VehicleParams, options: 
             b = b - float(em.dsoc_pct[a])
             steps.append(Step("move", j, float(graph.lat_deg[j]), float(graph.lon_deg[j]),
                               float(graph.length_km[a]), float(graph.speed_kmh[a]), float(em.energy_kwh[a]),
-                              float(em.time_h[a]), b))
+                              float(em.time_h[a]), b, bool(leg[a])))
             node = j
             prev_charge = False
     socs = [s.soc_pct for s in steps]
@@ -186,17 +245,20 @@ def build_trip(graph: RoadGraph, planner: str, vehicle: VehicleParams, options: 
         problems.append(f"SoC drops to {min(socs):.2f}% < reserve {options.reserve_pct}%")
     if feasible and node != int(goal):
         problems.append(f"the plan ends at node {node}, not at the goal {goal}")
+    elif feasible and b < options.arrive_floor_pct - 1e-6:
+        problems.append(f"arrives with {b:.2f}% < the arrival minimum {options.arrive_floor_pct:g}%")
     if feasible and problems:
         feasible = False
         reason = "; ".join(problems)
     names = {s.node: graph.charger_label(s.node) for s in steps if s.action == "charge"}
+    sites = {s.node: site_info(graph, s.node, table) for s in steps if s.action == "charge"}
     opts = asdict(options)
     if extra_options:
         opts.update(extra_options)
     return Trip(planner=planner, region=graph.region, vehicle=vehicle.to_dict(), feasible=bool(feasible),
                 start=endpoint(graph, int(start)), goal=endpoint(graph, int(goal)),
                 initial_soc_pct=float(options.initial_soc_pct), steps=steps, planning_s=float(planning_s),
-                reason=reason, charger_names=names, options=opts)
+                reason=reason, charger_names=names, charger_sites=sites, options=opts)
 
 
 class Timer:

@@ -42,8 +42,9 @@ def random_graph(n_nodes: int = 30, seed: int = 0, n_chargers: int = 5, span_deg
 
 
 def from_edges(region: str, lat, lon, src, dst, length_km, speed_kmh, charger_nodes,
-               charger_names: list[str] | None = None) -> RoadGraph:
-    """Build a :class:`RoadGraph` from an edge list (sorted into CSR order)."""
+               charger_names: list[str] | None = None, charger_kw=None) -> RoadGraph:
+    """Build a :class:`RoadGraph` from an edge list (sorted into CSR order); chargers rated ``charger_kw``
+    (kW, one per charger node or a scalar; default 250)."""
     src = np.asarray(src, np.int64)
     order = np.lexsort((np.asarray(dst), src))
     n = len(lat)
@@ -55,7 +56,8 @@ def from_edges(region: str, lat, lon, src, dst, length_km, speed_kmh, charger_no
     return RoadGraph(region, lat, lon, indptr, np.asarray(dst, np.int32)[order],
                      np.asarray(length_km, np.float64)[order], np.asarray(speed_kmh, np.float32)[order],
                      np.zeros(src.size, np.int8), charger_node=ch, charger_lat_deg=lat[ch], charger_lon_deg=lon[ch],
-                     charger_stalls=np.ones(ch.size, np.int32), charger_kw=np.full(ch.size, 250.0, np.float32),
+                     charger_stalls=np.ones(ch.size, np.int32), charger_kw=np.broadcast_to(np.asarray(250.0 if charger_kw is None else charger_kw,
+                                                                   np.float32), ch.shape).copy(),
                      charger_name=charger_names or [f"charger {int(c)}" for c in ch])
 
 

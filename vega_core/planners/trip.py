@@ -18,26 +18,52 @@ if TYPE_CHECKING:
     from vega_core.graph.road_graph import RoadGraph
 
 
+#: charger networks by year (``PlanOptions.chargers`` / ``--chargers``); the source per region is resolved by
+#: :func:`vega_core.data.chargers.resolve_chargers`
+CHARGER_YEARS = ("2022", "2026")
+
+
 @dataclass(frozen=True)
 class PlanOptions:
-    """Options every planner honours.
+    """Options every planner honours. The defaults are what a driver expects; :meth:`paper` is the paper's
+    lab setting.
 
     Attributes
     ----------
     initial_soc_pct : float   SoC at the start, % (0-100)
-    reserve_pct : float       minimum SoC allowed anywhere along the trip, % (paper: 0)
-    charge_cap_pct : float    charge actions never exceed this SoC, % (paper: 80)
-    stop_overhead_min : float fixed minutes added per charging stop (paper: 0)
+    reserve_pct : float       minimum SoC anywhere along the trip, so also on arrival at every charger, %
+                              (default 10; paper: 0)
+    charge_cap_pct : float    stops never charge above this SoC, % (default and paper: 80)
+    stop_overhead_min : float fixed minutes per charging stop: park, plug, pay (default 5; paper: 0)
+    arrive_pct : float        minimum SoC on arrival at the destination, % (default 10; paper: 0); the
+                              destination floor is ``max(arrive_pct, reserve_pct)``
+    site_power : bool         charge at each site's own power, ``min(vehicle curve, site kW, DC max)``
+                              (default True; paper: False, one curve for every site)
+    chargers : str or None    charger network: ``"2022"``, ``"2026"`` or a source key (None: the most recent
+                              list covering the region; paper: ``"2022"``). Selects the graph in
+                              :func:`~vega_core.planners.api.plan_places`; :func:`~vega_core.planners.api.plan`
+                              checks that the given graph was built with it.
     """
 
     initial_soc_pct: float = 80.0
-    reserve_pct: float = 0.0
+    reserve_pct: float = 10.0
     charge_cap_pct: float = 80.0
-    stop_overhead_min: float = 0.0
+    stop_overhead_min: float = 5.0
+    arrive_pct: float = 10.0
+    site_power: bool = True
+    chargers: str | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.name == "site_power":
+                if not isinstance(v, (bool, np.bool_)):
+                    raise ValueError(f"PlanOptions.site_power must be true or false, got {v!r}")
+                continue
+            if f.name == "chargers":
+                if v is not None and not (isinstance(v, str) and v.strip()):
+                    raise ValueError(f"PlanOptions.chargers must be None, 2022, 2026 or a source key, got {v!r}")
+                continue
             if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
                 raise ValueError(f"PlanOptions.{f.name} must be a number, got {v!r} ({type(v).__name__})")
             if not math.isfinite(v):
@@ -54,6 +80,26 @@ class PlanOptions:
             raise ValueError(f"initial SoC {self.initial_soc_pct}% is below the reserve {self.reserve_pct}%")
         if self.stop_overhead_min < 0:
             raise ValueError("stop overhead must be >= 0 minutes")
+        if not 0.0 <= self.arrive_pct <= 100.0:
+            raise ValueError(f"arrival minimum {self.arrive_pct}% is outside 0-100 %")
+
+    @property
+    def arrive_floor_pct(self) -> float:
+        """The SoC floor at the destination, %: ``max(arrive_pct, reserve_pct)``."""
+        return float(max(self.arrive_pct, self.reserve_pct))
+
+    @classmethod
+    def paper(cls, **changes) -> PlanOptions:
+        """The paper's setting: reserve 0, arrival 0, no per-stop overhead, cap 80 %, start 80 %, the 2022
+        charger list, one charging curve for every site. ``changes`` override fields (e.g. the start SoC)."""
+        base = dict(initial_soc_pct=80.0, reserve_pct=0.0, charge_cap_pct=80.0, stop_overhead_min=0.0,
+                    arrive_pct=0.0, site_power=False, chargers="2022")
+        base.update(changes)
+        return cls(**base)
+
+    def is_paper(self) -> bool:
+        """Whether these are exactly the paper's options (any start SoC)."""
+        return self == PlanOptions.paper(initial_soc_pct=self.initial_soc_pct)
 
 
 @dataclass
@@ -69,6 +115,7 @@ class Step:
     energy_kwh: float  # energy used (charge: 0)
     dt_h: float  # elapsed hours (charge: T_chg/60, plus the stop overhead on a stop's first action)
     soc_pct: float
+    leg: bool = False  # a move along a station access leg (between a charging site and the road)
 
 
 @dataclass
@@ -87,6 +134,7 @@ class Trip:
     reason: str = ""  # why infeasible (empty when feasible)
     charger_names: dict[int, str] = field(default_factory=dict)
     options: dict = field(default_factory=dict)
+    charger_sites: dict[int, dict] = field(default_factory=dict)  # node -> simulate.site_info
 
     # ------------------------------------------------------------------ derived
     @property
@@ -107,8 +155,11 @@ class Trip:
                     stops[-1]["soc_out_pct"] = s.soc_pct
                     stops[-1]["dwell_min"] += s.dt_h * 60.0
                 else:
+                    site = self.charger_sites.get(s.node, {})
                     stops.append({"node": s.node, "lat": s.lat, "lon": s.lon,
-                                  "name": self.charger_names.get(s.node, ""),
+                                  "name": self.charger_names.get(s.node, "") or site.get("name", ""),
+                                  "site_kw": site.get("site_kw"), "stalls": site.get("stalls"),
+                                  "power_cap_kw": site.get("power_cap_kw"),
                                   "soc_in_pct": prev_soc, "soc_out_pct": s.soc_pct,
                                   "dwell_min": s.dt_h * 60.0})
             prev_soc = s.soc_pct
@@ -125,6 +176,8 @@ class Trip:
         stops = self.charges()
         socs = [self.initial_soc_pct] + [s.soc_pct for s in self.steps]
         return {
+            "arrival_soc_pct": float(socs[-1]),
+            "access_km": float(sum(s.length_km for s in mv if s.leg)),
             "distance_km": dist,
             "driving_h": drive_h,
             "charging_h": chg_h,
@@ -173,7 +226,8 @@ class Trip:
                   "properties": props}]
         for c in self.charges():
             feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": [c["lon"], c["lat"]]},
-                          "properties": {k: c[k] for k in ("name", "soc_in_pct", "soc_out_pct", "dwell_min")}})
+                          "properties": {k: c[k] for k in ("name", "site_kw", "stalls", "soc_in_pct", "soc_out_pct",
+                                                           "dwell_min")}})
         return _json_safe({"type": "FeatureCollection", "feasible": bool(self.feasible), "features": feats})
 
     def to_gpx(self) -> str:

@@ -122,8 +122,11 @@ def collect_teacher_data(graph, tables, pairs: list[tuple[int, int]], options: P
     elif teacher != "path":
         raise ValueError(f"unknown teacher {teacher!r}: use 'auto', 'astar' or 'path'")
     used = "astar" if plan is not None else "path"
+    from vega_core.planners.simulate import charging_table
+
     env = EVRoutingEnv(tables, reward=reward, options=options, nmax_factor=nmax_factor,
-                       charging_curve=DEFAULT_CHARGING_CURVE, **(env_kwargs or {}))
+                       charging_curve=DEFAULT_CHARGING_CURVE, site_charging=charging_table(graph, vehicle, options),
+                       **(env_kwargs or {}))
     obs, masks, acts = [], [], []
     st = {"teacher": used, "trips": 0, "failed": 0, "moves": 0, "covered_moves": 0, "charges": 0, "cut": 0, "top1": 0}
     it = pairs

@@ -152,7 +152,8 @@ class EVRoutingEnv(gym.Env):
                  start_soc_range: tuple[float, float] | None = None,
                  topup_guard_pct: float | None = None, need_features: bool = False,
                  macro_guard: str = "none", topup_need: bool = False,
-                 charge_exit_margin_pct: float | None = None, strand_guard: bool = False) -> None:
+                 charge_exit_margin_pct: float | None = None, strand_guard: bool = False,
+                 site_charging=None, site_legs=None) -> None:
         if ranking not in RANKINGS:
             raise ValueError(f"unknown candidate ranking {ranking!r}: use one of {RANKINGS}")
         if need_features and ranking != "network":
@@ -173,6 +174,17 @@ class EVRoutingEnv(gym.Env):
         self.sampler = sampler
         self.nmax_factor = float(nmax_factor)
         self.curve = charging_curve
+        self.site_charging = site_charging  # per-node SiteCharging (site power); None: ``charging_curve`` everywhere
+        # (out_kwh, out_h, in_kwh, in_h) per node: the access legs of a station folded onto its attach point
+        # (vega_core.rl.stations_view); a stop drives the leg out first, the next move drives it back
+        self.site_legs = site_legs
+        self._leg_back = False
+        self._level_cache: dict[int, float] = {}
+        #: the floor the environment keeps (%): the trip's reserve, plus the longest folded access leg so that a
+        #: stop reached at this floor still reaches its station above the reserve
+        self.reserve_pct = float(self.plan_options.reserve_pct)
+        if site_legs is not None and np.size(site_legs[0]):
+            self.reserve_pct += 100.0 * float(np.max(site_legs[0])) / float(tables.battery_kwh)
         self.feasibility_mask = bool(feasibility_mask)
         self.loop_guard = loop_guard
         self.record = bool(record)
@@ -236,6 +248,7 @@ class EVRoutingEnv(gym.Env):
         self.in_session = False
         self.visits: dict[int, int] = {start: 1}
         self._macro_failed_at = -1
+        self._leg_back = False
         self.history = []
         if self.ranking == "network":
             # backward fastest-time search from the goal, bounded at 3x the start's time to the goal
@@ -257,19 +270,27 @@ class EVRoutingEnv(gym.Env):
         if a == CHARGE_ACTION:
             if self.tables.is_charger[self.node] and self.soc < cap:
                 started = not self.in_session
+                leg_h = 0.0
+                if started and self.site_legs is not None and not self._leg_back:
+                    leg_h = self._drive_leg(0)
+                    self._leg_back = True
                 if started:
                     self.session_start_soc = self.soc
                 b1 = charge_step(self.soc, cap)
-                dt_h = float(self.curve.charge_time_min(self.soc, b1)) / 60.0
+                if self.site_charging is not None:
+                    dt_h = self.site_charging.charge_time_min(self.node, self.soc, b1) / 60.0
+                else:
+                    dt_h = float(self.curve.charge_time_min(self.soc, b1)) / 60.0
                 if started:
                     dt_h += self.plan_options.stop_overhead_min / 60.0
+                dt_h += leg_h
                 self.soc = b1
                 charged = True
                 completed = b1 >= cap
                 self.in_session = True
                 self._log("charge", self.node, -1, 0.0, dt_h)
             elif self.charge_macro and not self.tables.is_charger[self.node]:
-                dt_h = self._drive_to_charger()
+                dt_h = self._drive_to_charger()  # (never at a charger, so never on a folded leg)
                 invalid = dt_h is None
                 if invalid:
                     self._macro_failed_at = self.node  # masked until the vehicle moves
@@ -282,8 +303,10 @@ class EVRoutingEnv(gym.Env):
                 invalid = True  # padded slot: null action, stays at the node
             else:
                 tb = self.tables
+                dt_h = self._drive_leg(2) if self._leg_back else 0.0
+                self._leg_back = False
                 energy = float(tb.edge_energy_kwh[e])
-                dt_h = float(tb.edge_time_h[e])
+                dt_h += float(tb.edge_time_h[e])
                 self.soc = float(soc_after_move_pct(self.soc, energy, tb.battery_kwh))
                 self.energy_kwh += energy
                 self.dist_km += float(tb.edge_length_km[e])
@@ -295,7 +318,7 @@ class EVRoutingEnv(gym.Env):
         self.t += 1
         self._refresh()
         arrived = self.d_t < NEAR_GOAL_KM
-        depleted = self.soc <= self.plan_options.reserve_pct
+        depleted = self.soc <= self.reserve_pct
         terminated = arrived or depleted
         truncated = (not terminated) and self.t >= self.n_max
         r, parts = step_reward(
@@ -316,7 +339,7 @@ class EVRoutingEnv(gym.Env):
             (self.charge_macro and not at_chg and self._macro_failed_at != self.node)
         if self.topup_guard_pct is not None and at_chg and not self.in_session \
                 and self.soc >= self.topup_guard_pct and m[:K_NEIGHBOURS].any() \
-                and not (self.topup_need and self.need_ahead()[0] >= self.soc - self.plan_options.reserve_pct):
+                and not (self.topup_need and self.need_ahead()[0] >= self.soc - self.reserve_pct):
             m[CHARGE_ACTION] = False  # deployment guard: no new stop while the SoC is still high
         if self.charge_exit_margin_pct is not None and at_chg and self.in_session and m[:K_NEIGHBOURS].any():
             # deployment guard on the session length: it ends at the exit level (the next leg plus the margin)
@@ -326,13 +349,14 @@ class EVRoutingEnv(gym.Env):
             elif m[CHARGE_ACTION]:
                 m[:K_NEIGHBOURS] = False  # no early exit either: leaving below the level depleted on a tail
         if self.strand_guard and not at_chg and m[CHARGE_ACTION] \
-                and self.soc - self.plan_options.reserve_pct < self.need_ahead()[0]:
+                and self.soc - self.reserve_pct < self.need_ahead()[0]:
             m[:K_NEIGHBOURS] = False  # deployment guard: the next charger ahead is out of reach, charge first
         moves = m[:K_NEIGHBOURS].copy()
         if self.feasibility_mask and moves.any():
             e = self.cand_edges[moves]
-            after = self.soc - 100.0 * self.tables.edge_energy_kwh[e] / self.tables.battery_kwh
-            ok = after > self.plan_options.reserve_pct
+            back = float(self.site_legs[2][self.node]) if self._leg_back else 0.0  # the leg back first
+            after = self.soc - 100.0 * (self.tables.edge_energy_kwh[e] + back) / self.tables.battery_kwh
+            ok = after > self.reserve_pct
             if ok.any() or m[CHARGE_ACTION]:
                 moves[np.flatnonzero(moves)] = ok
         if self.loop_guard == "visited" and moves.any():
@@ -350,13 +374,38 @@ class EVRoutingEnv(gym.Env):
         ahead (:meth:`need_ahead`). ``inf`` when the guard is off."""
         if self.charge_exit_margin_pct is None:
             return np.inf
-        base = self.plan_options.reserve_pct + self.charge_exit_margin_pct
-        goal_level = base + self.need_goal()
+        base = self.reserve_pct + self.charge_exit_margin_pct
+        goal_level = base + self.need_goal() + (self.plan_options.arrive_floor_pct - self.plan_options.reserve_pct)
         if goal_level <= self.plan_options.charge_cap_pct:
             return goal_level
-        return base + self.need_ahead()[0]
+        return max(base + self.need_ahead()[0], self.efficient_level_pct())
+
+    def efficient_level_pct(self) -> float:
+        """SoC (%) of the least time per % for a stop here from the reserve, the per-stop overhead included
+        (:func:`vega_core.energy.charging.efficient_stop_soc`; 0 without a site-charging table): with a 5 min
+        overhead and the Model 3 curve about 45 % at a fast site, 65 % at a 72 kW one; about 24 % with none."""
+        if self.site_charging is None:
+            return 0.0
+        from vega_core.energy.charging import efficient_stop_soc
+
+        o = self.plan_options
+        k = int(self.site_charging.curve_of[self.node])
+        hit = self._level_cache.get(k)
+        if hit is None:
+            hit = efficient_stop_soc(self.site_charging, self.node, o.reserve_pct, o.stop_overhead_min,
+                                     o.charge_cap_pct)
+            self._level_cache[k] = hit
+        return hit
 
     # ------------------------------------------------------------------ internals
+    def _drive_leg(self, k: int) -> float:
+        """Drive the folded station's leg at this node (``k`` 0: out to the site, 2: back): SoC and energy
+        bookkeeping; returns its hours."""
+        kwh = float(self.site_legs[k][self.node])
+        self.soc = float(soc_after_move_pct(self.soc, kwh, self.tables.battery_kwh))
+        self.energy_kwh += kwh
+        return float(self.site_legs[k + 1][self.node])
+
     def _drive_to_charger(self) -> float | None:
         """Macro action: drive the fastest path to the best charger reachable on the remaining energy.
 
@@ -366,7 +415,7 @@ class EVRoutingEnv(gym.Env):
         ``d(c, g) / v_ref``). Returns the elapsed hours, or None (no-op) when no charger is reachable.
         """
         tb = self.tables
-        avail_kwh = (self.soc - self.plan_options.reserve_pct) / 100.0 * tb.battery_kwh
+        avail_kwh = (self.soc - self.reserve_pct) / 100.0 * tb.battery_kwh
         if avail_kwh <= 0:
             return None
         if self.t2g is not None:
@@ -380,7 +429,7 @@ class EVRoutingEnv(gym.Env):
             guard = self.macro_guard
             if guard == "need-progress":
                 # the SoC reaches the nearest charger ahead (or the goal): only chargers closer to the goal
-                guard = "progress" if self.soc - self.plan_options.reserve_pct > self.need_ahead()[0] else "none"
+                guard = "progress" if self.soc - self.reserve_pct > self.need_ahead()[0] else "none"
             if guard == "progress":
                 target &= self.t2g < self.t2g[self.node]
             _, _, pedge, v = dijkstra_kernel(tb.indptr, tb.indices, self._reduced_w, tb.edge_energy_kwh,

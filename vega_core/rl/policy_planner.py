@@ -36,11 +36,12 @@ from pathlib import Path
 import numpy as np
 
 from vega_core.planners.registry import register_planner
-from vega_core.planners.simulate import CHARGE, build_trip
+from vega_core.planners.simulate import CHARGE, build_trip, charging_table, edge_model
 from vega_core.planners.trip import PlanOptions, Trip
 from vega_core.rl import DEFAULT_POLICY, PAPER_POLICY
 from vega_core.rl.env import EVRoutingEnv, env_kwargs
 from vega_core.rl.features import GraphTables, normalise
+from vega_core.rl.stations_view import FoldedStations, fold_stations
 
 TOPUP_GUARD_PCT = 50.0  #: ``vega``: no new charging stop at or above this SoC (tuned on SF-NY + 30 pairs, seed 123)
 TOPUP_NEED = True  #: ``vega``: the top-up guard lets a stop start when the SoC does not reach the next charger
@@ -91,14 +92,22 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
     targs = meta.get("args", {})
     action_set = action_set or targs.get("action_set", "paper")
     nmax_factor = nmax_factor or float(targs.get("nmax_factor", 3.0))
-    tables = get_tables(graph, vehicle)
+    fold = folded_view(graph, vehicle, options)
+    if not fold.identity and (graph.is_site_node[start] or graph.is_site_node[goal]):
+        fold = _identity(graph)  # a trip from or to a station itself: the policy sees the real graph
+    fg = fold.graph
+    fstart, fgoal = _folded_id(fold, start), _folded_id(fold, goal)
+    tables = get_tables(fg, vehicle)
+    legs = None if fold.identity else fold.leg_tables(edge_model(graph, vehicle).energy_kwh,
+                                                      edge_model(graph, vehicle).time_h)
     kw = env_kwargs(action_set)  # the issue-6 guards act with the network ranking only
     env = EVRoutingEnv(tables, options=options, nmax_factor=nmax_factor, loop_guard=loop_guard,
                        feasibility_mask=feasibility_mask, topup_guard_pct=topup_guard_pct, record=True,
                        macro_guard=macro_guard, topup_need=topup_need and kw["ranking"] == "network",
                        charge_exit_margin_pct=charge_exit_margin_pct if kw["ranking"] == "network" else None,
-                       strand_guard=strand_guard and kw["ranking"] == "network" and kw["charge_macro"], **kw)
-    obs, _ = env.reset(options={"start": int(start), "goal": int(goal), "soc": options.initial_soc_pct})
+                       strand_guard=strand_guard and kw["ranking"] == "network" and kw["charge_macro"],
+                       site_charging=charging_table(fg, vehicle, options), site_legs=legs, **kw)
+    obs, _ = env.reset(options={"start": fstart, "goal": fgoal, "soc": options.initial_soc_pct})
     reason = ""
     arrived = env.d_t < 5.0
     while not arrived:
@@ -113,17 +122,15 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
             reason = f"step limit N_max={env.n_max} reached {env.d_t:.0f} km from the goal"
             break
     actions = [CHARGE if r.action == "charge" else int(r.edge) for r in env.history]
-    soc = env.soc
-    if arrived and env.node != goal:
-        tail = _finish_path(graph, tables, env.node, goal)
+    if arrived and env.node != fgoal:
+        tail = _finish_path(fg, tables, env.node, fgoal)
         if tail is None:
             arrived, reason = False, "goal node not reachable from the arrival point"
         else:
             actions += [e for e, _ in tail]
-            soc -= 100.0 * float(sum(tables.edge_energy_kwh[e] for e, _ in tail)) / tables.battery_kwh
-            if soc <= options.reserve_pct:
-                arrived, reason = False, f"battery depleted on the final {len(tail)} edges"
-    # the shared simulator re-simulates SoC and time from the actions (and downgrades infeasible plans)
+    actions = fold.unfold(actions, fstart, CHARGE)
+    # the shared simulator re-simulates SoC and time from the actions on the real graph (legs included) and
+    # downgrades a plan that runs below the reserve or arrives below the arrival minimum
     return build_trip(graph, name, vehicle, options, int(start), int(goal), actions, feasible=bool(arrived),
                       reason="" if arrived else reason, planning_s=time.perf_counter() - t0,
                       extra_options={"loop_guard": loop_guard, "feasibility_mask": feasibility_mask,
@@ -132,7 +139,35 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
                                      "charge_exit_margin_pct": charge_exit_margin_pct,
                                      "strand_guard": strand_guard,
                                      "policy": str(policy or policy_path()),
-                                     "decisions": env.t})
+                                     "decisions": env.t, "stations_folded": not fold.identity})
+
+
+def folded_view(graph, vehicle, options: PlanOptions) -> FoldedStations:
+    """The policy's folded view of ``graph`` (:func:`vega_core.rl.stations_view.fold_stations`), cached on the
+    graph per site-power setting (it decides which site serves an attach point shared by several)."""
+    c = graph.__dict__.setdefault("_vega_planner_cache", {})
+    table = charging_table(graph, vehicle, options)
+    key = ("folded", bool(options.site_power), vehicle.battery_kwh, vehicle.dc_max_kw)
+    if key not in c:
+        for k in [k for k in c if isinstance(k, tuple) and k[0] == "folded"][:-3]:
+            c.pop(k)
+        c[key] = fold_stations(graph, table.cap_kw[table.curve_of])
+    return c[key]
+
+
+def _identity(graph) -> FoldedStations:
+    n = graph.n_nodes
+    return FoldedStations(graph, np.arange(n, dtype=np.int64), np.arange(graph.n_edges, dtype=np.int64),
+                          np.full(n, -1, np.int64), np.full(n, -1, np.int64), True)
+
+
+def _folded_id(fold: FoldedStations, node: int) -> int:
+    if fold.identity:
+        return int(node)
+    k = int(np.searchsorted(fold.node_of, int(node)))
+    if k >= fold.node_of.size or fold.node_of[k] != int(node):
+        raise ValueError(f"node {node} is a charging-site node: start and goal must be road nodes")
+    return k
 
 
 def _finish_path(graph, tables: GraphTables, node: int, goal: int) -> list[tuple[int, int]] | None:

@@ -52,6 +52,10 @@ class Args:
     """'paper' (haversine-ranked neighbours, charge only at chargers), 'extended' (network-time ranking and
     the drive-to-charger macro action, see vega_core.rl.env) or 'extended-need' (extended + observation
     slots 12 / 25 = SoC needed to reach the next charger ahead)"""
+    setting: str = "paper"
+    """trip options of every episode: 'paper' (``PlanOptions.paper()``: reserve 0, no overhead, one curve, the
+    2022 chargers; the shipped policy) or 'default' (the realistic ``PlanOptions()``: 10 % reserve and arrival,
+    5 min per stop, each site's own power, the most recent chargers)"""
     initial_soc_pct: float = 80.0
     """SoC at the start of every episode, %"""
     start_soc_min_pct: float = 20.0
@@ -248,16 +252,27 @@ def train(args: Args, graph=None) -> dict:
     torch.set_num_threads(max(1, args.threads))
     torch.manual_seed(args.seed)
     torch.use_deterministic_algorithms(True)
+    if args.setting not in ("paper", "default"):
+        raise ValueError(f"setting must be 'paper' or 'default', got {args.setting!r}")
+    # the shipped policy was trained in the paper's setting (reserve 0, no overhead, one curve, 2022 chargers)
+    options = PlanOptions.paper(initial_soc_pct=args.initial_soc_pct) if args.setting == "paper" \
+        else PlanOptions(initial_soc_pct=args.initial_soc_pct)
     if graph is None:
         from vega_core.graph import load_region
 
-        graph = load_region(args.region)
+        graph = load_region(args.region, chargers=options.chargers)
+    # the policy's MDP has chargers on road nodes (the paper's): train on the folded view, as it is deployed
+    # (vega_core.rl.stations_view; the deployed roll-out adds the access legs back)
+    from vega_core.planners.simulate import charging_table
+    from vega_core.rl.policy_planner import folded_view
+
     vehicle = load_vehicle(args.vehicle)
+    graph = folded_view(graph, vehicle, options).graph
+    site_charging = charging_table(graph, vehicle, options)
     tables = GraphTables.build(graph, vehicle)
     reward = RewardConfig.preset(args.reward)
     ekw = env_kwargs(args.action_set)
     soc_range = (min(args.start_soc_min_pct, args.initial_soc_pct), args.initial_soc_pct)
-    options = PlanOptions(initial_soc_pct=args.initial_soc_pct)
     curriculum = Curriculum(long_max_km=args.long_max_km)
     pairs = PairSampler(tables)
     ckpt_path = Path(args.checkpoint) if args.checkpoint else \
@@ -310,7 +325,7 @@ def train(args: Args, graph=None) -> dict:
 
     # -------------------------------------------------------------------- Phase B: PPO with curriculum
     envs = [EVRoutingEnv(tables, reward=reward, options=options, sampler=curriculum.make_sampler(pairs),
-                         nmax_factor=args.nmax_factor, start_soc_range=soc_range, **ekw)
+                         nmax_factor=args.nmax_factor, start_soc_range=soc_range, site_charging=site_charging, **ekw)
             for _ in range(args.num_envs)]
     obs_raw, masks = [], []
     for i, e in enumerate(envs):
