@@ -87,7 +87,9 @@ def main(argv=None) -> int:
     (out / "exact_fuzz.json").write_text(json.dumps({"summary": summary, "rows": detail}, indent=1))
     lines = [f"# Exactness fuzz: {args.pairs} random {args.region} pairs ({args.min_km:g}-{args.max_km:g} km), seed {args.seed}",
              "", "Random options per pair: reserve U(0,20) %, cap U(reserve+15,100) %, start SoC U(reserve,100) %, "
-             "overhead 0 (25 %) or U(0,15) min. Gap = planner total time / optimal - 1 on trips both complete.",
+             "overhead 0 (25 %) or U(0,15) min, arrival minimum U(0,20) %, site power on in 75 % (the stations-as-nodes "
+             "graph with the region's default charger list). Gap = planner total time / optimal - 1 on trips both "
+             "complete.",
              "", f"**Violations** (optimal infeasible where another arrives, or slower by > {DEFAULT_TOL_REL:.1%}): "
              f"**{summary['violations']}**", "",
              "| planner | feasible | gap min | gap median | gap max | planning median (s) | planning max (s) |",

@@ -407,3 +407,25 @@ def test_screenshot_pixel_helpers():
     assert hue_pixels(img, (230, 170, 60)) == 20  # same hue, other shade
     assert color_pixels(img, (255, 159, 28), tol=5) == 20
     assert drawn_pixels(img) == 50
+
+
+def test_paper_setting_box_switches_the_options(server):
+    """The explorer plans with the realistic defaults; its 'Paper setting' box gives the paper's options."""
+    from vega_core.planners.trip import PlanOptions
+
+    seen = []
+    base = toy_planner("astar", "length")
+
+    def recording(graph, a, b, vp, options):
+        seen.append(options)
+        return base(graph, a, b, vp, options)
+
+    app = ExplorerApp(grid_graph(n=10), LaeaProjection(46.5, 2.5),
+                      planners={"astar": PlannerInfo("astar", "astar", recording)})
+    s = new_session(app, server)
+    s.set_trip(app.endpoint(0), app.endpoint(99))
+    assert s.request_plan(blocking=True)
+    assert seen[-1] == PlanOptions(initial_soc_pct=seen[-1].initial_soc_pct)
+    s.panels.paper.value = True
+    assert s.request_plan(blocking=True)
+    assert seen[-1] == PlanOptions.paper(initial_soc_pct=seen[-1].initial_soc_pct, chargers=None)

@@ -373,6 +373,9 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
     arrive = options.arrive_floor_pct
     rmin_cost = cfg.w_t / 60.0 * max(0.0, float(rmin_blk[:, : max(1, int(np.ceil(cap)))].min()))
     emin = _min_soc_to_goal(graph, vehicle, goal, em)
+    # every stop costs at least the fastest rate, so the stop-rate bound is never below it (the key needs that)
+    rstar = max(rmin_cost, _stop_rate_cached(grids, float(options.reserve_pct), cap,
+                                             cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0))
     rev = reversed_graph(graph)
     need = label_kernel.need_soc_kernel(rev.indptr, rev.indices, rev.fwd_edge, em.dsoc_pct, graph.is_charger,
                                         int(goal), float(options.reserve_pct), arrive, cap)
@@ -389,9 +392,8 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
         int(start), int(goal), soc0, float(options.reserve_pct), arrive, cap,
         cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0,
         float(cfg.cand_step_pct), float(cfg.dom_step_pct), int(cfg.max_labels), rmax_blk, rmin_blk, r2,
-        grid_step, float(cfg.dom_abs_h), emin, rmin_cost, need, _leaf_sites(graph),
-        _stop_rate_cached(grids, float(options.reserve_pct), cap, cfg.w_t * options.stop_overhead_min / 60.0,
-                          cfg.w_t / 60.0))
+        grid_step, float(cfg.dom_abs_h), emin, rmin_cost, need, _leaf_sites(graph), rstar,
+        _priced_cost_to_goal(graph, vehicle, goal, cost, em, rstar))
     if status == 2:  # memory bound hit: fall back to the binned search (a plan, flagged as not exact)
         import warnings
 
@@ -437,6 +439,24 @@ def _stop_rate_cached(grids: np.ndarray, reserve: float, cap: float, ovh_cost: f
         hit = (grids, label_kernel.stop_rate_bound(grids, reserve, cap, ovh_cost, cpm))
         _RATES[key] = hit
     return hit[1]
+
+
+def _priced_cost_to_goal(graph: RoadGraph, vehicle: VehicleParams, goal: int, cost: np.ndarray, em,
+                         rate: float) -> np.ndarray:
+    """(N,) least ``move cost + rate x SoC used`` (h) of any road path from each node to ``goal`` (one backward
+    Dijkstra; ``-inf`` where unreached, which leaves that part of the key bound inactive). Cached per goal."""
+    c = graph.__dict__.setdefault("_vega_planner_cache", {})
+    key = ("hlam", vehicle, int(goal), float(rate), id(cost))
+    hit = c.get("hlam")
+    if hit is not None and hit[0] == key and hit[2] is cost:
+        return hit[1]
+    rev = reversed_graph(graph)
+    w = np.ascontiguousarray((cost + rate * np.maximum(em.dsoc_pct, 0.0))[rev.fwd_edge])
+    dist, _, _, _ = kernels.dijkstra_kernel(rev.indptr, rev.indices, w, w, int(goal), np.inf,
+                                            np.zeros(graph.n_nodes, np.bool_), -1)
+    out = np.where(np.isfinite(dist), dist, -np.inf)
+    c["hlam"] = (key, out, cost)
+    return out
 
 
 def _leaf_sites(graph: RoadGraph) -> np.ndarray:

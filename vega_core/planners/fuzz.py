@@ -29,17 +29,18 @@ class FuzzCase:
 
 
 def random_cases(graph, n: int, seed: int = 0, min_km: float = 100.0, max_km: float = 3000.0) -> list[FuzzCase]:
-    """``n`` random start/goal pairs ``min_km..max_km`` apart (haversine), each with random options:
-    reserve U(0, 20) %, cap U(reserve + 15, 100) %, start SoC U(reserve, 100) %, overhead 0 (a quarter of
-    the cases) or U(0, 15) min."""
+    """``n`` random start/goal pairs of road nodes ``min_km..max_km`` apart (haversine), each with random
+    options: reserve U(0, 20) %, cap U(reserve + 15, 100) %, start SoC U(reserve, 100) %, overhead 0 (a quarter
+    of the cases) or U(0, 15) min, arrival minimum U(0, 20) %, site power on in three cases of four."""
     rng = np.random.default_rng(seed)
+    road = np.flatnonzero(~graph.is_site_node)
     out: list[FuzzCase] = []
     tries = 0
     while len(out) < n:
         tries += 1
         if tries > 1000 * n:
             raise ValueError(f"could not draw {n} pairs {min_km}-{max_km} km apart on {graph.region}")
-        a, b = (int(x) for x in rng.integers(graph.n_nodes, size=2))
+        a, b = (int(road[x]) for x in rng.integers(road.size, size=2))
         d = float(haversine_km(graph.lat_deg[a], graph.lon_deg[a], graph.lat_deg[b], graph.lon_deg[b]))
         if not min_km <= d <= max_km:
             continue
@@ -47,8 +48,11 @@ def random_cases(graph, n: int, seed: int = 0, min_km: float = 100.0, max_km: fl
         cap = float(rng.uniform(reserve + 15.0, 100.0))
         soc = float(rng.uniform(reserve, 100.0))
         overhead = 0.0 if rng.random() < 0.25 else float(rng.uniform(0.0, 15.0))
+        arrive = float(rng.uniform(0.0, 20.0))
+        site_power = bool(rng.random() < 0.75)
         out.append(FuzzCase(a, b, d, PlanOptions(initial_soc_pct=round(soc, 2), reserve_pct=round(reserve, 2),
-                                                 charge_cap_pct=round(cap, 2), stop_overhead_min=round(overhead, 2))))
+                                                 charge_cap_pct=round(cap, 2), stop_overhead_min=round(overhead, 2),
+                                                 arrive_pct=round(arrive, 2), site_power=site_power)))
     return out
 
 

@@ -275,13 +275,27 @@ def _h_charge(emin, sigma, room, arrive, rmin_cost, ovh, window, rstar_cost):
 
 
 @njit(cache=True, nogil=True)
-def _key(G, c, a, C, xlo, cap, hv, emin, arrive, rmin_cost, ovh, window, grids, curve_of, cpm, rstar_cost):
-    """Heap key of a label: cost at ``xlo`` + driving heuristic + charging lower bound (h)."""
+def _key(G, c, a, C, xlo, cap, hv, emin, arrive, rmin_cost, ovh, window, grids, curve_of, cpm, rstar_cost, hlam):
+    """Heap key of a label: cost at ``xlo`` + a lower bound on the rest (h), the larger of
+
+    - the driving heuristic ``hv`` + :func:`_h_charge` (time and energy bounded on separate paths);
+    - ``hlam`` (the least ``move cost + rstar_cost x SoC used`` of any path to the goal) minus the SoC the
+      label brings above the arrival floor at ``rstar_cost``, plus the pending stop's room credited at the
+      difference ``rstar_cost - rmin_cost`` (it adds SoC without a new overhead): on the path the plan takes,
+      the charging still needed is at least its SoC use plus the floor minus the SoC now, the pending stop adds
+      up to ``room`` of it at no less than ``rmin_cost`` per %, and every new stop at no less than
+      ``rstar_cost`` per %. Raising the departure SoC at the pending stop lowers this bound by ``rmin_cost``
+      per %, no more than it costs, so the key at ``xlo`` bounds every departure choice of the label. Needs
+      ``rstar_cost >= rmin_cost`` (true of the exact value; the caller takes the larger)."""
     room = 0.0
     if c >= 0 and xlo > a + SOC_EPS:
         room = _xhi(c, a, cap) - xlo
-    return (_cost_at(G, c, a, xlo, grids, curve_of, ovh, cpm) + hv
-            + _h_charge(emin, xlo - C, room, arrive, rmin_cost, ovh, window, rstar_cost))
+    sigma = xlo - C
+    lb = hv + _h_charge(emin, sigma, room, arrive, rmin_cost, ovh, window, rstar_cost)
+    lb2 = hlam + rstar_cost * (arrive - sigma) - (rstar_cost - rmin_cost) * room
+    if lb2 > lb:
+        lb = lb2
+    return _cost_at(G, c, a, xlo, grids, curve_of, ovh, cpm) + lb
 
 
 @njit(cache=True, nogil=True)
@@ -354,7 +368,8 @@ def _grow(arr, n):
 def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve_of, grids, h_node,
                         lat_rad, lon_rad, start, goal, soc0, reserve, arrive, cap, overhead_cost,
                         charge_cost_per_min, cand_step, dom_step, max_labels, rmax_blk, rmin_blk, r2,
-                        grid_step, dom_abs, emin_node, rmin_cost, need_node, site_node, rstar_cost):
+                        grid_step, dom_abs, emin_node, rmin_cost, need_node, site_node, rstar_cost,
+                        hlam_node):
     """Exact continuous-SoC A* with charging-function labels (see module docstring).
 
     Parameters
@@ -378,6 +393,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
     emin_node : (N,) float64    least SoC (%) any road path from the node to the goal uses (0 = no bound)
     rmin_cost : float           fastest charging rate of any curve, h per % (``w_t / 60`` x min per %)
     rstar_cost : float          least cost per % of any stop, overhead included (h per %, :func:`stop_rate_bound`)
+    hlam_node : (N,) float64    least ``move cost + rstar_cost x SoC used`` of any path to the goal (h; see _key)
     need_node : (N,) float64    least arrival SoC from which the goal is reachable (:func:`need_soc_kernel`):
                                 a label that cannot reach it even charging to the cap is dropped
     site_node : (N,) bool       the node is a station of its own whose only road is its access leg back:
@@ -438,7 +454,8 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
     buf_f = np.empty(nbuf)
     cand = np.empty(nbuf)
     heap = [(_key(0.0, c0, soc0, 0.0, soc0, cap, h_node[start], emin_node[start], arrive, rmin_cost,
-                  overhead_cost, window, grids, curve_of, charge_cost_per_min, rstar_cost), np.int32(0))]
+                  overhead_cost, window, grids, curve_of, charge_cost_per_min, rstar_cost,
+                  hlam_node[start]), np.int32(0))]
     best_lab = 0
     best_d = _haversine_rad(lat_rad[start], lon_rad[start], lat_rad[goal], lon_rad[goal])
     n_exp = 0
@@ -505,7 +522,8 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                 l_edge[n] = -1
                 l_xfix[n] = x
                 key = _key(l_G[n], u, a2, 0.0, a2, cap, h_node[u], emin_node[u], arrive, rmin_cost,
-                           overhead_cost, window, grids, curve_of, charge_cost_per_min, rstar_cost)
+                           overhead_cost, window, grids, curve_of, charge_cost_per_min, rstar_cost,
+                           hlam_node[u])
             else:
                 e = indptr[u] + (q - n_new)
                 v = indices[e]
@@ -534,7 +552,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                 l_edge[n] = e
                 l_xfix[n] = np.nan
                 key = _key(l_G[n], cs, as_, C2, xl2, cap, hv, emin_node[v], arrive, rmin_cost, overhead_cost,
-                           window, grids, curve_of, charge_cost_per_min, rstar_cost)
+                           window, grids, curve_of, charge_cost_per_min, rstar_cost, hlam_node[v])
             l_node[n] = v
             l_parent[n] = lid
             cmin_n = _cost_at(l_G[n], l_c[n], l_a[n], l_xlo[n], grids, curve_of, overhead_cost,

@@ -66,7 +66,8 @@ class GraphTables:
     edge_length_km : (E,) float64     edge length, km
     edge_speed_kmh : (E,) float64     edge speed, km/h
     median_edge_km : float            median edge length, km (scales N_max)
-    giant : (M,) int64                nodes of the largest strongly connected component
+    giant : (M,) int64                road nodes of the largest strongly connected component (station nodes
+                                      excluded: the pairs of training and benchmarks start and end on roads)
     battery_kwh : float               usable capacity B, kWh
     """
 
@@ -196,7 +197,7 @@ class GraphTables:
         speed = np.asarray(graph.speed_kmh, dtype=np.float64)
         _, labels = connected_components(graph.to_scipy(), directed=True, connection="strong")
         biggest = np.bincount(labels).argmax()
-        giant = np.flatnonzero(labels == biggest)
+        giant = np.flatnonzero((labels == biggest) & ~graph.is_site_node)  # trips start and end on roads
         return cls(lat_deg=lat, lon_deg=lon, phi=phi, nbr=nbr, nbr_edge=nbr_edge, degree=deg, is_charger=is_chg,
                    dist_charger_km=d_chg, edge_energy_kwh=segment_energy_kwh(vehicle, length, speed),
                    edge_time_h=length / speed, edge_length_km=length, edge_speed_kmh=speed,
