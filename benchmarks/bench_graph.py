@@ -6,7 +6,7 @@ Usage::
         [--repeats 5] [--out benchmarks/results/graph.json]
 
 Each build runs in a fresh temporary cache (``VEGA_CACHE``) from the source tarball (decompression, parsing,
-junction dedupe, SCC, CSR, charger snapping, atomic save); loading is timed in fresh subprocesses
+junction dedupe, SCC, CSR, stations attached as nodes with access legs, atomic save); loading is timed in fresh subprocesses
 (``load_region`` from the cache, content hash verified) and in-process (``RoadGraph.load``). Nearest-node
 timing: scalar queries (one point at a time, KD-tree built beforehand) and one batched query.
 Targets (issue 2): build ``us`` < 60 s, load < 0.5 s, nearest node < 1 ms.
@@ -99,7 +99,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--regions", nargs="+", default=["us", "us-core", "fr", "jp", "jp-mlit"])
     ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--out", default=str(REPO / "benchmarks" / "results" / "graph.json"))
+    ap.add_argument("--out", default=None, help="output JSON (default $VEGA_CACHE/runs/bench_graph/graph.json; pass "
+                                                "benchmarks/results/graph.json to replace the tracked results)")
     args = ap.parse_args(argv)
     if not os.environ.get("VEGA_MIRROR") and (REPO.parent / "shared" / "data").is_dir():
         os.environ["VEGA_MIRROR"] = str(REPO.parent / "shared" / "data")
@@ -118,7 +119,9 @@ def main(argv=None) -> int:
             "nearest_node": us["nearest_node_ms_scalar"] < 1.0},
         "regions": rows,
     }
-    out = Path(args.out)
+    from vega_core.paths import runs_dir
+
+    out = Path(args.out) if args.out else runs_dir() / "bench_graph" / "graph.json"
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))

@@ -39,7 +39,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-DEFAULT_OUT = ROOT / "benchmarks" / "results" / "serve.json"
+DEFAULT_OUT = ROOT / "benchmarks" / "results" / "serve.json"  #: the tracked results (written only with --out)
 TARGET_PEAK_MB = 2048.0
 
 
@@ -236,7 +236,8 @@ def main(argv=None) -> int:
     ap.add_argument("--retry-s", type=float, default=0.5, help="a refused tab presses Plan again after this")
     ap.add_argument("--timeout", type=float, default=240.0, help="seconds per run at most")
     ap.add_argument("--compare-unbounded", action="store_true", help="also run the old behaviour (more memory!)")
-    ap.add_argument("--out", default=None, help=f"JSON output (default {DEFAULT_OUT.relative_to(ROOT)}; .md beside)")
+    ap.add_argument("--out", default=None, help=f"JSON output (default $VEGA_CACHE/runs/bench_serve/serve.json; pass "
+                                                f"{DEFAULT_OUT.relative_to(ROOT)} to replace the tracked results; .md beside)")
     ap.add_argument("--note", default="", help="free text stored with the results (e.g. which planner code ran)")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--unbounded", action="store_true", help=argparse.SUPPRESS)
@@ -246,7 +247,9 @@ def main(argv=None) -> int:
     if a.child:
         print(json.dumps(run_server(a)), flush=True)
         return 0
-    out = Path(a.out) if a.out else DEFAULT_OUT
+    from vega_core.paths import runs_dir
+
+    out = Path(a.out) if a.out else runs_dir() / "bench_serve" / "serve.json"
     if a.out is None and out.exists() and '"benchmark": "vega serve under load"' not in out.read_text(errors="replace"):
         ap.error(f"{out} exists and is not this benchmark's: pass --out to overwrite it")
     runs = [measure(a, unbounded=False)]

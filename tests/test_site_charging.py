@@ -130,3 +130,31 @@ def test_policy_sees_stations_folded_and_drives_the_legs(graph_fr):
     for c in charges:
         assert g.is_site_node[c["node"]] and (c["lat"], c["lon"]) == site_xy[c["node"]]
     assert trip.metrics()["access_km"] > 0 and min(st.soc_pct for st in trip.steps) >= 10.0 - 1e-9
+
+
+@pytest.mark.parametrize("region,a,b", [("fr", "Paris", "Toulouse"), ("jp", "Tokyo", "Fukuoka")])
+def test_paper_setting_equals_chargers_on_the_road_within_the_access_legs(region, a, b):
+    """``--paper`` on the stations graph against the same network with every station folded onto its road
+    attach point (chargers on road nodes, as before stations were places): the folded optimum is faster by at
+    least the access-leg time of the real plan and by no more than the legs of its own stops (driven, plus the
+    charge for their energy)."""
+    from vega_core.graph import load_region
+    from vega_core.rl.stations_view import fold_stations
+
+    opts = PlanOptions.paper()
+    g = load_region(region, chargers=opts.chargers)
+    fold = fold_stations(g)
+    s, t = resolve(g, a)[0], resolve(g, b)[0]
+    fs, ft = (int(np.searchsorted(fold.node_of, x)) for x in (s, t))
+    real = plan(g, s, t, "optimal", VP, opts)
+    flat = plan(fold.graph, fs, ft, "optimal", VP, opts)
+    assert real.feasible and flat.feasible
+    leg_h = sum(st.dt_h for st in real.steps if st.leg)
+    assert leg_h > 0 and real.metrics()["access_km"] > 0
+    t_real, t_flat = real.metrics()["total_h"], flat.metrics()["total_h"]
+    assert t_flat <= t_real - leg_h + 1e-3
+    # the folded plan's stops driven with their legs (out and back at 30 km/h, the driving time x 1.5 for the
+    # charge their energy needs), plus 3 min of slack for a re-planned stop
+    stops = [c["node"] for c in flat.charges()]
+    legs_km = sum(g.length_km[fold.leg_out[n]] + g.length_km[fold.leg_in[n]] for n in stops)
+    assert t_real <= t_flat + legs_km / 30.0 * 1.5 + 0.05, (t_real, t_flat, legs_km)
