@@ -328,3 +328,14 @@ def test_non_checkpoint_pino_operator_exit_2(capsys, tmp_path, mirror):
     rc, _, err = run(capsys, ["pino", "estimate", "--csv", str(mirror / "driving/tesla_model3/tesla3_train.csv"),
                               "--no-refine", "--checkpoint", str(junk)])
     assert_bad_input(rc, err, "checkpoint")
+
+
+def test_help_does_not_import_torch():
+    """``vega --help``, ``vega plan --help`` and ``vega train --help`` stay light (issue 14: no torch, no numba)."""
+    import subprocess
+    import sys
+
+    for argv in (["--help"], ["plan", "--help"], ["train", "--help"]):
+        code = (f"import sys; from vega_core.cli import main\ntry:\n    main({argv!r})\nexcept SystemExit:\n    pass\n"
+                "assert 'torch' not in sys.modules and 'numba' not in sys.modules")
+        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)

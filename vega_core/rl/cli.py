@@ -11,9 +11,9 @@ from dataclasses import MISSING, fields
 
 def _field_docs() -> dict[str, str]:
     """Docstrings written under each :class:`Args` field (CleanRL / tyro convention)."""
-    from vega_core.rl import ppo
+    from vega_core.rl import args
 
-    tree = ast.parse(inspect.getsource(ppo.Args))
+    tree = ast.parse(inspect.getsource(args.Args))
     body = tree.body[0].body
     docs = {}
     for a, b in zip(body[:-1], body[1:], strict=True):
@@ -43,7 +43,7 @@ def _int(s: str) -> int:
 
 def register(subparsers) -> None:
     from vega_core.io import finite_float
-    from vega_core.rl.ppo import CONFIGS, Args
+    from vega_core.rl.args import CONFIGS, Args
 
     p = subparsers.add_parser(
         "train", help="train the VEGA policy (behaviour cloning from the A* teacher, then masked PPO)",

@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -27,130 +27,8 @@ import torch
 from torch import nn
 
 from vega_core.paths import cache_dir
+from vega_core.rl.args import CONFIGS, Args, make_args  # noqa: F401 (the training configuration; re-exported)
 from vega_core.rl.env import env_kwargs
-
-
-@dataclass
-class Args:
-    """Training configuration. Defaults: the full run (8 M steps or 110 min of PPO, whichever comes first, on a
-    2-core CPU; the shipped ``assets/policy/vega_policy.pt``, 79 min); ``quick``: a 13-minute PPO time box
-    (``assets/policy/vega_policy_quick.pt``;
-    ``assets/policy/vega_policy_extended.pt`` came from ``quick --minutes 26 --action-set extended``);
-    ``tiny``: seconds (tests)."""
-
-    config: str = "default"
-    """name of the preset these values came from (default / quick / tiny)"""
-    seed: int = 1
-    """seed of numpy, torch and the environments"""
-    region: str = "us"
-    """graph region to train on (paper: the US graph)"""
-    vehicle: str = "model3-pino"
-    """vehicle preset or JSON file"""
-    reward: str = "time"
-    """reward preset: 'paper' or 'time' (time-aware variant, see vega_core.rl.reward)"""
-    action_set: str = "extended-need"
-    """'paper' (haversine-ranked neighbours, charge only at chargers), 'extended' (network-time ranking and
-    the drive-to-charger macro action, see vega_core.rl.env) or 'extended-need' (extended + observation
-    slots 12 / 25 = SoC needed to reach the next charger ahead)"""
-    setting: str = "paper"
-    """trip options of every episode: 'paper' (``PlanOptions.paper()``: reserve 0, no overhead, one curve, the
-    2022 chargers; the shipped policy) or 'default' (the realistic ``PlanOptions()``: 10 % reserve and arrival,
-    5 min per stop, each site's own power, the most recent chargers)"""
-    initial_soc_pct: float = 80.0
-    """SoC at the start of every episode, %"""
-    start_soc_min_pct: float = 20.0
-    """episodes (teacher and PPO) start with SoC uniform in [start_soc_min_pct, initial_soc_pct]"""
-    total_timesteps: int = 8_000_000
-    """PPO environment steps"""
-    minutes: float = 110.0
-    """wall-clock time box for the PPO phase (0 = none); progress follows the time when set"""
-    num_envs: int = 16
-    """environments stepped in lock-step"""
-    num_steps: int = 128
-    """steps per environment per rollout (batch = num_envs * num_steps = 2048)"""
-    batch_growth: int = 2
-    """rollout length multiplier in the long-route stage (batch grows during the curriculum)"""
-    learning_rate: float = 3e-4
-    """Adam learning rate (paper 3e-4)"""
-    anneal_lr: bool = True
-    """linearly anneal the learning rate to 0 over training progress"""
-    gamma: float = 0.99
-    """discount (paper 0.99)"""
-    gae_lambda: float = 0.95
-    """GAE lambda (paper 0.95)"""
-    num_minibatches: int = 8
-    """minibatches per epoch"""
-    update_epochs: int = 4
-    """PPO epochs per rollout"""
-    clip_coef: float = 0.2
-    """PPO clip ratio (paper 0.2)"""
-    ent_coef: float = 0.01
-    """entropy bonus"""
-    vf_coef: float = 0.5
-    """value-loss weight"""
-    max_grad_norm: float = 0.5
-    """gradient clipping"""
-    target_kl: float = 0.05
-    """stop the epochs of an update early above this approximate KL (0 = never)"""
-    reward_scale: float = 0.01
-    """rewards are multiplied by this inside PPO (value targets stay O(10))"""
-    hidden: int = 128
-    """hidden width of actor and critic"""
-    nmax_factor: float = 3.0
-    """N_max = nmax_factor * D_0 / median edge length (+ charging room)"""
-    long_max_km: float = 3000.0
-    """upper distance of the final long-route stage, km"""
-    bc_pairs: int = 600
-    """teacher routes for behaviour cloning (short curriculum stages)"""
-    bc_max_km: float = 1500.0
-    """longest teacher route, km (beyond the 300 km stage, a third of the routes are long)"""
-    bc_epochs: int = 20
-    """behaviour-cloning epochs"""
-    bc_lr: float = 1e-3
-    """behaviour-cloning learning rate"""
-    teacher: str = "auto"
-    """'astar' (registry), 'path' (time-shortest path + charge-when-needed) or 'auto'"""
-    checkpoint: str = ""
-    """checkpoint file (default: $VEGA_CACHE/rl/<config>-seed<seed>.ckpt)"""
-    checkpoint_every: int = 10
-    """updates between checkpoints"""
-    resume: bool = False
-    """continue from the checkpoint if it exists"""
-    out: str = ""
-    """where the final policy is written (default: $VEGA_CACHE/runs/vega_policy-<config>-seed<seed>.pt;
-    the shipped assets/policy/vega_policy.pt only when given explicitly)"""
-    rrd: str = ""
-    """rerun recording of training curves and sample rollouts ('' = none)"""
-    threads: int = 1
-    """torch CPU threads"""
-    progress: bool = True
-    """rich progress bars"""
-
-
-CONFIGS: dict[str, dict] = {
-    "default": {},
-    "quick": {"config": "quick", "minutes": 13.0, "bc_pairs": 360, "bc_epochs": 15, "reward": "time"},
-    "tiny": {"config": "tiny", "region": "fr", "total_timesteps": 1024, "minutes": 0.0, "num_envs": 4, "num_steps": 64,
-             "batch_growth": 1, "bc_pairs": 6, "bc_epochs": 2, "bc_max_km": 60.0, "long_max_km": 200.0,
-             "hidden": 32, "checkpoint_every": 2, "update_epochs": 2, "num_minibatches": 2, "progress": False},
-}
-
-
-def make_args(config: str = "default", **overrides) -> Args:
-    """:class:`Args` from a named config plus explicit overrides (``None`` values are ignored)."""
-    if config not in CONFIGS:
-        raise ValueError(f"unknown training config {config!r}: use one of {', '.join(CONFIGS)}")
-    names = {f.name for f in fields(Args)}
-    bad = set(overrides) - names
-    if bad:
-        raise ValueError(f"unknown training argument(s) {sorted(bad)}")
-    a = replace(Args(), **CONFIGS[config])
-    a = replace(a, **{k: v for k, v in overrides.items() if v is not None})
-    if not a.out:  # never the shipped policy unless asked for explicitly
-        from vega_core.paths import runs_dir
-
-        a = replace(a, out=str(runs_dir() / f"vega_policy-{a.config}-seed{a.seed}.pt"))
-    return a
 
 
 def _save_atomic(tensors: dict, state: dict, path: Path) -> None:
