@@ -15,7 +15,7 @@ At a site of rated power ``site_kw`` the power is
     P(b) = min(P_veh(b), site_kw, dc_max_kw)                                                         (kW)
 
 so ``dT/db = max(dT_veh/db, 60 B / (100 min(site_kw, dc_max_kw)))`` min per %, integrated on the
-:data:`GRID_PCT` grid (:func:`site_curve`). The site's rating is taken as the power into the battery (DC fast
+:data:`GRID_PCT` grid (:func:`capped_grid`). The site's rating is taken as the power into the battery (DC fast
 charging: the charger's DC output; its AC-side losses change the energy bought, not the charging time). A site
 without a rating gets :data:`DEFAULT_SITE_KW`. With ``site_power=False`` (the paper's setting) every site
 charges along the vehicle curve alone.
@@ -131,13 +131,6 @@ def capped_grid(grid: np.ndarray, battery_kwh: float, cap_kw: float) -> np.ndarr
     return out
 
 
-def site_curve(curve, battery_kwh: float, site_kw: float, dc_max_kw: float | None = None) -> TabulatedChargingCurve:
-    """The vehicle ``curve`` at a site of ``site_kw`` (and the vehicle's DC maximum), as a tabulated curve."""
-    cap = min(float(site_kw), float(dc_max_kw) if dc_max_kw else np.inf)
-    g = capped_grid(tabulate(curve), battery_kwh, cap)
-    return TabulatedChargingCurve(tuple(soc_grid()), tuple(g), name=f"{getattr(curve, 'name', 'curve')}@{cap:g}kW")
-
-
 @dataclass(frozen=True)
 class SiteCharging:
     """Per-node charging table of one graph for one vehicle (what every planner reads).
@@ -147,17 +140,13 @@ class SiteCharging:
     curve_of : (N,) int32     row of ``grids`` of each node (0 for nodes without a charger)
     grids : (K, G) float64    cumulative charging minutes on :func:`soc_grid`, one row per distinct power cap
     cap_kw : (K,) float64     power cap of each row, kW (``inf``: the vehicle curve alone)
-    site_kw : (N,) float64    rated power of the site at each node, kW (0: no charger; the default filled in)
     curve : object            the vehicle curve (row 0 when uncapped) for exact re-simulation
-    site_power : bool         whether site power caps the curve
     """
 
     curve_of: np.ndarray
     grids: np.ndarray
     cap_kw: np.ndarray
-    site_kw: np.ndarray
     curve: object
-    site_power: bool
 
     def charge_time_min(self, node: int, soc_from_pct: float, soc_to_pct: float) -> float:
         """Minutes to charge from ``soc_from_pct`` to ``soc_to_pct`` at ``node``."""
@@ -198,7 +187,7 @@ def site_charging(node_site_kw: np.ndarray, battery_kwh: float, curve=None, dc_m
     base = tabulate(curve)
     n = kw.shape[0]
     if not site_power:
-        return SiteCharging(np.zeros(n, np.int32), base[None, :].copy(), np.array([np.inf]), kw, curve, False)
+        return SiteCharging(np.zeros(n, np.int32), base[None, :].copy(), np.array([np.inf]), curve)
     peak = float(np.max(power_kw(curve, battery_kwh, soc_grid())))
     eff = np.minimum(kw, float(dc_max_kw) if dc_max_kw else np.inf)
     eff = np.where(eff >= peak, np.inf, eff)  # a cap at or above the curve's peak never binds
@@ -206,7 +195,7 @@ def site_charging(node_site_kw: np.ndarray, battery_kwh: float, curve=None, dc_m
     caps = np.concatenate([[np.inf], finite])  # row 0: the vehicle curve alone
     inv = np.where(np.isfinite(eff), 1 + np.searchsorted(finite, np.where(np.isfinite(eff), eff, 0.0)), 0)
     grids = np.stack([base if not np.isfinite(c) else capped_grid(base, battery_kwh, c) for c in caps])
-    return SiteCharging(inv.astype(np.int32), np.ascontiguousarray(grids), caps.astype(np.float64), kw, curve, True)
+    return SiteCharging(inv.astype(np.int32), np.ascontiguousarray(grids), caps.astype(np.float64), curve)
 
 
 def efficient_stop_soc(table: SiteCharging, node: int, from_pct: float, overhead_min: float, cap_pct: float,

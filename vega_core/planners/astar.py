@@ -367,7 +367,7 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
     em = edge_model(graph, vehicle)
     lat_rad, lon_rad = _radians(graph)
     curve_of, grids = charger_curves(graph, vehicle, options, curve)
-    rmax_blk, rmin_blk, r2, grid_step = _curve_tables_cached(grids)
+    rmax_blk, rmin_blk, r2, grid_step = _from_grids(curve_tables, grids)
     cap = float(options.charge_cap_pct)
     soc0 = float(options.initial_soc_pct)
     arrive = options.arrive_floor_pct
@@ -426,19 +426,25 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
                         int(n_exp), reason, n_labels=int(n_lab))
 
 
-_RATES: dict = {}
+_DERIVED: dict = {}
+
+
+def _from_grids(fn, grids: np.ndarray, *args):
+    """``fn(grids, *args)``, cached by the identity of ``grids`` (the charging tables that hold them are cached
+    on the graph) and ``args``; an entry whose array is gone or replaced is recomputed."""
+    key = (fn.__name__, id(grids), *args)
+    hit = _DERIVED.get(key)
+    if hit is None or hit[0] is not grids:
+        if len(_DERIVED) > 64:
+            _DERIVED.clear()
+        hit = (grids, fn(grids, *args))
+        _DERIVED[key] = hit
+    return hit[1]
 
 
 def _stop_rate_cached(grids: np.ndarray, reserve: float, cap: float, ovh_cost: float, cpm: float) -> float:
-    """:func:`label_kernel.stop_rate_bound`, cached by the (cached) grids' identity and the options."""
-    key = (id(grids), reserve, cap, ovh_cost, cpm)
-    hit = _RATES.get(key)
-    if hit is None or hit[0] is not grids:
-        if len(_RATES) > 64:
-            _RATES.clear()
-        hit = (grids, label_kernel.stop_rate_bound(grids, reserve, cap, ovh_cost, cpm))
-        _RATES[key] = hit
-    return hit[1]
+    """:func:`label_kernel.stop_rate_bound` of the grids and options, cached."""
+    return _from_grids(label_kernel.stop_rate_bound, grids, reserve, cap, ovh_cost, cpm)
 
 
 def _priced_cost_to_goal(graph: RoadGraph, vehicle: VehicleParams, goal: int, cost: np.ndarray, em,
@@ -490,21 +496,6 @@ def _edge_costs_cached(graph: RoadGraph, vehicle: VehicleParams, cfg: SearchConf
             c.pop(k)
         c[key] = edge_costs(graph, vehicle, cfg)
     return c[key]
-
-
-_TABLES: dict = {}
-
-
-def _curve_tables_cached(grids: np.ndarray):
-    """:func:`curve_tables` of ``grids``, cached by the array's identity (the charging tables are cached)."""
-    key = id(grids)
-    hit = _TABLES.get(key)
-    if hit is None or hit[0] is not grids:
-        if len(_TABLES) > 16:
-            _TABLES.clear()
-        hit = (grids, curve_tables(grids))
-        _TABLES[key] = hit
-    return hit[1]
 
 
 def plan_search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | None = None,

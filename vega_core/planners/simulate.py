@@ -32,9 +32,6 @@ class ChargeTo:
 
     soc_pct: float
 
-#: tabulation step of the charging curve used by the compiled search, % (interpolation error < 1e-6 min)
-CURVE_GRID_PCT = charging.GRID_PCT
-
 
 @dataclass(frozen=True)
 class EdgeModel:
@@ -108,11 +105,6 @@ def edge_chord_km(graph: RoadGraph) -> np.ndarray:
         c["chord"] = haversine_km(graph.lat_deg[src], graph.lon_deg[src],
                                   graph.lat_deg[graph.indices], graph.lon_deg[graph.indices])
     return c["chord"]
-
-
-def curve_grid(curve) -> np.ndarray:
-    """The charging curve's cumulative minutes tabulated on [0, 100] % every :data:`CURVE_GRID_PCT`."""
-    return charging.tabulate(curve)
 
 
 def node_site_kw(graph: RoadGraph) -> np.ndarray:

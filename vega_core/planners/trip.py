@@ -18,11 +18,6 @@ if TYPE_CHECKING:
     from vega_core.graph.road_graph import RoadGraph
 
 
-#: charger networks by year (``PlanOptions.chargers`` / ``--chargers``); the source per region is resolved by
-#: :func:`vega_core.data.chargers.resolve_chargers`
-CHARGER_YEARS = ("2022", "2026")
-
-
 @dataclass(frozen=True)
 class PlanOptions:
     """Options every planner honours. The defaults are what a driver expects; :meth:`paper` is the paper's

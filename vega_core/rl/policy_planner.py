@@ -94,12 +94,12 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
     nmax_factor = nmax_factor or float(targs.get("nmax_factor", 3.0))
     fold = folded_view(graph, vehicle, options)
     if not fold.identity and (graph.is_site_node[start] or graph.is_site_node[goal]):
-        fold = _identity(graph)  # a trip from or to a station itself: the policy sees the real graph
+        fold = FoldedStations.unfolded(graph)  # a trip from or to a station itself: the real graph
     fg = fold.graph
-    fstart, fgoal = _folded_id(fold, start), _folded_id(fold, goal)
+    fstart, fgoal = fold.folded_node(start), fold.folded_node(goal)
     tables = get_tables(fg, vehicle)
-    legs = None if fold.identity else fold.leg_tables(edge_model(graph, vehicle).energy_kwh,
-                                                      edge_model(graph, vehicle).time_h)
+    em = edge_model(graph, vehicle)
+    legs = None if fold.identity else fold.leg_tables(em.energy_kwh, em.time_h)
     kw = env_kwargs(action_set)  # the issue-6 guards act with the network ranking only
     env = EVRoutingEnv(tables, options=options, nmax_factor=nmax_factor, loop_guard=loop_guard,
                        feasibility_mask=feasibility_mask, topup_guard_pct=topup_guard_pct, record=True,
@@ -153,21 +153,6 @@ def folded_view(graph, vehicle, options: PlanOptions) -> FoldedStations:
             c.pop(k)
         c[key] = fold_stations(graph, table.cap_kw[table.curve_of])
     return c[key]
-
-
-def _identity(graph) -> FoldedStations:
-    n = graph.n_nodes
-    return FoldedStations(graph, np.arange(n, dtype=np.int64), np.arange(graph.n_edges, dtype=np.int64),
-                          np.full(n, -1, np.int64), np.full(n, -1, np.int64), True)
-
-
-def _folded_id(fold: FoldedStations, node: int) -> int:
-    if fold.identity:
-        return int(node)
-    k = int(np.searchsorted(fold.node_of, int(node)))
-    if k >= fold.node_of.size or fold.node_of[k] != int(node):
-        raise ValueError(f"node {node} is a charging-site node: start and goal must be road nodes")
-    return k
 
 
 def _finish_path(graph, tables: GraphTables, node: int, goal: int) -> list[tuple[int, int]] | None:

@@ -51,6 +51,22 @@ class FoldedStations:
     leg_in: np.ndarray
     identity: bool
 
+    @classmethod
+    def unfolded(cls, graph: RoadGraph) -> FoldedStations:
+        """The identity view of ``graph`` (nothing folded)."""
+        n = graph.n_nodes
+        return cls(graph, np.arange(n, dtype=np.int64), np.arange(graph.n_edges, dtype=np.int64),
+                   np.full(n, -1, np.int64), np.full(n, -1, np.int64), True)
+
+    def folded_node(self, node: int) -> int:
+        """The folded id of real road node ``node``; ``ValueError`` for a station node."""
+        if self.identity:
+            return int(node)
+        k = int(np.searchsorted(self.node_of, int(node)))
+        if k >= self.node_of.size or self.node_of[k] != int(node):
+            raise ValueError(f"node {node} is a charging-site node: start and goal must be road nodes")
+        return k
+
     def unfold(self, actions: list[int], start: int, charge: int) -> list[int]:
         """Real-graph actions of folded ``actions`` (folded edge ids >= 0, ``charge`` codes) from folded
         node ``start``."""
@@ -105,9 +121,7 @@ def fold_stations(graph: RoadGraph, site_kw_cap: np.ndarray | None = None) -> Fo
     site = graph.is_site_node
     n = graph.n_nodes
     if not site.any():
-        ident = np.arange(n, dtype=np.int64)
-        return FoldedStations(graph, ident, np.arange(graph.n_edges, dtype=np.int64), np.full(n, -1, np.int64),
-                              np.full(n, -1, np.int64), True)
+        return FoldedStations.unfolded(graph)
     road = np.flatnonzero(~site)
     new_id = np.full(n, -1, np.int64)
     new_id[road] = np.arange(road.size)
