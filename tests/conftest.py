@@ -60,3 +60,25 @@ def graph_us(mirror):
     from vega_core.graph import load_region
 
     return load_region("us", quiet=True)
+
+
+@pytest.fixture
+def tmp_cache(tmp_path, monkeypatch, mirror):
+    """A fresh, empty ``VEGA_CACHE`` for one test; the process's graph memo is set aside and restored."""
+    from vega_core.graph import build as gb
+
+    monkeypatch.setenv("VEGA_CACHE", str(tmp_path / "cache"))
+    saved = dict(gb._MEMO)
+    gb.clear_memo()
+    yield tmp_path / "cache"
+    gb._MEMO.clear()
+    gb._MEMO.update(saved)
+
+
+@pytest.fixture(scope="module")
+def server():
+    """One viser server per test module (the explorer tests); modules with a server of their own override it."""
+    viser = pytest.importorskip("viser")
+    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    yield srv
+    srv.stop()

@@ -16,16 +16,6 @@ from vega_core.graph import build as gb
 from vega_core.paths import STALE_AGE_S, is_stale_partial, pid_alive, sweep_stale
 
 
-@pytest.fixture
-def tmp_cache(tmp_path, monkeypatch, mirror):
-    monkeypatch.setenv("VEGA_CACHE", str(tmp_path / "cache"))
-    saved = dict(gb._MEMO)
-    gb.clear_memo()
-    yield tmp_path / "cache"
-    gb._MEMO.clear()
-    gb._MEMO.update(saved)
-
-
 def _rewrite_meta(path, edit) -> None:
     """Rewrite the cached graph's meta JSON (arrays untouched, so the content hash still passes)."""
     with np.load(path, allow_pickle=False) as z:

@@ -111,16 +111,6 @@ def test_bad_region_and_points_outside(graph_fr):
     assert 0 <= node < graph_fr.n_nodes and label.startswith("48.85")
 
 
-@pytest.fixture
-def tmp_cache(tmp_path, monkeypatch, mirror):
-    monkeypatch.setenv("VEGA_CACHE", str(tmp_path / "cache"))
-    saved = dict(gb._MEMO)
-    gb.clear_memo()
-    yield tmp_path / "cache"
-    gb._MEMO.clear()
-    gb._MEMO.update(saved)
-
-
 def test_corrupt_cache_rebuilds_with_warning(tmp_cache):
     g = build_region("fr", quiet=True)
     path = gb.cache_path("fr")

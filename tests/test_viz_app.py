@@ -23,13 +23,6 @@ from viz_standin import LaeaProjection, grid_graph, toy_planner  # noqa: E402
 
 
 @pytest.fixture(scope="module")
-def server():
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
-
-
-@pytest.fixture(scope="module")
 def fr_app(mirror, server):
     from vega_core.geo import region_projection
     from vega_core.graph import load_region

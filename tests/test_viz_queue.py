@@ -20,13 +20,6 @@ viser = pytest.importorskip("viser")
 from viz_standin import LaeaProjection, grid_graph, toy_planner  # noqa: E402
 
 
-@pytest.fixture(scope="module")
-def server():
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
-
-
 def until(cond, timeout=10.0) -> bool:
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:

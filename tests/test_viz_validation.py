@@ -23,13 +23,6 @@ BAD_NUMBERS = (float("nan"), float("inf"), float("-inf"), 1e300, -5.0)
 
 
 @pytest.fixture(scope="module")
-def server():
-    srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    yield srv
-    srv.stop()
-
-
-@pytest.fixture(scope="module")
 def app():
     planners = {n: PlannerInfo(n, n, toy_planner(n, w)) for n, w in (("astar", "length"), ("optimal", "time"))}
     return ExplorerApp(grid_graph(n=10), LaeaProjection(46.5, 2.5), planners=planners, plan_workers=2)
