@@ -8,11 +8,11 @@ planning time; gaps are ``total_h / total_h(reference) - 1`` on trips where both
 Usage::
 
     VEGA_MIRROR=../shared/data .venv/bin/python benchmarks/bench_agent.py [--pairs 50] [--policy FILE] \
-        [--setting default|paper] [--out benchmarks/results/agent.json]
+        [--setting default|flat|paper] [--out benchmarks/results/agent.json]
 
 ``--setting default`` (the default) runs every planner under the realistic defaults (``PlanOptions()``: 10 %
-reserve and arrival, 5 min per stop, site power, the most recent charger list); ``--setting paper`` under
-``PlanOptions.paper()``. Writes ``$VEGA_CACHE/runs/bench_agent/agent-<setting>.json`` and ``.md`` unless
+reserve and arrival, 5 min per stop, site power, the most recent charger list, grade-aware energy);
+``--setting flat`` the same on flat roads; ``--setting paper`` under ``PlanOptions.paper()``. Writes ``$VEGA_CACHE/runs/bench_agent/agent-<setting>.json`` and ``.md`` unless
 ``--out`` names the file (pass ``benchmarks/results/agent.json`` to replace the tracked results).
 """
 
@@ -90,8 +90,9 @@ def main(argv=None) -> int:
                                                     "optimal"])
     ap.add_argument("--policy", help="policy checkpoint (default: the shipped one / $VEGA_POLICY)")
     ap.add_argument("--no-named", action="store_true", help="skip SF-NY / Paris-Toulouse / Tokyo-Fukuoka")
-    ap.add_argument("--setting", choices=("default", "paper"), default="default",
-                    help="trip options: the realistic defaults or the paper's setting (default: default)")
+    ap.add_argument("--setting", choices=("default", "flat", "paper"), default="default",
+                    help="trip options: the realistic defaults (terrain on), the same on flat roads, or the "
+                         "paper's setting (default: default)")
     ap.add_argument("--out", help="output JSON (default $VEGA_CACHE/runs/bench_agent/agent-SETTING.json)")
     a = ap.parse_args(argv)
     if a.policy:
@@ -105,7 +106,7 @@ def main(argv=None) -> int:
     from vega_core.rl.policy_planner import get_tables, policy_path
 
     vp = load_vehicle("model3-pino")
-    opts = PlanOptions() if a.setting == "default" else PlanOptions.paper()
+    opts = {"default": PlanOptions(), "flat": PlanOptions(terrain=False), "paper": PlanOptions.paper()}[a.setting]
     out = Path(a.out) if a.out else runs_dir() / "bench_agent" / f"agent-{a.setting}.json"
     result: dict = {"machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count()},
                     "policy": str(policy_path()), "planners": a.planners, "setting": a.setting,

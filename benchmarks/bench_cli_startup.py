@@ -20,7 +20,8 @@ import sys
 import time
 from pathlib import Path
 
-COMMANDS = {"vega --help": ["--help"], "vega plan --help": ["plan", "--help"], "vega train --help": ["train", "--help"]}
+COMMANDS = {"vega --help": ["--help"], "vega plan --help": ["plan", "--help"], "vega train --help": ["train", "--help"],
+            "vega batch --help": ["batch", "--help"]}
 PROBE = ("import sys; from vega_core.cli import main\n"
          "try:\n    main({argv!r})\nexcept SystemExit:\n    pass\n"
          "print('HEAVY', sorted(m for m in ('torch', 'numba', 'scipy', 'viser') if m in sys.modules))")

@@ -6,10 +6,12 @@ Usage::
         [--repeats 5] [--out benchmarks/results/graph.json]
 
 Each build runs in a fresh temporary cache (``VEGA_CACHE``) from the source tarball (decompression, parsing,
-junction dedupe, SCC, CSR, stations attached as nodes with access legs, atomic save); loading is timed in fresh subprocesses
+junction dedupe, SCC, CSR, stations attached as nodes with access legs, terrain from the DEM grids (node
+elevations, per-edge profiles in sub-segments of at most 1 km; ``terrain_s`` is that step alone), atomic save);
+loading is timed in fresh subprocesses
 (``load_region`` from the cache, content hash verified) and in-process (``RoadGraph.load``). Nearest-node
 timing: scalar queries (one point at a time, KD-tree built beforehand) and one batched query.
-Targets (issue 2): build ``us`` < 60 s, load < 0.5 s, nearest node < 1 ms.
+Targets (issue 2; the build with terrain, issue 11): build ``us`` < 60 s, load < 0.5 s, nearest node < 1 ms.
 """
 
 from __future__ import annotations
@@ -92,6 +94,9 @@ def bench_region(region: str, repeats: int) -> dict:
         "import_vega_core_graph_s": round(import_s, 4),
         "kdtree_build_s": round(kdtree_s, 4), "nearest_node_ms_scalar": round(scalar_ms, 4),
         "nearest_node_us_batched": round(batch_us, 3),
+        "terrain_s": g.meta["terrain"]["terrain_s"], "sub_segments": g.meta["terrain"]["sub_segments"],
+        "terrain_nodes_by_grid": {r["grid"]: r["nodes"] for r in g.meta["terrain"]["grids"]},
+        "elev_m_range": [round(x, 1) for x in g.meta["terrain"]["elev_m_range"]],
     }
 
 
@@ -106,12 +111,15 @@ def main(argv=None) -> int:
         os.environ["VEGA_MIRROR"] = str(REPO.parent / "shared" / "data")
     from rich.progress import track
 
+    load_before = os.getloadavg()[0]
     rows = [bench_region(r, args.repeats) for r in track(args.regions, description="bench graph")]
     us = next((r for r in rows if r["region"] == "us"), None)
     result = {
         "benchmark": "graph build/load/nearest-node",
         "machine": {"platform": platform.platform(), "python": platform.python_version(),
-                    "cpus": os.cpu_count()},
+                    "cpus": os.cpu_count(),
+                    # 1-min load average before / after: other processes sharing the cores slow every timing
+                    "load_avg_1min": [round(load_before, 2), round(os.getloadavg()[0], 2)]},
         "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "targets": {"us_build_s": 60, "us_load_s": 0.5, "nearest_node_ms": 1.0},
         "meets_targets": None if us is None else {

@@ -14,7 +14,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from vega_core.planners.bench import DEFAULT_OUT, machine_info, run_sweep
+from vega_core.planners.bench import machine_info, run_sweep
 
 CHILD = """
 import time, json
@@ -86,12 +86,12 @@ def random_routes(n: int = 15, seed: int = 1, region: str = "us") -> dict:
 
 
 if __name__ == "__main__":
-    out = Path(DEFAULT_OUT)
+    out = Path(__file__).resolve().parents[1] / "benchmarks" / "results"  # the tracked results
     out.mkdir(parents=True, exist_ok=True)
     jit = jit_timings()
     (out / "planners_jit.json").write_text(json.dumps(jit, indent=2))
     print(json.dumps(jit, indent=2))
-    run_sweep()  # w_e, overhead and bin-width tables (us + fr)
+    run_sweep(out_dir=out)  # w_e, overhead and bin-width tables (us + fr)
     rnd = random_routes()
     (out / "planners_random.json").write_text(json.dumps(rnd, indent=2))
     print(json.dumps(rnd["summary"], indent=2))

@@ -148,6 +148,12 @@ def test_tm_archive_fallback_is_verified_and_repacked(tmp_path, monkeypatch, mir
     monkeypatch.setattr(sources, "SOURCES", {**SOURCES, "tm-core": src})
     saved = dict(gb._MEMO)
     gb.clear_memo()
+    with monkeypatch.context() as m:  # the DEM grids as local copies (no mirror below; itur may not be installed)
+        m.setenv("VEGA_MIRROR", str(mirror))
+        from vega_core.terrain.dem import GRID_SPECS
+
+        for spec in GRID_SPECS:
+            fetch_file(spec.source)
     try:
         g = gb.build_region("fr", chargers="none", quiet=True)
         monkeypatch.setenv("VEGA_MIRROR", str(mirror))

@@ -149,3 +149,37 @@ def test_download_over_http(tmp_path, monkeypatch, mirror):
     finally:
         httpd.shutdown()
         httpd.server_close()
+
+
+def test_drive_logs_are_sources_with_public_origins(tmp_path, monkeypatch, mirror, capsys):
+    """Issue 14: the Tesla and BMW drive logs are listed (``vega data sources``) and fetched (``--all``) like every
+    source; the BMW trips, gzipped in the mirror and plain upstream, are verified by their uncompressed sha256."""
+    import gzip
+    import json
+    from dataclasses import replace
+
+    from vega_core.cli import main
+
+    tesla, bmw = SOURCES["drive-tesla-model3"], SOURCES["drive-bmw-i3"]
+    assert "SUNY-MEC-MEIC-Lab/EV-PINO@" in tesla.origin and "IEEE DataPort" in bmw.origin and len(bmw.files) == 47
+    for f in tesla.files + bmw.files:
+        assert (mirror / f.mirror).stat().st_size == f.size and f.url.startswith("https://raw.githubusercontent.com/")
+    assert all(f.gzip_of_url and not f.url_is_same_file and f.url.endswith(".csv") for f in bmw.files)
+    assert main(["data", "sources", "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)
+    assert {"drive-tesla-model3", "drive-bmw-i3"} <= set(listed)
+    monkeypatch.setenv("VEGA_DATA", str(tmp_path / "data"))
+    assert [p.name for p in fetch("drive-tesla-model3")] == [f.name for f in tesla.files]
+    # the public download: the plain CSV, checked against the uncompressed sha256, gzipped, re-verifiable
+    monkeypatch.delenv("VEGA_MIRROR", raising=False)
+    sf = bmw.files[0]
+    plain = tmp_path / "TripA01.csv"
+    plain.write_bytes(gzip.decompress((mirror / sf.mirror).read_bytes()))
+    p = fetch_file(replace(bmw, files=(replace(sf, url=plain.as_uri()),)))
+    assert gzip.decompress(p.read_bytes()) == plain.read_bytes()
+    assert fetch_file(replace(bmw, files=(replace(sf, url=plain.as_uri()),)), verify_existing=True) == p
+    plain.write_bytes(plain.read_bytes().replace(b";", b",", 1))  # one byte changed upstream
+    bad = replace(bmw, key="drive-bmw-bad", files=(replace(sf, url=plain.as_uri()),))
+    with pytest.raises(SourceError, match="content checksum"):
+        fetch_file(bad)
+    assert not (tmp_path / "data" / "drive-bmw-bad" / sf.name).exists()

@@ -24,9 +24,9 @@ PLANNERS = ("astar", "optimal", "dijkstra", "vega")
 NEAR_KM = 0.3  #: a charge happens at a raw site of the list (the site node sits on the site's coordinate)
 EPS = 1e-6
 PAPER = {"initial_soc_pct": 80.0, "reserve_pct": 0.0, "charge_cap_pct": 80.0, "stop_overhead_min": 0.0,
-         "arrive_pct": 0.0, "site_power": False, "chargers": "2022"}
+         "arrive_pct": 0.0, "site_power": False, "chargers": "2022", "terrain": False, "ambient_c": None}
 DEFAULTS = {"initial_soc_pct": 80.0, "reserve_pct": 10.0, "charge_cap_pct": 80.0, "stop_overhead_min": 5.0,
-            "arrive_pct": 10.0, "site_power": True, "chargers": None}
+            "arrive_pct": 10.0, "site_power": True, "chargers": None, "terrain": True, "ambient_c": None}
 
 
 @pytest.fixture(scope="module")

@@ -28,3 +28,10 @@ def test_estimate_then_plan_example(mirror: Path):
     csv = mirror / "driving" / "tesla_model3" / "tesla3_train.csv"
     text = _run(str(EXAMPLES / "estimate_then_plan.py"), "--csv", str(csv))
     assert "PINO estimate" in text and "optimal Paris -> Toulouse (fr): feasible" in text
+
+
+def test_batch_fleet_example(tmp_path):
+    text = _run(str(EXAMPLES / "batch_fleet.py"), "--region", "fr", "--pairs", "4", "--workers", "1", "--out",
+                str(tmp_path / "fleet.csv"))
+    assert "4 pairs planned" in text and (tmp_path / "fleet.csv").is_file()
+    assert next(line for line in text.splitlines() if line.startswith("optimal")).split()[1] == "4/4"

@@ -51,7 +51,9 @@ def reference_optimum(g, car, start, goal, options, cfg, grid=GRID):
         if i == goal:
             return gc
         for e in range(g.indptr[i], g.indptr[i + 1]):
-            b2 = b - em.dsoc_pct[e]
+            if b - em.peak_pct[e] < res:  # the deepest point inside the edge (terrain: a crest)
+                continue
+            b2 = min(100.0, b - em.dsoc_pct[e])  # a descent refills, never beyond a full battery
             j = int(g.indices[e])
             floor_ = max(res, options.reserve_pct) if j != goal else max(res, getattr(options, "arrive_pct", res))
             if b2 >= floor_:

@@ -107,9 +107,10 @@ def test_cli_plan_json_geojson_gpx(tmp_path, capsys, graph_fr):
     assert d["planner"] == "dijkstra" and d["region"] == "fr" and d["initial_soc_pct"] == 70.0
     assert set(d["metrics"]) == {"distance_km", "driving_h", "charging_h", "total_h", "charging_stops",
                                  "avg_dwell_min", "energy_kwh", "intensity_wh_per_km", "min_soc_pct", "planning_s",
-                                 "arrival_soc_pct", "access_km"}
+                                 "arrival_soc_pct", "access_km", "climb_m", "descent_m"}
     assert set(d["steps"][0]) == {"action", "node", "lat", "lon", "length_km", "speed_kmh", "energy_kwh", "dt_h",
-                                  "soc_pct", "leg"}
+                                  "soc_pct", "leg", "elevation_m", "grade_pct", "climb_m", "descent_m"}
+    assert d["start"]["elevation_m"] > 0 and d["steps"][0]["elevation_m"] is not None
     assert set(d["charges"][0]) == {"node", "lat", "lon", "name", "soc_in_pct", "soc_out_pct", "dwell_min",
                                     "site_kw", "stalls", "power_cap_kw"}
     # the defaults: stations reached over access legs, 10 % reserve and arrival
@@ -123,6 +124,10 @@ def test_cli_plan_json_geojson_gpx(tmp_path, capsys, graph_fr):
     assert len(line["geometry"]["coordinates"]) == len(line["properties"]["soc_pct"])
     assert sum(f["geometry"]["type"] == "Point" for f in g["features"]) == len(d["charges"])
     assert gpx.read_text().count("<trkpt") == len(line["geometry"]["coordinates"])
+    # terrain on the real graph: z in the GeoJSON, <ele> in the GPX, elevations in the steps
+    assert all(len(c) == 3 for c in line["geometry"]["coordinates"])
+    assert gpx.read_text().count("<ele>") == len(line["geometry"]["coordinates"])
+    assert d["metrics"]["climb_m"] > 0 and d["metrics"]["descent_m"] > 0
 
 
 @pytest.mark.parametrize(("args", "msg"), [
@@ -143,8 +148,9 @@ def test_cli_bench_quick_and_sweep(tmp_path, capsys, graph_fr):
                "dijkstra"])
     assert rc == 0
     res = json.loads((tmp_path / "planners_quick.json").read_text())
-    assert list(res["settings"]) == ["paper", "default"]  # both settings without an option flag
+    assert list(res["settings"]) == ["paper", "flat", "default"]  # all three settings without an option flag
     for sname, options, source in (("paper", PlanOptions.paper(), "sc-csv-2022"),
+                                   ("flat", PlanOptions(terrain=False), "sc-eu-2026"),
                                    ("default", PlanOptions(), "sc-eu-2026")):
         st = res["settings"][sname]
         assert st["options"] == asdict(options)
@@ -157,7 +163,7 @@ def test_cli_bench_quick_and_sweep(tmp_path, capsys, graph_fr):
             assert p["metrics"]["arrival_soc_pct"] >= options.arrive_floor_pct - 1e-9
     md = (tmp_path / "planners_quick.md").read_text()
     assert "paper vega" in md and "643.05" in md and res["machine"]["cores"]
-    assert "# Setting `paper`" in md and "# Setting `default`" in md
+    assert "# Setting `paper`" in md and "# Setting `flat`" in md and "# Setting `default`" in md
     # any option flag: that one setting only ("paper" for --paper alone, else "custom")
     for flags, name, options in ((["--paper"], "paper", PlanOptions.paper()),
                                  (["--paper", "--overhead", "2"], "custom", PlanOptions.paper(stop_overhead_min=2)),

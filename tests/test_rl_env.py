@@ -10,6 +10,7 @@ import pytest
 from vega_core.energy.physics import DEFAULT_CHARGING_CURVE, load_vehicle, segment_energy_kwh
 from vega_core.geo import haversine_km
 from vega_core.graph.road_graph import RoadGraph
+from vega_core.planners.simulate import edge_model
 from vega_core.planners.synthetic import from_edges
 from vega_core.planners.trip import PlanOptions
 from vega_core.rl.env import EVRoutingEnv
@@ -142,7 +143,7 @@ def test_move_soc_and_time_match_energy_model(fr):
         _, _, term, trunc, _ = env.step(a)
         e = env.history[-1].edge
         assert g.indices[e] == env.node and g.indptr[u] <= e < g.indptr[u + 1]
-        soc -= 100.0 * float(segment_energy_kwh(VP, g.length_km[e], g.speed_kmh[e])) / VP.battery_kwh
+        soc = min(100.0, soc - float(edge_model(g, VP).dsoc_pct[e]))  # the planners' edge model (terrain)
         t_h += float(g.length_km[e] / g.speed_kmh[e])
         assert env.soc == pytest.approx(soc, abs=1e-9)
         assert env.time_h == pytest.approx(t_h, abs=1e-12)

@@ -244,7 +244,11 @@ def test_fr_attach_keeps_the_road_network(graph_fr, mirror):
     r = attach_stations(g0, sites, info["road_classes"], info["class_speed_kmh"])
     access = r.road_classes.index(ACCESS_CLASS)
     _check_graph(r.graph, g0.length_km.sum(), access)
-    # the old road nodes keep their ids and coordinates; the cached graph is the same graph
+    # the old road nodes keep their ids and coordinates; the cached graph is the same graph (with the terrain,
+    # the build's last step)
     assert np.array_equal(r.graph.lat_deg[:g0.n_nodes], g0.lat_deg)
+    from vega_core.terrain import add_terrain
+
+    add_terrain(r.graph)
     assert r.graph.content_hash() == graph_fr.content_hash()
     assert undirected_edges(r.graph)[0].size > undirected_edges(g0)[0].size

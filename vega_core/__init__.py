@@ -13,3 +13,5 @@ Package map
 """
 
 __version__ = "0.1.0"
+#: the region names every ``--region`` help lists (``vega_core.graph.build.REGIONS`` plus OSM files)
+REGION_NAMES = "us, us-core, fr, jp, jp-mlit or osm:PATH"

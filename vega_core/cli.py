@@ -8,8 +8,10 @@ group          what                                            module
 ``data``       fetch sources, build/inspect region graphs       :mod:`vega_core.data.cli`
 ``plan``       plan one trip with a planner                     :mod:`vega_core.planners.cli`
 ``bench``      benchmarks (planners, graph build/load, ...)     :mod:`vega_core.planners.cli`
+``batch``      many trips x planners -> Parquet / CSV / JSONL   :mod:`vega_core.batch.cli`
 ``pino``       train / estimate / convergence of the PINO       :mod:`vega_core.pino.cli`
 ``train``      train the VEGA policy (BC + PPO)                 :mod:`vega_core.rl.cli`
+``vehicles``   the vehicle library: build, list, show, validate :mod:`vega_core.vehicles.cli`
 ``serve``      the route explorer web app                       :mod:`vega_viz.cli`
 =============  ==============================================  ==================================
 
@@ -45,8 +47,10 @@ EXIT_CODES_HELP = """exit codes:
 COMMAND_MODULES = (
     "vega_core.data.cli",
     "vega_core.planners.cli",
+    "vega_core.batch.cli",
     "vega_core.pino.cli",
     "vega_core.rl.cli",
+    "vega_core.vehicles.cli",
     "vega_viz.cli",
 )
 

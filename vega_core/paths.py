@@ -1,4 +1,12 @@
-"""Where VEGA keeps things: repository assets, the user cache (built graphs) and the raw-data directory.
+"""Where VEGA keeps things: the shipped assets, the user cache (built graphs) and the raw-data directory.
+
+Shipped assets
+--------------
+Presets, road speeds, the PINO operator and the policies live in the repository's top-level ``assets/``
+folder (the single source). A wheel or ``pip install .`` copies that folder into the package as
+``vega_core/assets`` (``setup.py``: ``build_py``), so an installed VEGA needs no checkout. Read them only
+through :func:`asset` / :func:`assets_dir` (:mod:`importlib.resources` of the installed package, else the
+checkout's ``assets/`` for an editable install or a plain checkout).
 
 Environment variables
 ---------------------
@@ -21,15 +29,48 @@ from __future__ import annotations
 import os
 import re
 import time
+from importlib import resources
 from pathlib import Path
 
 from platformdirs import user_cache_dir
 
+#: the checkout this module lies in (meaningful only when running from a checkout / editable install)
 REPO_ROOT = Path(__file__).resolve().parent.parent
-ASSETS_DIR = REPO_ROOT / "assets"
+#: where an installed package holds its copy of the repository's ``assets/`` (relative to ``vega_core``)
+PACKAGED_ASSETS = "assets"
 #: a partial file not written to for this long is stale whatever its PID says (PIDs are reused), s
 STALE_AGE_S = 3600.0
 _PART_RE = re.compile(r"\.part(\d+)$")
+
+
+def assets_dir() -> Path:
+    """The folder holding the shipped assets (``road_speeds.json``, ``vehicles.json``, ``policy/``, ``pino/``).
+
+    The installed package's ``vega_core/assets`` (found with :mod:`importlib.resources`) when there is one,
+    else the checkout's top-level ``assets/``. Raises ``FileNotFoundError`` when neither exists (a broken
+    install).
+    """
+    packaged = resources.files("vega_core").joinpath(PACKAGED_ASSETS)
+    if packaged.is_dir():
+        if not isinstance(packaged, Path):  # pragma: no cover - a zipped install
+            raise FileNotFoundError(f"VEGA's assets are inside an archive ({packaged}); install VEGA into a "
+                                    "folder (pip install extracts wheels) to use them")
+        return packaged
+    checkout = REPO_ROOT / "assets"
+    if checkout.is_dir():
+        return checkout
+    raise FileNotFoundError(f"VEGA's assets are missing (neither {packaged} nor {checkout}); reinstall VEGA "
+                            "(pip install vega, or ./scripts/setup in a checkout)")
+
+
+def asset(relpath: str) -> Path:
+    """The path of one shipped asset, e.g. ``asset("road_speeds.json")`` or ``asset("policy/vega_policy.pt")``
+    (the file may not exist: callers that treat an asset as optional check ``.is_file()``)."""
+    return assets_dir() / relpath
+
+
+#: :func:`assets_dir` at import (kept for code that imports the constant; new code calls :func:`asset`)
+ASSETS_DIR = assets_dir()
 
 
 def cache_dir() -> Path:

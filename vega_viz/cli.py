@@ -10,15 +10,17 @@ import sys
 import threading
 import time
 
+from vega_core import REGION_NAMES
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
         "serve", help="the route explorer web app (viser)",
         description="Serve the route explorer: the region's road network, preset trips, every planner side "
                     "by side, a SoC timeline and export. Open the printed URL in a browser.")
-    p.add_argument("--region", default="fr", help="region graph to show (us, fr, jp, ...; default: fr)")
+    p.add_argument("--region", default="fr", help=f"region graph to show: {REGION_NAMES} (default: fr)")
     p.add_argument("--host", default="127.0.0.1", help="interface to bind (default: localhost only)")
-    p.add_argument("--port", type=int, default=8080, help="port (default 8080; the next free one is used)")
+    p.add_argument("--port", type=int, default=8080, help="port (default 8080; when it is busy the next free one is used and printed)")
     p.add_argument("--vehicle", action="append", default=[], metavar="FILE",
                    help="extra vehicle preset JSON file for the vehicle dropdown (repeatable)")
     p.add_argument("--chargers", default=None, metavar="YEAR",
@@ -82,6 +84,14 @@ def host_warning(host: str, token: str | None) -> str | None:
     return msg
 
 
+def port_notice(requested: int, actual: int) -> str | None:
+    """The line printed when the requested port was busy and the server took another (None otherwise; port 0
+    asks for any free port)."""
+    if requested in (0, actual):
+        return None
+    return f"port {requested} is in use: serving on port {actual} instead"
+
+
 def build_app(region: str, vehicle_files: list[str] | None = None, max_segments: int | None = None,
               chargers: str | None = None, **kwargs):
     """An :class:`~vega_viz.app.ExplorerApp` for ``region`` (charger network ``chargers``: ``"2022"``, ``"2026"``
@@ -128,6 +138,9 @@ def _serve(args: argparse.Namespace) -> int:
         if token:
             print(f"Access token required: enter it in the page, or open "
                   f"http://{host}:{server.get_port()}/?websocket=ws://{host}:{server.get_port()}/?token=<TOKEN>")
+        notice = port_notice(args.port, server.get_port())
+        if notice:
+            print(notice, flush=True)
         print(f"Open http://{host}:{server.get_port()}  (Ctrl+C to stop)")
         while True:
             time.sleep(3600)

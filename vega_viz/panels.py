@@ -82,12 +82,14 @@ def readout_markdown(planner: str, state: TimelineState | None) -> str:
             f"Next stop: {nxt}")
 
 
-def chart_data(geoms: dict[str, RouteGeometry], t_cursor_h: float, n: int = CHART_POINTS):
-    """uPlot data: a time grid (h), each planner's SoC on it (NaN after arrival), and a cursor line.
+def chart_data(geoms: dict[str, RouteGeometry], t_cursor_h: float, n: int = CHART_POINTS,
+               quantity: str = "soc_pct", cursor_range: tuple[float, float] = (0.0, 100.0)):
+    """uPlot data: a time grid (h), each planner's ``quantity`` on it (``"soc_pct"``, %, or ``"elev_m"``, m;
+    NaN after arrival), and a cursor line.
 
     Returns
     -------
-    tuple of (M,) float64 arrays: time, one SoC series per planner, then the cursor (0 and 100 % at the
+    tuple of (M,) float64 arrays: time, one series per planner, then the cursor (``cursor_range`` at the
     cursor time, NaN elsewhere).
     """
     t_max = max([g.total_h for g in geoms.values()] + [1e-6])
@@ -97,12 +99,23 @@ def chart_data(geoms: dict[str, RouteGeometry], t_cursor_h: float, n: int = CHAR
     x = np.concatenate([grid[:pos], [c, c], grid[pos:]])
     series = []
     for g in geoms.values():
-        y = np.interp(x, g.t_h, g.soc_pct)
+        v = getattr(g, quantity)
+        y = np.interp(x, g.t_h, v) if v is not None and np.isfinite(v).all() else np.full(x.shape, np.nan)
         y[x > g.total_h + 1e-9] = np.nan
         series.append(y)
     cursor = np.full(x.shape, np.nan)
-    cursor[pos], cursor[pos + 1] = 0.0, 100.0
+    cursor[pos], cursor[pos + 1] = cursor_range
     return (x, *series, cursor)
+
+
+def elevation_range_m(geoms: dict[str, RouteGeometry]) -> tuple[float, float] | None:
+    """(low, high) elevation over the routes, m, padded for the chart; None when no route has terrain."""
+    z = [g.elev_m for g in geoms.values() if g.elev_m is not None and np.isfinite(g.elev_m).all()]
+    if not z:
+        return None
+    lo, hi = float(min(a.min() for a in z)), float(max(a.max() for a in z))
+    pad = max(50.0, 0.05 * (hi - lo))
+    return max(0.0, lo - pad) if lo >= 0 else lo - pad, hi + pad
 
 
 @dataclass
@@ -129,6 +142,7 @@ class Panels:
     export: Any
     #: last accepted client values (a bad value from a client is reverted to these)
     good: dict[str, Any] = field(default_factory=dict)
+    elev_chart: Any = None
     #: "Paper setting" checkbox (None in stand-ins without it)
     paper: Any = None
 
@@ -186,17 +200,30 @@ class Panels:
         names = tuple(session.geoms)
         if not names:
             self.chart.visible = False
+            if self.elev_chart is not None:
+                self.elev_chart.visible = False
             return
         data = chart_data(session.geoms, float(self.time.value))
+        rng = elevation_range_m(session.geoms)
         if names != self.chart_names:
             series = [{"label": "time (h)"}]
             for i, n in enumerate(names):
                 series.append({"label": n, "stroke": _hex(planner_color(n, i)), "width": 2})
             series.append({"label": "now", "stroke": "#dddddd", "width": 1, "dash": [4, 4]})
             self.chart.series = tuple(series)
+            if self.elev_chart is not None:
+                self.elev_chart.series = tuple(series)
             self.chart_names = names
         self.chart.data = data
         self.chart.visible = True
+        if self.elev_chart is not None:
+            if rng is None:
+                self.elev_chart.visible = False
+            else:
+                self.elev_chart.scales = {"x": {"time": False}, "y": {"auto": False, "range": rng}}
+                self.elev_chart.data = chart_data(session.geoms, float(self.time.value), quantity="elev_m",
+                                                  cursor_range=rng)
+                self.elev_chart.visible = True
 
     def show_readout(self, planner: str, state: TimelineState | None) -> None:
         self.readout.content = readout_markdown(planner, state)
@@ -264,6 +291,10 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
                               title="SoC (%) over trip time (h)", height=210, visible=False, padding=(14, 18, 0, 0),
                               scales={"x": {"time": False}, "y": {"auto": False, "range": (0.0, 100.0)}},
                               legend={"show": True})
+        elev_chart = gui.add_uplot((np.zeros(2), np.zeros(2)), ({"label": "time (h)"}, {"label": "elevation"}),
+                                   title="Elevation (m) over trip time (h)", height=150, visible=False,
+                                   padding=(14, 18, 0, 0), scales={"x": {"time": False}, "y": {"auto": True}},
+                                   legend={"show": False})
     with gui.add_folder("Compare"):
         compare = gui.add_markdown("_Plan a trip to compare planners._")
     with gui.add_folder("Export", expand_by_default=False):
@@ -272,7 +303,8 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
 
     panels = Panels(gui, preset, start_text, goal_text, soc, vehicle, plan, progress, status, enabled, route,
                     time, readout, chart, ("SoC",), compare, export_format, export,
-                    good={"soc": float(soc.value), "time": 0.0, "vehicle": vehicle.value}, paper=paper)
+                    good={"soc": float(soc.value), "time": 0.0, "vehicle": vehicle.value}, paper=paper,
+                    elev_chart=elev_chart)
 
     # every value a client sends is checked by the session (finite, in range, a known choice) before use
     @preset.on_update

@@ -211,6 +211,7 @@ class RouteGeometry:
     dist_km : (K,) float64  distance driven at each point, km
     soc_pct : (K,) float64  SoC at each point, %
     step : (K,) int64     number of trip steps completed at each point
+    elev_m : (K,) float64  elevation at each point, m (NaN where the graph has no terrain)
     """
 
     xy: np.ndarray
@@ -218,6 +219,7 @@ class RouteGeometry:
     dist_km: np.ndarray
     soc_pct: np.ndarray
     step: np.ndarray
+    elev_m: np.ndarray | None = None
 
     @classmethod
     def from_trip(cls, trip: Trip, frame: MapFrame) -> RouteGeometry:
@@ -227,7 +229,9 @@ class RouteGeometry:
         dt = np.array([0.0] + [s.dt_h for s in trip.steps])
         dk = np.array([0.0] + [s.length_km for s in trip.steps])
         soc = np.array([trip.initial_soc_pct] + [s.soc_pct for s in trip.steps])
-        return cls(xy, np.cumsum(dt), np.cumsum(dk), soc, np.arange(len(lat), dtype=np.int64))
+        z = [trip.start.get("elevation_m")] + [s.elevation_m for s in trip.steps]
+        elev = np.array([np.nan if v is None else v for v in z], dtype=np.float64)
+        return cls(xy, np.cumsum(dt), np.cumsum(dk), soc, np.arange(len(lat), dtype=np.int64), elev)
 
     @property
     def total_h(self) -> float:

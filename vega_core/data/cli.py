@@ -4,9 +4,11 @@ Subcommands
 -----------
 ``vega data sources``                 the source table (key, files, origin, licence)
 ``vega data fetch [SOURCE ...|--all]`` copy from ``$VEGA_MIRROR`` or download (progress, size/sha256 check)
-``vega data build REGION [--force]``  build a region graph into the user cache (us, us-core, fr, jp, osm:PATH)
+``vega data build REGION [--force]``  build a region graph into the user cache (us, us-core, fr, jp, jp-mlit,
+                                      osm:PATH)
 ``vega data info REGION [--json]``    nodes, edges, chargers (attached / unattached, access legs), components
-                                      dropped, bbox, total km, build time
+                                      dropped, bbox, total km, build time, terrain (DEM grids used and the
+                                      nodes each served, elevation range, total climb)
 
 ``--chargers`` (build, info): a network year (``2022``, ``2026``), a source key (``vega data sources``) or
 ``none``; default: the most recent list covering the region.
@@ -16,13 +18,29 @@ from __future__ import annotations
 
 import argparse
 
+from vega_core import REGION_NAMES
 from vega_core.io import strict_json
 
 INFO_KEYS = ("region", "nodes", "edges", "chargers", "chargers_unattached", "charger_sites_considered",
              "charger_source", "charger_attach_mode", "charger_attach_max_km", "charger_attach_mean_km",
              "charger_attach_worst_km", "charger_edges_split", "charger_leg_detour_factor", "charger_leg_speed_kmh", "components_dropped",
              "nodes_dropped", "bbox", "total_km", "road_km", "build_s", "built_at", "source", "tm_commit",
-             "road_classes", "cache_file")
+             "road_classes", "terrain", "cache_file")
+
+
+def terrain_summary(terrain: dict | None) -> str:
+    """One-paragraph text of a graph's ``meta["terrain"]`` (:func:`vega_core.terrain.add_terrain`)."""
+    if not terrain:
+        return "none (graph built without terrain)"
+    grids = ", ".join(f"{r['grid']} ({r['resolution']}) {r.get('nodes', 0):,} nodes" for r in terrain["grids"]
+                      if r.get("nodes", 0) or r.get("interior_samples", 0))
+    lo, hi = terrain["elev_m_range"] or (float("nan"), float("nan"))
+    text = (f"grids: {grids}; elevation {lo:,.0f} to {hi:,.0f} m; climb {terrain['climb_m_total'] / 1e3:,.1f} km "
+            f"over all directed edges; {terrain['sub_segments']:,} sub-segments <= "
+            f"{terrain['params']['max_seg_km']:g} km")
+    if terrain.get("missing"):
+        text += f"; not available: {', '.join(terrain['missing'])}"
+    return text
 
 
 def _cmd_sources(args) -> int:
@@ -34,15 +52,24 @@ def _cmd_sources(args) -> int:
     if args.json:
         print(strict_json({k: {"description": s.description, "origin": s.origin, "licence": s.licence,
                                "files": [{"name": f.name, "mirror": f.mirror, "url": f.url, "size": f.size,
-                                          "sha256": f.sha256} for f in s.files]} for k, s in SOURCES.items()}))
+                                          "sha256": f.sha256,
+                                          "package": f.package.requirement if f.package else None}
+                                         for f in s.files]} for k, s in SOURCES.items()}))
         return 0
-    t = Table(title="VEGA data sources")
-    for c in ("key", "files", "origin", "licence"):
+    t = Table(title="VEGA data sources (full sha256: --json)")
+    for c in ("key", "files", "size, sha256", "origin", "licence"):
         t.add_column(c, overflow="fold")
     for s in SOURCES.values():
-        t.add_row(s.key, "\n".join(f.name for f in s.files), s.origin, s.licence)
+        t.add_row(s.key, "\n".join(f.name for f in s.files), "\n".join(_size_sha(f) for f in s.files), s.origin,
+                  s.licence)
     Console().print(t)
     return 0
+
+
+def _size_sha(f) -> str:
+    """``1.4 MB 823d9841…``: a file's size and the start of its sha256 (for the table)."""
+    size = "?" if f.size is None else (f"{f.size / 1e6:.1f} MB" if f.size >= 100_000 else f"{f.size / 1e3:.1f} kB")
+    return f"{size} {f.sha256[:8]}…" if f.sha256 else size
 
 
 def _cmd_fetch(args) -> int:
@@ -92,6 +119,8 @@ def _cmd_info(args) -> int:
     for k, v in info.items():
         if k == "bbox" and v:
             v = "[" + ", ".join(f"{x:.4f}" for x in v) + "]  (min_lat, min_lon, max_lat, max_lon)"
+        elif k == "terrain":
+            v = terrain_summary(v)
         elif isinstance(v, float):
             v = f"{v:,.1f}" if abs(v) >= 100 else f"{v:.3f}"
         elif isinstance(v, int):
@@ -104,7 +133,8 @@ def _cmd_info(args) -> int:
 def register(subparsers) -> None:
     """Add the ``data`` command group."""
     p = subparsers.add_parser("data", help="fetch sources, build/inspect region graphs",
-                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+                              description=__doc__.replace("``", ""),  # plain text, not RST
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="data_command", metavar="SUBCOMMAND")
     p.set_defaults(func=lambda a: (p.print_help(), 0)[1])
 
@@ -121,7 +151,7 @@ def register(subparsers) -> None:
     f.set_defaults(func=_cmd_fetch)
 
     b = sub.add_parser("build", help="build a region graph into the user cache")
-    b.add_argument("region", help="us, us-core, fr, jp or osm:PATH")
+    b.add_argument("region", help=REGION_NAMES)
     b.add_argument("--force", action="store_true", help="rebuild even when cached")
     b.add_argument("--chargers", default=None,
                    help="charger list: a year (2022, 2026), a source key, or 'none' (default: the most recent "
@@ -129,7 +159,7 @@ def register(subparsers) -> None:
     b.set_defaults(func=_cmd_build)
 
     i = sub.add_parser("info", help="statistics of a region graph (builds it on first use)")
-    i.add_argument("region", help="us, us-core, fr, jp or osm:PATH")
+    i.add_argument("region", help=REGION_NAMES)
     i.add_argument("--json", action="store_true", help="print JSON (keys nodes, edges, chargers, bbox, total_km, ...)")
     i.add_argument("--chargers", default=None,
                    help="charger list: a year (2022, 2026), a source key, or 'none' (default per region)")

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vega_core.paths import ASSETS_DIR
+from vega_core.paths import asset
 
 OSM_CLASSES: tuple[str, ...] = ("motorway", "trunk", "primary", "motorway_link", "trunk_link", "primary_link")
 _NUM_UNIT = re.compile(r"^\s*([0-9]+(?:[.,][0-9]+)?)\s*(mph|km/h|kmh|kph|knots)?\s*$", re.I)
@@ -29,7 +29,7 @@ _NUM_UNIT = re.compile(r"^\s*([0-9]+(?:[.,][0-9]+)?)\s*(mph|km/h|kmh|kph|knots)?
 @lru_cache(maxsize=1)
 def speed_table() -> dict:
     """The parsed ``assets/road_speeds.json``."""
-    with open(ASSETS_DIR / "road_speeds.json", encoding="utf-8") as f:
+    with open(asset("road_speeds.json"), encoding="utf-8") as f:
         return json.load(f)
 
 

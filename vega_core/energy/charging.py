@@ -6,7 +6,10 @@ A vehicle's charging curve is given as cumulative minutes ``T_cum(b)`` from 0 % 
 ``T_cum(b) = w . [b, b^2, b^3, b^4, b^5]`` for the Tesla Model 3 LR; :class:`PolynomialChargingCurve`), or as a
 measured table (:class:`TabulatedChargingCurve`). Its battery-side power at SoC ``b`` follows from the slope:
 ``P_veh(b) = (B / 100) / (dT_cum/db / 60)`` kW for a usable capacity ``B`` kWh (1 % of SoC is ``B / 100`` kWh).
-The paper's curve peaks at 208 kW near 20 % and falls to 47 kW at 80 % with ``B = 75`` kWh.
+The paper's curve peaks at 208 kW near 20 % and falls to 47 kW at 80 % with ``B = 75`` kWh. A vehicle with its
+own curve (``VehicleParams.charge_curve``: measured power, kW, at SoC points) charges along it instead:
+:func:`curve_from_power_kw` integrates ``T_cum(b) = 60 (B/100) int_0^b ds / P(s)`` with the vehicle's ``B``
+(:func:`vehicle_curve`; the planners' tables take it, :func:`vega_core.planners.simulate.charging_table`).
 
 Site power
 ----------
@@ -30,6 +33,7 @@ re-simulation and the RL environment all read the same table.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -215,3 +219,65 @@ def efficient_stop_soc(table: SiteCharging, node: int, from_pct: float, overhead
     s = soc_grid()
     t = np.interp(levels, s, table.grids[k]) - np.interp(from_pct, s, table.grids[k])
     return float(levels[int(np.argmin((overhead_min + t) / (levels - from_pct)))])
+
+
+# ---------------------------------------------------------------------------- a vehicle's own curve
+#: power floor of a measured curve, kW: a curve ending at 0 kW at 100 % still charges in finite time
+MIN_CURVE_KW = 1.0
+#: SoC step of the tabulated minutes of a measured power curve, % (exact at the measured points)
+POWER_CURVE_STEP_PCT = 0.25
+
+
+def curve_from_power_kw(points, battery_kwh: float, name: str = "vehicle",
+                        step_pct: float = POWER_CURVE_STEP_PCT) -> TabulatedChargingCurve:
+    """The charging curve of a measured DC power curve ``P(b)``: cumulative minutes on a fine SoC grid.
+
+    Parameters
+    ----------
+    points : sequence of (soc_pct, kW)
+        Battery-side charging power (kW) at SoC (%), strictly increasing SoC; linear in between and constant
+        beyond the first / last point (as the published curves are drawn). Powers below :data:`MIN_CURVE_KW`
+        count as that floor.
+    battery_kwh : float
+        Usable capacity ``B``, kWh: 1 % of SoC is ``B / 100`` kWh, so the same kW curve takes longer per % on a
+        bigger battery.
+    name : str
+        Label of the curve.
+    step_pct : float
+        Tabulation step, %; the measured SoC points are always grid points.
+
+    Returns
+    -------
+    TabulatedChargingCurve
+        ``T_cum(b) = 60 (B/100) integral_0^b ds / P(s)`` minutes, integrated exactly for the piecewise-linear
+        ``P`` (``ds (ln P1 - ln P0) / (P1 - P0)`` per step), so :func:`power_kw` of it returns ``P`` to within the
+        grid step.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 2 or pts.shape[0] < 2 or np.any(np.diff(pts[:, 0]) <= 0):
+        raise ValueError("a power curve needs >= 2 (soc_pct, kW) points with increasing SoC")
+    if not (np.isfinite(battery_kwh) and battery_kwh > 0):
+        raise ValueError(f"battery capacity must be a positive number of kWh, got {battery_kwh!r}")
+    grid = np.union1d(np.linspace(0.0, 100.0, int(round(100.0 / step_pct)) + 1),
+                      np.clip(pts[:, 0], 0.0, 100.0))
+    p = np.maximum(np.interp(grid, pts[:, 0], pts[:, 1]), MIN_CURVE_KW)
+    p0, p1, ds = p[:-1], p[1:], np.diff(grid)
+    same = np.isclose(p0, p1, rtol=1e-12, atol=0.0)
+    inv_mean = np.where(same, 1.0 / p0, np.log(p1 / p0) / np.where(same, 1.0, p1 - p0))  # mean of 1/P, 1/kW
+    minutes = np.concatenate(([0.0], np.cumsum(60.0 * battery_kwh / 100.0 * ds * inv_mean)))
+    return TabulatedChargingCurve(tuple(float(x) for x in grid), tuple(float(x) for x in minutes), name)
+
+
+@lru_cache(maxsize=256)
+def _vehicle_curve(points: tuple, battery_kwh: float, name: str) -> TabulatedChargingCurve:
+    return curve_from_power_kw(points, battery_kwh, name)
+
+
+def vehicle_curve(vehicle) -> TabulatedChargingCurve | None:
+    """The vehicle's own charging curve (its ``charge_curve`` power points with its ``battery_kwh``), None when it
+    has none (then the planners use :data:`DEFAULT_CHARGING_CURVE`). The same object for the same vehicle data
+    (cached), so the per-graph tables that key on the curve are reused."""
+    pts = getattr(vehicle, "charge_curve", None)
+    if pts is None:
+        return None
+    return _vehicle_curve(tuple(pts), float(vehicle.battery_kwh), f"{vehicle.name} (own curve)")

@@ -5,11 +5,18 @@ numpy arrays (vectorised over edges or time samples) and, where noted, torch ten
 
 Equations (paper, Sec. IV)
 --------------------------
-P_m   = 1/2 rho A Cd v^3 + Crr m g v + m a v                           (mechanical power, W)
+P_m   = 1/2 rho A Cd v^3 + Crr m g v + m a v + m g v sin(alpha)        (mechanical power, W)
 P_bat = [P_m]+ / eta - mu [-P_m]+ + P_aux                              (battery power, W; > 0 discharge)
-P_seg = (1/2 rho A Cd v^3 + Crr m g v) / eta + P_aux                    (constant-speed segment power, W)
-E_ij  = P_seg(v_ij) * (d_ij / v_ij) / 3.6e6                              (segment energy, kWh)
-b'    = b - 100 E / B                                                    (SoC after a move, %)
+P_seg = (1/2 rho A Cd v^3 + Crr m g v) / eta + P_aux                    (constant-speed flat segment power, W)
+E_ij  = P_seg(v_ij) * (d_ij / v_ij) / 3.6e6                              (flat segment energy, kWh)
+E_ij  = sum_k ([M_k]+ / eta - mu [-M_k]+ + P_aux t_k) / 3.6e6,          (graded edge energy, kWh: sub-segments k
+        M_k = (1/2 rho A Cd v^2 + Crr m g) l_k + m g dh_k                of length l_k, rise dh_k, t_k = l_k / v)
+b'    = min(100, b - 100 E / B)                                          (SoC after a move, %; a descent can
+                                                                          raise it, never above a full battery)
+
+The paper drops the grade term ``m g v sin(alpha)`` (flat roads, alpha = 0); VEGA keeps it (the ``--flat``
+option and the paper preset set it to zero). At constant speed over a sub-segment of constant grade,
+``P_m t = F_road l + m g dh`` exactly (``l sin(alpha) = dh``), which is what :func:`edge_energy_kwh` sums.
 T_cum(b) = w . [b, b^2, b^3, b^4, b^5]   (minutes);  T_chg(b1->b2) = T_cum(b2) - T_cum(b1)
 """
 
@@ -45,6 +52,12 @@ class VehicleParams:
     name : str       label for reports
     dc_max_kw : float or None  the vehicle's DC fast-charging maximum, kW (optional; None: the charging
                      curve alone limits the power; see :mod:`vega_core.energy.charging`)
+    charge_curve : tuple of (soc_pct, kW) or None  the vehicle's own DC charging curve, battery-side power (kW)
+                     at SoC (%), points with increasing SoC, linear in between (optional; None: the paper's
+                     Model 3 LR curve). Converted to charging minutes with ``battery_kwh``
+                     (:func:`vega_core.energy.charging.vehicle_curve`)
+    charger_efficiency : float or None  wall-to-battery efficiency of AC charging, (0, 1] (optional; reports
+                     the energy bought at the wall, never the planning)
     """
 
     Cd: float
@@ -57,8 +70,12 @@ class VehicleParams:
     battery_kwh: float
     name: str = "custom"
     dc_max_kw: float | None = None
+    charge_curve: tuple[tuple[float, float], ...] | None = None
+    charger_efficiency: float | None = None
 
     def __post_init__(self) -> None:
+        if self.charge_curve is not None:  # lists from JSON -> a hashable tuple of (soc_pct, kW) pairs
+            object.__setattr__(self, "charge_curve", _charge_curve_points(self.charge_curve))
         checks = {
             "Cd": 0.0 < self.Cd < 2.0,
             "Crr": 0.0 < self.Crr < 0.1,
@@ -69,6 +86,7 @@ class VehicleParams:
             "mu": 0.0 <= self.mu <= 1.0,
             "battery_kwh": 0.5 < self.battery_kwh < 1000.0,
             "dc_max_kw": self.dc_max_kw is None or 1.0 <= self.dc_max_kw <= 2000.0,
+            "charger_efficiency": self.charger_efficiency is None or 0.0 < self.charger_efficiency <= 1.0,
         }
         bad = [f"{k}={getattr(self, k)!r}" for k, ok in checks.items() if not ok]
         if bad:
@@ -87,7 +105,7 @@ class VehicleParams:
         unknown = set(d) - names
         if unknown:
             raise ValueError(f"unknown vehicle parameter(s) {sorted(unknown)}; expected {sorted(names)}")
-        missing = names - set(d) - {"name", "dc_max_kw"}
+        missing = names - set(d) - _OPTIONAL_FIELDS
         if missing:
             raise ValueError(f"missing vehicle parameter(s) {sorted(missing)}")
         bad = []
@@ -95,22 +113,50 @@ class VehicleParams:
             if k == "name":
                 if not isinstance(v, str):
                     bad.append(f"name={v!r} (expected a string)")
-            elif k == "dc_max_kw" and v is None:
+            elif k in _OPTIONAL_FIELDS and v is None:
                 continue
+            elif k == "charge_curve":
+                try:
+                    _charge_curve_points(v)
+                except ValueError as exc:
+                    bad.append(f"charge_curve: {exc}")
             elif isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
                 bad.append(f"{k}={v!r} (expected a number)")
             elif not math.isfinite(v):
                 bad.append(f"{k}={v!r} (expected a finite number)")
         if bad:
             raise ValueError(f"bad vehicle parameter value(s): {', '.join(bad)}; fix the vehicle file")
-        return cls(**{k: (v if k == "name" or v is None else float(v)) for k, v in d.items()})
+        return cls(**{k: (v if k in ("name", "charge_curve") or v is None else float(v)) for k, v in d.items()})
 
     def with_(self, **changes) -> VehicleParams:
         return replace(self, **changes)
 
 
+#: fields a vehicle file may leave out (or set to null)
+_OPTIONAL_FIELDS = frozenset({"name", "dc_max_kw", "charge_curve", "charger_efficiency"})
+
+
+def _charge_curve_points(points) -> tuple[tuple[float, float], ...]:
+    """``points`` as a tuple of ``(soc_pct, kW)`` float pairs; ValueError unless there are >= 2 finite pairs with
+    strictly increasing SoC in [0, 100] % and power >= 0 kW."""
+    try:
+        out = tuple((float(s), float(p)) for s, p in points)
+    except (TypeError, ValueError):
+        raise ValueError(f"expected [[soc_pct, kW], ...], got {str(points)[:60]!r}") from None
+    s = [a for a, _ in out]
+    if len(out) < 2 or not all(math.isfinite(a) and math.isfinite(b) for a, b in out):
+        raise ValueError("expected at least two finite [soc_pct, kW] points")
+    if s[0] < 0.0 or s[-1] > 100.0 or any(b <= a for a, b in zip(s, s[1:], strict=False)):
+        raise ValueError("SoC must increase strictly within 0..100 %")
+    if any(p < 0.0 for _, p in out) or max(p for _, p in out) <= 0.0:
+        raise ValueError("power must be >= 0 kW and positive somewhere")
+    return out
+
+
 # ---------------------------------------------------------------------------- presets
-PRESETS_FILE = Path(__file__).resolve().parents[2] / "assets" / "vehicles.json"
+from vega_core.paths import asset as _asset  # noqa: E402
+
+PRESETS_FILE = _asset("vehicles.json")  #: the shipped presets (``assets/vehicles.json``)
 
 
 def list_presets() -> list[str]:
@@ -128,10 +174,15 @@ def _json_kind(x) -> str:
 
 
 def load_vehicle(spec: str | Path | None = None) -> VehicleParams:
-    """A preset name from ``assets/vehicles.json`` or a path to a JSON file.
+    """A vehicle by name or file: a preset of ``assets/vehicles.json``, a JSON file, or a car of the vehicle
+    library (:mod:`vega_core.vehicles`).
 
-    The JSON file may be a flat parameter dict, ``{"vehicle": {...}}`` or ``{"params": {...}}`` (the
-    output of ``vega pino estimate --save-vehicle``). Default: the paper's PINO estimate.
+    Resolution order: an exact preset name; an existing JSON file; then the library by name (its exact key,
+    else a unique case-insensitive match, see :func:`vega_core.vehicles.library.resolve`; an ambiguous name
+    raises ``ValueError`` listing the candidates). The JSON file may be a flat parameter dict,
+    ``{"vehicle": {...}}`` or ``{"params": {...}}`` (the output of ``vega pino estimate --save-vehicle``), or
+    ``{"preset": NAME, ...}``: that preset with the file's parameters replacing its own (e.g. a PINO estimate
+    of ``eta``, ``mu`` and ``P_aux_w``). Default: the paper's PINO estimate.
     """
     presets = json.loads(PRESETS_FILE.read_text())["presets"]
     spec = spec or "model3-pino"
@@ -142,7 +193,14 @@ def load_vehicle(spec: str | Path | None = None) -> VehicleParams:
         return VehicleParams.from_dict(d)
     p = Path(spec)
     if not p.is_file():
-        raise ValueError(f"unknown vehicle {str(spec)!r}: use a preset ({', '.join(presets)}) or a JSON file")
+        if p.is_dir():
+            raise ValueError(f"vehicle {str(spec)!r} is a folder: give a vehicle JSON file or a vehicle name")
+        if p.suffix.lower() == ".json" or (p.parent != Path(".") and p.parent.is_dir()):  # a path, not a name
+            raise ValueError(f"unknown vehicle {str(spec)!r}: no such JSON file (check the path), and not a "
+                             f"vehicle name")
+        from vega_core.vehicles.library import resolve  # lazy: the library is read only when a name needs it
+
+        return resolve(str(spec)).vehicle
     try:
         d = json.loads(p.read_text(encoding="utf-8-sig"))
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
@@ -158,6 +216,11 @@ def load_vehicle(spec: str | Path | None = None) -> VehicleParams:
             d = d[key]
             break
     d = {k: v for k, v in d.items() if k not in ("notes", "source")}
+    if "preset" in d:  # a preset with some parameters replaced
+        base = d.pop("preset")
+        if not isinstance(base, str) or Path(base).is_file():
+            raise ValueError(f"vehicle file {p}: \"preset\" must name a preset or library vehicle, got {base!r}")
+        d = {**load_vehicle(base).to_dict(), **d}
     d.setdefault("name", p.stem)
     return VehicleParams.from_dict(d)
 
@@ -170,9 +233,17 @@ def _pos(x):
     return np.maximum(x, 0.0)
 
 
-def mechanical_power_w(v_ms, a_ms2, Cd, Crr, m_kg, A_m2):
-    """Mechanical power at the wheels on flat road, W (``P_m``). numpy or torch."""
-    return 0.5 * RHO_AIR_KG_M3 * A_m2 * Cd * v_ms**3 + Crr * m_kg * G_M_S2 * v_ms + m_kg * a_ms2 * v_ms
+def mechanical_power_w(v_ms, a_ms2, Cd, Crr, m_kg, A_m2, sin_alpha=0.0):
+    """Mechanical power at the wheels, W (``P_m``, paper eq. P_mech with its grade term ``m g v sin(alpha)``
+    restored). ``sin_alpha`` is the sine of the road's inclination (> 0 uphill; 0 = the paper's flat road;
+    :func:`sin_from_grade` converts a grade rise/run). numpy or torch."""
+    return (0.5 * RHO_AIR_KG_M3 * A_m2 * Cd * v_ms**3 + Crr * m_kg * G_M_S2 * v_ms + m_kg * a_ms2 * v_ms
+            + m_kg * G_M_S2 * v_ms * sin_alpha)
+
+
+def sin_from_grade(grade):
+    """sin(alpha) of a road grade given as rise over horizontal run (-), e.g. 0.06 for 6 %. numpy or torch."""
+    return grade / (1.0 + grade * grade) ** 0.5
 
 
 def battery_power_from_mech_w(p_mech_w, eta, mu, P_aux_w):
@@ -180,14 +251,16 @@ def battery_power_from_mech_w(p_mech_w, eta, mu, P_aux_w):
     return _pos(p_mech_w) / eta - mu * _pos(-p_mech_w) + P_aux_w
 
 
-def battery_power_w(v_ms, a_ms2, Cd, Crr, m_kg, A_m2, P_aux_w, eta, mu):
-    """Instantaneous battery power, W (paper eq. P_bat). numpy or torch."""
-    return battery_power_from_mech_w(mechanical_power_w(v_ms, a_ms2, Cd, Crr, m_kg, A_m2), eta, mu, P_aux_w)
+def battery_power_w(v_ms, a_ms2, Cd, Crr, m_kg, A_m2, P_aux_w, eta, mu, sin_alpha=0.0):
+    """Instantaneous battery power, W (paper eq. P_bat; ``sin_alpha`` as in :func:`mechanical_power_w`).
+    numpy or torch."""
+    return battery_power_from_mech_w(mechanical_power_w(v_ms, a_ms2, Cd, Crr, m_kg, A_m2, sin_alpha), eta, mu,
+                                     P_aux_w)
 
 
-def vehicle_battery_power_w(vp: VehicleParams, v_ms, a_ms2):
+def vehicle_battery_power_w(vp: VehicleParams, v_ms, a_ms2, sin_alpha=0.0):
     """:func:`battery_power_w` with a :class:`VehicleParams`."""
-    return battery_power_w(v_ms, a_ms2, vp.Cd, vp.Crr, vp.m_kg, vp.A_m2, vp.P_aux_w, vp.eta, vp.mu)
+    return battery_power_w(v_ms, a_ms2, vp.Cd, vp.Crr, vp.m_kg, vp.A_m2, vp.P_aux_w, vp.eta, vp.mu, sin_alpha)
 
 
 def segment_power_w(vp: VehicleParams, v_ms):
@@ -203,9 +276,59 @@ def segment_energy_kwh(vp: VehicleParams, length_km, speed_kmh):
     return segment_power_w(vp, v_ms) * dt_s / J_PER_KWH
 
 
+def edge_energy_kwh(vp: VehicleParams, length_km, speed_kmh, seg_ptr=None, seg_len_km=None, seg_rise_m=None):
+    """Battery energy of each edge at constant ``speed_kmh``, with grade when a terrain profile is given, kWh.
+
+    Parameters
+    ----------
+    length_km, speed_kmh : (E,) edge length (km) and speed (km/h)
+    seg_ptr : (E+1,) int64 or None   the sub-segments of edge ``e`` are ``seg_ptr[e]:seg_ptr[e+1]`` (CSR)
+    seg_len_km : (S,) sub-segment length, km (summing to ``length_km`` per edge)
+    seg_rise_m : (S,) sub-segment rise, m (> 0 uphill)
+
+    Returns
+    -------
+    (net_kwh, peak_kwh) : two (E,) float64 arrays. ``net_kwh`` is the energy the edge takes from the battery
+    (< 0 when a descent recovers more than the edge costs). ``peak_kwh`` >= ``max(net_kwh, 0)`` is the largest
+    energy drawn from the edge's start to any sub-segment end inside it: the SoC an edge needs on entry beyond
+    its floor. Without a profile both equal the paper's flat :func:`segment_energy_kwh`.
+
+    Each sub-segment goes through ``eta`` when its mechanical energy is traction and through ``mu`` when it is
+    braking, exactly as eq. P_bat does for the instantaneous power (constant speed, constant grade per
+    sub-segment); ``P_aux`` is drawn throughout.
+    """
+    length_km = np.asarray(length_km, dtype=np.float64)
+    speed_kmh = np.asarray(speed_kmh, dtype=np.float64)
+    if seg_ptr is None:
+        e = np.asarray(segment_energy_kwh(vp, length_km, speed_kmh), dtype=np.float64)
+        return e, np.maximum(e, 0.0)
+    seg_ptr = np.asarray(seg_ptr, dtype=np.int64)
+    n_seg = np.diff(seg_ptr)
+    if seg_ptr.shape != (length_km.size + 1,) or np.any(n_seg < 1):
+        raise ValueError("terrain profile does not match the edges (every edge needs >= 1 sub-segment): rebuild "
+                         "the graph")
+    v_ms = np.repeat(speed_kmh / KMH_PER_MS, n_seg)
+    l_m = np.asarray(seg_len_km, dtype=np.float64) * 1000.0
+    f_road_n = 0.5 * RHO_AIR_KG_M3 * vp.A_m2 * vp.Cd * v_ms**2 + vp.Crr * vp.m_kg * G_M_S2
+    mech_j = f_road_n * l_m + vp.m_kg * G_M_S2 * np.asarray(seg_rise_m, dtype=np.float64)
+    bat_j = battery_power_from_mech_w(mech_j, vp.eta, vp.mu, vp.P_aux_w * l_m / v_ms)
+    cum = np.cumsum(bat_j) / J_PER_KWH
+    end = cum[seg_ptr[1:] - 1]
+    start = np.concatenate(([0.0], end[:-1]))
+    net = end - start
+    peak = np.maximum.reduceat(cum, seg_ptr[:-1]) - start
+    return net, np.maximum(peak, np.maximum(net, 0.0))
+
+
+def soc_after_edge_pct(soc_pct, dsoc_pct):
+    """SoC after an edge that uses ``dsoc_pct`` (%, < 0 on a recovering descent): never above 100 %."""
+    return np.minimum(100.0, np.asarray(soc_pct) - dsoc_pct)
+
+
 def soc_after_move_pct(soc_pct, energy_kwh, battery_kwh):
-    """SoC after using ``energy_kwh``: ``b - 100 E / B`` (%)."""
-    return soc_pct - 100.0 * np.asarray(energy_kwh) / battery_kwh
+    """SoC after using ``energy_kwh``: ``min(100, b - 100 E / B)`` (%; ``E < 0``, a recovering descent, raises
+    it, never above a full battery)."""
+    return soc_after_edge_pct(soc_pct, 100.0 * np.asarray(energy_kwh) / battery_kwh)
 
 
 def energy_to_soc_pct(energy_kwh, battery_kwh):

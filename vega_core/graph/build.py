@@ -22,8 +22,11 @@ Pipeline: waypoints -> junction dedupe (coordinates rounded to 1e-6 deg) -> segm
 tie the faster class) -> largest strongly connected component -> CSR -> charger sites as their own nodes
 (:mod:`vega_core.graph.stations`: each site within :data:`~vega_core.graph.stations.ATTACH_MAX_KM` of a road
 gets a node at its raw coordinate, joined by two access legs to the nearest road point, the edge split
-there) -> CSR again -> saved atomically to the user cache as an ``.npz`` whose name holds a hash of the
-inputs, the attach parameters and :data:`BUILD_VERSION` (stale caches rebuild automatically).
+there) -> CSR again -> terrain (:func:`vega_core.terrain.add_terrain`: every node's elevation and every edge's
+profile in sub-segments of at most 1 km, from the finest DEM grid covering each point; ``meta["terrain"]``
+names the grids, their sha256 and how many nodes each served) -> saved atomically to the user cache as an
+``.npz`` whose name holds a hash of the inputs, the attach parameters, the DEM grids (their identity) and the
+profile parameters, and :data:`BUILD_VERSION` (stale caches rebuild automatically).
 
 Charger lists: ``chargers=None`` takes the region's most recent list
 (:data:`~vega_core.data.chargers.DEFAULT_CHARGERS`); a year (``"2022"``, ``"2026"``), a source key or
@@ -58,8 +61,9 @@ from vega_core.graph.road_graph import GraphCacheError, RoadGraph
 
 #: bump when the build pipeline changes: every cached graph is rebuilt
 #: 4: names of the 2022 charger CSV repaired from reference lists; 5: meta under meta_sha256;
-#: 6: charger sites are their own nodes joined by access legs (edges split), not snapped to road nodes
-BUILD_VERSION = 6
+#: 6: charger sites are their own nodes joined by access legs (edges split), not snapped to road nodes;
+#: 7: terrain (node elevations, per-edge sub-segment profiles, climb/descent) from the DEM grids
+BUILD_VERSION = 7
 SPEED_MIN_KMH, SPEED_MAX_KMH = 5.0, 140.0
 
 
@@ -118,9 +122,9 @@ def _console():
 
 
 def _assets_sha() -> str:
-    from vega_core.paths import ASSETS_DIR
+    from vega_core.paths import asset
 
-    return hashlib.sha256((ASSETS_DIR / "road_speeds.json").read_bytes()).hexdigest()
+    return hashlib.sha256(asset("road_speeds.json").read_bytes()).hexdigest()
 
 
 def _resolve_osm_path(spec: str) -> Path:
@@ -168,15 +172,18 @@ def _memo_key(region: str, chargers: str | None) -> tuple[str, str]:
 
 
 def cache_key(region: str, chargers: str | None = None) -> str:
-    """Hash of everything a region's graph depends on (inputs, speed table, build version)."""
+    """Hash of everything a region's graph depends on (inputs, speed table, DEM grids, build version)."""
     from vega_core.data.chargers import NAME_REFERENCES, NAME_REPAIR_KM
     from vega_core.data.sources import source_identity
     from vega_core.graph.stations import ATTACH_PARAMS
+    from vega_core.terrain.dem import dem_identity
+    from vega_core.terrain.profile import PROFILE_PARAMS
 
     region = normalize_region(region)
     ck = _charger_key(region, chargers)
     parts: dict = {"v": BUILD_VERSION, "region": region, "speeds": _assets_sha(),
-                   "attach": ATTACH_PARAMS if ck else None, "chargers": source_identity(ck) if ck else None}
+                   "attach": ATTACH_PARAMS if ck else None, "chargers": source_identity(ck) if ck else None,
+                   "terrain": {"dem": dem_identity(), "profile": PROFILE_PARAMS}}
     if ck == "sc-csv-2022":  # its names are repaired from the reference lists
         parts["charger_name_refs"] = [source_identity(k) for k in NAME_REFERENCES] + [NAME_REPAIR_KM]
     if region.startswith("osm:"):
@@ -458,6 +465,7 @@ def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) ->
     from vega_core.data.chargers import CHOICE_NOTE, load_chargers
     from vega_core.data.sources import TM_COMMIT, get_source
     from vega_core.graph.stations import ATTACH_MODE, attach_stations
+    from vega_core.terrain import add_terrain
 
     t0 = time.perf_counter()
     with Progress(SpinnerColumn(), TextColumn("[bold]build[/] {task.description}"), BarColumn(),
@@ -504,6 +512,8 @@ def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) ->
             info["road_classes"] = att.road_classes
             if "class_speed_kmh" in info:  # OSM has per-way speeds, no class table: leave it out there too
                 info["class_speed_kmh"] = att.class_speed_kmh
+        prog.update(task, description=f"{region}: terrain (DEM elevations, edge profiles)")
+        info["terrain"] = add_terrain(g)  # last: site nodes and access legs included
         build_s = time.perf_counter() - t0
         meta.update(info)
         meta.update(stats)  # drops and road_km of the road network (before the access legs)

@@ -39,11 +39,21 @@ ARRAY_FIELDS: dict[str, str] = {
     "charger_stalls": "int32",
     "charger_kw": "float32",
     "charger_attach_km": "float64",
+    "elev_m": "float32",
+    "seg_ptr": "int64",
+    "seg_len_km": "float32",
+    "seg_rise_m": "float32",
+    "edge_climb_m": "float32",
+    "edge_descent_m": "float32",
 }
+
+#: the terrain arrays (:mod:`vega_core.terrain`); all empty on a graph without terrain
+TERRAIN_FIELDS: tuple[str, ...] = ("elev_m", "seg_ptr", "seg_len_km", "seg_rise_m", "edge_climb_m",
+                                   "edge_descent_m")
 
 #: arrays that older files may lack: loaded as empty arrays, and left out of the content hash while empty
 #: (so graphs without them hash, save and load exactly as before the field existed)
-OPTIONAL_ARRAY_FIELDS: frozenset[str] = frozenset({"charger_attach_km"})
+OPTIONAL_ARRAY_FIELDS: frozenset[str] = frozenset({"charger_attach_km", *TERRAIN_FIELDS})
 
 
 class GraphCacheError(RuntimeError):
@@ -83,8 +93,19 @@ class RoadGraph:
     charger_attach_km : (C,) float64
         Straight-line (haversine) distance from each site to the road point its access legs join, km
         (empty when unknown, e.g. graphs built by hand or before sites had their own nodes).
+    elev_m : (N,) float32
+        Node elevation above sea level, m (empty on a graph without terrain; see :attr:`has_terrain`).
+    seg_ptr : (E+1,) int64
+        Terrain profile in CSR form: the sub-segments of edge ``e`` are ``seg_ptr[e]:seg_ptr[e+1]`` (at least
+        one per edge, each at most 1 km long, sampled from the DEM along the edge's geometry).
+    seg_len_km : (S,) float32
+        Sub-segment length, km (summing to ``length_km`` per edge).
+    seg_rise_m : (S,) float32
+        Sub-segment rise, m (> 0 uphill; summing to ``elev_m[head] - elev_m[tail]`` per edge).
+    edge_climb_m, edge_descent_m : (E,) float32
+        Total climb and total descent of each edge, m (both >= 0; sums of the positive / negative rises).
     meta : dict
-        Provenance and statistics (source, commit, region, counts, bbox, build time, hash, ...).
+        Provenance and statistics (source, commit, region, counts, bbox, build time, hash, DEM, ...).
     """
 
     region: str
@@ -102,9 +123,20 @@ class RoadGraph:
     charger_kw: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
     charger_name: list[str] = field(default_factory=list)
     charger_attach_km: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    elev_m: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
+    seg_ptr: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    seg_len_km: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
+    seg_rise_m: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
+    edge_climb_m: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
+    edge_descent_m: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
     meta: dict = field(default_factory=dict)
 
     # ------------------------------------------------------------------ basic views
+    @property
+    def has_terrain(self) -> bool:
+        """True when the graph carries elevations and per-edge terrain profiles."""
+        return self.elev_m.size == self.n_nodes and self.seg_ptr.size == self.n_edges + 1 and self.n_nodes > 0
+
     @property
     def n_nodes(self) -> int:
         return int(self.lat_deg.shape[0])
@@ -112,6 +144,25 @@ class RoadGraph:
     @property
     def n_edges(self) -> int:
         return int(self.indices.shape[0])
+
+    def terrain_subset(self, nodes: np.ndarray, edges: np.ndarray) -> dict[str, np.ndarray]:
+        """The terrain arrays of the subgraph of ``nodes`` (N',) and ``edges`` (E',) (old ids, in the new order),
+        as :class:`RoadGraph` keyword arguments (empty dict without terrain; only ``elev_m`` without profiles)."""
+        nodes = np.asarray(nodes, np.int64)
+        edges = np.asarray(edges, np.int64)
+        out: dict[str, np.ndarray] = {}
+        if self.elev_m.size == self.n_nodes and self.n_nodes:
+            out["elev_m"] = self.elev_m[nodes]
+        if self.edge_climb_m.size == self.n_edges and self.n_edges:
+            out["edge_climb_m"] = self.edge_climb_m[edges]
+            out["edge_descent_m"] = self.edge_descent_m[edges]
+        if self.has_terrain:
+            n_seg = np.diff(self.seg_ptr)[edges]
+            ptr = np.zeros(edges.size + 1, np.int64)
+            np.cumsum(n_seg, out=ptr[1:])
+            idx = np.repeat(self.seg_ptr[edges] - ptr[:-1], n_seg) + np.arange(ptr[-1])
+            out.update(seg_ptr=ptr, seg_len_km=self.seg_len_km[idx], seg_rise_m=self.seg_rise_m[idx])
+        return out
 
     @cached_property
     def edge_source(self) -> np.ndarray:

@@ -13,6 +13,7 @@ CLI::
 
     vega pino train [--steps N] [--tiny]                  # ~3-5 min on 2 CPU cores -> assets/pino/
     vega pino estimate --csv FILE [--json] [--save-vehicle OUT.json] [--mass-kg M] [--t0 S --t1 S] [--force]
+                       [--flat]
     vega pino convergence --csv FILE --rrd OUT.rrd [--svg OUT.svg] [--step-s 30] [--max-s 900]
     vega pino baseline --csv TRAIN [--test-csv TEST] [--json]
 
@@ -80,7 +81,14 @@ Protocols
 * Tesla: estimate on the first 757 s, report the battery-power fit on the last 200 s.
 * BMW i3: estimate on the concatenated training trips, report the fit on the test trips.
 * Acceleration: derived from speed (Savitzky-Golay, 1.1 s) by default; the logged Tesla acceleration column
-  fits clearly worse (see ``logs.py``). BMW logs add g * road grade (elevation smoothed over 200 m).
+  fits clearly worse (see ``logs.py``).
+* Road grade: a log with elevation (BMW i3) gets sin(alpha) = dz/ds over the distance driven (elevation
+  sensor jumps taken out, smoothed over 200 m; ``logs.py``, "Road grade"), and the loss, the refinement, the
+  least-squares baseline and the fit metrics use the grade term ``m g v sin(alpha)`` of
+  :func:`~vega_core.energy.physics.battery_power_w`; the operator sees ``a + g sin(alpha)``
+  (:func:`~vega_core.pino.operator.operator_accel`). ``vega pino estimate --json`` says so in ``fit.grade``;
+  ``--flat`` ignores the elevation. Logs without elevation (Tesla, synthetic) are the paper's flat road,
+  bit for bit as before.
 
 Measured (``benchmarks/bench_pino.py``, shipped checkpoint, 2-core shared CPU)
 -------------------------------------------------------------------------------
@@ -100,12 +108,16 @@ Measured (``benchmarks/bench_pino.py``, shipped checkpoint, 2-core shared CPU)
   So the operator is 1.5 % worse in MAE than unconstrained least squares on this 200-s test, the price of
   keeping the poorly identified Cd (slow urban drive: drag is collinear with rolling resistance) plausible.
   With the logged acceleration column instead: MAE 1.90 kW, R^2 0.949 for both methods.
-* BMW i3, by trip (35 training trips, 12 test trips, grade from elevation): PINO Cd 0.258, Crr 0.0095,
-  m 1,587 kg, P_aux 2,126 W, eta 0.916, mu 0.846; test MAE 2.54 kW, RMSE 3.84 kW, R^2 0.9335 (least squares:
-  MAE 2.54 kW, R^2 0.9336 -- equal). Per test trip R^2 0.84-0.98. Much of the residual is cabin heating
+* BMW i3, by trip (35 training trips, 12 test trips, grade from elevation): PINO Cd 0.258, Crr 0.0094,
+  m 1,591 kg, P_aux 2,134 W, eta 0.915, mu 0.844; test MAE 2.54 kW, RMSE 3.84 kW, R^2 0.9336 (least squares:
+  MAE 2.54 kW, R^2 0.9336 -- equal). Per test trip R^2 0.84-0.98. Without the grade (``--flat``): MAE 2.58 kW,
+  R^2 0.9309; on the hilly test samples (|sin alpha| >= 2 %) R^2 0.734 flat vs 0.768 with grade; with
+  ``--hvac subtract`` MAE 2.25 -> 2.18 kW, R^2 0.9363 -> 0.9396, hilly R^2 0.832 -> 0.880, trip-energy error
+  12.8 -> 10.5 % (``benchmarks/bench_pino_grade.py``, ``benchmarks/results/pino_grade.md``; Munich is flat:
+  the median trip climbs 14 m). Much of the residual is cabin heating
   (winter trips draw up to ~30 kW transiently at start-up, which a constant P_aux cannot follow): with
-  ``hvac="subtract"`` (``--hvac subtract``) test MAE 2.19 kW, R^2 0.9395 (least squares identical), base
-  P_aux 515 W. The data fix m/eta ~ 1,730 kg and mu*m ~ 1,340 kg; m itself is the operator's prior. Range
+  ``hvac="subtract"`` (``--hvac subtract``) test MAE 2.18 kW, R^2 0.9396 (least squares identical), base
+  P_aux 522 W. The data fix m/eta ~ 1,730 kg and mu*m ~ 1,340 kg; m itself is the operator's prior. Range
   limits bound it: mu <= 0.95 needs m >= ~1.41 t, eta <= 0.92 needs m <= ~1.6 t, so 1.59 t sits a little above
   the ~1.3-1.5 t expected for an i3 with occupants (pass ``--mass-kg`` when the mass is known).
 * Convergence, Tesla full log, every 30 s from 2 to 16 min: m, eta, mu within 5 % of their final values from

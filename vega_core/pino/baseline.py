@@ -1,6 +1,7 @@
 """Baseline: plain bounded least squares of the same battery-power equation (no operator, no priors).
 
-``min_theta sum_t (P_data(t) - P_bat(v(t), a(t); theta))^2`` over valid samples, theta inside
+``min_theta sum_t (P_data(t) - P_bat(v(t), a(t), sin_alpha(t); theta))^2`` over valid samples (sin_alpha = 0
+without a road grade), theta inside
 :data:`~vega_core.pino.space.PARAM_RANGES`, started from the middle of the ranges (scipy trust-region
 reflective). Along the exact (m, eta, Cd, 1/mu) scaling degeneracy the solver stops wherever it lands, so its
 m / eta / mu / Cd are individually arbitrary even when its power fit is good.
@@ -32,9 +33,10 @@ def fit_metrics(p_pred_w: np.ndarray, p_data_w: np.ndarray, mask: np.ndarray | N
 
 
 def log_power(theta: np.ndarray, log: DriveLog, area_m2: float) -> np.ndarray:
-    """Predicted battery power of a log, W, shape (T,), for parameters ``theta`` (6,)."""
+    """Predicted battery power of a log, W, shape (T,), for parameters ``theta`` (6,); with the grade term
+    when the log has a road grade (``log.sin_alpha``), flat (the paper) otherwise."""
     cd, crr, m, paux, eta, mu = (float(x) for x in theta)
-    return battery_power_w(log.v_ms, log.a_ms2, cd, crr, m, area_m2, paux, eta, mu)
+    return battery_power_w(log.v_ms, log.a_ms2, cd, crr, m, area_m2, paux, eta, mu, sin_alpha=log.sin_alpha)
 
 
 def least_squares_fit(logs: DriveLog | list[DriveLog], area_m2: float, x0: np.ndarray | None = None) -> dict:

@@ -23,9 +23,12 @@ def register(subparsers) -> None:
     t = sub.add_parser("train", help="train the operator (default: ~5 min on a 2-core CPU)")
     t.add_argument("--steps", type=int, default=None, help="optimiser steps")
     t.add_argument("--n-synthetic", type=int, default=None, help="synthetic training drives")
-    t.add_argument("--seed", type=int, default=0)
+    t.add_argument("--seed", type=int, default=0, help="seed of the synthetic drives and the training (default 0)")
     t.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     t.add_argument("--tiny", action="store_true", help="tiny configuration (seconds; for tests)")
+    t.add_argument("--synthetic-only", action="store_true",
+                   help="train on synthetic drives alone (default: also the real Tesla / BMW i3 logs from "
+                        "$VEGA_MIRROR, and an error when they are missing)")
     t.add_argument("--out", default=None, help="checkpoint path (default: $VEGA_CACHE/runs/pino_operator.pt; "
                                                "the shipped assets/pino/pino_operator.pt only when given explicitly)")
     t.set_defaults(func=_train)
@@ -40,6 +43,9 @@ def register(subparsers) -> None:
                        help="acceleration from dv/dt (default) or the log's column")
         q.add_argument("--hvac", choices=["keep", "subtract"], default="keep",
                        help="BMW logs: keep cabin heating/AC in P_aux (default) or subtract the logged HVAC power")
+        q.add_argument("--flat", action="store_true",
+                       help="ignore the log's elevation: flat road, sin(alpha) = 0 (the paper); by default a log "
+                            "with elevation (BMW i3) uses the grade term (reported as fit.grade)")
         q.add_argument("--t0", type=finite_float, default=0.0, help="window start, s")
         q.add_argument("--t1", type=finite_float, default=None, help="window end, s (default: end of log)")
         q.add_argument("--checkpoint", default=None, help="operator checkpoint (default: shipped)")
@@ -63,22 +69,24 @@ def register(subparsers) -> None:
     log_args(c)
     c.add_argument("--rrd", required=True, help="output .rrd recording")
     c.add_argument("--svg", default=None, help="output plot (default: next to the .rrd)")
-    c.add_argument("--step-s", type=finite_float, default=30.0)
-    c.add_argument("--max-s", type=finite_float, default=900.0)
-    c.add_argument("--json", action="store_true")
+    c.add_argument("--step-s", type=finite_float, default=30.0,
+                   help="the window grows by this much between estimates, s (default 30)")
+    c.add_argument("--max-s", type=finite_float, default=900.0,
+                   help="longest window, s (default 900; at most the log's length)")
+    c.add_argument("--json", action="store_true", help="print every estimate as JSON")
     c.set_defaults(func=_convergence)
 
     b = sub.add_parser("baseline", help="plain least-squares fit of the same equation (and the PINO beside it)")
     log_args(b)
     b.add_argument("--test-csv", default=None, help="held-out log to report the fit on")
-    b.add_argument("--json", action="store_true")
+    b.add_argument("--json", action="store_true", help="print JSON")
     b.set_defaults(func=_baseline)
 
 
 def _load(args):
     from vega_core.pino.logs import load_log
 
-    log = load_log(args.csv, accel=args.accel, hvac=args.hvac)
+    log = load_log(args.csv, accel=args.accel, hvac=args.hvac, use_grade=not args.flat)
     # t_s is the log's own time (it jumps over long gaps), so the default end is its last stamp, not duration_s
     t1 = args.t1 if args.t1 is not None else float(log.t_s[-1]) + 1.0
     if args.t0 or args.t1 is not None:
@@ -125,11 +133,29 @@ def _train(args) -> int:
         cfg.steps = args.steps
     if args.n_synthetic is not None:
         cfg.n_synthetic = args.n_synthetic
+    if args.synthetic_only:
+        cfg.real_fraction = 0.0
+    else:
+        _check_real_logs()
     _, m = train(cfg)
     print(json.dumps({k: v for k, v in m.items() if k != "history"}, indent=1))
     if cfg.out:
         print(f"saved {cfg.out} and {Path(cfg.out).with_suffix('.json')}")
     return 0
+
+
+def _check_real_logs() -> None:
+    """Before training: the real drive logs must be there (it used to train on synthetic drives alone, silently)."""
+    from vega_core.pino.train import bmw_files, tesla_log
+
+    try:
+        tesla_log()
+        if not bmw_files():
+            raise FileNotFoundError("no BMW i3 trips (driving/bmw_i3/Trip*.csv.gz)")
+    except FileNotFoundError as exc:
+        raise ValueError(f"vega pino train needs the real drive logs (Tesla Model 3, BMW i3) and cannot read them "
+                         f"({exc}): set VEGA_MIRROR to the data folder (see 'vega data sources': drive-tesla-model3, "
+                         f"drive-bmw-i3), or pass --synthetic-only to train on synthetic drives alone") from None
 
 
 def _check_battery_kwh(kwh: float | None) -> None:
@@ -187,7 +213,8 @@ def _estimate(args) -> int:
         print(strict_json(out, indent=1))
     else:
         _print_params(f"{log.name}: {log.duration_s:.0f} s, A = {est.area_m2} m^2 (fixed)"
-                      + (f", m anchored at {args.mass_kg} kg" if args.mass_kg else ""), est.params, est.fit)
+                      + (f", m anchored at {args.mass_kg} kg" if args.mass_kg else "")
+                      + (", road grade from elevation" if est.grade else ", flat road"), est.params, est.fit)
         _print_params("raw operator (before refinement):", as_dict(est.theta_raw), est.fit_raw)
         if args.save_vehicle:
             print(f"wrote {args.save_vehicle} (use: vega plan --vehicle {args.save_vehicle})")
@@ -230,7 +257,7 @@ def _baseline(args) -> int:
     out = {"least_squares": {"params": ls["params"], "fit_train": ls["fit"]},
            "pino": {"params": est.params, "fit_train": est.fit}}
     if args.test_csv:
-        test = load_log(args.test_csv, accel=args.accel, hvac=args.hvac)
+        test = load_log(args.test_csv, accel=args.accel, hvac=args.hvac, use_grade=not args.flat)
         out["least_squares"]["fit_test"] = fit_metrics(log_power(ls["theta"], test, area), test.p_bat_w, test.valid)
         out["pino"]["fit_test"] = fit_metrics(log_power(est.theta, test, area), test.p_bat_w, test.valid)
     if args.json:

@@ -1,7 +1,8 @@
 """Estimate a car's parameters from one drive window: operator (initial estimate) + physics refinement.
 
 1. The trained operator maps the (1 Hz block-averaged) window to z0 (unit coordinates) -> ``raw``.
-2. Refinement (test-time optimisation of the SAME hybrid loss on that window at full rate): L-BFGS on the
+2. Refinement (test-time optimisation of the SAME hybrid loss on that window at full rate, with the grade term
+   when the log has a road grade: ``Estimate.grade``, ``fit.grade`` in the vehicle JSON): L-BFGS on the
    logits, minimising data + lambda_phys energy residual + range prior + ``w_prior`` * ||(z - z_ref) / sigma||^2
    with z_ref = z0 (a convergence run warm-starts from the previous window). The prior only decides the
    directions the data cannot see (the exact m/eta/Cd/mu scaling, weak Cd-vs-Crr split in slow traffic).
@@ -20,7 +21,7 @@ import torch
 from vega_core.pino.baseline import fit_metrics, log_power
 from vega_core.pino.logs import DriveLog, check_window
 from vega_core.pino.losses import P_SCALE_W, HybridLoss
-from vega_core.pino.operator import ParamOperator
+from vega_core.pino.operator import ParamOperator, operator_accel
 from vega_core.pino.space import PARAM_NAMES, PARAM_RANGES, as_dict, from_unit, to_unit
 
 #: per-format defaults: frontal area A (m^2) and usable battery capacity (kWh)
@@ -101,6 +102,8 @@ class Estimate:
     fit : dict                   battery-power fit of ``theta`` on the window (mae_w, rmse_w, r2, n)
     fit_raw : dict               the same for ``theta_raw``
     mass_anchor_kg : float | None  fixed mass, when given
+    grade : bool                 whether the physics (loss and fit) used the road grade from the log's elevation
+                                 (False: flat road, sin(alpha) = 0, the paper)
     """
 
     theta: np.ndarray
@@ -110,6 +113,7 @@ class Estimate:
     fit_raw: dict
     mass_anchor_kg: float | None = None
     extra: dict = field(default_factory=dict)
+    grade: bool = False
 
     @property
     def params(self) -> dict[str, float]:
@@ -147,9 +151,10 @@ def operator_estimate(model: ParamOperator, log: DriveLog, area_m2: float) -> np
         return torch.as_tensor(np.asarray(x)[None], dtype=f)
 
     n = len(d)
+    acc = operator_accel(d.a_ms2, d.grade)
     if n <= OPERATOR_MAX_LEN:
         with torch.no_grad():
-            z = model(t(d.v_ms), t(d.a_ms2), t(d.p_bat_w), torch.tensor([area_m2], dtype=f), t(d.valid))
+            z = model(t(d.v_ms), t(acc), t(d.p_bat_w), torch.tensor([area_m2], dtype=f), t(d.valid))
         return z[0].double().numpy()
     k = -(-n // OPERATOR_MAX_LEN)
     edges = np.linspace(0, n, k + 1).astype(int)
@@ -159,7 +164,7 @@ def operator_estimate(model: ParamOperator, log: DriveLog, area_m2: float) -> np
         if w == 0:
             continue
         with torch.no_grad():
-            z = model(t(d.v_ms[i0:i1]), t(d.a_ms2[i0:i1]), t(d.p_bat_w[i0:i1]),
+            z = model(t(d.v_ms[i0:i1]), t(acc[i0:i1]), t(d.p_bat_w[i0:i1]),
                       torch.tensor([area_m2], dtype=f), t(d.valid[i0:i1]))
         zs.append(z[0].double().numpy())
         ws.append(w)
@@ -219,6 +224,7 @@ def refine(log: DriveLog, area_m2: float, z_ref: np.ndarray, cfg: RefineConfig |
     a = torch.as_tensor(log.a_ms2[None], dtype=d64)
     p = torch.as_tensor(log.p_bat_w[None], dtype=d64)
     mask = torch.as_tensor(log.valid[None], dtype=d64)
+    sin_alpha = torch.as_tensor(log.grade[None], dtype=d64) if log.has_grade else None
     area = torch.tensor([area_m2], dtype=d64)
     zr = np.clip(np.asarray(z_ref, dtype=np.float64), 0.03, 0.97)
     zs = np.clip(np.asarray(z0 if z0 is not None else zr, dtype=np.float64), 0.03, 0.97)
@@ -244,7 +250,7 @@ def refine(log: DriveLog, area_m2: float, z_ref: np.ndarray, cfg: RefineConfig |
     def closure():
         opt.zero_grad()
         z = z_of(u)
-        total, _ = loss(z, from_unit(z), v, a, p, mask, area, z_ref=z_ref_t)
+        total, _ = loss(z, from_unit(z), v, a, p, mask, area, z_ref=z_ref_t, sin_alpha=sin_alpha)
         total.backward()
         return total
 
@@ -312,7 +318,7 @@ def _estimate(log: DriveLog, model: ParamOperator, area: float, mass_kg: float |
 
         warnings.warn(f"{log.name}: {poor_fit_message(log, fit)}", stacklevel=3)
     return Estimate(theta=theta, theta_raw=theta_raw, area_m2=area, fit=fit, fit_raw=fit_raw,
-                    mass_anchor_kg=mass_kg, extra=extra)
+                    mass_anchor_kg=mass_kg, extra=extra, grade=log.has_grade)
 
 
 def poor_fit_message(log: DriveLog, fit: dict) -> str:
@@ -326,9 +332,10 @@ def poor_fit_message(log: DriveLog, fit: dict) -> str:
 
 
 def vehicle_json(est: Estimate, battery_kwh: float, name: str, extra: dict | None = None) -> dict:
-    """A vehicle file ``vega plan --vehicle FILE`` accepts: ``{"params": {...}, "fit": {...}, ...}``."""
+    """A vehicle file ``vega plan --vehicle FILE`` accepts: ``{"params": {...}, "fit": {...}, ...}``;
+    ``fit.grade`` says whether the estimate used the road grade (the log's elevation)."""
     params = {**est.params, "A_m2": est.area_m2, "battery_kwh": float(battery_kwh), "name": name}
-    out = {"params": params, "fit": {k: est.fit[k] for k in ("mae_w", "rmse_w", "r2")},
+    out = {"params": params, "fit": {**{k: est.fit[k] for k in ("mae_w", "rmse_w", "r2")}, "grade": est.grade},
            "raw_operator": {"params": as_dict(est.theta_raw),
                             "fit": {k: est.fit_raw[k] for k in ("mae_w", "rmse_w", "r2")}},
            "identifiable": est.identifiable(), "mass_anchor_kg": est.mass_anchor_kg,

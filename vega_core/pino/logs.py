@@ -6,7 +6,8 @@ Formats (detected from the header line)
            (the EV-PINO Tesla Model 3 log; extra columns such as ``*_SG`` are ignored).
 ``bmw``    ``;``-separated, latin-1 (TUM BMW i3 trips): ``Time [s]``, ``Velocity [km/h]``, ``Elevation [m]``,
            ``Longitudinal Acceleration [m/s^2]``, ``Battery Voltage [V]``, ``Battery Current [A]`` (negative =
-           discharge, so ``P_bat = -V I``), ``SoC [%]``.
+           discharge, so ``P_bat = -V I``), ``SoC [%]``, ``Heating Power CAN [kW]``, ``AirCon Power [kW]``,
+           ``Ambient Temperature [°C]``.
 Files may be gzip-compressed (``.gz``) and start with a UTF-8 byte-order mark. They are streamed in blocks
 (numpy's C parser; empty fields -> NaN, junk text -> NaN, rows with another field count skipped), keeping only
 the needed columns, so memory is ~8 bytes per row and column whatever the file size (a 200 MB Tesla-format CSV,
@@ -27,11 +28,32 @@ log's own time and ``duration_s`` the logged (covered) time. An all-NaN required
 samples, or a speed column that is clearly km/h while the header says m/s raise :class:`ValueError` saying what
 is wrong.
 
-HVAC
-----
-BMW logs also carry cabin heating and air-conditioning power (``p_hvac_w`` = Heating Power CAN + AirCon
-Power). By default it stays in the battery power (the paper's constant P_aux absorbs it); ``hvac="subtract"``
-removes it so that P_aux is the base load (least squares on winter trip B02: R^2 0.744 -> 0.938).
+HVAC and ambient temperature
+----------------------------
+BMW logs also carry cabin heating and air-conditioning power (``p_heat_w`` = Heating Power CAN, ``p_ac_w`` =
+AirCon Power, ``p_hvac_w`` = their sum) and the ambient temperature (``ambient_c``, the car's outside sensor,
+0.5 K steps). By default the HVAC power stays in the battery power (the paper's constant P_aux absorbs it);
+``hvac="subtract"`` removes it so that P_aux is the base load (least squares on winter trip B02: R^2 0.723 ->
+0.951, with the road grade). :mod:`vega_core.energy.climate` fits P_hvac(ambient) from these channels.
+
+Road grade
+----------
+When a log has elevation (BMW i3: ``Elevation [m]``, whole metres), ``grade`` = dz/ds is derived over
+*distance* (:func:`road_grade`): s = integrated speed (time steps with v ~ 0 add no distance, and elevation
+samples at the same s are averaged, so stops cannot produce a slope), elevation re-sampled every 5 m of s,
+elevation jumps of more than 2.5 m within one 5-m step taken out (no road is that steep: they are the
+sensor's, GPS altitude re-acquired after a garage or tunnel or a barometric re-calibration; 11 of the 47 BMW
+trips have them, 14 jumps of up to 28 m, and each would read as a hill of up to 15 % over the smoothing
+window), a centred moving average over ``grade_smooth_m`` = 200 m (the 1 m quantisation alone is a 0.5 % grade
+step over 200 m; shorter windows turn the steps into spikes), central difference, clipped to +-15 %. Because s
+is the distance driven along the road, dz/ds is sin(alpha) itself (:attr:`DriveLog.sin_alpha`), not the
+rise/run grade that :func:`vega_core.energy.physics.sin_from_grade` converts (they differ by < 1.2 % of the
+value below 15 %). The physics takes it as the ``sin_alpha`` argument of
+:func:`~vega_core.energy.physics.battery_power_w` (the grade term m g v sin(alpha)); ``a_ms2`` stays the
+kinematic acceleration. Logs without elevation (Tesla, synthetic), with constant elevation or shorter than two
+smoothing windows have ``grade = None``: sin(alpha) = 0, the paper's flat road. ``use_grade=False`` ignores
+the elevation. The smoothing length hardly matters on the BMW trips (PINO test R^2 0.9334 / 0.9336 / 0.9339 at
+100 / 200 / 400 m; ``benchmarks/results/pino_grade.md``); 200 m keeps short ramps.
 
 Acceleration
 ------------
@@ -52,7 +74,7 @@ from pathlib import Path
 import numpy as np
 from scipy.signal import savgol_filter
 
-from vega_core.energy.physics import G_M_S2, KMH_PER_MS
+from vega_core.energy.physics import KMH_PER_MS
 
 #: a speed column declared m/s whose maximum exceeds this is almost surely km/h (75 m/s = 270 km/h)
 MAX_PLAUSIBLE_SPEED_MS = 75.0
@@ -67,8 +89,8 @@ class DriveLog:
     t_s : np.ndarray, shape (T,)      time since the start of the log, s (step ``1/rate_hz``; jumps over gaps
                                       longer than ``MAX_FILL_GAP_S``, see ``meta["cut_gaps"]``)
     v_ms : np.ndarray, shape (T,)     vehicle speed, m/s (>= 0)
-    a_ms2 : np.ndarray, shape (T,)    longitudinal acceleration used by the physics, m/s^2 (derived from speed
-                                      by default, plus ``g * grade`` when the road grade is known)
+    a_ms2 : np.ndarray, shape (T,)    longitudinal (kinematic) acceleration used by the physics, m/s^2
+                                      (derived from speed by default); the grade is separate (``grade``)
     p_bat_w : np.ndarray, shape (T,)  battery power, W (> 0 discharge)
     valid : np.ndarray, shape (T,)    bool; False inside gaps longer than ``max_gap_s``
     rate_hz : float                   sampling rate of the grid, Hz
@@ -76,7 +98,11 @@ class DriveLog:
     elev_m : np.ndarray | None        elevation, m, if logged
     soc_pct : np.ndarray | None       state of charge, %, if logged
     p_hvac_w : np.ndarray | None      logged cabin heating + air-conditioning power, W (BMW i3 logs)
-    grade : np.ndarray | None         road grade dz/ds (-), when derived from elevation
+    p_heat_w : np.ndarray | None      logged cabin heating power, W (BMW: ``Heating Power CAN``)
+    p_ac_w : np.ndarray | None        logged air-conditioning compressor power, W (BMW: ``AirCon Power``)
+    ambient_c : np.ndarray | None     ambient (outside) temperature, deg C (BMW logs)
+    grade : np.ndarray | None         road inclination dz/ds (-) over the distance driven, i.e. sin(alpha),
+                                      when derived from elevation (see "Road grade" above); None: flat
     source : str                      format: ``tesla``, ``bmw`` or ``synthetic``
     name : str                        label (file stem)
     """
@@ -91,6 +117,9 @@ class DriveLog:
     elev_m: np.ndarray | None = None
     soc_pct: np.ndarray | None = None
     p_hvac_w: np.ndarray | None = None
+    p_heat_w: np.ndarray | None = None
+    p_ac_w: np.ndarray | None = None
+    ambient_c: np.ndarray | None = None
     grade: np.ndarray | None = None
     source: str = "unknown"
     name: str = "log"
@@ -104,19 +133,26 @@ class DriveLog:
         """Length of the grid (logged time, without cut gaps), s."""
         return float(len(self) / self.rate_hz)
 
+    @property
+    def has_grade(self) -> bool:
+        """True when the physics sees a road grade (the log had usable elevation and ``use_grade``)."""
+        return self.grade is not None
+
+    @property
+    def sin_alpha(self):
+        """sin(alpha), shape (T,), for :func:`~vega_core.energy.physics.battery_power_w`: ``grade`` (dz/ds over
+        the distance driven is the sine of the inclination), or the float 0.0 on a flat log (the paper)."""
+        return 0.0 if self.grade is None else self.grade
+
     def slice_time(self, t0_s: float, t1_s: float) -> DriveLog:
         """The part with ``t0_s <= t < t1_s`` (times as in ``t_s``)."""
         sel = (self.t_s >= t0_s - 1e-9) & (self.t_s < t1_s - 1e-9)
         return self._take(sel)
 
     def _take(self, sel) -> DriveLog:
-        def f(x):
-            return None if x is None else x[sel]
-
+        opt = {k: None if getattr(self, k) is None else getattr(self, k)[sel] for k in _OPTIONAL_CHANNELS}
         return replace(self, t_s=self.t_s[sel], v_ms=self.v_ms[sel], a_ms2=self.a_ms2[sel],
-                       p_bat_w=self.p_bat_w[sel], valid=self.valid[sel], a_meas_ms2=f(self.a_meas_ms2),
-                       elev_m=f(self.elev_m), soc_pct=f(self.soc_pct), p_hvac_w=f(self.p_hvac_w),
-                       grade=f(self.grade), meta=dict(self.meta))
+                       p_bat_w=self.p_bat_w[sel], valid=self.valid[sel], meta=dict(self.meta), **opt)
 
     def decimate(self, factor: int) -> DriveLog:
         """Block-average ``factor`` samples (drops the tail); ``valid`` is the AND over each block."""
@@ -129,14 +165,20 @@ class DriveLog:
         def f(x, op=np.mean):
             return None if x is None else op(x[: n * factor].reshape(n, factor), axis=1)
 
+        opt = {k: f(getattr(self, k)) for k in _OPTIONAL_CHANNELS}
         return replace(self, t_s=self.t_s[: n * factor : factor], v_ms=f(self.v_ms), a_ms2=f(self.a_ms2),
                        p_bat_w=f(self.p_bat_w), valid=f(self.valid, np.all), rate_hz=self.rate_hz / factor,
-                       a_meas_ms2=f(self.a_meas_ms2), elev_m=f(self.elev_m), soc_pct=f(self.soc_pct),
-                       p_hvac_w=f(self.p_hvac_w), grade=f(self.grade), meta=dict(self.meta))
+                       meta=dict(self.meta), **opt)
+
+
+#: the optional per-sample channels of a :class:`DriveLog` (None when the log lacks them)
+_OPTIONAL_CHANNELS = ("a_meas_ms2", "elev_m", "soc_pct", "p_hvac_w", "p_heat_w", "p_ac_w", "ambient_c", "grade")
 
 
 def concat_logs(logs: list[DriveLog], name: str = "concat") -> DriveLog:
-    """Join logs end to end (same rate); the join points are marked invalid so no window straddles them."""
+    """Join logs end to end (same rate); the join points are marked invalid so no window straddles them.
+
+    The road grade is kept when any log has one (logs without it contribute sin(alpha) = 0, a flat road)."""
     if not logs:
         raise ValueError("concat_logs needs at least one log")
     rate = logs[0].rate_hz
@@ -148,10 +190,13 @@ def concat_logs(logs: list[DriveLog], name: str = "concat") -> DriveLog:
         v[:1] = False
         valid.append(v)
     n = sum(len(lg) for lg in logs)
+    grade = None
+    if any(lg.has_grade for lg in logs):
+        grade = np.concatenate([lg.grade if lg.has_grade else np.zeros(len(lg)) for lg in logs])
     return DriveLog(t_s=np.arange(n) / rate, v_ms=np.concatenate([lg.v_ms for lg in logs]),
                     a_ms2=np.concatenate([lg.a_ms2 for lg in logs]),
                     p_bat_w=np.concatenate([lg.p_bat_w for lg in logs]), valid=np.concatenate(valid),
-                    rate_hz=rate, source=logs[0].source, name=name)
+                    rate_hz=rate, grade=grade, source=logs[0].source, name=name)
 
 
 # ---------------------------------------------------------------------------- reading
@@ -348,11 +393,12 @@ def _read_columns(path: Path, columns: dict[str, dict[str, bool]]
 _TESLA_COLUMNS = {"Time": True, "Speed": True, "BatteryPower": True, "Acceleration": False}
 _BMW_COLUMNS = {"Time [s]": True, "Velocity [km/h]": True, "Battery Voltage [V]": True, "Battery Current [A]": True,
                 "Longitudinal Acceleration [m/s^2]": False, "Elevation [m]": False, "SoC [%]": False,
-                "Heating Power CAN [kW]": False, "AirCon Power [kW]": False}
+                "Heating Power CAN [kW]": False, "AirCon Power [kW]": False, "Ambient Temperature [°C]": False}
 
 
 def load_log(path: str | Path, rate_hz: float = 10.0, max_gap_s: float = 2.0, accel: str = "derived",
-             accel_window_s: float = 1.1, use_grade: bool = True, hvac: str = "keep") -> DriveLog:
+             accel_window_s: float = 1.1, use_grade: bool = True, hvac: str = "keep",
+             grade_smooth_m: float = 200.0) -> DriveLog:
     """Read a Tesla or BMW i3 log (format from its header) onto a uniform grid.
 
     The file is streamed (any size; only the needed columns are held, ~8 bytes per row and column); a UTF-8
@@ -365,7 +411,9 @@ def load_log(path: str | Path, rate_hz: float = 10.0, max_gap_s: float = 2.0, ac
     max_gap_s : NaN holes or time gaps longer than this (s) are flagged invalid instead of bridged
     accel : ``derived`` (Savitzky-Golay dv/dt, default) or ``measured`` (the log's column)
     accel_window_s : Savitzky-Golay window for the derived acceleration, s
-    use_grade : when the log has elevation, add ``g * grade`` to the acceleration (grade from smoothed dz/ds)
+    use_grade : when the log has elevation, derive the road grade (``grade``, sin(alpha)) for the physics'
+        grade term; False: flat road (sin(alpha) = 0), as for logs without elevation
+    grade_smooth_m : moving-average length of the elevation over distance, m (see "Road grade")
     hvac : ``keep`` (default: cabin heating/AC stays in the battery power, i.e. in the estimated P_aux, as in
         the paper) or ``subtract`` (BMW logs only: remove the logged heating + AC power, so P_aux is the base
         load; winter trips with transient heater peaks then fit far better)
@@ -389,18 +437,21 @@ def load_log(path: str | Path, rate_hz: float = 10.0, max_gap_s: float = 2.0, ac
         raise ValueError(f"rate_hz must be > 0, got {rate_hz}")
     if hvac not in ("keep", "subtract"):
         raise ValueError(f"hvac must be 'keep' or 'subtract', not {hvac!r}")
+    _check_smooth(grade_smooth_m)
     fmt, _header, c = _read_columns(path, {"tesla": _TESLA_COLUMNS, "bmw": _BMW_COLUMNS})
     name = path.name.split(".")[0]
     if fmt == "tesla":
         t, v, p, a = c["Time"], c["Speed"], c["BatteryPower"], c["Acceleration"]
-        elev = soc = p_hvac = None
+        elev = soc = p_hvac = heat_w = ac_w = amb = None
         speed_unit = "m/s"
     else:
         t = c["Time [s]"]
         u, i = c["Battery Voltage [V]"], c["Battery Current [A]"]
         a = c["Longitudinal Acceleration [m/s^2]"]
         elev, soc = c["Elevation [m]"], c["SoC [%]"]
-        heat, ac = c["Heating Power CAN [kW]"], c["AirCon Power [kW]"]
+        heat, ac, amb = c["Heating Power CAN [kW]"], c["AirCon Power [kW]"], c["Ambient Temperature [°C]"]
+        heat_w = None if heat is None else 1000.0 * heat
+        ac_w = None if ac is None else 1000.0 * ac
         p_hvac = None if heat is None else 1000.0 * (heat + (0.0 if ac is None else ac))
         v = c["Velocity [km/h]"] / KMH_PER_MS
         p = -u * i
@@ -414,10 +465,12 @@ def load_log(path: str | Path, rate_hz: float = 10.0, max_gap_s: float = 2.0, ac
         if p_hvac is None:
             raise ValueError(f"{path.name}: hvac='subtract' needs the BMW 'Heating Power CAN [kW]' column")
         p = p - p_hvac
-    raw = {"t": t, "v": v, "p": p, "a_meas": a, "elev": elev, "soc": soc, "hvac_w": p_hvac}
-    del t, v, p, a, elev, soc, p_hvac  # _resample releases each raw column once it is on the grid
+    raw = {"t": t, "v": v, "p": p, "a_meas": a, "elev": elev, "soc": soc, "hvac_w": p_hvac, "heat_w": heat_w,
+           "ac_w": ac_w, "ambient_c": amb}
+    del t, v, p, a, elev, soc, p_hvac, heat_w, ac_w, amb  # _resample releases each raw column once gridded
     log = _resample(raw, rate_hz=rate_hz, max_gap_s=max_gap_s, accel=accel, accel_window_s=accel_window_s,
-                    use_grade=use_grade, source=fmt, name=name, speed_unit=speed_unit)
+                    use_grade=use_grade, source=fmt, name=name, speed_unit=speed_unit,
+                    grade_smooth_m=grade_smooth_m)
     log.meta["hvac"] = hvac
     return log
 
@@ -506,25 +559,39 @@ def _rows(x, idx):
 
 def resample(t, v, p, a_meas=None, elev=None, soc=None, rate_hz: float = 10.0, max_gap_s: float = 2.0,
              accel: str = "derived", accel_window_s: float = 1.1, use_grade: bool = True, source: str = "unknown",
-             name: str = "log", speed_unit: str = "m/s", hvac_w=None) -> DriveLog:
+             name: str = "log", speed_unit: str = "m/s", hvac_w=None, grade_smooth_m: float = 200.0) -> DriveLog:
     """Raw samples (seconds, m/s, W, ...) -> :class:`DriveLog` on a uniform grid. See :func:`load_log`.
 
     Rows need not be in time order: they are sorted by time (stable; of repeated time stamps the first row is
     kept). The grid covers the sampled stretches only: gaps longer than ``MAX_FILL_GAP_S`` are left out (the
     grid's ``t_s`` jumps there and ``meta["cut_gaps"]`` counts them), so memory follows the number of samples.
     """
+    _check_smooth(grade_smooth_m)
     raw = {"t": t, "v": v, "p": p, "a_meas": a_meas, "elev": elev, "soc": soc, "hvac_w": hvac_w}
     return _resample(raw, rate_hz=rate_hz, max_gap_s=max_gap_s, accel=accel, accel_window_s=accel_window_s,
-                     use_grade=use_grade, source=source, name=name, speed_unit=speed_unit)
+                     use_grade=use_grade, source=source, name=name, speed_unit=speed_unit,
+                     grade_smooth_m=grade_smooth_m)
+
+
+def _check_smooth(grade_smooth_m: float) -> None:
+    if not (np.isfinite(grade_smooth_m) and 10.0 <= grade_smooth_m <= 5000.0):
+        raise ValueError(f"grade_smooth_m must be 10-5000 m (elevation smoothing over distance), "
+                         f"got {grade_smooth_m}")
+
+
+#: the optional raw channels :func:`_resample` grids, and the :class:`DriveLog` field each one becomes
+_RAW_EXTRA = {"a_meas": "a_meas_ms2", "elev": "elev_m", "soc": "soc_pct", "hvac_w": "p_hvac_w",
+              "heat_w": "p_heat_w", "ac_w": "p_ac_w", "ambient_c": "ambient_c"}
 
 
 def _resample(raw: dict, rate_hz: float, max_gap_s: float, accel: str, accel_window_s: float, use_grade: bool,
-              source: str, name: str, speed_unit: str) -> DriveLog:
-    """:func:`resample` on ``raw`` (t, v, p, a_meas, elev, soc, hvac_w); empties ``raw`` to free memory early."""
+              source: str, name: str, speed_unit: str, grade_smooth_m: float = 200.0) -> DriveLog:
+    """:func:`resample` on ``raw`` (t, v, p and the optional channels of ``_RAW_EXTRA``); empties ``raw`` to free
+    memory early."""
     t = np.asarray(raw.pop("t"), dtype=np.float64)
     v = np.asarray(raw.pop("v"), dtype=np.float64)
     p = np.asarray(raw.pop("p"), dtype=np.float64)
-    a_meas, elev, soc, hvac_w = (raw.pop(k) for k in ("a_meas", "elev", "soc", "hvac_w"))
+    extra = {k: raw.pop(k, None) for k in _RAW_EXTRA}
     if not (t.shape == v.shape == p.shape):
         raise ValueError(f"time/speed/power lengths differ: {t.shape}, {v.shape}, {p.shape}")
     if not (np.isfinite(rate_hz) and rate_hz > 0):
@@ -559,7 +626,9 @@ def _resample(raw: dict, rate_hz: float, max_gap_s: float, accel: str, accel_win
         raise ValueError(f"{name}: only {n_use} usable time stamps; a drive log needs many samples")
 
     t, v, p = _rows(t, idx), _rows(v, idx), _rows(p, idx)
-    a_meas, elev, soc, hvac_w = _rows(a_meas, idx), _rows(elev, idx), _rows(soc, idx), _rows(hvac_w, idx)
+    for k in extra:
+        extra[k] = _rows(extra[k], idx)
+    a_meas = extra["a_meas"]
     del idx
     vmax = np.nanmax(v)
     if speed_unit == "m/s" and vmax > MAX_PLAUSIBLE_SPEED_MS:
@@ -582,8 +651,7 @@ def _resample(raw: dict, rate_hz: float, max_gap_s: float, accel: str, accel_win
     valid = okv & okp
     del okv, okp, shared
     np.maximum(vg, 0.0, out=vg)
-    extra = {"a_meas": a_meas, "elev": elev, "soc": soc, "hvac_w": hvac_w}
-    del a_meas, elev, soc, hvac_w
+    del a_meas
     for k in extra:
         x = extra[k]
         extra[k] = None
@@ -591,7 +659,7 @@ def _resample(raw: dict, rate_hz: float, max_gap_s: float, accel: str, accel_win
             extra[k] = _interp_channel(tg, t, x, max_gap_s)[0]
         del x
     del t
-    ag_meas, eg, sg, hg = (extra.pop(k) for k in ("a_meas", "elev", "soc", "hvac_w"))
+    ag_meas, eg = extra["a_meas"], extra["elev"]
     win = max(5, int(round(accel_window_s * rate_hz)) | 1)
     if tg.size > win:
         a_der = savgol_filter(vg, win, 2, deriv=1, delta=dt)
@@ -612,13 +680,22 @@ def _resample(raw: dict, rate_hz: float, max_gap_s: float, accel: str, accel_win
     else:
         a_use = a_der
     grade = None
-    if use_grade and eg is not None and np.ptp(eg) > 0:
-        grade = road_grade(vg, eg, dt)
-        a_use = a_use + G_M_S2 * grade
+    if use_grade and eg is not None:
+        dist_m = float(np.sum(vg[1:]) * dt)
+        if np.ptp(eg) == 0:
+            meta["grade_off"] = "constant elevation"
+        elif dist_m < 2 * grade_smooth_m:
+            meta["grade_off"] = f"drive of {dist_m:.0f} m is shorter than two smoothing windows"
+        else:
+            info: dict = {}
+            grade = road_grade(vg, eg, dt, smooth_m=grade_smooth_m, info=info)
+            meta["grade_smooth_m"] = float(grade_smooth_m)
+            if info["elev_jumps"]:
+                meta.update(info)
     tg -= tg[0]
     return DriveLog(t_s=tg, v_ms=vg, a_ms2=a_use, p_bat_w=pg, valid=valid, rate_hz=rate_hz,
-                    a_meas_ms2=ag_meas, elev_m=eg, soc_pct=sg, p_hvac_w=hg, grade=grade, source=source, name=name,
-                    meta=meta)
+                    grade=grade, source=source, name=name, meta=meta,
+                    **{field_: extra[k] for k, field_ in _RAW_EXTRA.items()})
 
 
 def _check_speed_units(t, v, a_meas, name: str, speed_unit: str) -> None:
@@ -643,22 +720,60 @@ def _check_speed_units(t, v, a_meas, name: str, speed_unit: str) -> None:
                          f"({speed_unit}) looks 3.6x too small (m/s where km/h is expected?)")
 
 
-def road_grade(v_ms: np.ndarray, elev_m: np.ndarray, dt_s: float, smooth_m: float = 200.0,
-               max_grade: float = 0.15) -> np.ndarray:
-    """Road grade dz/ds (-) from speed and (quantised) elevation, smoothed over ``smooth_m`` of distance.
+#: distance step of the elevation profile in :func:`road_grade`, m
+GRADE_STEP_M = 5.0
+#: an elevation change larger than this within one ``GRADE_STEP_M`` step (a 50 % slope: no public road) is a
+#: sensor jump (GPS altitude re-acquired after a garage or tunnel, barometric re-calibration), not road, m
+ELEV_JUMP_M = 2.5
 
-    Elevation is re-sampled over distance (s = cumulative v dt), smoothed with a moving average of
-    ``smooth_m`` metres, differentiated and mapped back to time; clipped to +-``max_grade``.
+
+def road_grade(v_ms: np.ndarray, elev_m: np.ndarray, dt_s: float, smooth_m: float = 200.0,
+               max_grade: float = 0.15, info: dict | None = None) -> np.ndarray:
+    """Road inclination dz/ds (-) from speed and (quantised) elevation, smoothed over ``smooth_m`` of distance.
+
+    Parameters
+    ----------
+    v_ms : (T,) speed on a uniform time grid, m/s
+    elev_m : (T,) elevation, m (GPS / map / barometric; noisy and quantised)
+    dt_s : grid step, s
+    smooth_m : moving-average length over distance, m
+    max_grade : the result is clipped to +-this
+    info : if given, filled with ``elev_jumps`` (count of jumps; one may span two 5-m steps), ``elev_jumps_m``
+        (sum of |jump|, m) and
+        ``elev_jumps_net_m`` (their signed sum, m) of the jumps taken out
+
+    Returns
+    -------
+    (T,) dz/ds with s the distance driven (cumulative v dt, along the road), so it is sin(alpha). Elevation
+    is re-sampled over distance every ``GRADE_STEP_M`` = 5 m (samples at the same distance, i.e. while
+    stopped, are averaged: v ~ 0 adds no distance and cannot make a slope); steps of more than
+    ``ELEV_JUMP_M`` within one 5-m step are sensor jumps and are taken out (such a step takes the mean slope of the
+    100 m of road either side of it);
+    then a centred moving average of ``smooth_m``, a central difference, and the map back to time. Zero when
+    the drive is shorter than ``2 * smooth_m``.
     """
     s = np.concatenate([[0.0], np.cumsum(v_ms[1:] * dt_s)])
     if s[-1] < 2 * smooth_m:
         return np.zeros_like(v_ms)
-    ds = 5.0
+    ds = GRADE_STEP_M
     sg = np.arange(0.0, s[-1], ds)
     # elevation as a function of distance: average over samples at the same distance (stops)
     su, inv = np.unique(s, return_inverse=True)
     zu = np.bincount(inv, weights=elev_m) / np.bincount(inv)
     zg = np.interp(sg, su, zu)
+    dz = np.diff(zg)
+    jump = np.abs(dz) > ELEV_JUMP_M
+    if info is not None:
+        runs = int(np.count_nonzero(jump[1:] & ~jump[:-1]) + (jump[0] if jump.size else 0))
+        info.update(elev_jumps=runs, elev_jumps_m=float(np.abs(dz[jump]).sum()),
+                    elev_jumps_net_m=float(dz[jump].sum()))
+    if jump.any():  # a jump step takes the mean slope of the road around it (100 m either side, jumps excluded)
+        h = int(round(100.0 / ds))
+        for i in np.flatnonzero(jump):
+            near = slice(max(0, i - h), i + h + 1)
+            ok = ~jump[near]
+            dz[i] = float(dz[near][ok].mean()) if ok.any() else 0.0
+        zg = zg[0] + np.concatenate([[0.0], np.cumsum(dz)])
     k = max(3, int(smooth_m / ds))
     kern = np.ones(k) / k
     zpad = np.concatenate([np.full(k, zg[0]), zg, np.full(k, zg[-1])])

@@ -1,7 +1,11 @@
 """Hybrid PINO loss as small callables (torch). All inputs are batched windows.
 
 Shapes: ``theta`` (B, 6) in SI (order of :data:`~vega_core.pino.space.PARAM_NAMES`), ``z`` (B, 6) unit-cube
-coordinates, ``v``/``a``/``p``/``mask`` (B, T) in m/s, m/s^2, W and {0, 1}; ``area`` (B,) m^2.
+coordinates, ``v``/``a``/``p``/``mask`` (B, T) in m/s, m/s^2, W and {0, 1}; ``area`` (B,) m^2; ``sin_alpha``
+(B, T) the road's sin(alpha) (> 0 uphill) or None for flat windows (the paper: the grade term is 0).
+
+Predicted power is :func:`vega_core.energy.physics.battery_power_w` with its grade term ``m g v sin(alpha)``
+when the window has a grade (logs with elevation, :attr:`~vega_core.pino.logs.DriveLog.sin_alpha`).
 
 L = w_data * DataLoss + w_phys * EnergyResidual + w_range * RangePrior + w_prior * AnchorPrior
     (+ w_sup * SupervisedLoss on synthetic windows with known parameters)
@@ -18,10 +22,15 @@ from vega_core.energy.physics import battery_power_w
 P_SCALE_W = 10_000.0  #: power scale that makes the data term O(1), W
 
 
-def predict_power(theta: torch.Tensor, v: torch.Tensor, a: torch.Tensor, area: torch.Tensor) -> torch.Tensor:
-    """Battery power of each window from its parameters (paper eq. P_bat), W, shape (B, T)."""
+def predict_power(theta: torch.Tensor, v: torch.Tensor, a: torch.Tensor, area: torch.Tensor,
+                  sin_alpha: torch.Tensor | None = None) -> torch.Tensor:
+    """Battery power of each window from its parameters (paper eq. P_bat), W, shape (B, T).
+
+    ``sin_alpha`` (B, T) adds the grade term; None is the paper's flat road (exactly the flat equation)."""
     c = [theta[:, k : k + 1] for k in range(6)]
-    return battery_power_w(v, a, c[0], c[1], c[2], area[:, None], c[3], c[4], c[5])
+    if sin_alpha is None:
+        return battery_power_w(v, a, c[0], c[1], c[2], area[:, None], c[3], c[4], c[5])
+    return battery_power_w(v, a, c[0], c[1], c[2], area[:, None], c[3], c[4], c[5], sin_alpha=sin_alpha)
 
 
 def _masked_mean(x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
@@ -110,9 +119,10 @@ class HybridLoss:
         self.data, self.phys, self.range_, self.prior, self.sup = (
             DataLoss(), EnergyResidual(), RangePrior(), AnchorPrior(), SupervisedLoss())
 
-    def __call__(self, z, theta, v, a, p, mask, area, z_ref=None, z_true=None, known=None):
-        """Returns ``(total, parts)``; ``parts`` maps term name -> detached float."""
-        p_pred = predict_power(theta, v, a, area)
+    def __call__(self, z, theta, v, a, p, mask, area, z_ref=None, z_true=None, known=None, sin_alpha=None):
+        """Returns ``(total, parts)``; ``parts`` maps term name -> detached float. ``sin_alpha`` (B, T) or None
+        (flat): the road grade the data and physics terms see."""
+        p_pred = predict_power(theta, v, a, area, sin_alpha)
         parts = {"data": self.data(p_pred, p, mask), "phys": self.phys(p_pred, p, mask),
                  "range": self.range_(z)}
         total = self.w_data * parts["data"] + self.w_phys * parts["phys"] + self.w_range * parts["range"]

@@ -4,6 +4,10 @@ Input per time step (1 Hz after block-averaging a 10 Hz log), channels ``C_IN = 
 
     v/30, a/3, P/P_SCALE_W, v a / 30, (v/30)^3, [P>0] , A/2.5     (A: fixed frontal area, m^2)
 
+On a log with a road grade, ``a`` is :func:`operator_accel` = a + g sin(alpha), the along-road specific force
+of inertia and grade together (the operator has no separate grade channel; the shipped checkpoint was
+trained so on the BMW i3 trips). The physics terms of the loss take sin(alpha) separately.
+
 ``lift`` (1x1 conv, C_IN -> width) -> ``n_layers`` FNO blocks (spectral conv on the lowest ``modes`` Fourier
 modes + 1x1 conv, GELU) -> masked mean over time -> MLP -> 6 logits -> sigmoid -> unit coordinates z ->
 parameters inside :data:`~vega_core.pino.space.PARAM_RANGES`. The spectral layers make the map
@@ -17,6 +21,7 @@ from dataclasses import asdict, dataclass
 import torch
 from torch import nn
 
+from vega_core.energy.physics import G_M_S2
 from vega_core.pino.losses import P_SCALE_W
 
 C_IN = 7  #: input channels, see the module docstring
@@ -75,6 +80,13 @@ class FNOBlock(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return nn.functional.gelu(self.spectral(x) + self.pointwise(x))
+
+
+def operator_accel(a_ms2, sin_alpha=None):
+    """The operator's acceleration channel, m/s^2, shape of ``a_ms2``: ``a + g sin(alpha)`` (inertia and grade
+    per unit mass: ``m a v + m g v sin(alpha)`` of eq. P_m is ``m v`` times it), or ``a_ms2`` itself when
+    ``sin_alpha`` is None (flat). numpy or torch."""
+    return a_ms2 if sin_alpha is None else a_ms2 + G_M_S2 * sin_alpha
 
 
 def window_features(v: torch.Tensor, a: torch.Tensor, p: torch.Tensor, area: torch.Tensor) -> torch.Tensor:

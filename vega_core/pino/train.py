@@ -5,7 +5,9 @@ Data
 * synthetic windows (known parameters, :mod:`vega_core.pino.synthetic`): hybrid loss + supervised term
 * real windows, split by time / by trip (never by overlapping random windows):
   Tesla Model 3: only the authors' train part (first 757 s); BMW i3: the training trips of :func:`bmw_split`.
-  Real windows carry no parameter labels: only the data + physics terms of the hybrid loss.
+  Real windows carry no parameter labels: only the data + physics terms of the hybrid loss. BMW windows carry
+  the road grade from elevation (``Windows.s``, sin(alpha)): the loss uses the grade term and the operator sees
+  ``a + g sin(alpha)`` (:func:`~vega_core.pino.operator.operator_accel`); synthetic and Tesla windows are flat.
 
 All windows are ``window_s`` long, block-averaged from 10 Hz to ``10 / decim`` Hz.
 """
@@ -20,14 +22,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from vega_core.paths import ASSETS_DIR
+from vega_core.paths import asset
 from vega_core.pino.logs import DriveLog, load_log
 from vega_core.pino.losses import HybridLoss
-from vega_core.pino.operator import OperatorConfig, ParamOperator
+from vega_core.pino.operator import OperatorConfig, ParamOperator, operator_accel
 from vega_core.pino.space import from_unit, to_unit
 from vega_core.pino.synthetic import DriveConfig, sample_car, synthetic_drive
 
-CHECKPOINT_DIR = ASSETS_DIR / "pino"
+CHECKPOINT_DIR = asset("pino")
 CHECKPOINT = CHECKPOINT_DIR / "pino_operator.pt"
 
 TESLA_AREA_M2 = 2.22  #: Tesla Model 3 frontal area (NREL FASTSim), m^2
@@ -114,7 +116,11 @@ def bmw_files() -> list[Path]:
 
 @dataclass
 class Windows:
-    """A stack of equal-length windows (numpy), shapes (N, T) and (N,) / (N, 6)."""
+    """A stack of equal-length windows (numpy), shapes (N, T) and (N,) / (N, 6).
+
+    ``v`` m/s, ``a`` kinematic acceleration m/s^2, ``p`` battery power W, ``mask`` {0, 1}, ``area`` m^2,
+    ``z_true`` / ``known`` the parameter labels of synthetic windows, ``s`` sin(alpha) (N, T) of the road (zeros
+    on flat windows)."""
 
     v: np.ndarray
     a: np.ndarray
@@ -123,6 +129,7 @@ class Windows:
     area: np.ndarray
     z_true: np.ndarray
     known: np.ndarray
+    s: np.ndarray
 
     def __len__(self) -> int:
         return int(self.v.shape[0])
@@ -133,7 +140,7 @@ class Windows:
                 "p": torch.as_tensor(self.p[idx], dtype=f), "mask": torch.as_tensor(self.mask[idx], dtype=f),
                 "area": torch.as_tensor(self.area[idx], dtype=f),
                 "z_true": torch.as_tensor(self.z_true[idx], dtype=f),
-                "known": torch.as_tensor(self.known[idx], dtype=f)}
+                "known": torch.as_tensor(self.known[idx], dtype=f), "s": torch.as_tensor(self.s[idx], dtype=f)}
 
 
 def cut_windows(log: DriveLog, area_m2: float, window_s: float, stride_s: float, decim: int) -> Windows | None:
@@ -148,10 +155,12 @@ def cut_windows(log: DriveLog, area_m2: float, window_s: float, stride_s: float,
     theta = log.meta.get("theta")
     z = to_unit(theta) if theta is not None else np.full(6, 0.5)
     k = len(starts)
+    sin = d.grade if d.has_grade else np.zeros(len(d))
     return Windows(v=np.stack([d.v_ms[s : s + n] for s in starts]), a=np.stack([d.a_ms2[s : s + n] for s in starts]),
                    p=np.stack([d.p_bat_w[s : s + n] for s in starts]),
                    mask=np.stack([d.valid[s : s + n] for s in starts]).astype(np.float64),
-                   area=np.full(k, area_m2), z_true=np.tile(z, (k, 1)), known=np.full(k, float(theta is not None)))
+                   area=np.full(k, area_m2), z_true=np.tile(z, (k, 1)), known=np.full(k, float(theta is not None)),
+                   s=np.stack([sin[s : s + n] for s in starts]))
 
 
 def stack(ws: list[Windows | None]) -> Windows:
@@ -187,7 +196,8 @@ def real_windows(cfg: TrainConfig) -> Windows | None:
     if not ws:
         return None
     n = min(w.v.shape[1] for w in ws)  # the Tesla part may be shorter than window_s
-    ws = [Windows(w.v[:, :n], w.a[:, :n], w.p[:, :n], w.mask[:, :n], w.area, w.z_true, w.known) for w in ws]
+    ws = [Windows(w.v[:, :n], w.a[:, :n], w.p[:, :n], w.mask[:, :n], w.area, w.z_true, w.known, w.s[:, :n])
+          for w in ws]
     return stack(ws)
 
 
@@ -205,6 +215,11 @@ def train(cfg: TrainConfig, progress: bool = True) -> tuple[ParamOperator, dict]
     syn = synthetic_windows(cfg.n_synthetic, cfg.seed + 1, cfg.window_s, cfg.decim)
     val = synthetic_windows(cfg.n_val, cfg.seed + 7919, cfg.window_s, cfg.decim)
     real = real_windows(cfg) if cfg.real_fraction > 0 else None
+    if real is None and cfg.real_fraction > 0:
+        import warnings
+
+        warnings.warn("PINO training on SYNTHETIC drives only: the real drive logs are unavailable (set VEGA_MIRROR; "
+                      "or set real_fraction=0 to ask for this)", stacklevel=2)
     n_real_b = int(round(cfg.batch_size * cfg.real_fraction)) if real is not None else 0
     t_data = time.time() - t0
 
@@ -216,9 +231,10 @@ def train(cfg: TrainConfig, progress: bool = True) -> tuple[ParamOperator, dict]
     history = []
 
     def step_on(b):
-        z = model(b["v"], b["a"], b["p"], b["area"], b["mask"])
+        z = model(b["v"], operator_accel(b["a"], b["s"]), b["p"], b["area"], b["mask"])
         theta = from_unit(z)
-        return loss_fn(z, theta, b["v"], b["a"], b["p"], b["mask"], b["area"], z_true=b["z_true"], known=b["known"])
+        return loss_fn(z, theta, b["v"], b["a"], b["p"], b["mask"], b["area"], z_true=b["z_true"], known=b["known"],
+                       sin_alpha=b["s"])
 
     with Progress(console=Console(stderr=True), disable=not progress) as bar:
         task = bar.add_task("training PINO operator", total=cfg.steps)

@@ -200,9 +200,14 @@ class SearchResult:
 
 
 def edge_costs(graph: RoadGraph, vehicle: VehicleParams, cfg: SearchConfig) -> np.ndarray:
-    """(E,) move cost ``w_t T_ij + w_e E_ij`` (hours)."""
+    """(E,) move cost ``w_t T_ij + w_e E_ij`` (hours), with terrain on the *reduced* energy
+    ``E_ij - (phi_j - phi_i) >= 0`` (``phi`` the regen potential of :class:`EdgeModel`): every path between two
+    nodes differs from its real cost by the same ``w_e (phi_goal - phi_start)``, so the searches (which need
+    non-negative edge costs) rank plans exactly as the real cost does."""
     em = edge_model(graph, vehicle)
-    return cfg.w_t * em.time_h + cfg.w_e * em.energy_kwh
+    if cfg.w_e == 0.0 or not em.terrain:
+        return cfg.w_t * em.time_h + cfg.w_e * em.energy_kwh
+    return cfg.w_t * em.time_h + cfg.w_e * em.reduced_dsoc_pct(graph) * vehicle.battery_kwh / 100.0
 
 
 #: the backward Dijkstra of ``heuristic="dijkstra"`` stops at this multiple of the start's remaining move
@@ -283,8 +288,13 @@ def search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | Non
         reason = f"the goal (node {goal}) cannot be reached by road from the start (node {start})"
         return SearchResult(False, [], np.array([], np.int64), np.array([]), np.inf, 0, reason)
     if cfg.method == "labels":
-        return _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h)
-    return _search_binned(graph, start, goal, vehicle, options, cfg, curve, cost, h)
+        res = _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h)
+    else:
+        res = _search_binned(graph, start, goal, vehicle, options, cfg, curve, cost, h)
+    em = edge_model(graph, vehicle)
+    if em.terrain and cfg.w_e != 0.0:  # back from the reduced energy (see edge_costs) to the real cost
+        res.cost += cfg.w_e * float(em.potential_pct[goal] - em.potential_pct[start]) * vehicle.battery_kwh / 100.0
+    return res
 
 
 def _infeasible_reason(graph: RoadGraph, goal: int, last: int, options: PlanOptions, vehicle: VehicleParams) -> str:
@@ -309,7 +319,7 @@ def _search_binned(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
     table = charging_table(graph, vehicle, options, curve)
     with _workspace(graph, n_states) as ws:
         found, cost_, n_exp, states, socs, edges = kernels.astar_kernel(
-            graph.indptr, graph.indices, cost, em.dsoc_pct, graph.is_charger, h, lat_rad, lon_rad,
+            graph.indptr, graph.indices, cost, em.dsoc_pct, em.peak_pct, graph.is_charger, h, lat_rad, lon_rad,
             int(start), int(goal), soc0, float(options.reserve_pct), options.arrive_floor_pct,
             float(options.charge_cap_pct), physics.CHARGE_STEP_PCT, float(cfg.soc_bin_pct), cfg.n_levels, n_flags,
             cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0, table.curve_of, table.grids,
@@ -331,17 +341,19 @@ def charger_curves(graph: RoadGraph, vehicle: VehicleParams, options: PlanOption
 
 
 def _min_soc_to_goal(graph: RoadGraph, vehicle: VehicleParams, goal: int, em) -> np.ndarray:
-    """(N,) least SoC (%) any road path from each node to ``goal`` uses (one backward Dijkstra on the edge
-    SoC use; 0 where unreached, which keeps the charging lower bound admissible)."""
+    """(N,) least SoC (%) any road path from each node to ``goal`` uses (one backward Dijkstra on the reduced
+    edge SoC use, then the potential added back: < 0 where the way to the goal is downhill enough; 0 where
+    unreached, which keeps the charging lower bound admissible)."""
     c = graph.__dict__.setdefault("_vega_planner_cache", {})
     key = ("emin", vehicle, int(goal))
     hit = c.get("emin")
     if hit is not None and hit[0] == key:
         return hit[1]
     rev = reversed_graph(graph)
-    w = np.ascontiguousarray(np.maximum(em.dsoc_pct, 0.0)[rev.fwd_edge])
+    w = np.ascontiguousarray(em.reduced_dsoc_pct(graph)[rev.fwd_edge])
     dist, _, _, _ = kernels.dijkstra_kernel(rev.indptr, rev.indices, w, w, int(goal), np.inf,
                                             np.zeros(graph.n_nodes, np.bool_), -1)
+    dist = dist + (em.potential_pct[goal] - em.potential_pct)
     out = np.where(np.isfinite(dist), dist, 0.0)
     c["emin"] = (key, out)
     return out
@@ -377,18 +389,19 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
     rstar = max(rmin_cost, _stop_rate_cached(grids, float(options.reserve_pct), cap,
                                              cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0))
     rev = reversed_graph(graph)
-    need = label_kernel.need_soc_kernel(rev.indptr, rev.indices, rev.fwd_edge, em.dsoc_pct, graph.is_charger,
-                                        int(goal), float(options.reserve_pct), arrive, cap)
+    need = label_kernel.need_soc_kernel(rev.indptr, rev.indices, rev.fwd_edge, em.dsoc_pct, em.peak_pct,
+                                        graph.is_charger, int(goal), float(options.reserve_pct), arrive, cap)
     if not need[start] <= soc0 + kernels.SOC_EPS:  # no plan at all: say so without a search
-        best = label_kernel.reach_kernel(graph.indptr, graph.indices, em.dsoc_pct, graph.is_charger, int(start),
-                                         soc0, float(options.reserve_pct), cap)
+        best = label_kernel.reach_kernel(graph.indptr, graph.indices, em.dsoc_pct, em.peak_pct, graph.is_charger,
+                                         int(start), soc0, float(options.reserve_pct), cap)
         ok = np.flatnonzero(np.isfinite(best))
         d = haversine_km(graph.lat_deg[ok], graph.lon_deg[ok], graph.lat_deg[goal], graph.lon_deg[goal])
         last = int(ok[np.argmin(d)]) if ok.size else int(start)
         return SearchResult(False, [], np.array([start], np.int64), np.array([soc0]), np.inf, 0,
                             _infeasible_reason(graph, goal, last, options, vehicle))
     status, cost_, n_lab, n_exp, nodes, edges, depart = label_kernel.label_search_kernel(
-        graph.indptr, graph.indices, cost, em.dsoc_pct, graph.is_charger, curve_of, grids, h, lat_rad, lon_rad,
+        graph.indptr, graph.indices, cost, em.dsoc_pct, em.peak_pct, graph.is_charger, curve_of, grids, h,
+        lat_rad, lon_rad,
         int(start), int(goal), soc0, float(options.reserve_pct), arrive, cap,
         cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0,
         float(cfg.cand_step_pct), float(cfg.dom_step_pct), int(cfg.max_labels), rmax_blk, rmin_blk, r2,
@@ -413,7 +426,7 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
         e = int(edges[k])
         if e >= 0:
             actions.append(e)
-            b -= float(em.dsoc_pct[e])
+            b = float(physics.soc_after_edge_pct(b, float(em.dsoc_pct[e])))
             socs.append(b)
         if np.isfinite(depart[k]) and depart[k] > b + kernels.SOC_EPS:
             b = float(min(depart[k], options.charge_cap_pct))
@@ -457,9 +470,10 @@ def _priced_cost_to_goal(graph: RoadGraph, vehicle: VehicleParams, goal: int, co
     if hit is not None and hit[0] == key and hit[2] is cost:
         return hit[1]
     rev = reversed_graph(graph)
-    w = np.ascontiguousarray((cost + rate * np.maximum(em.dsoc_pct, 0.0))[rev.fwd_edge])
+    w = np.ascontiguousarray((cost + rate * em.reduced_dsoc_pct(graph))[rev.fwd_edge])
     dist, _, _, _ = kernels.dijkstra_kernel(rev.indptr, rev.indices, w, w, int(goal), np.inf,
                                             np.zeros(graph.n_nodes, np.bool_), -1)
+    dist = dist + rate * (em.potential_pct[goal] - em.potential_pct)
     out = np.where(np.isfinite(dist), dist, -np.inf)
     c["hlam"] = (key, out, cost)
     return out

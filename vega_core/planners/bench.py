@@ -16,21 +16,27 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from vega_core.energy import physics
-from vega_core.paths import ASSETS_DIR, REPO_ROOT
+from vega_core.paths import asset, runs_dir
 from vega_core.planners.api import plan, resolve
 from vega_core.planners.simulate import Timer
 from vega_core.planners.trip import PlanOptions
 
-PAPER_RESULTS_FILE = ASSETS_DIR / "paper_results.json"
-DEFAULT_OUT = REPO_ROOT / "benchmarks" / "results"
+PAPER_RESULTS_FILE = asset("paper_results.json")
+
+
+def default_out() -> Path:
+    """Where ``vega bench`` writes unless told otherwise: ``$VEGA_CACHE/runs/bench`` (the tracked
+    ``benchmarks/results`` of a checkout are only replaced with an explicit output folder)."""
+    return runs_dir() / "bench"
 
 METRICS = ("distance_km", "access_km", "driving_h", "charging_h", "total_h", "charging_stops", "avg_dwell_min",
            "energy_kwh", "intensity_wh_per_km", "min_soc_pct", "arrival_soc_pct", "planning_s")
 
 
 def default_settings() -> dict[str, PlanOptions]:
-    """The two settings ``vega bench`` prints: the paper's lab setting and the realistic defaults."""
-    return {"paper": PlanOptions.paper(), "default": PlanOptions()}
+    """The settings ``vega bench`` prints: the paper's lab setting, the realistic defaults on flat roads, and
+    the realistic defaults (grade-aware: what ``vega plan`` does)."""
+    return {"paper": PlanOptions.paper(), "flat": PlanOptions(terrain=False), "default": PlanOptions()}
 
 
 @dataclass(frozen=True)
@@ -65,9 +71,9 @@ class BenchConfig:
     routes : tuple of Route  routes to run (default: the paper's three)
     planners : tuple of str  planner names (default: astar, optimal, dijkstra + any other registered)
     runs : int               warm runs per planner for the median planning time
-    settings : dict          name -> PlanOptions, each run in turn (default: ``paper`` and ``default``)
+    settings : dict          name -> PlanOptions, each run in turn (default: ``paper``, ``flat``, ``default``)
     vehicle : str            vehicle preset or JSON
-    out_dir : Path           where planners.json / planners.md go
+    out_dir : Path           where planners.json / planners.md go (default :func:`default_out`)
     """
 
     routes: tuple = ROUTES
@@ -75,7 +81,7 @@ class BenchConfig:
     runs: int = 5
     settings: dict = field(default_factory=default_settings)
     vehicle: str = "model3-pino"
-    out_dir: Path = DEFAULT_OUT
+    out_dir: Path = field(default_factory=default_out)
     stem: str = "planners"
 
 
@@ -237,10 +243,12 @@ SWEEP_BIN_PCT = (5.0, 2.5, 1.0)
 
 
 def run_sweep(routes=ROUTES[:2], w_es=SWEEP_W_E, overheads=SWEEP_OVERHEAD_MIN, vehicle: str = "model3-pino",
-              out_dir: Path = DEFAULT_OUT, stem: str = "planners_sweep") -> dict:
+              out_dir: Path | None = None, stem: str = "planners_sweep") -> dict:
     """Sensitivity of the exact search to ``w_e`` (overhead 0), of the time-optimal plan to the per-stop
     overhead, and of the paper's binned search to the SoC bin width (how much the one-label-per-bin
-    discretisation costs against the exact search). Writes ``{stem}.json`` and ``{stem}.md``."""
+    discretisation costs against the exact search). Writes ``{stem}.json`` and ``{stem}.md`` to ``out_dir``
+    (default :func:`default_out`)."""
+    out_dir = default_out() if out_dir is None else Path(out_dir)
     from vega_core.graph import load_region
     from vega_core.planners.astar import SearchConfig, plan_search
 

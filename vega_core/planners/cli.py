@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from vega_core import REGION_NAMES
+
 
 def _add_options(p: argparse.ArgumentParser) -> None:
     """Trip options; every default is :class:`~vega_core.planners.trip.PlanOptions`' (shown in ``--help``)."""
@@ -30,9 +32,15 @@ def _add_options(p: argparse.ArgumentParser) -> None:
                         "covers the region: us 2026, fr 2026, jp 2022; paper 2022)")
     p.add_argument("--uniform-power", action="store_true",
                    help="one charging curve for every site (ignore each site's power; the paper's setting)")
+    p.add_argument("--flat", action="store_true",
+                   help="flat roads: ignore the terrain (the paper's assumption; default: grade-aware energy from "
+                        "the graph's elevation model)")
+    p.add_argument("--ambient-c", type=finite_float, default=None, metavar="T",
+                   help="ambient temperature, deg C: auxiliary power from the fitted HVAC curve (default: the "
+                        "vehicle's constant P_aux)")
     p.add_argument("--paper", action="store_true",
                    help="the paper's setting: reserve 0, arrival 0, overhead 0, the 2022 chargers, one curve for "
-                        "all sites (flags given with it still apply)")
+                        "all sites, flat roads (flags given with it still apply)")
     p.add_argument("--vehicle", default="model3-pino", help="vehicle preset or JSON file (default model3-pino)")
 
 
@@ -47,6 +55,10 @@ def _options(args):
                if getattr(args, a, None) is not None}
     if getattr(args, "uniform_power", False):
         changes["site_power"] = False
+    if getattr(args, "flat", False):
+        changes["terrain"] = False
+    if getattr(args, "ambient_c", None) is not None:
+        changes["ambient_c"] = args.ambient_c
     from dataclasses import replace
 
     return replace(base, **changes)
@@ -54,8 +66,8 @@ def _options(args):
 
 def custom_flags(args) -> bool:
     """Whether any trip option flag other than ``--paper`` was given."""
-    return args.uniform_power or any(getattr(args, a) is not None
-                                     for a in ("soc", "reserve", "arrive", "cap", "overhead", "chargers"))
+    return args.uniform_power or args.flat or any(
+        getattr(args, a) is not None for a in ("soc", "reserve", "arrive", "cap", "overhead", "chargers", "ambient_c"))
 
 
 def _check_exports(args) -> None:
@@ -80,16 +92,26 @@ def _check_exports(args) -> None:
 
 
 def _write_exports(args, trip) -> None:
-    """Write --geojson and --gpx all-or-nothing (temp files beside them, then os.replace)."""
+    """Write --geojson and --gpx all-or-nothing (temp files beside them, then os.replace), and say on stderr
+    what was written (stdout stays the trip, e.g. strict JSON with ``--json``)."""
+    import sys
+
     from vega_core.io import atomic_write_texts
 
-    files = []
+    files, what = [], []
+    stops = len(trip.charges())
+    status = "" if trip.feasible else ", marked infeasible"
     if args.geojson:
         files.append((args.geojson, json.dumps(trip.to_geojson(), allow_nan=False)))
+        what.append(f"wrote {args.geojson} (GeoJSON: the route with per-vertex SoC and {stops} charging stop(s)"
+                    f"{status})")
     if args.gpx:
         files.append((args.gpx, trip.to_gpx()))
+        what.append(f"wrote {args.gpx} (GPX: track and {stops} charging-stop waypoint(s){status})")
     if files:
         atomic_write_texts(files)
+        for line in what:
+            print(line, file=sys.stderr)
 
 
 def cmd_plan(args) -> int:
@@ -114,7 +136,10 @@ def cmd_plan(args) -> int:
         b, lb = resolve(graph, args.to)
         if a == b:
             raise ValueError(f"{args.from_!r} and {args.to!r} snap to the same graph node {a}")
-        trip = plan_search(graph, a, b, load_vehicle(args.vehicle), opts, cfg, planner=args.planner)
+        from vega_core.planners.simulate import conditions
+
+        graph, vp = conditions(graph, load_vehicle(args.vehicle), opts)
+        trip = plan_search(graph, a, b, vp, opts, cfg, planner=args.planner)
         trip.start["label"], trip.goal["label"] = la, lb
     else:
         trip = plan_places(args.region, args.from_, args.to, planner=args.planner, vehicle=args.vehicle,
@@ -179,7 +204,7 @@ def _positive_int(text: str) -> int:
 def register(sub) -> None:
     p = sub.add_parser("plan", help="plan one trip (A*, time-optimal, Dijkstra+greedy, learned policy)",
                        description="Plan a charge-aware trip between two places on a region graph.")
-    p.add_argument("--region", required=True, help="region graph: us, fr or jp")
+    p.add_argument("--region", required=True, help=f"region graph: {REGION_NAMES}")
     p.add_argument("--from", dest="from_", required=True, metavar="PLACE", help="a named place or 'lat,lon'")
     p.add_argument("--to", required=True, metavar="PLACE", help="a named place or 'lat,lon'")
     p.add_argument("--planner", default="astar", help="astar (default), optimal, dijkstra, vega")
@@ -202,7 +227,9 @@ def register(sub) -> None:
                                    "with the realistic defaults (any option flag: that one setting only).")
     b.add_argument("--quick", action="store_true", help="only Paris->Toulouse (fr)")
     b.add_argument("--region", nargs="+", choices=("us", "fr", "jp"), help="only these regions")
-    b.add_argument("--planners", nargs="+", help="planner names (default: all registered)")
+    b.add_argument("--planners", nargs="+",
+                   help="planner names (default: the four of the paper's table: astar, optimal, dijkstra, vega; "
+                        "any registered planner can be named, see 'vega plan --help')")
     b.add_argument("--runs", type=_positive_int, default=5, help="warm runs per planner for the median time (default 5)")
     b.add_argument("--out", help="output folder (default $VEGA_CACHE/runs/bench; pass benchmarks/results to "
                                  "replace the tracked results)")

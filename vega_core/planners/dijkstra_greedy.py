@@ -112,7 +112,7 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
         if len(actions) > max_moves:
             return actions, False, "the greedy baseline did not reach the goal (loop guard)"
         e = int(next_edge[u])
-        nb = b - em.dsoc_pct[e]
+        nb = min(100.0, b - em.dsoc_pct[e])
         if nb < trigger and b - rem[u] < floor_goal:
             if is_ch[u] and not used[u] and b < cap - 1e-9:
                 stops += 1
@@ -141,11 +141,12 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
                     v = int(graph.edge_source[pe[v]])
                 for pe_e in reversed(path):
                     actions.append(pe_e)
-                    b -= em.dsoc_pct[pe_e]
+                    b = min(100.0, b - em.dsoc_pct[pe_e])
                 u = int(found)
                 continue
             # no charger in reach: keep driving while the reserve holds
-        if nb < reserve:
+        if nb < reserve or b - em.peak_pct[e] < reserve:
+            nb = min(nb, b - em.peak_pct[e])
             return actions, False, (f"battery would drop to {nb:.1f}% (< reserve {reserve:g}%) near node {u} "
                                     f"and no unused charger is reachable from there")
         actions.append(e)

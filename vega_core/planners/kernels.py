@@ -85,7 +85,7 @@ def _relax(g, soc, parent, pedge, closed, s, t, ng, nb, e):
 
 
 @njit(cache=True, nogil=True)
-def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, lat_rad, lon_rad,
+def astar_kernel(indptr, indices, edge_cost, edge_dsoc, edge_peak, is_charger, h_node, lat_rad, lon_rad,
                  start, goal, soc0, reserve, arrive, cap, step, q, n_levels, n_flags,
                  overhead_cost, charge_cost_per_min, curve_of, grids, quantize,
                  g, soc, parent, pedge, closed):
@@ -98,7 +98,9 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, lat_
     edge_cost : (E,) float64
         Move cost ``w_t T + w_e E`` of each edge (>= 0).
     edge_dsoc : (E,) float64
-        SoC used by each edge, % (> 0).
+        SoC used by each edge, % (< 0 on a recovering descent; SoC never goes above 100 %).
+    edge_peak : (E,) float64
+        The most SoC each edge draws before any point inside it, % (a move needs ``SoC - peak >= reserve``).
     is_charger : (N,) bool
     h_node : (N,) float64
         Consistent heuristic per node (cost units); ``inf`` = goal unreachable from the node.
@@ -164,7 +166,11 @@ def astar_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, h_node, lat_
             best_state = s
         # move successors
         for e in range(indptr[node], indptr[node + 1]):
+            if b - edge_peak[e] < reserve:  # hard floor inside the edge too
+                continue
             nb = b - edge_dsoc[e]
+            if nb > 100.0:
+                nb = 100.0
             if quantize:
                 nb = np.floor(nb / q + SOC_EPS) * q
             if nb < reserve:  # hard floor, no tolerance: a plan never dips below it

@@ -20,6 +20,15 @@ is a *curve* of (cost, SoC) pairs at ``v``: ``x -> (G + chg_c(x), x - C)``. A la
 another label at the same node *dominates* its whole curve (reaches every SoC of it at no higher cost);
 the check is sufficient by construction (``_dominates``): it never discards a label that is needed.
 
+Terrain: with grade an edge's SoC use may be negative (a descent recovers energy), SoC never goes above
+100 %, and an edge may draw more at a crest inside it than at its end (``edge_peak``). Three things keep
+the labels exact: ``M`` takes the crest (``C + peak`` of each edge); a label stores its highest useful
+departure SoC ``xhi``, lowered to ``100 + C`` wherever the SoC would reach 100 % (departing higher reaches
+the same state, full, at a higher cost, so those departures are dominated exactly); and when even ``xlo``
+would overfill, the label collapses to that one point (SoC 100 % at ``v``, ``C`` shifted to match). The
+lower bounds (``h``, ``emin``, ``hlam``) are Dijkstra runs on *reduced* costs made non-negative with the
+regen potential ``mu m g z`` (:class:`~vega_core.planners.simulate.EdgeModel`), so they stay exact bounds.
+
 When a label with pending ``c`` is expanded at another charger ``w``, it may also *stop* at ``w``: that
 fixes ``x`` at ``c``. For a final departure SoC ``y`` at ``w`` the best ``x`` minimises
 ``phi(x) = chg_c(x) - (w_t / 60) T_w(x - C)`` on ``[xlo, min(xhi, y + C)]``; the minimisers over all ``y`` are
@@ -110,7 +119,7 @@ def _slope_range(rmax_blk, rmin_blk, k, u0, u1):
 
 
 @njit(cache=True, nogil=True)
-def _dominates(i, j, l_G, l_c, l_a, l_C, l_xlo, cap, grids, curve_of, ovh, cpm, dom_step,
+def _dominates(i, j, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, ovh, cpm, dom_step,
                rmax_blk, rmin_blk, r2, grid_step, eps):
     """True when label ``i`` dominates label ``j`` (same node) up to ``eps`` (h): for every SoC ``s`` on
     ``j``'s curve, ``i`` reaches SoC >= ``s`` at a cost <= ``cost_j(s) + eps``.
@@ -123,8 +132,8 @@ def _dominates(i, j, l_G, l_c, l_a, l_C, l_xlo, cap, grids, curve_of, ovh, cpm, 
     """
     Gi, ci, ai, Ci, xli = l_G[i], l_c[i], l_a[i], l_C[i], l_xlo[i]
     Gj, cj, aj, Cj, xlj = l_G[j], l_c[j], l_a[j], l_C[j], l_xlo[j]
-    xhi_i = _xhi(ci, ai, cap)
-    xhi_j = _xhi(cj, aj, cap)
+    xhi_i = l_xhi[i]
+    xhi_j = l_xhi[j]
     s_lo = xlj - Cj
     s_hi = xhi_j - Cj
     if xhi_i - Ci < s_hi - SOC_EPS:
@@ -275,7 +284,7 @@ def _h_charge(emin, sigma, room, arrive, rmin_cost, ovh, window, rstar_cost):
 
 
 @njit(cache=True, nogil=True)
-def _key(G, c, a, C, xlo, cap, hv, emin, arrive, rmin_cost, ovh, window, grids, curve_of, cpm, rstar_cost, hlam):
+def _key(G, c, a, C, xlo, xhi, hv, emin, arrive, rmin_cost, ovh, window, grids, curve_of, cpm, rstar_cost, hlam):
     """Heap key of a label: cost at ``xlo`` + a lower bound on the rest (h), the larger of
 
     - the driving heuristic ``hv`` + :func:`_h_charge` (time and energy bounded on separate paths);
@@ -289,7 +298,7 @@ def _key(G, c, a, C, xlo, cap, hv, emin, arrive, rmin_cost, ovh, window, grids, 
       ``rstar_cost >= rmin_cost`` (true of the exact value; the caller takes the larger)."""
     room = 0.0
     if c >= 0 and xlo > a + SOC_EPS:
-        room = _xhi(c, a, cap) - xlo
+        room = xhi - xlo
     sigma = xlo - C
     lb = hv + _h_charge(emin, sigma, room, arrive, rmin_cost, ovh, window, rstar_cost)
     lb2 = hlam + rstar_cost * (arrive - sigma) - (rstar_cost - rmin_cost) * room
@@ -299,11 +308,13 @@ def _key(G, c, a, C, xlo, cap, hv, emin, arrive, rmin_cost, ovh, window, grids, 
 
 
 @njit(cache=True, nogil=True)
-def need_soc_kernel(rev_indptr, rev_indices, rev_fwd, edge_dsoc, is_charger, goal, reserve, arrive, cap):
+def need_soc_kernel(rev_indptr, rev_indices, rev_fwd, edge_dsoc, edge_peak, is_charger, goal, reserve, arrive,
+                    cap):
     """(N,) least SoC (%) on *arrival* at each node from which the goal is still reachable when every charger
     on the way may charge up to ``cap`` (``inf``: never). Backward label-correcting search from the goal: an
-    edge ``u -> v`` needs ``need[v] + dsoc`` on departure from ``u`` (at least the reserve); a charger whose
-    departure need is within the cap needs only the reserve on arrival."""
+    edge ``u -> v`` needs ``need[v] + dsoc`` on departure from ``u``, and ``reserve + peak`` for its deepest
+    point; a charger whose departure need is within the cap needs only the reserve on arrival. Label-correcting
+    (a descent's negative ``dsoc`` may lower a settled need; cycles use energy, so it ends)."""
     n = rev_indptr.shape[0] - 1
     need = np.full(n, np.inf)
     need[goal] = arrive
@@ -317,9 +328,10 @@ def need_soc_kernel(rev_indptr, rev_indices, rev_fwd, edge_dsoc, is_charger, goa
             u = np.int64(rev_indices[r])
             if u == goal:
                 continue
-            nu = need[v] + edge_dsoc[rev_fwd[r]]
-            if nu < reserve:
-                nu = reserve
+            e = rev_fwd[r]
+            nu = need[v] + edge_dsoc[e]
+            if nu < reserve + edge_peak[e]:
+                nu = reserve + edge_peak[e]
             if is_charger[u] and nu <= cap + SOC_EPS:
                 nu = reserve
             if nu > 100.0 + SOC_EPS:
@@ -331,7 +343,7 @@ def need_soc_kernel(rev_indptr, rev_indices, rev_fwd, edge_dsoc, is_charger, goa
 
 
 @njit(cache=True, nogil=True)
-def reach_kernel(indptr, indices, edge_dsoc, is_charger, start, soc0, reserve, cap):
+def reach_kernel(indptr, indices, edge_dsoc, edge_peak, is_charger, start, soc0, reserve, cap):
     """(N,) highest SoC (%) on arrival at each node reachable from the start when every charger on the way
     charges up to ``cap`` (``-inf``: unreachable above the reserve). Used to explain infeasible trips."""
     n = indptr.shape[0] - 1
@@ -347,9 +359,11 @@ def reach_kernel(indptr, indices, edge_dsoc, is_charger, start, soc0, reserve, c
         if is_charger[u] and b < cap:
             b = cap
         for e in range(indptr[u], indptr[u + 1]):
-            nb = b - edge_dsoc[e]
-            if nb < reserve:
+            if b - edge_peak[e] < reserve:
                 continue
+            nb = b - edge_dsoc[e]
+            if nb > 100.0:
+                nb = 100.0
             j = np.int64(indices[e])
             if nb > best[j] + 1e-12:
                 best[j] = nb
@@ -365,7 +379,7 @@ def _grow(arr, n):
 
 
 @njit(cache=True, nogil=True)
-def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve_of, grids, h_node,
+def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, edge_peak, is_charger, curve_of, grids, h_node,
                         lat_rad, lon_rad, start, goal, soc0, reserve, arrive, cap, overhead_cost,
                         charge_cost_per_min, cand_step, dom_step, max_labels, rmax_blk, rmin_blk, r2,
                         grid_step, dom_abs, emin_node, rmin_cost, need_node, site_node, rstar_cost,
@@ -376,7 +390,9 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
     ----------
     indptr : (N+1,) int64, indices : (E,) int32     CSR graph
     edge_cost : (E,) float64    move cost ``w_t T + w_e E`` (h, >= 0)
-    edge_dsoc : (E,) float64    SoC used by each edge, %
+    edge_dsoc : (E,) float64    SoC used by each edge, % (< 0 on a recovering descent; SoC never above 100 %)
+    edge_peak : (E,) float64    the most SoC each edge draws before any point inside it, % (>= edge_dsoc):
+                                entering an edge needs ``SoC - edge_peak >= reserve``
     is_charger : (N,) bool
     curve_of : (N,) int32       row of ``grids`` holding each charger's curve
     grids : (K, G) float64      cumulative charging minutes tabulated uniformly on [0, 100] %
@@ -421,6 +437,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
     l_C = np.empty(capL)
     l_M = np.empty(capL)
     l_xlo = np.empty(capL)
+    l_xhi = np.empty(capL)  # highest useful departure SoC (cap, or lower where more would only fill to 100 %)
     l_parent = np.empty(capL, np.int32)
     l_edge = np.empty(capL, np.int32)
     l_xfix = np.empty(capL)
@@ -439,13 +456,14 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
     l_C[0] = 0.0
     l_M[0] = 0.0
     l_xlo[0] = soc0
+    l_xhi[0] = _xhi(c0, soc0, cap)
     l_parent[0] = -1
     l_edge[0] = -2
     l_xfix[0] = np.nan
     l_alive[0] = True
     l_next[0] = -1
     l_cmin[0] = 0.0
-    l_shi[0] = _xhi(c0, soc0, cap)
+    l_shi[0] = l_xhi[0]
     head[start] = 0
     n = 1
     window = cap - reserve
@@ -453,7 +471,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
     buf_x = np.empty(nbuf)
     buf_f = np.empty(nbuf)
     cand = np.empty(nbuf)
-    heap = [(_key(0.0, c0, soc0, 0.0, soc0, cap, h_node[start], emin_node[start], arrive, rmin_cost,
+    heap = [(_key(0.0, c0, soc0, 0.0, soc0, l_xhi[0], h_node[start], emin_node[start], arrive, rmin_cost,
                   overhead_cost, window, grids, curve_of, charge_cost_per_min, rstar_cost,
                   hlam_node[start]), np.int32(0))]
     best_lab = 0
@@ -473,7 +491,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
             break
         n_exp += 1
         Gs, cs, as_, Cs, Ms, xls = l_G[lid], l_c[lid], l_a[lid], l_C[lid], l_M[lid], l_xlo[lid]
-        xhs = _xhi(cs, as_, cap)
+        xhs = l_xhi[lid]
         dn = _haversine_rad(lat_rad[u], lon_rad[u], lat_rad[goal], lon_rad[goal])
         if dn < best_d:
             best_d = dn
@@ -498,6 +516,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
             l_C = _grow(l_C, newcap)
             l_M = _grow(l_M, newcap)
             l_xlo = _grow(l_xlo, newcap)
+            l_xhi = _grow(l_xhi, newcap)
             l_parent = _grow(l_parent, newcap)
             l_edge = _grow(l_edge, newcap)
             l_xfix = _grow(l_xfix, newcap)
@@ -519,9 +538,10 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                 l_C[n] = 0.0
                 l_M[n] = 0.0
                 l_xlo[n] = a2
+                l_xhi[n] = _xhi(u, a2, cap)
                 l_edge[n] = -1
                 l_xfix[n] = x
-                key = _key(l_G[n], u, a2, 0.0, a2, cap, h_node[u], emin_node[u], arrive, rmin_cost,
+                key = _key(l_G[n], u, a2, 0.0, a2, l_xhi[n], h_node[u], emin_node[u], arrive, rmin_cost,
                            overhead_cost, window, grids, curve_of, charge_cost_per_min, rstar_cost,
                            hlam_node[u])
             else:
@@ -531,7 +551,9 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                 if hv == np.inf:
                     continue
                 C2 = Cs + edge_dsoc[e]
-                M2 = Ms if Ms > C2 else C2
+                M2 = Cs + edge_peak[e]  # the edge's deepest point (its end, or a crest inside it)
+                if Ms > M2:
+                    M2 = Ms
                 xl2 = xls
                 if reserve + M2 + SOC_EPS > xl2:  # SOC_EPS: round-off never dips below the reserve
                     xl2 = reserve + M2 + SOC_EPS
@@ -541,7 +563,17 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                     continue
                 if xl2 > xhs:
                     xl2 = xhs
-                if xhs - C2 < need_node[v] - SOC_EPS:  # even a full charge at the pending stop is not enough
+                # a full battery takes no more: a departure SoC above 100 + C2 reaches v at 100 % as 100 + C2
+                # does, at a higher cost, so the label keeps only x <= 100 + C2 (exact: same state, dearer)
+                xh2 = xhs
+                if xh2 > 100.0 + C2:
+                    xh2 = 100.0 + C2
+                if xl2 > xh2:  # every departure fills up on the way: the label is its cheapest, at 100 %
+                    xh2 = xl2
+                    C2 = xl2 - 100.0
+                    if C2 > M2:
+                        M2 = C2
+                if xh2 - C2 < need_node[v] - SOC_EPS:  # even a full charge at the pending stop is not enough
                     continue
                 l_c[n] = cs
                 l_G[n] = Gs + edge_cost[e]
@@ -549,15 +581,16 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                 l_C[n] = C2
                 l_M[n] = M2
                 l_xlo[n] = xl2
+                l_xhi[n] = xh2
                 l_edge[n] = e
                 l_xfix[n] = np.nan
-                key = _key(l_G[n], cs, as_, C2, xl2, cap, hv, emin_node[v], arrive, rmin_cost, overhead_cost,
+                key = _key(l_G[n], cs, as_, C2, xl2, xh2, hv, emin_node[v], arrive, rmin_cost, overhead_cost,
                            window, grids, curve_of, charge_cost_per_min, rstar_cost, hlam_node[v])
             l_node[n] = v
             l_parent[n] = lid
             cmin_n = _cost_at(l_G[n], l_c[n], l_a[n], l_xlo[n], grids, curve_of, overhead_cost,
                               charge_cost_per_min)
-            shi_n = _xhi(l_c[n], l_a[n], cap) - l_C[n]
+            shi_n = l_xhi[n] - l_C[n]
             l_cmin[n] = cmin_n
             l_shi[n] = shi_n
             # dominance against the labels at v (cheap necessary conditions first: i can dominate j only
@@ -574,7 +607,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
                         head[v] = t
                     continue
                 if (l_cmin[t] <= cmin_n + dom_abs and l_shi[t] >= shi_n - SOC_EPS
-                        and _dominates(t, n, l_G, l_c, l_a, l_C, l_xlo, cap, grids, curve_of, overhead_cost,
+                        and _dominates(t, n, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, overhead_cost,
                                        charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step,
                                        dom_abs)):
                     dominated = True
@@ -586,7 +619,7 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, is_charger, curve
             t = head[v]
             while t >= 0:
                 if (l_alive[t] and cmin_n <= l_cmin[t] and shi_n >= l_shi[t] - SOC_EPS
-                        and _dominates(n, t, l_G, l_c, l_a, l_C, l_xlo, cap, grids, curve_of, overhead_cost,
+                        and _dominates(n, t, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, overhead_cost,
                                        charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step,
                                        0.0)):
                     l_alive[t] = False

@@ -11,6 +11,7 @@ Modules that define planners are imported lazily by :func:`available_planners`.
 
 from __future__ import annotations
 
+import functools
 import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -30,11 +31,27 @@ _REGISTRY: dict[str, PlannerInfo] = {}
 
 
 def register_planner(name: str, description: str):
+    """Register ``fn``; the registry calls it on the graph and vehicle the options ask for
+    (:func:`vega_core.planners.simulate.conditions`: the flat view when ``options.terrain`` is off, the
+    auxiliary power at ``options.ambient_c``), so every planner honours terrain and temperature alike."""
     def deco(fn):
-        _REGISTRY[name] = PlannerInfo(name, description, fn)
+        @functools.wraps(fn)
+        def run(graph, start, goal, vehicle, options, **kw):
+            from vega_core.planners.simulate import conditions
+
+            graph, vehicle = conditions(graph, vehicle or _default_vehicle(), options)
+            return fn(graph, start, goal, vehicle, options, **kw)
+
+        _REGISTRY[name] = PlannerInfo(name, description, run)
         return fn
 
     return deco
+
+
+def _default_vehicle():
+    from vega_core.energy.physics import load_vehicle
+
+    return load_vehicle()
 
 
 def available_planners() -> dict[str, PlannerInfo]:

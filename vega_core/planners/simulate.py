@@ -35,18 +35,37 @@ class ChargeTo:
 
 @dataclass(frozen=True)
 class EdgeModel:
-    """Per-edge quantities of one graph for one vehicle (arrays of shape (E,)).
+    """Per-edge quantities of one graph for one vehicle (arrays of shape (E,), ``potential_pct`` (N,)).
 
     Attributes
     ----------
     time_h : travel time at the speed limit, h
-    energy_kwh : segment energy E_ij, kWh (physics.segment_energy_kwh)
-    dsoc_pct : SoC used, % (100 E / B)
+    energy_kwh : battery energy of the edge, kWh (:func:`~vega_core.energy.physics.edge_energy_kwh`; with
+                 terrain < 0 on a descent that recovers more than the edge costs)
+    dsoc_pct : SoC used, % (100 E / B; < 0 on such a descent: SoC rises, never above 100 %)
+    peak_pct : the most SoC the edge draws between its start and any point inside it, % (>= max(dsoc, 0));
+               a move needs ``SoC - peak_pct >= reserve`` on entry
+    potential_pct : (N,) a node potential with ``dsoc_pct[e] >= potential_pct[head] - potential_pct[tail]``
+                    for every edge (the regen bound ``mu m g dh``; zeros without terrain), so
+                    ``dsoc_pct - (potential[head] - potential[tail]) >= 0`` is a non-negative *reduced* SoC
+                    use whose path sums differ from the real ones by a constant per (start, goal): the
+                    least-SoC and least-cost searches run Dijkstra on it (see :meth:`reduced_dsoc_pct`)
+    terrain : the energies include the grade term (the graph has a terrain profile)
     """
 
     time_h: np.ndarray
     energy_kwh: np.ndarray
     dsoc_pct: np.ndarray
+    peak_pct: np.ndarray
+    potential_pct: np.ndarray
+    terrain: bool
+
+    def reduced_dsoc_pct(self, graph: RoadGraph) -> np.ndarray:
+        """(E,) ``dsoc - (potential[head] - potential[tail])`` clipped at 0 (round-off), % (>= 0)."""
+        if not self.terrain:
+            return np.maximum(self.dsoc_pct, 0.0)
+        d = self.dsoc_pct - (self.potential_pct[graph.indices] - self.potential_pct[graph.edge_source])
+        return np.maximum(d, 0.0)
 
 
 @dataclass(frozen=True)
@@ -70,19 +89,57 @@ def _cache(graph: RoadGraph) -> dict:
 
 
 def edge_model(graph: RoadGraph, vehicle: VehicleParams) -> EdgeModel:
-    """Vectorised edge time / energy / SoC use for ``vehicle`` on ``graph`` (cached on the graph)."""
+    """Vectorised edge time / energy / SoC use for ``vehicle`` on ``graph`` (cached on the graph): with the
+    grade term when the graph has terrain (:attr:`RoadGraph.has_terrain`), flat otherwise (see
+    :func:`conditions`, which gives the flat view for ``PlanOptions(terrain=False)``)."""
     c = _cache(graph)
     key = ("edges", vehicle)
     if key not in c:
         if np.any(graph.length_km <= 0) or np.any(graph.speed_kmh <= 0):
             raise ValueError("graph has edges with non-positive length or speed: rebuild the graph")
         t = graph.length_km / graph.speed_kmh.astype(np.float64)
-        e = np.asarray(physics.segment_energy_kwh(vehicle, graph.length_km, graph.speed_kmh), dtype=np.float64)
+        terrain = graph.has_terrain
+        prof = (graph.seg_ptr, graph.seg_len_km, graph.seg_rise_m) if terrain else (None, None, None)
+        e, peak = physics.edge_energy_kwh(vehicle, graph.length_km, graph.speed_kmh, *prof)
         d = np.asarray(physics.energy_to_soc_pct(e, vehicle.battery_kwh), dtype=np.float64)
+        pk = np.asarray(physics.energy_to_soc_pct(peak, vehicle.battery_kwh), dtype=np.float64)
+        pot = np.zeros(graph.n_nodes)
+        if terrain:  # every sub-segment takes >= mu m g dh from the battery (traction: >= dh m g / eta)
+            pot = physics.energy_to_soc_pct(vehicle.mu * vehicle.m_kg * physics.G_M_S2
+                                            * np.asarray(graph.elev_m, np.float64) / physics.J_PER_KWH,
+                                            vehicle.battery_kwh)
         if len([k for k in c if k[0] == "edges"]) >= 4:
             c.pop(next(k for k in c if k[0] == "edges"))
-        c[key] = EdgeModel(t, e, d)
+        c[key] = EdgeModel(t, e, d, pk, pot, terrain)
     return c[key]
+
+
+def flat_view(graph: RoadGraph) -> RoadGraph:
+    """``graph`` without its terrain profile (the paper's flat roads), node elevations kept for the record;
+    cached on the graph (the same object every time, so its planner caches persist)."""
+    if not graph.has_terrain:
+        return graph
+    c = _cache(graph)
+    if "flat" not in c:
+        from dataclasses import replace
+
+        empty = np.zeros(0, np.float32)
+        c["flat"] = replace(graph, seg_ptr=np.zeros(0, np.int64), seg_len_km=empty, seg_rise_m=empty,
+                            meta={**graph.meta, "terrain_view": "flat"})
+    return c["flat"]
+
+
+def conditions(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions) -> tuple[RoadGraph, VehicleParams]:
+    """The graph and vehicle a plan runs on under ``options``: the flat view when ``options.terrain`` is off,
+    and the vehicle's auxiliary power at ``options.ambient_c`` (:func:`vega_core.energy.climate.aux_power_w`)
+    when a temperature is given. Every registered planner applies this (see ``registry.register_planner``)."""
+    if not options.terrain:
+        graph = flat_view(graph)
+    if options.ambient_c is not None:
+        from vega_core.energy import climate
+
+        vehicle = vehicle.with_(P_aux_w=float(climate.aux_power_w(vehicle.P_aux_w, float(options.ambient_c))))
+    return graph, vehicle
 
 
 def reversed_graph(graph: RoadGraph) -> ReversedGraph:
@@ -122,8 +179,13 @@ def node_site_kw(graph: RoadGraph) -> np.ndarray:
 def charging_table(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions,
                    curve=None) -> charging.SiteCharging:
     """The per-node charging table every planner uses (:func:`vega_core.energy.charging.site_charging`):
-    each site's own power when ``options.site_power``, else one curve for all (cached on the graph)."""
-    curve = curve or physics.DEFAULT_CHARGING_CURVE
+    each site's own power when ``options.site_power``, else one curve for all (cached on the graph).
+
+    The curve is the vehicle's own (:func:`vega_core.energy.charging.vehicle_curve`, from its ``charge_curve``
+    and battery) when it has one and ``curve`` is None or the paper's default; any other ``curve`` given wins.
+    Its DC maximum ``vehicle.dc_max_kw`` and each site's power cap it (``P = min(curve, site, DC max)``)."""
+    if curve is None or curve is physics.DEFAULT_CHARGING_CURVE:
+        curve = charging.vehicle_curve(vehicle) or physics.DEFAULT_CHARGING_CURVE
     c = _cache(graph)
     key = ("charging", vehicle.battery_kwh, vehicle.dc_max_kw, bool(options.site_power), curve)
     try:
@@ -175,6 +237,25 @@ def check_endpoints(graph: RoadGraph, start: int, goal: int) -> None:
         raise ValueError(f"start and goal are the same node ({start}): nothing to plan; pick two different places")
 
 
+def _elevation(graph: RoadGraph, node: int) -> float | None:
+    """Elevation of ``node``, m (None when the graph has none)."""
+    return float(graph.elev_m[node]) if graph.elev_m.size == graph.n_nodes and graph.n_nodes else None
+
+
+def _terrain_of_move(graph: RoadGraph, tail: int, e: int) -> dict:
+    """Step fields ``elevation_m``, ``grade_pct``, ``climb_m``, ``descent_m`` of a move along edge ``e``
+    (empty without elevations)."""
+    head = int(graph.indices[e])
+    z = _elevation(graph, head)
+    if z is None:
+        return {}
+    out = {"elevation_m": z, "grade_pct": 100.0 * (z - float(graph.elev_m[tail])) / (1000.0 * float(graph.length_km[e]))}
+    if graph.edge_climb_m.size == graph.n_edges:
+        out["climb_m"] = float(graph.edge_climb_m[e])
+        out["descent_m"] = float(graph.edge_descent_m[e])
+    return out
+
+
 def build_trip(graph: RoadGraph, planner: str, vehicle: VehicleParams, options: PlanOptions, start: int,
                goal: int, actions, *, feasible: bool = True, reason: str = "", planning_s: float = 0.0,
                curve=None, extra_options: dict | None = None) -> Trip:
@@ -219,17 +300,20 @@ def build_trip(graph: RoadGraph, planner: str, vehicle: VehicleParams, options: 
             if not prev_charge:
                 dt_min += options.stop_overhead_min
             steps.append(Step("charge", node, float(graph.lat_deg[node]), float(graph.lon_deg[node]),
-                              0.0, 0.0, 0.0, dt_min / 60.0, float(nb)))
+                              0.0, 0.0, 0.0, dt_min / 60.0, float(nb), elevation_m=_elevation(graph, node)))
             b = float(nb)
             prev_charge = True
         else:
             if not graph.indptr[node] <= a < graph.indptr[node + 1]:
                 raise ValueError(f"edge {a} does not leave node {node}")
             j = int(graph.indices[a])
-            b = b - float(em.dsoc_pct[a])
+            if b - float(em.peak_pct[a]) < options.reserve_pct - 1e-6:
+                problems.append(f"SoC drops to {b - float(em.peak_pct[a]):.2f}% < reserve {options.reserve_pct}% "
+                                f"inside edge {a}")
+            b = float(physics.soc_after_edge_pct(b, float(em.dsoc_pct[a])))
             steps.append(Step("move", j, float(graph.lat_deg[j]), float(graph.lon_deg[j]),
                               float(graph.length_km[a]), float(graph.speed_kmh[a]), float(em.energy_kwh[a]),
-                              float(em.time_h[a]), b, bool(leg[a])))
+                              float(em.time_h[a]), b, bool(leg[a]), **_terrain_of_move(graph, node, a)))
             node = j
             prev_charge = False
     socs = [s.soc_pct for s in steps]

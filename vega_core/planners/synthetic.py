@@ -79,3 +79,28 @@ def cutout(graph: RoadGraph, lat_deg: float, lon_deg: float, radius_km: float) -
                      graph.length_km[m], graph.speed_kmh[m], new[graph.charger_node[ch_sites]],
                      [graph.charger_name[s] for s in ch_sites] if graph.charger_name else None)
     return sub, keep
+
+
+def with_profile(graph: RoadGraph, elev_m, crest_m=None, n_sub: int = 4) -> RoadGraph:
+    """``graph`` with a synthetic terrain profile (for tests): node elevations ``elev_m`` (N,) m, and on every
+    edge ``n_sub`` equal sub-segments whose elevation runs linearly from tail to head plus a bump of
+    ``crest_m`` (E,) m (default 0) peaking mid-edge (a pass between two waypoints). The bump of an edge and of
+    its reverse edge are taken as their mean, so a road climbs the same pass both ways."""
+    from dataclasses import replace
+
+    elev = np.asarray(elev_m, np.float64)
+    src = graph.edge_source.astype(np.int64)
+    dst = graph.indices.astype(np.int64)
+    crest = np.zeros(graph.n_edges) if crest_m is None else np.asarray(crest_m, np.float64).copy()
+    key = {(int(a), int(b)): k for k, (a, b) in enumerate(zip(src, dst, strict=True))}
+    rev = np.array([key.get((int(b), int(a)), k) for k, (a, b) in enumerate(zip(src, dst, strict=True))])
+    crest = 0.5 * (crest + crest[rev])
+    f = np.linspace(0.0, 1.0, n_sub + 1)  # sample positions along each edge
+    z = elev[src, None] + (elev[dst] - elev[src])[:, None] * f + crest[:, None] * np.sin(np.pi * f)
+    rise = np.diff(z, axis=1)
+    seg_ptr = np.arange(graph.n_edges + 1, dtype=np.int64) * n_sub
+    seg_len = np.repeat(graph.length_km / n_sub, n_sub)
+    return replace(graph, elev_m=elev.astype(np.float32), seg_ptr=seg_ptr, seg_len_km=seg_len.astype(np.float32),
+                   seg_rise_m=rise.ravel().astype(np.float32),
+                   edge_climb_m=np.clip(rise, 0, None).sum(axis=1).astype(np.float32),
+                   edge_descent_m=np.clip(-rise, 0, None).sum(axis=1).astype(np.float32))

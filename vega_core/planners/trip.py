@@ -18,6 +18,10 @@ if TYPE_CHECKING:
     from vega_core.graph.road_graph import RoadGraph
 
 
+#: ambient temperatures :class:`PlanOptions` accepts, deg C (outside: a unit mistake, e.g. Fahrenheit or K)
+AMBIENT_RANGE_C = (-40.0, 55.0)
+
+
 @dataclass(frozen=True)
 class PlanOptions:
     """Options every planner honours. The defaults are what a driver expects; :meth:`paper` is the paper's
@@ -38,6 +42,10 @@ class PlanOptions:
                               list covering the region; paper: ``"2022"``). Selects the graph in
                               :func:`~vega_core.planners.api.plan_places`; :func:`~vega_core.planners.api.plan`
                               checks that the given graph was built with it.
+    terrain : bool            grade-aware energy from the graph's elevation profile (default True; paper and
+                              ``--flat``: False, flat roads)
+    ambient_c : float or None ambient temperature, deg C: the auxiliary power then follows the fitted HVAC curve
+                              (:mod:`vega_core.energy.climate`); None keeps the vehicle's constant ``P_aux``
     """
 
     initial_soc_pct: float = 80.0
@@ -47,13 +55,17 @@ class PlanOptions:
     arrive_pct: float = 10.0
     site_power: bool = True
     chargers: str | None = None
+    terrain: bool = True
+    ambient_c: float | None = None
 
     def __post_init__(self) -> None:
         for f in fields(self):
             v = getattr(self, f.name)
-            if f.name == "site_power":
+            if f.name in ("site_power", "terrain"):
                 if not isinstance(v, (bool, np.bool_)):
-                    raise ValueError(f"PlanOptions.site_power must be true or false, got {v!r}")
+                    raise ValueError(f"PlanOptions.{f.name} must be true or false, got {v!r}")
+                continue
+            if f.name == "ambient_c" and v is None:
                 continue
             if f.name == "chargers":
                 if v is not None and not (isinstance(v, str) and v.strip()):
@@ -77,6 +89,9 @@ class PlanOptions:
             raise ValueError("stop overhead must be >= 0 minutes")
         if not 0.0 <= self.arrive_pct <= 100.0:
             raise ValueError(f"arrival minimum {self.arrive_pct}% is outside 0-100 %")
+        if self.ambient_c is not None and not AMBIENT_RANGE_C[0] <= self.ambient_c <= AMBIENT_RANGE_C[1]:
+            raise ValueError(f"ambient temperature {self.ambient_c} deg C is outside {AMBIENT_RANGE_C[0]:g} to "
+                             f"{AMBIENT_RANGE_C[1]:g} deg C (give degrees Celsius)")
 
     @property
     def arrive_floor_pct(self) -> float:
@@ -86,9 +101,9 @@ class PlanOptions:
     @classmethod
     def paper(cls, **changes) -> PlanOptions:
         """The paper's setting: reserve 0, arrival 0, no per-stop overhead, cap 80 %, start 80 %, the 2022
-        charger list, one charging curve for every site. ``changes`` override fields (e.g. the start SoC)."""
+        charger list, one charging curve for every site, flat roads, constant auxiliary power. ``changes`` override fields (e.g. the start SoC)."""
         base = dict(initial_soc_pct=80.0, reserve_pct=0.0, charge_cap_pct=80.0, stop_overhead_min=0.0,
-                    arrive_pct=0.0, site_power=False, chargers="2022")
+                    arrive_pct=0.0, site_power=False, chargers="2022", terrain=False, ambient_c=None)
         base.update(changes)
         return cls(**base)
 
@@ -111,6 +126,10 @@ class Step:
     dt_h: float  # elapsed hours (charge: T_chg/60, plus the stop overhead on a stop's first action)
     soc_pct: float
     leg: bool = False  # a move along a station access leg (between a charging site and the road)
+    elevation_m: float | None = None  # elevation of ``node``, m (None: the graph has no terrain)
+    grade_pct: float | None = None  # net grade of the edge, % (rise / length; None: no terrain or a charge)
+    climb_m: float = 0.0  # total climb along the edge, m
+    descent_m: float = 0.0  # total descent along the edge, m (>= 0)
 
 
 @dataclass
@@ -182,6 +201,8 @@ class Trip:
             "energy_kwh": energy,
             "intensity_wh_per_km": 1000.0 * energy / dist if dist > 0 else 0.0,
             "min_soc_pct": float(min(socs)),
+            "climb_m": float(sum(s.climb_m for s in mv)),
+            "descent_m": float(sum(s.descent_m for s in mv)),
             "planning_s": float(self.planning_s),
         }
 
@@ -204,12 +225,14 @@ class Trip:
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
     def to_geojson(self) -> dict:
-        """FeatureCollection: the route LineString (per-vertex SoC in ``properties.soc_pct``) and chargers."""
-        coords = [[self.start["lon"], self.start["lat"]]]
+        """FeatureCollection: the route LineString (per-vertex SoC in ``properties.soc_pct``; coordinates
+        carry the elevation in m as z when the graph has terrain) and chargers."""
+        z = self.start.get("elevation_m") is not None
+        coords = [[self.start["lon"], self.start["lat"]] + ([self.start["elevation_m"]] if z else [])]
         socs = [self.initial_soc_pct]
         for s in self.steps:
             if s.action == "move":
-                coords.append([s.lon, s.lat])
+                coords.append([s.lon, s.lat] + ([s.elevation_m] if z and s.elevation_m is not None else []))
                 socs.append(s.soc_pct)
             else:
                 socs[-1] = s.soc_pct  # SoC after charging at this vertex
@@ -228,8 +251,10 @@ class Trip:
     def to_gpx(self) -> str:
         from xml.sax.saxutils import escape
 
-        pts = [(self.start["lat"], self.start["lon"])] + [(s.lat, s.lon) for s in self.steps if s.action == "move"]
-        trk = "\n".join(f'      <trkpt lat="{la:.6f}" lon="{lo:.6f}"/>' for la, lo in pts)
+        pts = [(self.start["lat"], self.start["lon"], self.start.get("elevation_m"))] + [
+            (s.lat, s.lon, s.elevation_m) for s in self.steps if s.action == "move"]
+        trk = "\n".join(f'      <trkpt lat="{la:.6f}" lon="{lo:.6f}">' + (f"<ele>{el:.1f}</ele>" if el is not None else "")
+                        + "</trkpt>" for la, lo, el in pts)
         wpts = "\n".join(
             f'  <wpt lat="{c["lat"]:.6f}" lon="{c["lon"]:.6f}"><name>{escape(c["name"] or "charger")}</name>'
             f'<desc>{c["soc_in_pct"]:.1f}% to {c["soc_out_pct"]:.1f}%, {c["dwell_min"]:.1f} min</desc></wpt>'
@@ -256,8 +281,11 @@ def _json_safe(d: dict) -> dict:
 
 
 def endpoint(graph: RoadGraph, node: int) -> dict:
-    """``{"lat","lon","node"}`` of a graph node."""
-    return {"lat": float(graph.lat_deg[node]), "lon": float(graph.lon_deg[node]), "node": int(node)}
+    """``{"lat","lon","node"}`` of a graph node, plus ``elevation_m`` when the graph has elevations."""
+    out = {"lat": float(graph.lat_deg[node]), "lon": float(graph.lon_deg[node]), "node": int(node)}
+    if graph.elev_m.size == graph.n_nodes and graph.n_nodes:
+        out["elevation_m"] = float(graph.elev_m[node])
+    return out
 
 
 def vehicle_dict(vp: VehicleParams) -> dict:

@@ -1,12 +1,12 @@
 """The VEGA agent: charge-aware routing MDP (:mod:`.env`), behaviour cloning (:mod:`.bc`), PPO (:mod:`.ppo`)
 and the ``vega`` planners (:mod:`.policy_planner`)."""
 
-from vega_core.paths import ASSETS_DIR
+from vega_core.paths import asset
 
 #: the shipped policy: the full ``vega train --config default`` run ("extended-need" action set, 8 M PPO steps)
-DEFAULT_POLICY = ASSETS_DIR / "policy" / "vega_policy.pt"
+DEFAULT_POLICY = asset("policy/vega_policy.pt")
 #: the previous shipped policy ("extended" action set, 26-min quick run); select it with VEGA_POLICY=<this path>
-EXTENDED_POLICY = ASSETS_DIR / "policy" / "vega_policy_extended.pt"
+EXTENDED_POLICY = asset("policy/vega_policy_extended.pt")
 #: the previous shipped policy (``vega train --config quick``, 13-min PPO); VEGA_POLICY=<this path>
-QUICK_POLICY = ASSETS_DIR / "policy" / "vega_policy_quick.pt"
-PAPER_POLICY = ASSETS_DIR / "policy" / "vega_policy_paper.pt"  #: optional policy trained on the paper's action set
+QUICK_POLICY = asset("policy/vega_policy_quick.pt")
+PAPER_POLICY = asset("policy/vega_policy_paper.pt")  #: optional policy trained on the paper's action set

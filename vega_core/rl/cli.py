@@ -23,7 +23,9 @@ def _field_docs() -> dict[str, str]:
 
 
 def _help(doc: str, default) -> str:
-    return f"{doc} (default {default})".replace("%", "%%")
+    """The option's help: its field doc plus the default, unless the doc already names it or it is empty."""
+    text = doc if default in ("", None) or "default" in doc else f"{doc} (default {default})"
+    return text.replace("%", "%%")
 
 
 def _bool(s: str) -> bool:

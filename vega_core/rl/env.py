@@ -355,7 +355,9 @@ class EVRoutingEnv(gym.Env):
         if self.feasibility_mask and moves.any():
             e = self.cand_edges[moves]
             back = float(self.site_legs[2][self.node]) if self._leg_back else 0.0  # the leg back first
-            after = self.soc - 100.0 * (self.tables.edge_energy_kwh[e] + back) / self.tables.battery_kwh
+            tb = self.tables
+            draw = tb.edge_energy_kwh[e] if tb.edge_peak_kwh is None else tb.edge_peak_kwh[e]
+            after = self.soc - 100.0 * (draw + back) / tb.battery_kwh
             ok = after > self.reserve_pct
             if ok.any() or m[CHARGE_ACTION]:
                 moves[np.flatnonzero(moves)] = ok

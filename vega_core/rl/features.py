@@ -23,7 +23,7 @@ from functools import cached_property
 import numpy as np
 from numba import njit
 
-from vega_core.energy.physics import CHARGE_CAP_PCT, CHARGE_STEP_PCT, VehicleParams, segment_energy_kwh
+from vega_core.energy.physics import CHARGE_CAP_PCT, CHARGE_STEP_PCT, VehicleParams
 from vega_core.geo import EARTH_RADIUS_KM, haversine_km
 
 K_NEIGHBOURS = 8  #: candidate moves per node (paper K)
@@ -61,7 +61,11 @@ class GraphTables:
     degree : (N,) int32               out-degree
     is_charger : (N,) bool            node hosts a charger
     dist_charger_km : (N,) float64    haversine distance to the nearest charger node, km (inf without chargers)
-    edge_energy_kwh : (E,) float64    energy per edge at its speed limit, kWh
+    edge_energy_kwh : (E,) float64    energy per edge at its speed limit, kWh (the planners' edge model,
+                                      :func:`vega_core.planners.simulate.edge_model`: grade-aware on a graph
+                                      with terrain; < 0 on a recovering descent)
+    edge_peak_kwh : (E,) float64      the most energy an edge draws before any point inside it, kWh (None:
+                                      equal to ``max(edge_energy_kwh, 0)``)
     edge_time_h : (E,) float64        travel time per edge, h
     edge_length_km : (E,) float64     edge length, km
     edge_speed_kmh : (E,) float64     edge speed, km/h
@@ -89,6 +93,7 @@ class GraphTables:
     region: str = "?"
     indptr: np.ndarray | None = field(default=None, repr=False)
     indices: np.ndarray | None = field(default=None, repr=False)
+    edge_peak_kwh: np.ndarray | None = field(default=None, repr=False)
     _giant_mask: np.ndarray | None = field(default=None, repr=False)
     _time_csr: object = field(default=None, repr=False)
 
@@ -193,13 +198,17 @@ class GraphTables:
         else:
             d_chg = np.full(n, np.inf)
 
+        from vega_core.planners.simulate import edge_model
+
+        em = edge_model(graph, vehicle)
         length = np.asarray(graph.length_km, dtype=np.float64)
         speed = np.asarray(graph.speed_kmh, dtype=np.float64)
         _, labels = connected_components(graph.to_scipy(), directed=True, connection="strong")
         biggest = np.bincount(labels).argmax()
         giant = np.flatnonzero((labels == biggest) & ~graph.is_site_node)  # trips start and end on roads
         return cls(lat_deg=lat, lon_deg=lon, phi=phi, nbr=nbr, nbr_edge=nbr_edge, degree=deg, is_charger=is_chg,
-                   dist_charger_km=d_chg, edge_energy_kwh=segment_energy_kwh(vehicle, length, speed),
+                   dist_charger_km=d_chg, edge_energy_kwh=em.energy_kwh,
+                   edge_peak_kwh=em.peak_pct * vehicle.battery_kwh / 100.0,
                    edge_time_h=length / speed, edge_length_km=length, edge_speed_kmh=speed,
                    median_edge_km=float(np.median(length)), giant=giant, battery_kwh=float(vehicle.battery_kwh),
                    region=graph.region, indptr=indptr, indices=np.asarray(graph.indices, dtype=np.int64))

@@ -170,5 +170,6 @@ def fold_stations(graph: RoadGraph, site_kw_cap: np.ndarray | None = None) -> Fo
                    road_class=graph.road_class[e_keep], charger_node=p_sorted.astype(np.int32),
                    charger_lat_deg=graph.charger_lat_deg[rows], charger_lon_deg=graph.charger_lon_deg[rows],
                    charger_stalls=graph.charger_stalls[rows], charger_kw=graph.charger_kw[rows],
-                   charger_name=[graph.charger_name[k] for k in rows], meta=meta)
+                   charger_name=[graph.charger_name[k] for k in rows], meta=meta,
+                   **graph.terrain_subset(road, e_keep))
     return FoldedStations(fg, road.astype(np.int64), e_keep.astype(np.int64), leg_out, leg_in, False)

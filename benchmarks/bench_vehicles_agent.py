@@ -1,0 +1,132 @@
+"""The learned policy across vehicles: ``vega`` vs ``optimal`` on the same random US pairs for several presets.
+
+For each vehicle of ``--vehicles`` (any ``--vehicle`` name: preset key, model name, JSON file) every planner of
+``--planners`` plans the ``--pairs`` random long US pairs of ``benchmarks/bench_agent.py`` (same sampler, seed and
+distance range; the pairs are drawn once, with the paper's Model 3, so every vehicle drives the same trips) and
+optionally the three named routes. Per vehicle: success rate, mean stops, gap of total time to ``optimal``
+(mean, median, worst) and planning time.
+
+Usage::
+
+    VEGA_MIRROR=../shared/data .venv/bin/python benchmarks/bench_vehicles_agent.py [--pairs 50] \
+        [--vehicles "model 3" "ioniq 5" "f-150 lightning" "bolt ev" "lucid air"] [--setting default|paper] \
+        [--out benchmarks/results/agent_vehicles.json]
+
+Writes ``$VEGA_CACHE/runs/bench_agent/agent-vehicles-<setting>.json`` and ``.md`` unless ``--out`` names the file.
+The full run (5 vehicles x 50 pairs x 2 planners) takes tens of minutes on a 2-core machine; ``--pairs 2`` is a
+smoke test.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from bench_agent import NAMED, gap, run_one, summarise  # noqa: E402
+
+from vega_core.energy.physics import load_vehicle  # noqa: E402
+from vega_core.graph import load_region  # noqa: E402
+from vega_core.planners.trip import PlanOptions  # noqa: E402
+
+#: five very different presets (issue 12): a sedan, a crossover, a pickup, a small hatch, a long-range sedan
+DEFAULT_VEHICLES = ("model 3", "ioniq 5", "f-150 lightning", "bolt ev", "lucid air")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--vehicles", nargs="+", default=list(DEFAULT_VEHICLES), help="vehicle names or files")
+    ap.add_argument("--pairs", type=int, default=50, help="random long US pairs (default 50)")
+    ap.add_argument("--min-km", type=float, default=500.0)
+    ap.add_argument("--max-km", type=float, default=3000.0)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--planners", nargs="+", default=["vega", "optimal"])
+    ap.add_argument("--named", action="store_true", help="also SF-NY / Paris-Toulouse / Tokyo-Fukuoka")
+    ap.add_argument("--setting", choices=("default", "flat", "paper"), default="default")
+    ap.add_argument("--policy", help="policy checkpoint (default: the shipped one / $VEGA_POLICY)")
+    ap.add_argument("--out", help="output JSON (default $VEGA_CACHE/runs/bench_agent/agent-vehicles-SETTING.json)")
+    a = ap.parse_args(argv)
+    if a.policy:
+        os.environ["VEGA_POLICY"] = a.policy
+    from dataclasses import asdict
+
+    from rich.progress import Progress
+
+    from vega_core.paths import runs_dir
+    from vega_core.rl.curriculum import PairSampler
+    from vega_core.rl.policy_planner import get_tables, policy_path
+
+    opts = {"default": PlanOptions(), "flat": PlanOptions(terrain=False), "paper": PlanOptions.paper()}[a.setting]
+    vehicles = [load_vehicle(v) for v in a.vehicles]
+    out = Path(a.out) if a.out else runs_dir() / "bench_agent" / f"agent-vehicles-{a.setting}.json"
+    g = load_region("us", chargers=opts.chargers)
+    sampler = PairSampler(get_tables(g, load_vehicle("model3-pino")))
+    rng = np.random.default_rng(a.seed)
+    pairs = []
+    for _ in range(a.pairs):
+        d = float(rng.uniform(a.min_km, a.max_km))
+        s, t = sampler.sample(rng, d, 0.1)
+        pairs.append((s, t, d))
+    result: dict = {"machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count()},
+                    "policy": str(policy_path()), "planners": a.planners, "setting": a.setting,
+                    "options": asdict(opts), "pairs": {"n": a.pairs, "min_km": a.min_km, "max_km": a.max_km,
+                                                       "seed": a.seed}, "vehicles": {}}
+    with Progress() as bar:
+        task = bar.add_task("vehicles x pairs", total=len(vehicles) * (len(pairs) + (len(NAMED) if a.named else 0)))
+        for spec, vp in zip(a.vehicles, vehicles, strict=True):
+            rows, named = [], {}
+            for s, t, d in pairs:
+                row = {p: run_one(g, p, s, t, vp, opts) for p in a.planners}
+                row["pair"] = {"start": s, "goal": t, "d_km": d}
+                rows.append(row)
+                bar.advance(task)
+            if a.named:
+                for key, region, (la1, lo1), (la2, lo2) in NAMED:
+                    gr = load_region(region, chargers=opts.chargers)
+                    s, _ = gr.nearest_node(la1, lo1)
+                    t, _ = gr.nearest_node(la2, lo2)
+                    named[key] = {p: run_one(gr, p, s, t, vp, opts) for p in a.planners}
+                    bar.advance(task)
+            summary = summarise(rows, a.planners) if rows else {}
+            worst = [x for x in (gap(r.get("vega", {}), r.get("optimal", {})) for r in rows) if x is not None]
+            if "vega" in summary:
+                summary["vega"]["gap_optimal_max"] = max(worst) if worst else None
+            result["vehicles"][vp.name] = {"spec": spec, "battery_kwh": vp.battery_kwh, "dc_max_kw": vp.dc_max_kw,
+                                           "summary": summary, "named": named, "rows": rows}
+            print(vp.name, json.dumps(summary.get("vega", {}), default=str))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=1, default=str))
+    out.with_suffix(".md").write_text(markdown(result))
+    print(f"wrote {out}")
+    return 0
+
+
+def markdown(r: dict) -> str:
+    def pct(x):
+        return "-" if x is None else f"{100 * x:+.1f}%"
+
+    lines = [f"# The learned policy across vehicles\n\npolicy `{r['policy']}`, setting `{r['setting']}`, "
+             f"{r['pairs']['n']} random US pairs ({r['pairs']['min_km']:g}-{r['pairs']['max_km']:g} km, seed "
+             f"{r['pairs']['seed']}), machine {r['machine']}\n",
+             "| vehicle | battery kWh | DC kW | `vega` success | mean gap to `optimal` | median | worst | `optimal` "
+             "success |", "|---|---|---|---|---|---|---|---|"]
+    for name, v in r["vehicles"].items():
+        sv, so = v["summary"].get("vega", {}), v["summary"].get("optimal", {})
+        lines.append(f"| {name} | {v['battery_kwh']:g} | {v['dc_max_kw'] or '-'} | "
+                     f"{100 * sv.get('success_rate', float('nan')):.0f}% | {pct(sv.get('gap_optimal_mean'))} | "
+                     f"{pct(sv.get('gap_optimal_median'))} | {pct(sv.get('gap_optimal_max'))} | "
+                     f"{100 * so.get('success_rate', float('nan')):.0f}% |")
+    return "\n".join(lines) + "\n"
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,173 @@
+"""``vega vehicles``: build, list, show and validate the vehicle library.
+
+Subcommands
+-----------
+``vega vehicles build [--force]``              join the sources into presets (cached in ``$VEGA_CACHE/vehicles``)
+``vega vehicles list [--search TEXT] [--json]`` the shipped presets and the library (every key with ``--json``)
+``vega vehicles show NAME [--json]``            one vehicle with its sources, row by row
+``vega vehicles validate [--out PATH]``         EPA UDDS / HWFET energy of every preset, kWh/100 mi (battery,
+                                               wall); default ``$VEGA_CACHE/runs/vehicles.md`` (``--json-out``)
+
+``NAME`` is anything ``--vehicle`` takes: a preset key, a model name (``"ioniq 5"``), words (``"i4 m50 20"``), or a
+JSON file. The library needs its sources (``VEGA_MIRROR``, see ``vega data sources``); ``docs/vehicles.md`` says
+how the presets are made.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from vega_core.io import finite_float, strict_json
+
+
+def _cmd_build(args) -> int:
+    from vega_core.vehicles.build import load_or_build
+
+    lib, path = load_or_build(force=args.force)
+    presets = lib["presets"]
+    models = {(p["make"], p["model"]) for p in presets}
+    measured = sum(p["charge_curve_kind"] == "measured" for p in presets)
+    print(f"{len(presets)} presets ({len(models)} models, {measured} with a measured charging curve), "
+          f"{len(lib['refused'])} refused, {len(lib['left_out'])} EPA models left out -> {path}")
+    for r in lib["refused"]:
+        print(f"  refused {r['key']}: {r['reason']}")
+    return 0
+
+
+def _entries(args):
+    from vega_core.vehicles.library import catalog, search
+
+    return search(args.search, catalog()) if args.search else catalog()
+
+
+def _cmd_list(args) -> int:
+    entries = _entries(args)
+    if args.json:
+        print(strict_json([e.summary() for e in entries], indent=1))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title=f"VEGA vehicles ({len(entries)})" + (f" matching {args.search!r}" if args.search else ""))
+    for c in ("key", "year", "drive", "B kWh", "DC kW", "m kg", "Cd·A m²", "Crr", "curve"):
+        t.add_column(c, overflow="fold")
+    for e in entries:
+        v = e.vehicle
+        kind = e.info.get("charge_curve_kind", "paper")
+        t.add_row(e.key + (" *" if e.default else ""), str(e.model_year or "-"), e.drivetrain or "-",
+                  f"{v.battery_kwh:g}", f"{v.dc_max_kw:g}" if v.dc_max_kw else "-", f"{v.m_kg:.0f}",
+                  f"{v.Cd * v.A_m2:.3f}", f"{v.Crr:.4f}", kind)
+    Console().print(t)
+    print("* the preset a bare model name resolves to; 'vega vehicles show KEY' gives the sources")
+    return 0
+
+
+def _cmd_show(args) -> int:
+    from pathlib import Path as _P
+
+    from vega_core.vehicles.library import Entry, resolve
+
+    if _P(args.name).is_file() or _P(args.name).is_dir() or _P(args.name).suffix.lower() == ".json":
+        from vega_core.energy.physics import load_vehicle  # a file (its errors are load_vehicle's)
+
+        vp = load_vehicle(args.name)
+        e = Entry(key=_P(args.name).stem, name=vp.name, vehicle=vp,
+                  sources=[{"file": str(args.name), "fields": ["all"]}])
+    else:
+        e = resolve(args.name)
+    s = e.summary()
+    if args.json:
+        print(strict_json(s, indent=1))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    con = Console()
+    t = Table(title=f"{e.name}  [{e.key}]", show_header=False)
+    for k in ("make", "model", "variant", "model_year", "drivetrain", "Cd", "A_m2", "CdA_m2", "Crr", "m_kg", "eta",
+              "mu", "P_aux_w", "B_kwh", "dc_max_kw", "charger_efficiency", "charge_curve_kind", "area_rule", "note"):
+        v = s.get(k)
+        if v is None:
+            continue
+        t.add_row(k, f"{v:.4g}" if isinstance(v, float) else str(v))
+    if "fit" in s:
+        f = s["fit"]
+        t.add_row("coast-down fit", f"A, B, C = {', '.join(f'{x:.4g}' for x in f['epa_abc'])} (lbf, mph); residual "
+                                    f"RMS {f['rms_residual_n']:.2f} N ({100 * f['rel_rms_residual']:.2f} %), max "
+                                    f"{f['max_residual_n']:.2f} N over {f['v_range_kmh'][0]:g}-"
+                                    f"{f['v_range_kmh'][1]:g} km/h")
+    t.add_row("charge_curve [SoC %, kW]", ", ".join(f"{p[0]:g}:{p[1]:g}" for p in s["charge_curve"]))
+    con.print(t)
+    src = Table(title="sources")
+    for c in ("source / rule", "file", "row", "record", "fields"):
+        src.add_column(c, overflow="fold")
+    for r in s["sources"]:
+        src.add_row(r.get("source") or r.get("rule", ""), r.get("file", ""), str(r.get("row", "")), r.get("key", ""),
+                    ", ".join(r.get("fields", [])))
+    con.print(src)
+    return 0
+
+
+def _out_path(out: str | None) -> Path:
+    from vega_core.paths import runs_dir
+
+    p = Path(out) if out else runs_dir() / "vehicles.md"
+    return p if p.suffix.lower() == ".md" else p / "vehicles.md"
+
+
+def _cmd_validate(args) -> int:
+    from vega_core.io import atomic_write_texts
+    from vega_core.vehicles.build import load_or_build
+    from vega_core.vehicles.cycles import validate, validation_markdown
+    from vega_core.vehicles.library import catalog
+
+    md_path = _out_path(args.out)  # tracked results are only replaced with an explicit --out
+    lib, _ = load_or_build()
+    rows = validate(catalog(), aux_w=args.aux_w)
+    files = [(md_path, validation_markdown(rows, lib))]
+    if args.json_out:
+        files.append((Path(args.json_out), strict_json({"aux_w": rows[0]["aux_w"], "rows": rows}, indent=1)))
+    for p, _ in files:
+        p.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_texts(files)
+    lib_rows = [r for r in rows if not r["shipped"]]
+    for c in ("udds", "hwfet", "combined"):
+        w = [r[f"{c}_wall_kwh_per_100mi"] for r in lib_rows]
+        b = [r[f"{c}_battery_kwh_per_100mi"] for r in lib_rows]
+        print(f"{c:8s} battery {min(b):5.1f}-{max(b):5.1f}  wall {min(w):5.1f}-{max(w):5.1f} kWh/100 mi")
+    print(f"{len(rows)} vehicles -> {md_path}" + (f" and {args.json_out}" if args.json_out else ""))
+    return 0
+
+
+def register(subparsers) -> None:
+    """Add the ``vehicles`` command group."""
+    p = subparsers.add_parser("vehicles", help="the vehicle library: build, list, show, validate",
+                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="vehicles_command", metavar="SUBCOMMAND")
+    p.set_defaults(func=lambda a: (p.print_help(), 0)[1])
+
+    b = sub.add_parser("build", help="build the library from the EPA, open-ev-data and chargeprice sources")
+    b.add_argument("--force", action="store_true", help="rebuild even when cached")
+    b.set_defaults(func=_cmd_build)
+
+    s = sub.add_parser("list", help="list the vehicles (shipped presets and library)")
+    s.add_argument("--search", default=None, metavar="TEXT", help="only vehicles whose name holds every word")
+    s.add_argument("--json", action="store_true", help="print JSON, every key of 'show --json' per vehicle")
+    s.set_defaults(func=_cmd_list)
+
+    h = sub.add_parser("show", help="one vehicle: parameters, charging curve and sources")
+    h.add_argument("name", help="preset key, model name (e.g. 'ioniq 5'), words, or a JSON file")
+    h.add_argument("--json", action="store_true",
+                   help="print JSON (name, model_year, Cd, A_m2, Crr, m_kg, eta, mu, P_aux_w, B_kwh, dc_max_kw, "
+                        "charge_curve, charger_efficiency, sources, ...)")
+    h.set_defaults(func=_cmd_show)
+
+    v = sub.add_parser("validate", help="EPA UDDS/HWFET energy of every preset (battery and wall, kWh/100 mi)")
+    v.add_argument("--out", default=None,
+                   help="report path (.md) or folder (default $VEGA_CACHE/runs/vehicles.md; "
+                        "pass benchmarks/results/vehicles.md to replace the tracked table)")
+    v.add_argument("--json-out", default=None, metavar="PATH", help="also write every number as JSON to PATH")
+    v.add_argument("--aux-w", type=finite_float, default=None,
+                   help="auxiliary load during the cycles, W (default 250: the EPA test, climate control off)")
+    v.set_defaults(func=_cmd_validate)
