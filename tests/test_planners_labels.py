@@ -66,6 +66,28 @@ def reference_optimum(g, car, start, goal, options, cfg, grid=GRID):
     return math.inf
 
 
+def check_against_reference(g, car, goal, options) -> int | None:
+    """The exact search from node 0 to ``goal`` against :func:`reference_optimum`: both infeasible (None), or
+    found, never worse than the 0.2 % lattice (up to the pruning bound), never better than the lattice can
+    explain (~0.2 % of charging per stop, <= 1.2 min per %), and re-simulated to the same cost within the
+    floors and the 100 % cap. Returns the plan's number of stops."""
+    res = search(g, 0, goal, car, options, OPT)
+    ref = reference_optimum(g, car, 0, goal, options, OPT)
+    if math.isinf(ref):
+        assert not res.found and res.reason
+        return None
+    assert res.found, res.reason
+    stops = sum(isinstance(a, ChargeTo) for a in res.actions)
+    assert res.cost <= ref + OPT.dom_abs_h * len(res.states) + 1e-9
+    assert res.cost >= ref - (stops + 1) * GRID * 1.2 / 60.0 - 1e-9
+    trip = build_trip(g, "optimal", car, options, 0, goal, res.actions)
+    assert trip.feasible, trip.reason
+    assert trip.metrics()["total_h"] == pytest.approx(res.cost, rel=1e-6, abs=1e-7)
+    assert trip.metrics()["min_soc_pct"] >= options.reserve_pct
+    assert max(st.soc_pct for st in trip.steps) <= 100.0
+    return stops
+
+
 def test_label_search_matches_reference_on_tiny_graphs():
     n = n_stop = 0
     for seed in range(30):
@@ -78,23 +100,11 @@ def test_label_search_matches_reference_on_tiny_graphs():
         options = PlanOptions.paper(initial_soc_pct=float(rng.uniform(reserve + 5, 80)), reserve_pct=reserve,
                               charge_cap_pct=float(rng.uniform(reserve + 20, 95)),
                               stop_overhead_min=float(rng.choice([0.0, 4.0])))
-        res = search(g, 0, goal, car, options, OPT)
-        ref = reference_optimum(g, car, 0, goal, options, OPT)
-        if math.isinf(ref):
-            assert not res.found and res.reason
+        stops = check_against_reference(g, car, goal, options)
+        if stops is None:
             continue
-        assert res.found, res.reason
         n += 1
-        stops = sum(isinstance(a, ChargeTo) for a in res.actions)
         n_stop += stops > 0
-        # never worse than the 0.2 % lattice (up to the pruning bound) ...
-        assert res.cost <= ref + OPT.dom_abs_h * len(res.states) + 1e-9
-        # ... and never better than the lattice can explain (~0.2 % of charging per stop, <= 1.2 min per %)
-        assert res.cost >= ref - (stops + 1) * GRID * 1.2 / 60.0 - 1e-9
-        trip = build_trip(g, "optimal", car, options, 0, goal, res.actions)
-        assert trip.feasible, trip.reason
-        assert trip.metrics()["total_h"] == pytest.approx(res.cost, rel=1e-6, abs=1e-7)
-        assert trip.metrics()["min_soc_pct"] >= options.reserve_pct
     assert n >= 10 and n_stop >= 6, (n, n_stop)
 
 

@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 import pytest
-from test_planners_labels import GRID, OPT, _line, reference_optimum
+from test_planners_labels import OPT, _line, check_against_reference
 
 from vega_core.energy import physics
 from vega_core.geo import haversine_km
@@ -84,20 +84,8 @@ def test_exact_search_on_hills_matches_reference():
         options = PlanOptions(initial_soc_pct=float(rng.uniform(reserve + 5, 99)), reserve_pct=reserve,
                               arrive_pct=reserve, charge_cap_pct=float(rng.uniform(reserve + 20, 95)),
                               stop_overhead_min=float(rng.choice([0.0, 4.0])), site_power=False)
-        res = search(g, 0, goal, car, options, OPT)
-        ref = reference_optimum(g, car, 0, goal, options, OPT)
-        if math.isinf(ref):
-            assert not res.found and res.reason
-            continue
-        assert res.found, res.reason
-        n += 1
-        stops = sum(isinstance(a, ChargeTo) for a in res.actions)
-        assert res.cost <= ref + OPT.dom_abs_h * len(res.states) + 1e-9
-        assert res.cost >= ref - (stops + 1) * GRID * 1.2 / 60.0 - 1e-9
-        trip = build_trip(g, "optimal", car, options, 0, goal, res.actions)
-        assert trip.feasible, trip.reason
-        assert trip.metrics()["total_h"] == pytest.approx(res.cost, rel=1e-6, abs=1e-7)
-        assert max(s.soc_pct for s in trip.steps) <= 100.0
+        if check_against_reference(g, car, goal, options) is not None:
+            n += 1
     assert n >= 10 and n_neg >= 5, (n, n_neg)
 
 

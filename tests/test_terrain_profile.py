@@ -248,3 +248,25 @@ def test_fr_tunnels_no_longer_read_as_mountains(graph_fr):
     grade = np.abs(g.seg_rise_m) / (1000.0 * g.seg_len_km)
     steep = float(g.seg_len_km[grade > 0.10].sum() / g.seg_len_km.sum())
     assert steep < 0.005, steep
+
+
+def test_no_elevation_model_builds_flat_and_says_so(tmp_cache, monkeypatch):
+    """Without the 5' grid (no mirror copy, no itur wheel) a region still builds, loudly, without terrain;
+    grade-aware plans then refuse with what to do, and --flat plans work."""
+    import vega_core.terrain as terrain
+    from vega_core.data.sources import SourceError
+    from vega_core.graph import load_region
+    from vega_core.planners.api import plan_places
+    from vega_core.planners.trip import PlanOptions
+
+    def no_dem(graph, *a, **k):
+        raise SourceError("the elevation grid itu-5min is required for terrain: not installed")
+
+    monkeypatch.setattr(terrain, "add_terrain", no_dem)
+    with pytest.warns(RuntimeWarning, match="WITHOUT terrain"):
+        g = load_region("fr", quiet=True)
+    assert not g.has_terrain and "not installed" in g.meta["terrain"]["error"]
+    with pytest.raises(ValueError, match="--flat"):
+        plan_places(g, "Paris", "Toulouse", planner="optimal")
+    trip = plan_places(g, "Paris", "Toulouse", planner="optimal", options=PlanOptions(terrain=False))
+    assert trip.feasible and trip.metrics()["climb_m"] == 0.0

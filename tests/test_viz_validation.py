@@ -167,3 +167,20 @@ def test_crafted_slider_max_does_not_widen_the_time_range(app, server):
     s.panels.time._impl.max = 1e300
     crafted_update(s.panels.time, 1e200)
     assert s.messages[-1].startswith("Trip time") and s.panels.time.value == 0.0
+
+
+def test_vehicle_library_is_a_searchable_choice(mirror, server):
+    """The explorer offers the shipped presets and the vehicle library; the search box narrows the list."""
+    from vega_viz.app import default_vehicles
+
+    vehicles = default_vehicles()
+    assert len(vehicles) > 100 and next(iter(vehicles)).startswith("Tesla Model 3 LR")
+    planners = {"astar": PlannerInfo("astar", "astar", toy_planner("astar", "length"))}
+    app = ExplorerApp(grid_graph(n=8), LaeaProjection(46.5, 2.5), vehicles=vehicles, planners=planners,
+                      plan_workers=1)
+    s = ExplorerSession(app, server.scene, server.gui)
+    labels = s.on_vehicle_search("ioniq 5")
+    assert labels and all("ioniq 5" in k.lower() for k in labels)
+    assert s.panels.vehicle.value in labels and s.panels.good["vehicle"] in labels
+    assert s.on_vehicle_search("warp drive 9000") == labels  # no match: the list is kept, and the user told
+    assert len(s.on_vehicle_search("")) == len(vehicles)

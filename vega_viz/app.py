@@ -21,6 +21,7 @@ Everything a tab does is a plain method (``click_ray``, ``apply_preset``, ``requ
 from __future__ import annotations
 
 import hmac
+import logging
 import math
 import os
 import threading
@@ -48,6 +49,8 @@ from vega_viz.scene import (
     route_segments,
     soc_ribbon,
 )
+
+log = logging.getLogger(__name__)
 
 if TYPE_CHECKING:
     from vega_core.energy.physics import VehicleParams
@@ -161,6 +164,27 @@ def _ordered(planners: dict) -> dict:
     return {n: planners[n] for n in first + [n for n in planners if n not in first]}
 
 
+def default_vehicles() -> dict[str, VehicleParams]:
+    """The explorer's vehicle choices by label: the shipped presets (the paper's two Model 3 estimates) then the
+    vehicle library (:mod:`vega_core.vehicles`, built from the data on first use; left out, with a warning,
+    when its sources are not available)."""
+    from vega_core.energy.physics import list_presets, load_vehicle
+
+    out: dict[str, VehicleParams] = {}
+    for key in list_presets():
+        vp = load_vehicle(key)
+        out[vp.name if vp.name != "custom" else key] = vp
+    try:
+        from vega_core.vehicles.library import catalog
+
+        for e in catalog(build=True):
+            if not e.shipped:
+                out.setdefault(f"{e.name} ({e.model_year})" if e.model_year else e.name, e.vehicle)
+    except Exception as exc:  # noqa: BLE001 - the explorer still works with the shipped presets
+        log.warning("vehicle library not available (%s): the explorer offers the shipped presets only", exc)
+    return out
+
+
 class ExplorerApp:
     """Shared state of the explorer: graph, map frame, network drawing, vehicles and planners.
 
@@ -200,12 +224,7 @@ class ExplorerApp:
         self._tree = cKDTree(self.node_xy)
         self.drawing = build_network_drawing(graph, self.frame, lod, node_xy_km=node_xy_km)
         if vehicles is None:
-            from vega_core.energy.physics import list_presets, load_vehicle
-
-            vehicles = {}
-            for key in list_presets():
-                vp = load_vehicle(key)
-                vehicles[vp.name if vp.name != "custom" else key] = vp
+            vehicles = default_vehicles()
         if not vehicles:
             raise ValueError("the explorer needs at least one vehicle")
         self.vehicles = dict(vehicles)
@@ -645,6 +664,22 @@ class ExplorerSession:
         p.good["time"] = t
         self.set_time(t)
         return True
+
+    def on_vehicle_search(self, text) -> list[str]:
+        """The vehicle search box changed: the dropdown lists the vehicles whose label has every word of ``text``
+        (case-insensitive; empty: all). The current choice stays when it matches, else the first match is
+        chosen; no match keeps the list and says so. Returns the labels listed."""
+        p = self.panels
+        words = str(text or "").lower().split()
+        labels = [k for k in self.app.vehicles if all(w in k.lower() for w in words)]
+        if not labels:
+            self.notify("Vehicle", f"no vehicle matches {text!r}: try a make or model, e.g. 'ioniq 5'", error=True)
+            return list(p.vehicle.options)
+        p.vehicle.options = tuple(labels)
+        if p.vehicle.value not in labels:
+            p.vehicle.value = labels[0]
+            self.on_vehicle(labels[0])
+        return labels
 
     def on_vehicle(self, value) -> bool:
         """The vehicle dropdown changed: one of the app's vehicles, else reported and reverted."""

@@ -275,6 +275,8 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
         start_text = gui.add_text("Start", "click the map", disabled=True)
         goal_text = gui.add_text("Goal", "click the map", disabled=True)
         soc = gui.add_slider("Initial SoC (%)", *SOC_RANGE, 1.0, 80.0)
+        vehicle_search = gui.add_text("Find vehicle", "", hint="Type a make or model (e.g. ioniq 5, f-150, bolt) "
+                                      "to narrow the vehicle list")
         vehicle = gui.add_dropdown("Vehicle", tuple(app.vehicles), initial_value=next(iter(app.vehicles)))
         paper = gui.add_checkbox("Paper setting", False, hint=PAPER_HINT)
         plan = gui.add_button("Plan", color="orange", hint="Run every registered planner on this trip")
@@ -322,6 +324,10 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
     @vehicle.on_update
     def _(_event) -> None:
         session.on_vehicle(vehicle.value)
+
+    @vehicle_search.on_update
+    def _(_event) -> None:
+        session.on_vehicle_search(vehicle_search.value)
 
     @time.on_update
     def _(_event) -> None:

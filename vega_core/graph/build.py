@@ -463,7 +463,7 @@ def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) ->
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     from vega_core.data.chargers import CHOICE_NOTE, load_chargers
-    from vega_core.data.sources import TM_COMMIT, get_source
+    from vega_core.data.sources import TM_COMMIT, SourceError, get_source
     from vega_core.graph.stations import ATTACH_MODE, attach_stations
     from vega_core.terrain import add_terrain
 
@@ -513,7 +513,14 @@ def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) ->
             if "class_speed_kmh" in info:  # OSM has per-way speeds, no class table: leave it out there too
                 info["class_speed_kmh"] = att.class_speed_kmh
         prog.update(task, description=f"{region}: terrain (DEM elevations, edge profiles)")
-        info["terrain"] = add_terrain(g)  # last: site nodes and access legs included
+        try:
+            info["terrain"] = add_terrain(g)  # last: site nodes and access legs included
+        except SourceError as exc:  # no elevation model here: a flat graph, said loudly and recorded
+            import warnings
+
+            info["terrain"] = {"error": str(exc)}
+            warnings.warn(f"{region}: built WITHOUT terrain ({exc}); plans need --flat until the elevation grids "
+                          "are available (the graph rebuilds by itself then)", RuntimeWarning, stacklevel=2)
         build_s = time.perf_counter() - t0
         meta.update(info)
         meta.update(stats)  # drops and road_km of the road network (before the access legs)

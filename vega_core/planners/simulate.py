@@ -135,6 +135,10 @@ def conditions(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions) -
     when a temperature is given. Every registered planner applies this (see ``registry.register_planner``)."""
     if not options.terrain:
         graph = flat_view(graph)
+    elif not graph.has_terrain and "error" in (graph.meta.get("terrain") or {}):
+        raise ValueError(f"the {graph.region} graph was built without terrain ({graph.meta['terrain']['error']}): "
+                         "plan with --flat (PlanOptions(terrain=False)), or make the elevation grids available "
+                         "and the graph rebuilds")
     if options.ambient_c is not None:
         from vega_core.energy import climate
 
