@@ -191,3 +191,41 @@ def test_ray_equals_local(reference, local_ray, tmp_path):
     assert comparable(res.rows) == comparable(reference.rows)
     assert comparable(read_rows(tmp_path / "ray.parquet")) == comparable(reference.rows)
     assert local_ray.is_initialized()  # a Ray instance it did not start is left running
+
+
+def test_a_signal_stops_the_batch_and_its_workers_and_keeps_the_rows(graph_fr, tmp_path):
+    """``kill -TERM`` / ``kill -INT`` of the driver alone (not its process group): the workers stop at once
+    (they used to finish their running queries first), the rows so far stay, and no row is torn."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from conftest import REPO
+
+    out = tmp_path / "r.jsonl"
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        out.unlink(missing_ok=True)
+        proc = subprocess.Popen([sys.executable, "-m", "vega_core.cli", "batch", "--region", "fr", "--random", "5000",
+                                 "--planner", "optimal,astar,dijkstra", "--workers", "2", "--out", str(out), "--quiet"],
+                                cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        t0 = time.monotonic()
+        while (not out.exists() or out.stat().st_size < 2000) and time.monotonic() - t0 < 120 and proc.poll() is None:
+            time.sleep(0.2)
+        assert proc.poll() is None, proc.communicate()[0][-2000:]
+        import psutil
+
+        children = psutil.Process(proc.pid).children(recursive=True)
+        proc.send_signal(sig)
+        try:
+            text, _ = proc.communicate(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            raise
+        assert proc.returncode == 130 and "interrupted" in text
+        gone, alive = psutil.wait_procs(children, timeout=10)
+        assert alive == []
+        rows = read_rows(out)
+        assert rows and all(line.endswith("}") for line in out.read_text().splitlines())

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import threading
+from contextlib import contextmanager
 
 from vega_core import REGION_NAMES
 
@@ -25,6 +28,25 @@ def _planner_list(text: str) -> list[str]:
     if not names:
         raise argparse.ArgumentTypeError("expected planner names separated by commas, e.g. optimal,astar")
     return names
+
+
+@contextmanager
+def _stop_on_sigterm():
+    """SIGTERM (and SIGINT, also when started with it ignored) interrupt the batch like Ctrl-C, so it stops its
+    workers and closes its output instead of dying mid-write."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def _stop(signum, frame):
+        raise KeyboardInterrupt
+
+    prev = {sig: signal.signal(sig, _stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in prev.items():
+            signal.signal(sig, handler)
 
 
 def cmd_batch(args) -> int:
@@ -50,10 +72,11 @@ def cmd_batch(args) -> int:
 
         graph = load_region(args.region, chargers=opts.chargers)
         pairs = random_pairs(graph, args.random, seed=args.seed, min_km=args.min_km, max_km=args.max_km)
-    res = run_batch(pairs, region=args.region, planners=args.planner, options=opts, vehicle=args.vehicle,
-                    out=args.out, backend="ray" if args.ray is not None else "local", workers=args.workers,
-                    ray_address=args.ray or None, overwrite=args.overwrite, retry_errors=args.retry_errors,
-                    progress=not args.quiet)
+    with _stop_on_sigterm():  # kill PID: the rows so far are kept (Parquet written) and the workers stopped
+        res = run_batch(pairs, region=args.region, planners=args.planner, options=opts, vehicle=args.vehicle,
+                        out=args.out, backend="ray" if args.ray is not None else "local", workers=args.workers,
+                        ray_address=args.ray or None, overwrite=args.overwrite, retry_errors=args.retry_errors,
+                        progress=not args.quiet)
     print(res.summary())
     print(f"wrote {args.out}")
     return 0

@@ -193,7 +193,17 @@ def _run_processes(queries: Sequence[Query], spec: WorkerSpec, workers: int) -> 
                 pool = new_pool()
         pool.shutdown(wait=True)  # all done: the workers exit before the batch returns
     finally:
-        pool.shutdown(wait=False, cancel_futures=True)  # Ctrl-C or an error: do not wait for running queries
+        _stop_pool(pool)  # Ctrl-C, a signal or an error: stop at once (resume plans the lost queries again)
+
+
+def _stop_pool(pool) -> None:
+    """Cancel what waits and terminate the workers of a process pool without waiting for their running
+    queries (``shutdown(wait=False)`` alone leaves them running, and the interpreter waits for them at exit:
+    minutes for a slow exact search)."""
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):  # no public API before Python 3.14
+        if proc.is_alive():
+            proc.terminate()
 
 
 def _died(q: Query, spec: WorkerSpec, what: str) -> list[dict]:
