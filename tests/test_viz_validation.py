@@ -184,3 +184,13 @@ def test_vehicle_library_is_a_searchable_choice(mirror, server):
     assert s.panels.vehicle.value in labels and s.panels.good["vehicle"] in labels
     assert s.on_vehicle_search("warp drive 9000") == labels  # no match: the list is kept, and the user told
     assert len(s.on_vehicle_search("")) == len(vehicles)
+
+
+def test_vega_serve_offers_the_vehicle_library(mirror, graph_fr):
+    """``vega serve`` (``build_app``) offers the library, not only the two shipped presets (a user found the
+    search empty under ``vega serve`` while the app class alone had the library)."""
+    from vega_viz.cli import build_app
+
+    app = build_app("fr")
+    assert len(app.vehicles) > 100
+    assert sum("ioniq 5" in k.lower() for k in app.vehicles) >= 1

@@ -673,7 +673,9 @@ class ExplorerSession:
         words = str(text or "").lower().split()
         labels = [k for k in self.app.vehicles if all(w in k.lower() for w in words)]
         if not labels:
-            self.notify("Vehicle", f"no vehicle matches {text!r}: try a make or model, e.g. 'ioniq 5'", error=True)
+            some = ", ".join(list(self.app.vehicles)[:3])
+            self.notify("Vehicle", f"no vehicle matches {text!r}: try a make or a model name ({len(self.app.vehicles)} "
+                                   f"vehicles, e.g. {some})", error=True)
             return list(p.vehicle.options)
         p.vehicle.options = tuple(labels)
         if p.vehicle.value not in labels:

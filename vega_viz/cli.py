@@ -95,17 +95,17 @@ def port_notice(requested: int, actual: int) -> str | None:
 def build_app(region: str, vehicle_files: list[str] | None = None, max_segments: int | None = None,
               chargers: str | None = None, **kwargs):
     """An :class:`~vega_viz.app.ExplorerApp` for ``region`` (charger network ``chargers``: ``"2022"``, ``"2026"``
-    or None for the region's default) with the presets plus ``vehicle_files`` (``kwargs``: plan queue and
+    or None for the region's default) with the presets, the vehicle library and ``vehicle_files`` (``kwargs``: plan queue and
     token options of :class:`~vega_viz.app.ExplorerApp`)."""
-    from vega_core.energy.physics import list_presets, load_vehicle
+    from vega_core.energy.physics import load_vehicle
     from vega_core.geo import region_projection
     from vega_core.graph import load_region
-    from vega_viz.app import ExplorerApp
+    from vega_viz.app import ExplorerApp, default_vehicles
     from vega_viz.lod import LodConfig
 
     graph = load_region(region, chargers=chargers)
-    vehicles = {}
-    for spec in [*list_presets(), *(vehicle_files or [])]:
+    vehicles = default_vehicles()  # the paper's presets, then the vehicle library
+    for spec in vehicle_files or []:
         vp = load_vehicle(spec)
         vehicles[vp.name if vp.name not in vehicles else f"{vp.name} ({spec})"] = vp
     lod = LodConfig(max_segments=max_segments) if max_segments else None
