@@ -41,7 +41,9 @@ def _add_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--paper", action="store_true",
                    help="the paper's setting: reserve 0, arrival 0, overhead 0, the 2022 chargers, one curve for "
                         "all sites, flat roads (flags given with it still apply)")
-    p.add_argument("--vehicle", default="model3-pino", help="vehicle preset or JSON file (default model3-pino)")
+    p.add_argument("--vehicle", default="model3-pino",
+                   help="vehicle: a preset, a library name such as \"ioniq 5\" (vega vehicles list) or a JSON file "
+                        "(default model3-pino)")
 
 
 def _options(args):
