@@ -194,3 +194,14 @@ def test_vega_serve_offers_the_vehicle_library(mirror, graph_fr):
     app = build_app("fr")
     assert len(app.vehicles) > 100
     assert sum("ioniq 5" in k.lower() for k in app.vehicles) >= 1
+
+
+def test_timeline_starts_over_when_routes_are_cleared(app, server):
+    """A new trip clears the routes: the timeline has no stale maximum or position (issue 13, defect 8)."""
+    s = planned_session(app, server)
+    crafted_update(s.panels.time, 0.5)
+    assert s.panels.time.max > 0.5
+    s.set_trip(app.endpoint(5), None)  # a new start: the old routes are gone
+    assert not s.geoms and s.panels.time.value == 0.0 and s.panels.time.max == 1.0 and s.panels.time.disabled
+    assert s.panels.good["time"] == 0.0
+    assert "No route" in s.panels.readout.content

@@ -187,9 +187,12 @@ class Panels:
             self.time.max = max(round(t_max, 2), 0.01)
             self.time.disabled = False
             self.export.disabled = False
-        else:
+        else:  # no route: the timeline starts over (no stale maximum or position from the last routes)
             self.route.options = ("(no route)",)
             self.route.value = "(no route)"
+            self.good["time"] = 0.0
+            self.time.value = 0.0
+            self.time.max = 1.0
             self.time.disabled = True
             self.export.disabled = True
         self.set_chart(session)
