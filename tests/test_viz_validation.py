@@ -205,3 +205,22 @@ def test_timeline_starts_over_when_routes_are_cleared(app, server):
     assert not s.geoms and s.panels.time.value == 0.0 and s.panels.time.max == 1.0 and s.panels.time.disabled
     assert s.panels.good["time"] == 0.0
     assert "No route" in s.panels.readout.content
+
+
+def test_click_far_from_roads_and_goal_on_start_are_refused(app, server):
+    """A click in empty space is not snapped to a far road, and the goal cannot be the start (issue 13,
+    defects 2 and 3): both are said, and the trip being picked is kept."""
+    from vega_viz.app import MAX_CLICK_KM
+
+    s = ExplorerSession(app, server.scene, server.gui)
+    x, y = app.node_xy[5]
+    assert s.click_ray((x, y, 30.0), (0.0, 0.0, -1.0)) == 5 and s.start.node == 5 and s.goal is None
+    assert s.click_ray((x + 0.001, y, 30.0), (0.0, 0.0, -1.0)) is None  # the start again: refused
+    assert "start" in s.messages[-1] and s.start.node == 5 and s.goal is None
+    far = (MAX_CLICK_KM * 4.0) / app.frame.km_per_unit  # scene units, well outside the grid
+    xs, ys = app.node_xy[:, 0], app.node_xy[:, 1]
+    assert s.click_ray((float(xs.max()) + far, float(ys.max()) + far, 30.0), (0.0, 0.0, -1.0)) is None
+    assert s.messages[-1].startswith("Click ignored") and "km" in s.messages[-1]
+    assert s.start.node == 5 and s.goal is None
+    x9, y9 = app.node_xy[9]
+    assert s.click_ray((x9, y9, 30.0), (0.0, 0.0, -1.0)) == 9 and s.goal.node == 9

@@ -52,6 +52,9 @@ from vega_viz.scene import (
 
 log = logging.getLogger(__name__)
 
+#: a map click farther than this from every road node is refused (not snapped to a far road), km
+MAX_CLICK_KM = 25.0
+
 if TYPE_CHECKING:
     from vega_core.energy.physics import VehicleParams
     from vega_core.graph.road_graph import RoadGraph
@@ -265,15 +268,24 @@ class ExplorerApp:
 
     def snap_xy(self, x: float, y: float) -> int:
         """Nearest graph node to the scene point (x, y)."""
-        _, idx = self._tree.query([float(x), float(y)])
-        return int(idx)
+        return self.snap_xy_km(x, y)[0]
+
+    def snap_xy_km(self, x: float, y: float) -> tuple[int, float]:
+        """Nearest graph node to the scene point (x, y) and its distance from it, km."""
+        d, idx = self._tree.query([float(x), float(y)])
+        return int(idx), float(d) * float(self.frame.km_per_unit)
 
     def snap_ray(self, origin, direction) -> int | None:
         """Node under a click ray (ray ∩ map plane, snapped to the nearest node); None if the ray misses."""
+        hit = self.snap_ray_km(origin, direction)
+        return None if hit is None else hit[0]
+
+    def snap_ray_km(self, origin, direction) -> tuple[int, float] | None:
+        """``(node, km from the click)`` under a click ray; None if the ray misses the map plane."""
         hit = ray_plane_hit(origin, direction, 0.0)
         if hit is None:
             return None
-        return self.snap_xy(hit[0], hit[1])
+        return self.snap_xy_km(hit[0], hit[1])
 
     def endpoint(self, node: int, label: str | None = None) -> Endpoint:
         lat, lon = float(self.graph.lat_deg[node]), float(self.graph.lon_deg[node])
@@ -588,8 +600,16 @@ class ExplorerSession:
         except ValueError as exc:
             self.notify("Click ignored", str(exc), error=True)
             return None
-        node = self.app.snap_ray(origin, direction)
-        if node is None:
+        hit = self.app.snap_ray_km(origin, direction)
+        if hit is None:
+            return None
+        node, km = hit
+        if km > MAX_CLICK_KM:  # empty space (sea, another country): never a silent snap to a far road
+            self.notify("Click ignored", f"no road of this map within {MAX_CLICK_KM:g} km of that point (nearest "
+                                         f"{km:.0f} km away): click nearer a road", error=True)
+            return None
+        if self.start is not None and self.goal is None and node == self.start.node:
+            self.notify("Click ignored", "that is the start: click somewhere else for the goal", error=True)
             return None
         ep = self.app.endpoint(node)
         if self.start is None or self.goal is not None:
