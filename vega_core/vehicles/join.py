@@ -41,6 +41,15 @@ def _norm(s: str | None) -> str:
     return " ".join(str(s or "").split()).casefold()
 
 
+def _exactly_one(what: str, hit: list, label) -> object:
+    """The one record of ``hit``; :class:`JoinError` naming ``what`` and listing the candidates (``label(r)``)
+    when there are none or several: an ambiguous join is refused, never guessed."""
+    if len(hit) != 1:
+        cands = "; ".join(label(r) for r in hit)
+        raise JoinError(f"{what}: {len(hit)} records" + (f": {cands}" if hit else ""))
+    return hit[0]
+
+
 @dataclass(frozen=True)
 class EpaQuery:
     """EPA rows of one test configuration."""
@@ -93,10 +102,7 @@ class OedQuery:
                and r.year == self.year and _norm(r.variant) == _norm(self.variant)
                and (self.trim is None or _norm(r.trim) == _norm(self.trim))
                and (self.src_file is None or r.src_file == self.src_file)]
-        if len(hit) != 1:
-            cands = "; ".join(f"{r.src_file} (trim {r.trim!r}, {r.batt_net_kwh} kWh)" for r in hit)
-            raise JoinError(f"{self.describe()}: {len(hit)} records" + (f": {cands}" if hit else ""))
-        return hit[0]
+        return _exactly_one(self.describe(), hit, lambda r: f"{r.src_file} (trim {r.trim!r}, {r.batt_net_kwh} kWh)")
 
 
 @dataclass(frozen=True)
@@ -115,10 +121,8 @@ class CpQuery:
     def match(self, rows: list[CpRow]) -> CpRow:
         hit = [r for r in rows if _norm(r.brand) == _norm(self.brand) and _norm(r.model) == _norm(self.model)
                and _norm(r.variant) == _norm(self.variant) and (self.year is None or r.release_year == self.year)]
-        if len(hit) != 1:
-            cands = "; ".join(f"{r.id} ({r.release_year}, {r.usable_kwh} kWh, {r.dc_max_kw} kW)" for r in hit)
-            raise JoinError(f"{self.describe()}: {len(hit)} records" + (f": {cands}" if hit else ""))
-        return hit[0]
+        return _exactly_one(self.describe(), hit,
+                            lambda r: f"{r.id} ({r.release_year}, {r.usable_kwh} kWh, {r.dc_max_kw} kW)")
 
 
 @dataclass(frozen=True)
