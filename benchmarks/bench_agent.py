@@ -56,6 +56,43 @@ def run_one(graph, planner: str, s: int, g: int, vp, opts) -> dict:
             "min_soc_pct": m["min_soc_pct"], "arrival_soc_pct": m["arrival_soc_pct"], "planning_s": m["planning_s"], "decisions": trip.options.get("decisions")}
 
 
+#: the trip options of ``--setting``
+SETTINGS = {"default": PlanOptions, "flat": lambda: PlanOptions(terrain=False), "paper": PlanOptions.paper}
+
+
+def setting_options(name: str) -> PlanOptions:
+    """The PlanOptions of a ``--setting`` name (``default``, ``flat``, ``paper``)."""
+    return SETTINGS[name]()
+
+
+def machine() -> dict:
+    return {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count()}
+
+
+def benchmark_pairs(graph, n: int, min_km: float, max_km: float, seed: int) -> list[tuple[int, int, float]]:
+    """The ``n`` random long pairs ``(start, goal, d_km)`` of the benchmark: straight-line distance uniform in
+    ``[min_km, max_km]``, inside the giant component (sampled with the paper's Model 3 tables), seed ``seed``."""
+    from vega_core.rl.curriculum import PairSampler
+    from vega_core.rl.policy_planner import get_tables
+
+    sampler = PairSampler(get_tables(graph, load_vehicle("model3-pino")))
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        d = float(rng.uniform(min_km, max_km))
+        s, t = sampler.sample(rng, d, 0.1)
+        out.append((s, t, d))
+    return out
+
+
+def write_results(out: Path, result: dict, markdown) -> None:
+    """``out`` (JSON) and ``out`` with ``.md`` (``markdown(result)``)."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=1, default=str))
+    out.with_suffix(".md").write_text(markdown(result))
+    print(f"wrote {out}")
+
+
 def gap(a: dict, ref: dict) -> float | None:
     if a.get("feasible") and ref.get("feasible") and ref["total_h"] > 0:
         return a["total_h"] / ref["total_h"] - 1.0
@@ -102,13 +139,12 @@ def main(argv=None) -> int:
     from rich.progress import track
 
     from vega_core.paths import runs_dir
-    from vega_core.rl.curriculum import PairSampler
-    from vega_core.rl.policy_planner import get_tables, policy_path
+    from vega_core.rl.policy_planner import policy_path
 
     vp = load_vehicle("model3-pino")
-    opts = {"default": PlanOptions(), "flat": PlanOptions(terrain=False), "paper": PlanOptions.paper()}[a.setting]
+    opts = setting_options(a.setting)
     out = Path(a.out) if a.out else runs_dir() / "bench_agent" / f"agent-{a.setting}.json"
-    result: dict = {"machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count()},
+    result: dict = {"machine": machine(),
                     "policy": str(policy_path()), "planners": a.planners, "setting": a.setting,
                     "options": asdict(opts), "named": {}, "pairs": {}}
     if not a.no_named:
@@ -133,22 +169,15 @@ def main(argv=None) -> int:
                                                 "gap_astar", "gap_optimal")} for p, r in row.items()}))
     if a.pairs > 0:
         g = load_region("us", chargers=opts.chargers)
-        sampler = PairSampler(get_tables(g, vp))
-        rng = np.random.default_rng(a.seed)
         rows = []
-        for _ in track(range(a.pairs), description="random US pairs"):
-            d = float(rng.uniform(a.min_km, a.max_km))
-            s, t = sampler.sample(rng, d, 0.1)
+        for s, t, d in track(benchmark_pairs(g, a.pairs, a.min_km, a.max_km, a.seed), description="random US pairs"):
             row = {p: run_one(g, p, s, t, vp, opts) for p in a.planners}
             row["pair"] = {"start": s, "goal": t, "d_km": d}
             rows.append(row)
         result["pairs"] = {"n": a.pairs, "min_km": a.min_km, "max_km": a.max_km, "seed": a.seed,
                            "summary": summarise(rows, a.planners), "rows": rows}
         print(json.dumps(result["pairs"]["summary"], indent=1))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=1, default=str))
-    out.with_suffix(".md").write_text(markdown(result))
-    print(f"wrote {out}")
+    write_results(out, result, markdown)
     return 0
 
 

@@ -22,21 +22,26 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import sys
 from pathlib import Path
-
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from bench_agent import NAMED, gap, run_one, summarise  # noqa: E402
+from bench_agent import (  # noqa: E402
+    NAMED,
+    benchmark_pairs,
+    gap,
+    machine,
+    run_one,
+    setting_options,
+    summarise,
+    write_results,
+)
 
 from vega_core.energy.physics import load_vehicle  # noqa: E402
 from vega_core.graph import load_region  # noqa: E402
-from vega_core.planners.trip import PlanOptions  # noqa: E402
 
 #: five very different presets (issue 12): a sedan, a crossover, a pickup, a small hatch, a long-range sedan
 DEFAULT_VEHICLES = ("model 3", "ioniq 5", "f-150 lightning", "bolt ev", "lucid air")
@@ -62,21 +67,14 @@ def main(argv=None) -> int:
     from rich.progress import Progress
 
     from vega_core.paths import runs_dir
-    from vega_core.rl.curriculum import PairSampler
-    from vega_core.rl.policy_planner import get_tables, policy_path
+    from vega_core.rl.policy_planner import policy_path
 
-    opts = {"default": PlanOptions(), "flat": PlanOptions(terrain=False), "paper": PlanOptions.paper()}[a.setting]
+    opts = setting_options(a.setting)
     vehicles = [load_vehicle(v) for v in a.vehicles]
     out = Path(a.out) if a.out else runs_dir() / "bench_agent" / f"agent-vehicles-{a.setting}.json"
     g = load_region("us", chargers=opts.chargers)
-    sampler = PairSampler(get_tables(g, load_vehicle("model3-pino")))
-    rng = np.random.default_rng(a.seed)
-    pairs = []
-    for _ in range(a.pairs):
-        d = float(rng.uniform(a.min_km, a.max_km))
-        s, t = sampler.sample(rng, d, 0.1)
-        pairs.append((s, t, d))
-    result: dict = {"machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count()},
+    pairs = benchmark_pairs(g, a.pairs, a.min_km, a.max_km, a.seed)
+    result: dict = {"machine": machine(),
                     "policy": str(policy_path()), "planners": a.planners, "setting": a.setting,
                     "options": asdict(opts), "pairs": {"n": a.pairs, "min_km": a.min_km, "max_km": a.max_km,
                                                        "seed": a.seed}, "vehicles": {}}
@@ -103,10 +101,7 @@ def main(argv=None) -> int:
             result["vehicles"][vp.name] = {"spec": spec, "battery_kwh": vp.battery_kwh, "dc_max_kw": vp.dc_max_kw,
                                            "summary": summary, "named": named, "rows": rows}
             print(vp.name, json.dumps(summary.get("vega", {}), default=str))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=1, default=str))
-    out.with_suffix(".md").write_text(markdown(result))
-    print(f"wrote {out}")
+    write_results(out, result, markdown)
     return 0
 
 
