@@ -112,7 +112,7 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
         if len(actions) > max_moves:
             return actions, False, "the greedy baseline did not reach the goal (loop guard)"
         e = int(next_edge[u])
-        nb = min(100.0, b - em.dsoc_pct[e])
+        nb = float(physics.soc_after_edge_pct(b, em.dsoc_pct[e]))
         if nb < trigger and b - rem[u] < floor_goal:
             if is_ch[u] and not used[u] and b < cap - 1e-9:
                 stops += 1
@@ -141,7 +141,7 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
                     v = int(graph.edge_source[pe[v]])
                 for pe_e in reversed(path):
                     actions.append(pe_e)
-                    b = min(100.0, b - em.dsoc_pct[pe_e])
+                    b = float(physics.soc_after_edge_pct(b, em.dsoc_pct[pe_e]))
                 u = int(found)
                 continue
             # no charger in reach: keep driving while the reserve holds
