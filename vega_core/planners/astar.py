@@ -207,7 +207,7 @@ def edge_costs(graph: RoadGraph, vehicle: VehicleParams, cfg: SearchConfig) -> n
     em = edge_model(graph, vehicle)
     if cfg.w_e == 0.0 or not em.terrain:
         return cfg.w_t * em.time_h + cfg.w_e * em.energy_kwh
-    return cfg.w_t * em.time_h + cfg.w_e * em.reduced_dsoc_pct(graph) * vehicle.battery_kwh / 100.0
+    return cfg.w_t * em.time_h + cfg.w_e * em.reduced_dsoc_pct * vehicle.battery_kwh / 100.0
 
 
 #: the backward Dijkstra of ``heuristic="dijkstra"`` stops at this multiple of the start's remaining move
@@ -350,7 +350,7 @@ def _min_soc_to_goal(graph: RoadGraph, vehicle: VehicleParams, goal: int, em) ->
     if hit is not None and hit[0] == key:
         return hit[1]
     rev = reversed_graph(graph)
-    w = np.ascontiguousarray(em.reduced_dsoc_pct(graph)[rev.fwd_edge])
+    w = np.ascontiguousarray(em.reduced_dsoc_pct[rev.fwd_edge])
     dist, _, _, _ = kernels.dijkstra_kernel(rev.indptr, rev.indices, w, w, int(goal), np.inf,
                                             np.zeros(graph.n_nodes, np.bool_), -1)
     dist = dist + (em.potential_pct[goal] - em.potential_pct)
@@ -470,7 +470,7 @@ def _priced_cost_to_goal(graph: RoadGraph, vehicle: VehicleParams, goal: int, co
     if hit is not None and hit[0] == key and hit[2] is cost:
         return hit[1]
     rev = reversed_graph(graph)
-    w = np.ascontiguousarray((cost + rate * em.reduced_dsoc_pct(graph))[rev.fwd_edge])
+    w = np.ascontiguousarray((cost + rate * em.reduced_dsoc_pct)[rev.fwd_edge])
     dist, _, _, _ = kernels.dijkstra_kernel(rev.indptr, rev.indices, w, w, int(goal), np.inf,
                                             np.zeros(graph.n_nodes, np.bool_), -1)
     dist = dist + rate * (em.potential_pct[goal] - em.potential_pct)

@@ -49,7 +49,9 @@ class EdgeModel:
                     for every edge (the regen bound ``mu m g dh``; zeros without terrain), so
                     ``dsoc_pct - (potential[head] - potential[tail]) >= 0`` is a non-negative *reduced* SoC
                     use whose path sums differ from the real ones by a constant per (start, goal): the
-                    least-SoC and least-cost searches run Dijkstra on it (see :meth:`reduced_dsoc_pct`)
+                    least-SoC and least-cost searches run Dijkstra on it (``reduced_dsoc_pct``)
+    reduced_dsoc_pct : ``dsoc - (potential[head] - potential[tail])`` clipped at 0 (round-off), % (>= 0;
+                       ``max(dsoc, 0)`` without terrain)
     terrain : the energies include the grade term (the graph has a terrain profile)
     """
 
@@ -58,14 +60,8 @@ class EdgeModel:
     dsoc_pct: np.ndarray
     peak_pct: np.ndarray
     potential_pct: np.ndarray
+    reduced_dsoc_pct: np.ndarray
     terrain: bool
-
-    def reduced_dsoc_pct(self, graph: RoadGraph) -> np.ndarray:
-        """(E,) ``dsoc - (potential[head] - potential[tail])`` clipped at 0 (round-off), % (>= 0)."""
-        if not self.terrain:
-            return np.maximum(self.dsoc_pct, 0.0)
-        d = self.dsoc_pct - (self.potential_pct[graph.indices] - self.potential_pct[graph.edge_source])
-        return np.maximum(d, 0.0)
 
 
 @dataclass(frozen=True)
@@ -108,9 +104,10 @@ def edge_model(graph: RoadGraph, vehicle: VehicleParams) -> EdgeModel:
             pot = physics.energy_to_soc_pct(vehicle.mu * vehicle.m_kg * physics.G_M_S2
                                             * np.asarray(graph.elev_m, np.float64) / physics.J_PER_KWH,
                                             vehicle.battery_kwh)
+        reduced = np.maximum(d - (pot[graph.indices] - pot[graph.edge_source]), 0.0)
         if len([k for k in c if k[0] == "edges"]) >= 4:
             c.pop(next(k for k in c if k[0] == "edges"))
-        c[key] = EdgeModel(t, e, d, pk, pot, terrain)
+        c[key] = EdgeModel(t, e, d, pk, pot, reduced, terrain)
     return c[key]
 
 
