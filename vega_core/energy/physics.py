@@ -309,9 +309,11 @@ def edge_energy_kwh(vp: VehicleParams, length_km, speed_kmh, seg_ptr=None, seg_l
                          "the graph")
     v_ms = np.repeat(speed_kmh / KMH_PER_MS, n_seg)
     l_m = np.asarray(seg_len_km, dtype=np.float64) * 1000.0
-    f_road_n = 0.5 * RHO_AIR_KG_M3 * vp.A_m2 * vp.Cd * v_ms**2 + vp.Crr * vp.m_kg * G_M_S2
-    mech_j = f_road_n * l_m + vp.m_kg * G_M_S2 * np.asarray(seg_rise_m, dtype=np.float64)
-    bat_j = battery_power_from_mech_w(mech_j, vp.eta, vp.mu, vp.P_aux_w * l_m / v_ms)
+    dt_s = l_m / v_ms
+    # eq. P_mech at constant speed over the sub-segment: road load x time, plus the grade term's m g dh
+    mech_j = mechanical_power_w(v_ms, 0.0, vp.Cd, vp.Crr, vp.m_kg, vp.A_m2) * dt_s \
+        + vp.m_kg * G_M_S2 * np.asarray(seg_rise_m, dtype=np.float64)
+    bat_j = battery_power_from_mech_w(mech_j, vp.eta, vp.mu, vp.P_aux_w * dt_s)
     cum = np.cumsum(bat_j) / J_PER_KWH
     end = cum[seg_ptr[1:] - 1]
     start = np.concatenate(([0.0], end[:-1]))
