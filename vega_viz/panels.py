@@ -142,7 +142,7 @@ class Panels:
     export: Any
     #: last accepted client values (a bad value from a client is reverted to these)
     good: dict[str, Any] = field(default_factory=dict)
-    elev_chart: Any = None
+    elev_chart: Any = None  # the elevation profile under the SoC chart (always set by build_panels)
     #: "Paper setting" checkbox (None in stand-ins without it)
     paper: Any = None
 
@@ -203,8 +203,7 @@ class Panels:
         names = tuple(session.geoms)
         if not names:
             self.chart.visible = False
-            if self.elev_chart is not None:
-                self.elev_chart.visible = False
+            self.elev_chart.visible = False
             return
         data = chart_data(session.geoms, float(self.time.value))
         rng = elevation_range_m(session.geoms)
@@ -213,20 +212,17 @@ class Panels:
             for i, n in enumerate(names):
                 series.append({"label": n, "stroke": _hex(planner_color(n, i)), "width": 2})
             series.append({"label": "now", "stroke": "#dddddd", "width": 1, "dash": [4, 4]})
-            self.chart.series = tuple(series)
-            if self.elev_chart is not None:
-                self.elev_chart.series = tuple(series)
+            self.chart.series = self.elev_chart.series = tuple(series)
             self.chart_names = names
         self.chart.data = data
         self.chart.visible = True
-        if self.elev_chart is not None:
-            if rng is None:
-                self.elev_chart.visible = False
-            else:
-                self.elev_chart.scales = {"x": {"time": False}, "y": {"auto": False, "range": rng}}
-                self.elev_chart.data = chart_data(session.geoms, float(self.time.value), quantity="elev_m",
-                                                  cursor_range=rng)
-                self.elev_chart.visible = True
+        if rng is None:
+            self.elev_chart.visible = False
+        else:
+            self.elev_chart.scales = {"x": {"time": False}, "y": {"auto": False, "range": rng}}
+            self.elev_chart.data = chart_data(session.geoms, float(self.time.value), quantity="elev_m",
+                                              cursor_range=rng)
+            self.elev_chart.visible = True
 
     def show_readout(self, planner: str, state: TimelineState | None) -> None:
         self.readout.content = readout_markdown(planner, state)
