@@ -24,7 +24,7 @@ def test_parse_place_names_and_coordinates():
     assert parse_place("NYC")[2] == "New York"
     lat, lon, _ = parse_place(" 35.0, 139.5 ")
     assert (lat, lon) == (35.0, 139.5)
-    for bad in ("Atlantis", "91,0", "1,2,3", "a,b"):
+    for bad in ("Xyzzyville", "91,0", "1,2,3", "a,b", ""):
         with pytest.raises(ValueError):
             parse_place(bad)
 

@@ -190,7 +190,7 @@ def test_unreachable_goal_is_reported():
     g = from_edges("oneway", lat, lon, [0, 1], [1, 2], [11.1, 11.1], [100.0, 100.0], [1])
     for name in ("astar", "optimal", "dijkstra"):
         trip = plan(g, 2, 0, name, VEHICLE)
-        assert not trip.feasible and "cannot be reached by road" in trip.reason
+        assert not trip.feasible and "no road leads from the start" in trip.reason
 
 
 def test_bad_input_messages():

@@ -99,7 +99,7 @@ def test_click_ray_snaps_to_nearest_node(fr_app, server):
     x2, y2 = fr_app.node_xy[k2]
     assert s.click_ray((x2 + 1e-3, y2, 50.0), (0.0, 0.0, -1.0)) == k2
     assert s.goal.node == k2
-    assert "node 1234" in s.panels.start_text.value
+    assert "node" not in s.panels.start_text.value and s.panels.start_text.value == s.start.label  # a place name
     # the map frame round-trips coordinates
     lat, lon = fr_app.frame.to_latlon(x, y)
     assert np.allclose([lat, lon], [fr_app.graph.lat_deg[k], fr_app.graph.lon_deg[k]], atol=1e-6)
@@ -129,7 +129,8 @@ def test_preset_plan_fills_compare_table(fr_app, server):
     assert f"{km:,.0f}" in table
     # the timeline covers the longest trip; the chart has one series per route plus time and cursor
     assert s.panels.time.max == pytest.approx(max(g.total_h for g in s.geoms.values()), abs=0.01)
-    assert len(s.panels.chart.data) == len(s.geoms) + 2
+    # (+ time, the selected route's stops, the reserve and cap lines, and the cursor)
+    assert len(s.panels.chart.data) == len(s.geoms) + 5
     # planner failures (e.g. a learned policy without checkpoint) are reported, not fatal
     for n, msg in s.errors.items():
         assert msg in table and n in " ".join(s.messages)
@@ -230,7 +231,7 @@ def test_planners_run_concurrently_in_registry_order(server):
     s = new_session(app, server)
     s.set_trip(app.endpoint(0), app.endpoint(63))
     assert s.request_plan(blocking=True)
-    assert list(s.trips) == ["astar", "optimal"] and not s.errors
+    assert list(s.trips) == ["optimal", "astar"] and not s.errors  # PLANNER_ORDER
     assert set(s.timings["planners_s"]) == {"astar", "optimal"}
     app.plan_workers = 1  # serial: the first planner waits at the barrier alone and fails with a message
     barrier.reset()
@@ -262,6 +263,7 @@ def test_slider_maps_to_trip_step(toy_app, server):
     s.set_trip(toy_app.endpoint(int(toy_app.graph.charger_node[0])), toy_app.endpoint(99))
     s.panels.soc.value = 30.0  # start low on a charger: the toy planner charges first
     assert s.request_plan(blocking=True)
+    s.select_route("astar")
     trip, geom = s.trips["astar"], s.geoms["astar"]
     assert any(st.action == "charge" for st in trip.steps), "the toy trip should charge once"
     t_end = np.cumsum([st.dt_h for st in trip.steps])
@@ -418,7 +420,8 @@ def test_paper_setting_box_switches_the_options(server):
     s = new_session(app, server)
     s.set_trip(app.endpoint(0), app.endpoint(99))
     assert s.request_plan(blocking=True)
-    assert seen[-1] == PlanOptions(initial_soc_pct=seen[-1].initial_soc_pct)
+    # (a graph without elevations plans flat)
+    assert seen[-1] == PlanOptions(initial_soc_pct=seen[-1].initial_soc_pct, terrain=False)
     s.panels.paper.value = True
     assert s.request_plan(blocking=True)
     assert seen[-1] == PlanOptions.paper(initial_soc_pct=seen[-1].initial_soc_pct, chargers=None)

@@ -1,5 +1,6 @@
-"""Explorer callbacks with crafted client values: NaN, infinity, out-of-range numbers and unknown choices are
-reported in the tab and reverted; the tab's trip and its next plan stay intact.
+"""Explorer callbacks with crafted client values: NaN, infinity and unknown choices are reported in the tab and
+reverted; finite out-of-range numbers are clamped visibly (the box shows the clamped value and the user is
+told, issue 13 defect 7); the tab's trip and its next plan stay intact.
 
 A crafted client is emulated the way viser's server handles a ``GuiUpdateMessage`` (``_handle_gui_updates``):
 the value is cast to the handle's type, stored, and the update callbacks run.
@@ -57,17 +58,25 @@ def test_check_number_and_vector():
 
 
 @pytest.mark.parametrize("bad", BAD_NUMBERS)
-def test_bad_soc_slider_is_reverted_and_next_plan_uses_last_good(app, server, bad):
+def test_bad_soc_slider_is_reverted_or_clamped_visibly(app, server, bad):
     s = planned_session(app, server)
     crafted_update(s.panels.soc, 60.0)  # a good value is taken
     assert s.panels.soc.value == 60.0 and "re-plan" in s.panels.status.content
     n_msgs = len(s.messages)
     crafted_update(s.panels.soc, bad)
     assert len(s.messages) > n_msgs and s.messages[-1].startswith("Initial SoC")
-    assert s.panels.soc.value == 60.0, "reverted to the last good value"
+    # non-finite: reverted to the last good value; finite out of range: clamped, and the box shows it
+    want = 60.0 if not math.isfinite(bad) else float(np.clip(bad, 5.0, 100.0))
+    assert s.panels.soc.value == want and s.panels.good["soc"] == want
+    if math.isfinite(bad):
+        assert "set to" in s.messages[-1]
     assert set(s.geoms) == {"astar", "optimal"}, "shown routes untouched"
+    if want < 10.0:  # below the default 10 % reserve: the plan is refused, saying so
+        assert not s.request_plan(blocking=True) and "reserve" in s.messages[-1]
+        crafted_update(s.panels.soc, 60.0)
+        want = 60.0
     assert s.request_plan(blocking=True)
-    assert s.trips["astar"].initial_soc_pct == 60.0 and not s.errors
+    assert s.trips["astar"].initial_soc_pct == want and not s.errors
     assert all(math.isfinite(t.metrics()["total_h"]) for t in s.trips.values())
 
 
@@ -80,16 +89,18 @@ def test_plan_ignores_bad_soc_not_yet_reverted(app, server):
 
 
 @pytest.mark.parametrize("bad", (float("nan"), float("inf"), float("-inf"), 1e300, -1.0))
-def test_bad_time_slider_is_reverted(app, server, bad):
+def test_bad_time_slider_is_reverted_or_clamped(app, server, bad):
     s = planned_session(app, server)
     crafted_update(s.panels.time, 0.5)
     good = s.state()
     assert good is not None and good.t_h == pytest.approx(0.5)
     crafted_update(s.panels.time, bad)
     assert s.messages[-1].startswith("Trip time")
-    assert s.panels.time.value == pytest.approx(0.5)
+    t_max = round(max(g.total_h for g in s.geoms.values()), 2)
+    want = 0.5 if not math.isfinite(bad) else float(np.clip(bad, 0.0, t_max))
+    assert s.panels.time.value == pytest.approx(want)
     st = s.state()
-    assert st is not None and np.isfinite(st.soc_pct) and st.t_h == pytest.approx(0.5)
+    assert st is not None and np.isfinite(st.soc_pct) and st.t_h == pytest.approx(min(want, s.geoms[s.selected].total_h))
     assert "nan" not in s.panels.readout.content.lower()
     assert s.request_plan(blocking=True) and set(s.geoms) == {"astar", "optimal"}
     assert s.panels.time.value == 0.0 and s.state().t_h == 0.0
@@ -119,8 +130,9 @@ def test_bad_click_ray_is_ignored(app, server, origin, direction):
     assert s.click_ray(origin, direction) is None
     assert s.messages[-1].startswith("Click ignored")
     assert s.start.node == 0 and s.goal.node == 99 and set(s.geoms) == {"astar", "optimal"}
-    # a good click still works afterwards
+    # a good click still works afterwards (with routes shown a click away from them only says what to do)
     x, y = app.node_xy[5]
+    s.new_trip()
     assert s.click_ray((x, y, 30.0), (0.0, 0.0, -1.0)) == 5
 
 
@@ -144,7 +156,7 @@ def test_real_app_nan_soc_then_plan(mirror, server):
 def test_unknown_route_and_export_format_are_harmless(app, server):
     s = planned_session(app, server)
     crafted_update(s.panels.route, "no such route")
-    assert s.selected == "astar" and set(s.geoms) == {"astar", "optimal"}
+    assert s.selected == next(iter(s.geoms)) and set(s.geoms) == {"astar", "optimal"}
     crafted_update(s.panels.export_format, "exe")
     crafted_update(s.panels.export, True)  # the button: click with the crafted format
     assert "unknown export format" in s.messages[-1] and s.last_download is None
@@ -166,7 +178,8 @@ def test_crafted_slider_max_does_not_widen_the_time_range(app, server):
     s = planned_session(app, server)
     s.panels.time._impl.max = 1e300
     crafted_update(s.panels.time, 1e200)
-    assert s.messages[-1].startswith("Trip time") and s.panels.time.value == 0.0
+    t_max = round(max(g.total_h for g in s.geoms.values()), 2)
+    assert s.messages[-1].startswith("Trip time") and s.panels.time.value == pytest.approx(t_max)
 
 
 def test_vehicle_library_is_a_searchable_choice(mirror, server):

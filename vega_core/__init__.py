@@ -4,7 +4,8 @@ Package map
 -----------
 - :mod:`vega_core.data`      sources (public origins, ``VEGA_MIRROR``), Travel Mapping / OSM / charger readers
 - :mod:`vega_core.graph`     :class:`~vega_core.graph.road_graph.RoadGraph` (CSR arrays), building and caching
-- :mod:`vega_core.geo`       haversine, named places, per-region projections
+- :mod:`vega_core.geo`       haversine, benchmark endpoints, per-region projections
+- :mod:`vega_core.places`    place gazetteer (GeoNames) and resolver: names -> points, points -> names
 - :mod:`vega_core.energy`    vehicle parameters, battery-power and segment-energy equations, charging curves
 - :mod:`vega_core.planners`  energy-aware A*, time-optimal search, Dijkstra + greedy charging, :class:`Trip`
 - :mod:`vega_core.pino`      physics-informed neural operator for vehicle parameters

@@ -24,7 +24,7 @@ def haversine_km(lat1, lon1, lat2, lon2):
 
 @dataclass(frozen=True)
 class Place:
-    """A named place used by benchmarks and the UI."""
+    """A benchmark endpoint (:data:`PLACES`). The gazetteer's richer record is :class:`vega_core.places.Place`."""
 
     name: str
     lat: float
@@ -32,7 +32,9 @@ class Place:
     region: str
 
 
-#: Benchmark endpoints (city centres, WGS84 degrees). Keys are lower-case, spaces allowed.
+#: The paper's benchmark endpoints (city centres, WGS84 degrees). Keys are lower-case, spaces allowed. The
+#: resolver (:mod:`vega_core.places`) pins these coordinates and labels, so the benchmark routes snap to the
+#: same graph nodes whatever GeoNames says; every other name comes from the gazetteer.
 PLACES: dict[str, Place] = {
     "san francisco": Place("San Francisco", 37.7749, -122.4194, "us"),
     "new york": Place("New York", 40.7128, -74.0060, "us"),
@@ -44,31 +46,24 @@ PLACES: dict[str, Place] = {
 PLACE_ALIASES = {"sf": "san francisco", "nyc": "new york", "ny": "new york"}
 
 
-def parse_place(text: str) -> tuple[float, float, str]:
-    """Resolve ``text`` (a named place or ``"lat,lon"``) to ``(lat_deg, lon_deg, label)``.
+def parse_place(text: str, region: str | None = None, bbox=None) -> tuple[float, float, str]:
+    """Resolve ``text`` (a place name or ``"lat,lon"``) to ``(lat_deg, lon_deg, label)``.
+
+    Names come from the gazetteer (:func:`vega_core.places.resolve`): every populated place of ``region``
+    (``"us"``, ``"fr"``, ``"jp"``, ``"osm:PATH"`` with its graph's ``bbox``), or of us, fr and jp together when
+    ``region`` is None (the ambiguity rule then applies across the three). ``"Salina, KS"`` picks one of
+    several; ``"SF"``, ``"NYC"``, ``"NY"`` are the benchmark aliases.
 
     Raises
     ------
     ValueError
-        for an unknown name or malformed / out-of-range coordinates.
+        for an unknown or ambiguous name (the message lists candidates), or malformed / out-of-range
+        coordinates.
     """
-    t = text.strip()
-    key = PLACE_ALIASES.get(t.lower(), t.lower())
-    if key in PLACES:
-        p = PLACES[key]
-        return p.lat, p.lon, p.name
-    if "," in t:
-        parts = t.split(",")
-        if len(parts) == 2:
-            try:
-                lat, lon = float(parts[0]), float(parts[1])
-            except ValueError:
-                raise ValueError(f"cannot parse coordinates {text!r}: expected 'lat,lon' in degrees") from None
-            if not (-90.0 <= lat <= 90.0 and -180.0 <= lon <= 180.0):
-                raise ValueError(f"coordinates {text!r} out of range (lat in [-90,90], lon in [-180,180])")
-            return lat, lon, f"{lat:.5f},{lon:.5f}"
-    known = ", ".join(p.name for p in PLACES.values())
-    raise ValueError(f"unknown place {text!r}: use one of {known} or 'lat,lon'")
+    from vega_core.places import resolve
+
+    p = resolve(text, region, bbox=bbox)
+    return p.lat, p.lon, p.label
 
 
 # ---------------------------------------------------------------------------------------------- projections

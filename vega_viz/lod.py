@@ -155,3 +155,90 @@ def simplify_network(xy_km: np.ndarray, u: np.ndarray, v: np.ndarray, rank: np.n
             break
     return NetworkLod(best[0], best[1], best_cell, n_input)
 
+
+
+# ---------------------------------------------------------------------------- polylines (routes)
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of the points ``p`` (M, D) to the segment ``a``-``b`` (D,)."""
+    ab = b - a
+    den = float(ab @ ab)
+    if den <= 0.0:
+        return np.linalg.norm(p - a, axis=1)
+    t = np.clip((p - a) @ ab / den, 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+
+
+def simplify_polyline(xy: np.ndarray, tol_units: float, keep: np.ndarray | None = None) -> np.ndarray:
+    """Douglas-Peucker simplification of a polyline; returns the indices of the points kept.
+
+    Every input point lies within ``tol_units`` of the simplified polyline's segment that replaces it (so the
+    whole input line does: the distance to a segment is convex along a straight input segment).
+
+    Parameters
+    ----------
+    xy : (K, D) float
+        Points (any dimension D >= 1: e.g. scene x, y and the ribbon height).
+    tol_units : float
+        Largest allowed deviation, in the units of ``xy`` (0 or less: every point is kept).
+    keep : array of int, optional
+        Indices that must stay (e.g. charging stops); the first and last point always do.
+
+    Returns
+    -------
+    (M,) int64, increasing, ``M >= min(K, 2)``.
+    """
+    p = np.asarray(xy, dtype=np.float64)
+    if p.ndim == 1:
+        p = p[:, None]
+    k = p.shape[0]
+    if k <= 2 or not tol_units > 0.0:
+        return np.arange(k, dtype=np.int64)
+    mask = np.zeros(k, dtype=bool)
+    mask[0] = mask[-1] = True
+    if keep is not None and len(keep):
+        kk = np.asarray(keep, dtype=np.int64)
+        mask[kk[(kk >= 0) & (kk < k)]] = True
+    anchors = np.flatnonzero(mask)
+    stack = [(int(a), int(b)) for a, b in zip(anchors[:-1], anchors[1:], strict=True) if b - a > 1]
+    tol = float(tol_units)
+    while stack:
+        a, b = stack.pop()
+        d = _segment_distance(p[a + 1:b], p[a], p[b])
+        j = int(np.argmax(d))
+        if d[j] > tol:
+            m = a + 1 + j
+            mask[m] = True
+            if m - a > 1:
+                stack.append((a, m))
+            if b - m > 1:
+                stack.append((m, b))
+    return np.flatnonzero(mask).astype(np.int64)
+
+
+def polyline_deviation(xy: np.ndarray, idx: np.ndarray) -> float:
+    """Largest distance of the points of ``xy`` from the polyline through ``xy[idx]`` (the segment that
+    replaces each point), in the units of ``xy``; 0 for an unsimplified line."""
+    p = np.asarray(xy, dtype=np.float64)
+    if p.ndim == 1:
+        p = p[:, None]
+    idx = np.asarray(idx, dtype=np.int64)
+    worst = 0.0
+    for a, b in zip(idx[:-1], idx[1:], strict=True):
+        if b - a > 1:
+            worst = max(worst, float(_segment_distance(p[a + 1:b], p[a], p[b]).max()))
+    return worst
+
+
+def view_tolerance(distance_units: float, fov_deg: float = 50.0, viewport_px: int = 860,
+                   px: float = 0.5) -> float:
+    """Polyline tolerance (scene units) that is ``px`` pixels on screen at ``distance_units`` from a camera
+    with vertical field of view ``fov_deg`` over ``viewport_px`` pixels."""
+    return float(px * 2.0 * max(distance_units, 1e-9) * np.tan(np.radians(fov_deg) / 2.0) / max(viewport_px, 1))
+
+
+def tolerance_level(tol_units: float, base: float = 0.05) -> float:
+    """``tol_units`` rounded down to a level ``base * 2**k`` (k integer), so a route is re-simplified (and
+    re-sent) only when the view changes by a factor of two."""
+    if not tol_units > 0.0:
+        return 0.0
+    return float(base * 2.0 ** np.floor(np.log2(tol_units / base)))

@@ -1,8 +1,12 @@
-"""The explorer's control panel: trip, plan, timeline (SoC chart), compare table and export.
+"""The explorer's panels: trip (place search, vehicle, Plan), settings, compare, and the route panel
+(itinerary, timeline, SoC and elevation charts, export).
 
 :func:`build_panels` creates the GUI elements in a viser ``GuiApi`` (one tab's ``client.gui``) and wires them
 to an :class:`~vega_viz.app.ExplorerSession`; the session pushes results back through the
 :class:`Panels` methods. Nothing here plans or draws the 3D scene.
+
+Layout (fits 1280×720): the main panel, docked right, has three tabs (*Trip*, *Settings*, *Compare*); the
+route panel, docked left, appears once a route exists (summary, itinerary rows, timeline, charts, export).
 """
 
 from __future__ import annotations
@@ -12,15 +16,22 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vega_viz.itinerary import DEFAULT_DEPART, hour_ticks
+from vega_viz.settings import AMBIENT_DEFAULT_C, AMBIENT_KNOB, KNOBS, SOC_KNOB
+
 if TYPE_CHECKING:
     from vega_core.planners.trip import Trip
     from vega_viz.app import ExplorerSession, TimelineState
     from vega_viz.scene import RouteGeometry
 
-CUSTOM_TRIP = "Custom (click the map)"
+CUSTOM_TRIP = "Custom (search or click the map)"
+PICK_PROMPT = "—"  #: the suggestion list's first entry (choosing a real place then always fires an update)
 EXPORT_FORMATS = ("GeoJSON", "GPX", "JSON")
 CHART_POINTS = 400  #: samples of the SoC chart's time axis
-SOC_RANGE = (5.0, 100.0)  #: the initial-SoC slider's range, % (client values outside it are refused)
+SOC_RANGE = (SOC_KNOB.lo, SOC_KNOB.hi)  #: the initial-SoC slider's range, % (client values are clamped to it)
+#: the planners of the colour legend (the research variants, ``vega-*``, are in the "Advanced" fold)
+DEFAULT_PLANNERS = ("optimal", "astar", "dijkstra", "vega")
+ROUTE_PANEL_WIDTH_PX = 430
 
 #: compare-table rows: (metric key, label, format)
 METRIC_ROWS = (
@@ -32,13 +43,20 @@ METRIC_ROWS = (
     ("avg_dwell_min", "Avg dwell (min)", "{:.1f}"),
     ("energy_kwh", "Energy (kWh)", "{:.1f}"),
     ("intensity_wh_per_km", "Intensity (Wh/km)", "{:.1f}"),
+    ("arrival_soc_pct", "Arrival SoC (%)", "{:.1f}"),
     ("min_soc_pct", "Min SoC (%)", "{:.1f}"),
     ("planning_s", "Planning (s)", "{:.2f}"),
 )
 
+#: CSS for the page (sent once in the header HTML): hides viser's developer controls (the "configuration &
+#: diagnostics" toggle and the command palette button), which a driver has no use for
+PAGE_CSS = ("<style>button:has(> .tabler-icon-adjustments), button:has(.tabler-icon-adjustments), "
+            "button:has(.tabler-icon-command), button:has(.tabler-icon-keyboard) {display:none !important}</style>")
 
-def _hex(rgb: tuple[int, int, int]) -> str:
-    return "#{:02x}{:02x}{:02x}".format(*rgb)
+
+def _hex(rgb: tuple[int, int, int], alpha: float | None = None) -> str:
+    s = "#{:02x}{:02x}{:02x}".format(*rgb)
+    return s if alpha is None else s + f"{int(round(255 * alpha)):02x}"
 
 
 def compare_markdown(trips: dict[str, Trip], errors: dict[str, str]) -> str:
@@ -82,6 +100,16 @@ def readout_markdown(planner: str, state: TimelineState | None) -> str:
             f"Next stop: {nxt}")
 
 
+def elevation_range_m(geoms: dict[str, RouteGeometry]) -> tuple[float, float] | None:
+    """(low, high) elevation over the routes, m, padded for the chart; None when no route has terrain."""
+    z = [g.elev_m for g in geoms.values() if g.elev_m is not None and np.isfinite(g.elev_m).all()]
+    if not z:
+        return None
+    lo, hi = float(min(a.min() for a in z)), float(max(a.max() for a in z))
+    pad = max(50.0, 0.05 * (hi - lo))
+    return max(0.0, lo - pad) if lo >= 0 else lo - pad, hi + pad
+
+
 def chart_data(geoms: dict[str, RouteGeometry], t_cursor_h: float, n: int = CHART_POINTS,
                quantity: str = "soc_pct", cursor_range: tuple[float, float] = (0.0, 100.0)):
     """uPlot data: a time grid (h), each planner's ``quantity`` on it (``"soc_pct"``, %, or ``"elev_m"``, m;
@@ -108,19 +136,21 @@ def chart_data(geoms: dict[str, RouteGeometry], t_cursor_h: float, n: int = CHAR
     return (x, *series, cursor)
 
 
-def elevation_range_m(geoms: dict[str, RouteGeometry]) -> tuple[float, float] | None:
-    """(low, high) elevation over the routes, m, padded for the chart; None when no route has terrain."""
-    z = [g.elev_m for g in geoms.values() if g.elev_m is not None and np.isfinite(g.elev_m).all()]
-    if not z:
-        return None
-    lo, hi = float(min(a.min() for a in z)), float(max(a.max() for a in z))
-    pad = max(50.0, 0.05 * (hi - lo))
-    return max(0.0, lo - pad) if lo >= 0 else lo - pad, hi + pad
+def stop_points(x: np.ndarray, geom: RouteGeometry, stop_times_h: list[float], quantity: str = "soc_pct"):
+    """(M,) series that is the route's ``quantity`` at its stops' arrival times (the x samples nearest to
+    them) and NaN elsewhere: drawn as points on the chart."""
+    y = np.full(x.shape, np.nan)
+    v = getattr(geom, quantity)
+    if v is None or not len(stop_times_h):
+        return y
+    idx = np.clip(np.searchsorted(x, np.asarray(stop_times_h, float)), 0, x.size - 1)
+    y[idx] = np.interp(x[idx], geom.t_h, v)
+    return y
 
 
 @dataclass
 class Panels:
-    """Handles of one tab's GUI elements."""
+    """Handles of one tab's GUI elements (see :func:`build_panels` for the layout)."""
 
     gui: Any
     preset: Any
@@ -142,9 +172,23 @@ class Panels:
     export: Any
     #: last accepted client values (a bad value from a client is reverted to these)
     good: dict[str, Any] = field(default_factory=dict)
-    elev_chart: Any = None  # the elevation profile under the SoC chart (always set by build_panels)
-    #: "Paper setting" checkbox (None in stand-ins without it)
-    paper: Any = None
+    elev_chart: Any = None  #: the elevation profile under the SoC chart
+    paper: Any = None  #: "Paper setting" checkbox
+    start_pick: Any = None  #: suggestions for the start text (dropdown)
+    goal_pick: Any = None
+    depart: Any = None  #: departure clock time (hh:mm)
+    vehicle_search: Any = None
+    knobs: dict[str, Any] = field(default_factory=dict)  #: reserve, arrival, cap, overhead boxes by PlanOptions key
+    terrain: Any = None  #: "Terrain" checkbox
+    ambient_on: Any = None  #: "Outside temperature" checkbox
+    ambient: Any = None  #: its box, °C
+    view3d: Any = None  #: "3D view" checkbox
+    route_panel: Any = None  #: the left-docked route panel (hidden until a route exists)
+    summary: Any = None  #: totals over the itinerary
+    itinerary: Any = None  #: the folder holding one button per itinerary row
+    itinerary_buttons: list = field(default_factory=list)
+    failures: Any = None  #: planner failures under the route summary
+    status_history: list = field(default_factory=list)  #: the last status lines shown (tests, diagnostics)
 
     def planner_enabled(self, name: str) -> bool:
         box = self.enabled.get(name)
@@ -160,6 +204,8 @@ class Panels:
 
     def set_status(self, text: str) -> None:
         self.status.content = text
+        self.status_history.append(text)
+        del self.status_history[:-50]
 
     def set_planning(self, running: bool, frac: float = 0.0, text: str = "") -> None:
         self.plan.disabled = running
@@ -176,13 +222,15 @@ class Panels:
         self.set_status(text)
 
     def show_results(self, session: ExplorerSession) -> None:
-        """Refresh route choice, timeline range, chart and compare table after a plan."""
+        """Refresh route choice, timeline range, itinerary, chart and compare table after a plan."""
         names = list(session.geoms)
         self.compare.content = compare_markdown(session.trips, session.errors)
         if names:
             self.route.options = tuple(names)
             if self.route.value not in names:
                 self.route.value = names[0]
+            if session.selected in names and self.route.value != session.selected:
+                self.route.value = session.selected
             t_max = max(g.total_h for g in session.geoms.values())
             self.time.max = max(round(t_max, 2), 0.01)
             self.time.disabled = False
@@ -195,9 +243,39 @@ class Panels:
             self.time.max = 1.0
             self.time.disabled = True
             self.export.disabled = True
+        bad = {**session.errors, **{n: t.reason or "infeasible" for n, t in session.trips.items() if not t.feasible}}
+        if self.failures is not None:
+            self.failures.content = "".join(f"\n- **{n}**: {msg}" for n, msg in bad.items()) if bad else ""
+            self.failures.visible = bool(bad)
+        if self.route_panel is not None:
+            self.route_panel.visible = bool(names)
+        self.show_itinerary(session)
         self.set_chart(session)
 
+    def show_itinerary(self, session: ExplorerSession) -> None:
+        """One button per itinerary row of the selected route (a click seeks the timeline and the camera)."""
+        from vega_viz.itinerary import row_hint, row_label, summary_markdown
+
+        for b in self.itinerary_buttons:
+            b.remove()
+        self.itinerary_buttons = []
+        rows = session.itinerary()
+        if not rows:
+            if self.summary is not None:
+                self.summary.content = "_No route yet._"
+            return
+        self.summary.content = summary_markdown(session.trips[session.selected], rows)
+        with self.itinerary:
+            for k, row in enumerate(rows):
+                color = "dark" if row["kind"] == "stop" else "gray"
+                b = self.gui.add_button(row_label(row), color=color, hint=row_hint(row))
+                b.on_click(lambda _e, k=k: session.seek_row(k))
+                self.itinerary_buttons.append(b)
+
     def set_chart(self, session: ExplorerSession) -> None:
+        """The SoC chart (selected route emphasised, its stops as points, reserve and cap lines, h:mm axis)
+        and the elevation chart (when the routes have terrain)."""
+        from vega_viz.itinerary import stops_with_index
         from vega_viz.scene import planner_color
 
         names = tuple(session.geoms)
@@ -205,23 +283,46 @@ class Panels:
             self.chart.visible = False
             self.elev_chart.visible = False
             return
-        data = chart_data(session.geoms, float(self.time.value))
+        sel = session.selected if session.selected in names else names[0]
+        t_now = float(self.time.value)
+        data = chart_data(session.geoms, t_now)
+        x = data[0]
+        trip = session.trips[sel]
+        geom = session.geoms[sel]
+        stops_t = [float(geom.t_h[s["first_step"]]) for s in stops_with_index(trip, geom)]
+        opts = trip.options or {}
+        reserve = float(opts.get("reserve_pct", 0.0))
+        cap = float(opts.get("charge_cap_pct", 80.0))
+        extra = (stop_points(x, geom, stops_t), np.full(x.shape, reserve), np.full(x.shape, cap))
         rng = elevation_range_m(session.geoms)
-        if names != self.chart_names:
-            series = [{"label": "time (h)"}]
+        key = (names, sel, round(max(g.total_h for g in session.geoms.values()), 3))
+        if key != self.chart_names:
+            rgb = planner_color(sel, names.index(sel))
+            series = [{"label": "time"}]
             for i, n in enumerate(names):
-                series.append({"label": n, "stroke": _hex(planner_color(n, i)), "width": 2})
-            series.append({"label": "now", "stroke": "#dddddd", "width": 1, "dash": [4, 4]})
-            self.chart.series = self.elev_chart.series = tuple(series)
-            self.chart_names = names
-        self.chart.data = data
+                c = planner_color(n, i)
+                series.append({"label": n, "stroke": _hex(c) if n == sel else _hex(c, 0.45),
+                               "width": 3.0 if n == sel else 1.25})
+            tail = [{"label": "now", "stroke": "#dddddd", "width": 1, "dash": [4, 4]}]
+            stops_series = {"label": "stops", "stroke": _hex(rgb), "width": 0,
+                            "points": {"show": True, "size": 7, "fill": _hex(rgb), "stroke": "#ffffff"}}
+            lines = [{"label": "reserve", "stroke": "#e8485599", "width": 1, "dash": [2, 3]},
+                     {"label": "cap", "stroke": "#eeeeee88", "width": 1, "dash": [6, 4]}]
+            t_max = max(g.total_h for g in session.geoms.values())
+            splits, values = hour_ticks(t_max)
+            axes = ({"splits": splits, "values": values, "stroke": "#bbbbbb"}, {"stroke": "#bbbbbb"})
+            self.chart.series = tuple(series + [stops_series] + lines + tail)
+            self.chart.axes = axes
+            self.elev_chart.series = tuple(series + tail)
+            self.elev_chart.axes = axes
+            self.chart_names = key
+        self.chart.data = (*data[:-1], *extra, data[-1])
         self.chart.visible = True
         if rng is None:
             self.elev_chart.visible = False
         else:
             self.elev_chart.scales = {"x": {"time": False}, "y": {"auto": False, "range": rng}}
-            self.elev_chart.data = chart_data(session.geoms, float(self.time.value), quantity="elev_m",
-                                              cursor_range=rng)
+            self.elev_chart.data = chart_data(session.geoms, t_now, quantity="elev_m", cursor_range=rng)
             self.elev_chart.visible = True
 
     def show_readout(self, planner: str, state: TimelineState | None) -> None:
@@ -229,25 +330,29 @@ class Panels:
 
 
 def legend_html(app) -> str:
-    """Header with the region and a colour legend (planners, chargers, road classes)."""
+    """Header: the region, a colour legend (default planners, start, goal, chargers, roads, map lines) and the
+    page CSS."""
+    from vega_viz.app import GOAL_RGB, START_RGB
     from vega_viz.scene import CHARGER_RGB, ROAD_SHADES, planner_color
 
     def sw(rgb, text, round_=False):
         r = "50%" if round_ else "2px"
-        return (f'<span style="display:inline-block;width:10px;height:10px;border-radius:{r};'
-                f'background:{_hex(rgb)};margin:0 4px 0 10px;vertical-align:middle"></span>{text}')
+        return (f'<span style="white-space:nowrap"><span style="display:inline-block;width:10px;height:10px;'
+                f'border-radius:{r};background:{_hex(rgb)};margin:0 3px 0 8px;vertical-align:middle"></span>'
+                f'{text}</span> ')
 
     g = app.graph
-    items = "".join(sw(planner_color(n, i), n) for i, n in enumerate(app.planners))
-    items += sw(CHARGER_RGB, "Supercharger", True) + sw(ROAD_SHADES[0], "roads")
-    return (f'<div style="font-size:0.8em;line-height:1.7em;padding:2px 4px">'
-            f'<b>VEGA route explorer</b> · region <b>{app.region}</b> · {g.n_nodes:,} nodes · '
-            f'{len(g.charger_node):,} chargers<br/>{items}<br/>'
-            f'<span style="opacity:0.7">ribbon height = SoC (dashed: charge cap, base: 0 %)</span></div>')
+    items = "".join(sw(planner_color(n, i), n) for i, n in enumerate(app.planners) if n in DEFAULT_PLANNERS)
+    items += sw(START_RGB, "start", True) + sw(GOAL_RGB, "goal", True) + sw(CHARGER_RGB, "charger", True)
+    items += sw(ROAD_SHADES[0], "roads")
+    return (f'{PAGE_CSS}<div style="font-size:0.78em;line-height:1.6em;padding:0 2px">'
+            f'<b>VEGA route explorer</b> · <b>{app.region}</b> · {g.n_nodes:,} nodes · '
+            f'{len(g.charger_node):,} chargers<br/>{items}</div>')
 
 
 def is_variant(planner: str) -> bool:
-    """Variants of the learned policy (``vega-raw``, ``vega-paper``, ...): listed, but unticked by default."""
+    """Research variants of the learned policy (``vega-raw``, ``vega-paper``, …): in the "Advanced" fold,
+    unticked by default (every other planner is offered and ticked)."""
     return planner.startswith("vega-")
 
 
@@ -255,89 +360,124 @@ def _paper_hint() -> str:
     from vega_core.planners.trip import PlanOptions
 
     d = PlanOptions()
-    return (f"Off (default): {d.reserve_pct:g} % reserve at every charger, {d.arrive_pct:g} % on arrival, "
-            f"{d.stop_overhead_min:g} min per stop, each site's own power. On: the paper's lab setting (reserve 0, "
-            "arrival 0, no overhead, one charging curve for every site) on this server's charger network "
-            "(start 'vega serve --paper' for the paper's 2022 list)")
+    return (f"Off (default): the settings above ({d.reserve_pct:g} % reserve, {d.arrive_pct:g} % on arrival, "
+            f"{d.stop_overhead_min:g} min per stop by default), each site's own power, terrain. On: the paper's lab "
+            "setting (reserve 0, arrival 0, no overhead, cap 80 %, one charging curve for every site, flat roads) "
+            "on this server's charger network (start 'vega serve --paper' for the paper's 2022 list)")
 
 
 PAPER_HINT = _paper_hint()
 
 
 def build_panels(gui, session: ExplorerSession) -> Panels:
-    """Create one tab's control panel in ``gui`` and wire it to ``session``."""
+    """Create one tab's panels in ``gui`` and wire them to ``session``."""
     app = session.app
     gui.add_html(legend_html(app))
-    with gui.add_folder("Trip"):
+    tabs = gui.add_tab_group()
+    with tabs.add_tab("Trip"):
+        start_text = gui.add_text("Start", "", hint="Type a city or town (e.g. Denver, Lyon, Sendai) and pick it "
+                                  "from the list, type 'lat, lon', or click the map")
+        start_pick = gui.add_dropdown("Start: pick", (PICK_PROMPT,), visible=False)
+        goal_text = gui.add_text("Goal", "", hint="Type a city or town and pick it from the list, or click the map")
+        goal_pick = gui.add_dropdown("Goal: pick", (PICK_PROMPT,), visible=False)
         preset = gui.add_dropdown("Preset", (CUSTOM_TRIP, *app.preset_names), initial_value=CUSTOM_TRIP,
-                                  hint="A benchmark trip of this region, or click the map: start, then goal")
-        start_text = gui.add_text("Start", "click the map", disabled=True)
-        goal_text = gui.add_text("Goal", "click the map", disabled=True)
-        soc = gui.add_slider("Initial SoC (%)", *SOC_RANGE, 1.0, 80.0)
+                                  hint="A benchmark trip of this region")
+        depart = gui.add_text("Departure (hh:mm)", DEFAULT_DEPART, hint="Clock time at the start (itinerary times)")
+        soc = gui.add_slider(SOC_KNOB.label, SOC_KNOB.lo, SOC_KNOB.hi, SOC_KNOB.step, SOC_KNOB.default,
+                             hint=SOC_KNOB.hint)
         vehicle_search = gui.add_text("Find vehicle", "", hint="Type a make or model (e.g. ioniq 5, f-150, bolt) "
                                       "to narrow the vehicle list")
         vehicle = gui.add_dropdown("Vehicle", tuple(app.vehicles), initial_value=next(iter(app.vehicles)))
-        paper = gui.add_checkbox("Paper setting", False, hint=PAPER_HINT)
-        plan = gui.add_button("Plan", color="orange", hint="Run every registered planner on this trip")
+        plan = gui.add_button("Plan", color="orange", hint="Run the ticked planners (Settings) on this trip")
+        new_trip = gui.add_button("New trip", color="gray", hint="Clear start, goal and routes; then click the map")
         progress = gui.add_progress_bar(0.0, animated=True, visible=False)
-        status = gui.add_markdown("_Pick a preset or click the map, then press **Plan**._")
-    with gui.add_folder("Planners", expand_by_default=False):
-        enabled = {n: gui.add_checkbox(n, not is_variant(n), hint=info.description)
-                   for n, info in app.planners.items()}
-    with gui.add_folder("Timeline"):
-        route = gui.add_dropdown("Route", ("(no route)",))
+        status = gui.add_markdown("_Search a place or click the map for the start, then the goal; press **Plan**._")
+    with tabs.add_tab("Settings"):
+        knobs = {k.key: gui.add_number(k.label, k.default, min=k.lo, max=k.hi, step=k.step, hint=k.hint)
+                 for k in KNOBS}
+        terrain = gui.add_checkbox("Terrain (elevation)", bool(app.graph.has_terrain),
+                                   disabled=not app.graph.has_terrain,
+                                   hint="Climbs cost energy, descents regenerate (off: flat roads)"
+                                   if app.graph.has_terrain else "this graph was built without elevation data")
+        ambient_on = gui.add_checkbox("Outside temperature", False, hint="Off: constant auxiliary power")
+        ambient = gui.add_number(AMBIENT_KNOB.label, AMBIENT_DEFAULT_C, min=AMBIENT_KNOB.lo, max=AMBIENT_KNOB.hi,
+                                 step=AMBIENT_KNOB.step, hint=AMBIENT_KNOB.hint, visible=False)
+        paper = gui.add_checkbox("Paper setting", False, hint=PAPER_HINT)
+        view3d = gui.add_checkbox("3D view (SoC ribbon)", False,
+                                  hint="Off: north-up map. On: the selected route's SoC as a wall, seen from the side")
+        enabled = {}
+        with gui.add_folder("Planners"):
+            for n, info in app.planners.items():
+                if not is_variant(n):
+                    enabled[n] = gui.add_checkbox(n, True, hint=info.description)
+        if any(is_variant(n) for n in app.planners):
+            with gui.add_folder("Advanced planners", expand_by_default=False):
+                for n, info in app.planners.items():
+                    if is_variant(n):
+                        enabled[n] = gui.add_checkbox(n, False, hint=info.description)
+    with tabs.add_tab("Compare"):
+        compare = gui.add_markdown("_Plan a trip to compare planners._")
+
+    route_panel = gui.add_panel(visible=False)
+    try:
+        route_panel.dock_left()
+        route_panel.set_width(ROUTE_PANEL_WIDTH_PX)
+    except Exception:  # noqa: BLE001 - placement is cosmetic (e.g. a stand-in GUI without docking)
+        pass
+    with route_panel.add_tab("Itinerary"):
+        route = gui.add_dropdown("Route", ("(no route)",), hint="The route shown (or click a route on the map)")
+        summary = gui.add_markdown("_No route yet._")
+        failures = gui.add_markdown("", visible=False)
+        itinerary = gui.add_folder("Stops (click one: timeline and map go there)")
+        with gui.add_folder("Export", expand_by_default=False):
+            export_format = gui.add_dropdown("Format", EXPORT_FORMATS, initial_value=EXPORT_FORMATS[0])
+            export = gui.add_button("Download shown route", disabled=True)
+    with route_panel.add_tab("Timeline"):
         time = gui.add_slider("Trip time (h)", 0.0, 1.0, 0.01, 0.0, disabled=True)
         readout = gui.add_markdown("_No route yet._")
-        chart = gui.add_uplot((np.zeros(2), np.zeros(2)), ({"label": "time (h)"}, {"label": "SoC"}),
-                              title="SoC (%) over trip time (h)", height=210, visible=False, padding=(14, 18, 0, 0),
+        # (no legend: the planners' colours are in the header; the selected route is the wide line, its stops
+        # the dots, the dotted red line the reserve, the dashed grey one the charge cap)
+        chart = gui.add_uplot((np.zeros(2), np.zeros(2)), ({"label": "time"}, {"label": "SoC"}),
+                              title="SoC (%): selected route wide, stops as dots, reserve and cap dashed",
+                              height=190, visible=False, padding=(10, 14, 0, 0),
                               scales={"x": {"time": False}, "y": {"auto": False, "range": (0.0, 100.0)}},
-                              legend={"show": True})
-        elev_chart = gui.add_uplot((np.zeros(2), np.zeros(2)), ({"label": "time (h)"}, {"label": "elevation"}),
-                                   title="Elevation (m) over trip time (h)", height=150, visible=False,
-                                   padding=(14, 18, 0, 0), scales={"x": {"time": False}, "y": {"auto": True}},
-                                   legend={"show": False})
-    with gui.add_folder("Compare"):
-        compare = gui.add_markdown("_Plan a trip to compare planners._")
-    with gui.add_folder("Export", expand_by_default=False):
-        export_format = gui.add_dropdown("Format", EXPORT_FORMATS, initial_value=EXPORT_FORMATS[0])
-        export = gui.add_button("Download shown route", disabled=True)
+                              legend={"show": False})
+        elev_chart = gui.add_uplot((np.zeros(2), np.zeros(2)), ({"label": "time"}, {"label": "elevation"}),
+                                   title="Elevation (m)", height=140, visible=False, padding=(10, 14, 0, 0),
+                                   scales={"x": {"time": False}, "y": {"auto": True}}, legend={"show": False})
 
+    good = {"soc": float(soc.value), "time": 0.0, "vehicle": vehicle.value, "depart": DEFAULT_DEPART,
+            "ambient": AMBIENT_DEFAULT_C, **{k: float(h.value) for k, h in knobs.items()}}
     panels = Panels(gui, preset, start_text, goal_text, soc, vehicle, plan, progress, status, enabled, route,
-                    time, readout, chart, ("SoC",), compare, export_format, export,
-                    good={"soc": float(soc.value), "time": 0.0, "vehicle": vehicle.value}, paper=paper,
-                    elev_chart=elev_chart)
+                    time, readout, chart, (), compare, export_format, export, good=good, paper=paper,
+                    elev_chart=elev_chart, start_pick=start_pick, goal_pick=goal_pick, depart=depart,
+                    vehicle_search=vehicle_search, knobs=knobs, terrain=terrain, ambient_on=ambient_on,
+                    ambient=ambient, view3d=view3d, route_panel=route_panel, summary=summary,
+                    itinerary=itinerary, failures=failures)
 
     # every value a client sends is checked by the session (finite, in range, a known choice) before use
-    @preset.on_update
-    def _(_event) -> None:
-        session.on_preset(preset.value)
-
-    @plan.on_click
-    def _(_event) -> None:
-        session.request_plan()
-
-    @soc.on_update
-    def _(_event) -> None:
-        session.on_soc(soc.value)
-
-    @vehicle.on_update
-    def _(_event) -> None:
-        session.on_vehicle(vehicle.value)
-
-    @vehicle_search.on_update
-    def _(_event) -> None:
-        session.on_vehicle_search(vehicle_search.value)
-
-    @time.on_update
-    def _(_event) -> None:
-        session.on_time(time.value)
-
-    @route.on_update
-    def _(_event) -> None:
-        session.select_route(route.value)
-
-    @export.on_click
-    def _(_event) -> None:
-        session.download(export_format.value)
-
+    preset.on_update(lambda _e: session.on_preset(preset.value))
+    plan.on_click(lambda _e: session.request_plan())
+    new_trip.on_click(lambda _e: session.new_trip())
+    soc.on_update(lambda _e: session.on_soc(soc.value))
+    vehicle.on_update(lambda _e: session.on_vehicle(vehicle.value))
+    vehicle_search.on_update(lambda _e: session.on_vehicle_search(vehicle_search.value))
+    # (the session sets the place boxes to the chosen place's label: only what the user types is a search)
+    start_text.on_update(lambda e: e.client_id is None or session.on_place_text("start", start_text.value))
+    goal_text.on_update(lambda e: e.client_id is None or session.on_place_text("goal", goal_text.value))
+    start_pick.on_update(lambda e: e.client_id is None or session.on_place_pick("start", start_pick.value))
+    goal_pick.on_update(lambda e: e.client_id is None or session.on_place_pick("goal", goal_pick.value))
+    depart.on_update(lambda _e: session.on_depart(depart.value))
+    for key, box in knobs.items():
+        box.on_update(lambda _e, key=key, box=box: session.on_knob(key, box.value))
+    terrain.on_update(lambda _e: session.settings_changed())
+    ambient_on.on_update(lambda _e: session.on_ambient_toggle(bool(ambient_on.value)))
+    ambient.on_update(lambda _e: session.on_knob("ambient_c", ambient.value))
+    paper.on_update(lambda _e: session.on_paper(bool(paper.value)))
+    view3d.on_update(lambda _e: session.set_view_3d(bool(view3d.value)))
+    for box in enabled.values():
+        box.on_update(lambda _e: session.settings_changed())
+    time.on_update(lambda _e: session.on_time(time.value))
+    route.on_update(lambda _e: session.select_route(route.value))
+    export.on_click(lambda _e: session.download(export_format.value))
     return panels

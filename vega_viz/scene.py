@@ -18,7 +18,15 @@ from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
-from vega_viz.lod import LodConfig, NetworkLod, simplify_network
+from vega_viz.lod import (
+    LodConfig,
+    NetworkLod,
+    polyline_deviation,
+    simplify_network,
+    simplify_polyline,
+    tolerance_level,
+    view_tolerance,
+)
 
 if TYPE_CHECKING:
     from vega_core.graph.road_graph import RoadGraph
@@ -28,6 +36,10 @@ MAP_SPAN_UNITS = 100.0  #: the region's larger extent, scene units
 RIBBON_HEIGHT_UNITS = 10.0  #: ribbon height at 100 % SoC, scene units
 ROUTE_SPACING_UNITS = 0.45  #: sideways spacing of the planners' parallel route lines, scene units
 ROUTE_THICKNESS_PX = 4.0  #: route line width, pixels
+#: route polyline tolerance at the overview of a whole region, scene units: about half a pixel when the camera
+#: frames a trip across the US (~80 units away, 50 degree field of view, 860 px); zoomed-in views use finer
+#: levels (:func:`route_tolerance`)
+ROUTE_TOL_UNITS = 0.05
 
 #: road classes from most to least important; unknown names rank after these, in their graph order
 ROAD_CLASS_ORDER = ("motorway", "interstate", "expressway", "autoroute", "trunk", "us_route", "national",
@@ -212,6 +224,9 @@ class RouteGeometry:
     soc_pct : (K,) float64  SoC at each point, %
     step : (K,) int64     number of trip steps completed at each point
     elev_m : (K,) float64  elevation at each point, m (NaN where the graph has no terrain)
+    index : (K,) int64 or None
+        For a simplified copy (:func:`route_lod`): the index of each point in the full-detail geometry
+        (None for the full detail itself).
     """
 
     xy: np.ndarray
@@ -220,6 +235,7 @@ class RouteGeometry:
     soc_pct: np.ndarray
     step: np.ndarray
     elev_m: np.ndarray | None = None
+    index: np.ndarray | None = None
 
     @classmethod
     def from_trip(cls, trip: Trip, frame: MapFrame) -> RouteGeometry:
@@ -280,12 +296,21 @@ def route_segments(geom: RouteGeometry, z: float, offset: float = 0.0) -> np.nda
     return np.concatenate([seg, np.full(seg.shape[:2] + (1,), z)], axis=-1).astype(np.float32)
 
 
-def soc_ribbon(geom: RouteGeometry, units_per_pct: float, offset: float = 0.0):
-    """A trimesh wall along the route, from the map (0 %) up to the SoC at each point.
+@dataclass
+class RibbonMesh:
+    """A triangle mesh (what :func:`soc_ribbon` returns; ``vertices`` and ``faces`` like a trimesh)."""
+
+    vertices: np.ndarray  # (V, 3) float64
+    faces: np.ndarray  # (F, 3) int64
+
+
+def soc_ribbon(geom: RouteGeometry, units_per_pct: float, offset: float = 0.0) -> RibbonMesh:
+    """A wall along the route, from the map (0 %) up to the SoC at each point.
 
     Parameters
     ----------
     geom : RouteGeometry
+        Full detail, or a simplified copy (:func:`route_lod`) for a lighter mesh.
     units_per_pct : float
         Height per SoC percent, scene units.
     offset : float
@@ -293,10 +318,9 @@ def soc_ribbon(geom: RouteGeometry, units_per_pct: float, offset: float = 0.0):
 
     Returns
     -------
-    trimesh.Trimesh with 2K vertices (bottom row then top row) and 2(K-1) faces; draw it double-sided.
+    RibbonMesh with 2K vertices (bottom row then top row) and 2(K-1) faces; draw it double-sided. (Plain
+    arrays: importing trimesh for this cost the first plan of a server 0.3-1.7 s.)
     """
-    import trimesh
-
     k = geom.xy.shape[0]
     if k < 2:
         raise ValueError("a ribbon needs at least two route points")
@@ -305,11 +329,126 @@ def soc_ribbon(geom: RouteGeometry, units_per_pct: float, offset: float = 0.0):
     verts = np.vstack([np.column_stack([xy, np.zeros(k)]), np.column_stack([xy, h])])
     i = np.arange(k - 1)
     faces = np.vstack([np.column_stack([i, i + 1, k + i + 1]), np.column_stack([i, k + i + 1, k + i])])
-    return trimesh.Trimesh(vertices=verts, faces=faces, process=False)
+    return RibbonMesh(verts, faces.astype(np.int64))
+
+
+def dash_segments(xy: np.ndarray, z: float, dash_units: float, gap_units: float | None = None) -> np.ndarray:
+    """(M, 2, 3) float32 dashes of ``dash_units`` (gaps of ``gap_units``, default the same) along a polyline
+    at height ``z``, measured along the line (so a simplified line gets even dashes; bends inside a dash are
+    followed)."""
+    p = np.asarray(xy, dtype=np.float64)
+    gap = dash_units if gap_units is None else gap_units
+    if p.shape[0] < 2 or not dash_units > 0:
+        return np.zeros((0, 2, 3), np.float32)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    period = dash_units + gap
+    n = int(np.ceil(s[-1] / period)) if s[-1] > 0 else 0
+    starts = np.arange(n) * period
+    cuts = np.unique(np.concatenate([s, starts, np.minimum(starts + dash_units, s[-1])]))
+    cuts = cuts[cuts <= s[-1]]
+    pts = np.column_stack([np.interp(cuts, s, p[:, 0]), np.interp(cuts, s, p[:, 1])])
+    mid = 0.5 * (cuts[:-1] + cuts[1:])
+    on = (np.mod(mid, period) < dash_units) & (cuts[1:] > cuts[:-1])
+    seg = np.stack([pts[:-1][on], pts[1:][on]], axis=1)
+    return np.concatenate([seg, np.full(seg.shape[:2] + (1,), z)], axis=-1).astype(np.float32)
 
 
 def cap_lines(geom: RouteGeometry, pct: float, units_per_pct: float, offset: float = 0.0,
-              dash: int = 2) -> np.ndarray:
-    """(M, 2, 3) float32 line segments along the route at the height of ``pct`` SoC (every ``dash``-th)."""
-    seg = route_segments(geom, pct * units_per_pct, offset)
+              dash: int = 2, dash_units: float | None = None) -> np.ndarray:
+    """(M, 2, 3) float32 line segments along the route at the height of ``pct`` SoC.
+
+    Every ``dash``-th route segment (``dash=1``: a solid line), or, with ``dash_units``, even dashes of that
+    length along the line (use it on a simplified geometry, whose segments are of very unequal length).
+    """
+    z = pct * units_per_pct
+    if dash_units is not None and dash > 1:
+        keep = np.any(geom.xy[:-1] != geom.xy[1:], axis=1)
+        xy = offset_polyline(geom.xy, offset)
+        xy = xy[np.concatenate([[True], keep])]
+        return dash_segments(xy, z, dash_units)
+    seg = route_segments(geom, z, offset)
     return seg[:: max(dash, 1)] if seg.shape[0] > 4 else seg
+
+
+# ---------------------------------------------------------------------------- route level of detail
+def stop_points(geom: RouteGeometry) -> np.ndarray:
+    """Indices of the points where a stay begins and ends (the first and the last point of every run of charge
+    steps, i.e. of zero-length steps), increasing."""
+    still = np.all(geom.xy[1:] == geom.xy[:-1], axis=1)
+    if not still.any():
+        return np.zeros(0, dtype=np.int64)
+    edge = np.diff(np.concatenate([[False], still, [False]]).astype(np.int8))
+    return np.unique(np.concatenate([np.flatnonzero(edge == 1), np.flatnonzero(edge == -1)])).astype(np.int64)
+
+
+def route_lod(geom: RouteGeometry, tol_units: float, units_per_pct: float | None = None) -> RouteGeometry:
+    """A simplified copy of a route for drawing (Douglas-Peucker, :func:`~vega_viz.lod.simplify_polyline`).
+
+    The start, the goal and every charging stop (both ends of each charge step) stay; every dropped point lies
+    within ``tol_units`` of the simplified line, in the map plane and (with ``units_per_pct``) also in the
+    ribbon's height (SoC times ``units_per_pct``), so the route line, the SoC ribbon and its cap lines can all
+    be drawn from the copy. The copy's ``index`` gives each point's index in ``geom``; the timeline keeps using
+    the full-detail ``geom``.
+
+    Parameters
+    ----------
+    geom : RouteGeometry
+        Full detail (or already simplified: indices then refer to the original).
+    tol_units : float
+        Tolerance, scene units (0: an unsimplified copy).
+    units_per_pct : float, optional
+        Ribbon height per SoC percent (``MapFrame.units_per_pct``); None simplifies in the map plane only.
+    """
+    xy = np.asarray(geom.xy, dtype=np.float64)
+    pts = xy if units_per_pct is None else np.column_stack([xy, np.maximum(geom.soc_pct, 0.0) * units_per_pct])
+    idx = simplify_polyline(pts, tol_units, keep=stop_points(geom))
+    src = idx if geom.index is None else np.asarray(geom.index)[idx]
+    elev = None if geom.elev_m is None else geom.elev_m[idx]
+    return RouteGeometry(xy[idx], geom.t_h[idx], geom.dist_km[idx], geom.soc_pct[idx], geom.step[idx], elev, src)
+
+
+def route_tolerance(distance_units: float, fov_deg: float = 50.0, viewport_px: int = 860, px: float = 0.5) -> float:
+    """Route tolerance level (scene units) for a camera ``distance_units`` from what it looks at: about ``px``
+    pixels on screen, rounded down to :data:`ROUTE_TOL_UNITS` times a power of two (so a zoom redraws the routes
+    only when the level changes)."""
+    return tolerance_level(view_tolerance(distance_units, fov_deg, viewport_px, px), ROUTE_TOL_UNITS)
+
+
+class RouteLevels:
+    """Simplified copies of one route per tolerance level, built on first use (a few ms each)."""
+
+    def __init__(self, geom: RouteGeometry, units_per_pct: float | None = None) -> None:
+        self.geom = geom
+        self.units_per_pct = units_per_pct
+        self._levels: dict[float, RouteGeometry] = {}
+
+    def at(self, tol_units: float) -> RouteGeometry:
+        """The copy for ``tol_units`` (the full-detail geometry for 0)."""
+        tol = float(tol_units)
+        if not tol > 0.0:
+            return self.geom
+        if tol not in self._levels:
+            self._levels[tol] = route_lod(self.geom, tol, self.units_per_pct)
+        return self._levels[tol]
+
+
+def routes_segments(geoms: dict[str, RouteGeometry], z: float | dict[str, float], offsets: dict[str, float],
+                    colors: dict[str, tuple[int, int, int]]) -> tuple[np.ndarray, np.ndarray]:
+    """All routes in one line-segments node: ``(segments (M, 2, 3) float32, colors (M, 2, 3) uint8)`` (one
+    draw call instead of one per planner; ``z`` per route or shared)."""
+    segs, cols = [], []
+    for name, geom in geoms.items():
+        zz = z[name] if isinstance(z, dict) else z
+        seg = route_segments(geom, zz, offsets.get(name, 0.0))
+        segs.append(seg)
+        cols.append(np.broadcast_to(np.asarray(colors[name], np.uint8), seg.shape).copy())
+    if not segs:
+        return np.zeros((0, 2, 3), np.float32), np.zeros((0, 2, 3), np.uint8)
+    return np.concatenate(segs), np.concatenate(cols)
+
+
+__all__ = ["CHARGER_RGB", "MAP_SPAN_UNITS", "ROUTE_SPACING_UNITS", "ROUTE_THICKNESS_PX", "ROUTE_TOL_UNITS",
+           "MapFrame", "NetworkDrawing", "RibbonMesh", "RouteGeometry", "RouteLevels", "build_network_drawing",
+           "cap_lines", "class_ranks", "dash_segments", "draw_network", "offset_polyline", "planner_color",
+           "polyline_deviation", "ray_plane_hit", "route_lod", "route_segments", "route_tolerance",
+           "routes_segments", "simplify_polyline", "soc_ribbon", "stop_points", "view_tolerance"]

@@ -619,16 +619,55 @@ def clear_memo() -> None:
     _MEMO.clear()
 
 
-def resolve_place(graph: RoadGraph, text: str, max_km: float = 50.0) -> tuple[int, str]:
-    """Graph node nearest a named place or ``"lat,lon"``.
+def snap_place(graph: RoadGraph, text: str, max_km: float = 50.0):
+    """Resolve a place name or ``"lat,lon"`` in the graph's region and snap it to the nearest road node.
+
+    The name is looked up in the gazetteer of ``graph.region`` (:func:`vega_core.places.resolve`; ``osm:`` and
+    other regions by the graph's bbox). A name of another region (``"Tokyo"`` on the fr graph) is still found
+    when it lies within ``max_km`` of a road of the graph, else refused.
+
+    Returns
+    -------
+    (node, place) : (int, vega_core.places.Place)
+        ``place.label`` is the display label, ``place.note`` says which other places share the name.
 
     Raises
     ------
     ValueError
-        for an unknown place, malformed coordinates, or a point farther than ``max_km`` from every node.
+        for an unknown or ambiguous place, malformed coordinates, or a point farther than ``max_km`` from
+        every node.
     """
-    from vega_core.geo import parse_place
+    from vega_core.places import PlaceNotFoundError, resolve
+    from vega_core.places.gazetteer import FIXED_REGIONS, REGION_ALIASES
 
-    lat, lon, label = parse_place(text)
-    node, _ = graph.nearest_node(lat, lon, max_km=max_km)
-    return node, label
+    region = str(getattr(graph, "region", "") or "")
+    r = region.strip().lower()
+    fixed = REGION_ALIASES.get(r, r) in FIXED_REGIONS
+    try:
+        place = resolve(text, region, bbox=None) if fixed else resolve(text, None, bbox=graph.bbox)
+    except PlaceNotFoundError as exc:
+        try:
+            place = resolve(text, None)
+        except ValueError:
+            raise exc from None
+        node, km = graph.nearest_node(place.lat, place.lon)
+        if km > max_km:
+            raise ValueError(f"unknown place {text!r} in region {region!r}: {place.label} ({place.country}, "
+                             f"{place.lat:.4f},{place.lon:.4f}) is {km:,.0f} km from the nearest road of the "
+                             f"region (limit {max_km:g} km): is it inside the region?") from None
+        return int(node), place
+    node, _ = graph.nearest_node(place.lat, place.lon, max_km=max_km)
+    return int(node), place
+
+
+def resolve_place(graph: RoadGraph, text: str, max_km: float = 50.0) -> tuple[int, str]:
+    """Graph node nearest a named place or ``"lat,lon"``, and the place's label (see :func:`snap_place`).
+
+    Raises
+    ------
+    ValueError
+        for an unknown or ambiguous place, malformed coordinates, or a point farther than ``max_km`` from
+        every node.
+    """
+    node, place = snap_place(graph, text, max_km)
+    return node, place.label

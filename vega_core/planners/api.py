@@ -82,10 +82,17 @@ def check_charger_network(graph: RoadGraph, options: PlanOptions) -> None:
 
 def resolve(graph: RoadGraph, text: str) -> tuple[int, str]:
     """A place name or ``"lat,lon"`` -> (nearest graph node, label). Raises ``ValueError``."""
-    from vega_core.graph import resolve_place
+    node, place = resolve_endpoint(graph, text)
+    return node, place.label
 
-    node, label = resolve_place(graph, text, max_km=MAX_SNAP_KM)
-    return int(node), label
+
+def resolve_endpoint(graph: RoadGraph, text: str):
+    """A place name or ``"lat,lon"`` -> (nearest graph node, :class:`vega_core.places.Place`), the place from
+    the gazetteer of the graph's region (``place.note``: other places of that name). Raises ``ValueError``."""
+    from vega_core.graph import snap_place
+
+    node, place = snap_place(graph, text, max_km=MAX_SNAP_KM)
+    return int(node), place
 
 
 def plan_places(region: str | RoadGraph, from_text: str, to_text: str, planner: str = "astar",
@@ -98,11 +105,18 @@ def plan_places(region: str | RoadGraph, from_text: str, to_text: str, planner: 
         from vega_core.graph import load_region
 
         graph = load_region(region, chargers=options.chargers)
-    a, la = resolve(graph, from_text)
-    b, lb = resolve(graph, to_text)
+    a, pa = resolve_endpoint(graph, from_text)
+    b, pb = resolve_endpoint(graph, to_text)
     if a == b:
         raise ValueError(f"{from_text!r} and {to_text!r} snap to the same graph node {a}: pick places farther apart")
     trip = plan(graph, a, b, planner, vehicle, options)
-    trip.start["label"] = la
-    trip.goal["label"] = lb
+    label_endpoints(trip, pa, pb)
     return trip
+
+
+def label_endpoints(trip: Trip, start_place, goal_place) -> None:
+    """Set ``trip.start/goal["label"]`` (and ``["note"]`` where the gazetteer had one) from resolved places."""
+    for end, p in ((trip.start, start_place), (trip.goal, goal_place)):
+        end["label"] = p.label
+        if p.note:
+            end["note"] = p.note

@@ -74,6 +74,7 @@ from vega_core.planners.simulate import (
     edge_chord_km,
     edge_model,
     reversed_graph,
+    unreachable_reason,
 )
 from vega_core.planners.trip import PlanOptions, Trip
 
@@ -285,7 +286,7 @@ def search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | Non
     cost = _edge_costs_cached(graph, vehicle, cfg)
     h = heuristic(graph, vehicle, goal, cfg, cost, start=int(start))
     if not np.isfinite(h[start]):
-        reason = f"the goal (node {goal}) cannot be reached by road from the start (node {start})"
+        reason = unreachable_reason(graph, start, goal)
         return SearchResult(False, [], np.array([], np.int64), np.array([]), np.inf, 0, reason)
     if cfg.method == "labels":
         res = _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h)

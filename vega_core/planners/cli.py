@@ -116,36 +116,55 @@ def _write_exports(args, trip) -> None:
             print(line, file=sys.stderr)
 
 
+def _describe(graph, lat: float, lon: float) -> str:
+    """``"near Salina, KS"`` for an unnamed point of the graph (:func:`vega_core.places.describe_point`)."""
+    from vega_core.places import describe_point
+    from vega_core.places.gazetteer import FIXED_REGIONS, REGION_ALIASES
+
+    r = str(graph.region).lower()
+    try:
+        if REGION_ALIASES.get(r, r) in FIXED_REGIONS:
+            d = describe_point(lat, lon, graph.region)
+        else:
+            d = describe_point(lat, lon, None, bbox=graph.bbox)
+    except ValueError:
+        return f"at {lat:.4f},{lon:.4f}"
+    return d if d.startswith(("near ", "at ")) or " of " in d else f"in {d}"
+
+
 def cmd_plan(args) -> int:
-    from vega_core.planners.api import plan_places
+    import sys
+
+    from vega_core.graph import load_region
+    from vega_core.planners.api import label_endpoints, plan, resolve_endpoint
 
     _check_exports(args)
-    if args.w_e is not None or args.soc_bin is not None:
-        if args.planner not in ("astar", "optimal"):
-            raise ValueError("--w-e / --soc-bin apply to the astar and optimal planners only")
+    custom_search = args.w_e is not None or args.soc_bin is not None
+    if custom_search and args.planner not in ("astar", "optimal"):
+        raise ValueError("--w-e / --soc-bin apply to the astar and optimal planners only")
+    opts = _options(args)
+    graph = load_region(args.region, chargers=opts.chargers)
+    a, pa = resolve_endpoint(graph, args.from_)
+    b, pb = resolve_endpoint(graph, args.to)
+    for p in (pa, pb):  # another place has the name: say which one was taken (stderr: stdout stays the trip)
+        if p.note:
+            print(f"note: {p.note}", file=sys.stderr)
+    if a == b:
+        raise ValueError(f"{args.from_!r} and {args.to!r} snap to the same graph node {a}: pick places farther apart")
+    if custom_search:
         from vega_core.energy.physics import load_vehicle
-        from vega_core.graph import load_region
-        from vega_core.planners.api import resolve
         from vega_core.planners.astar import ASTAR_CONFIG, OPTIMAL_CONFIG, SearchConfig, plan_search
+        from vega_core.planners.simulate import conditions
 
         base = ASTAR_CONFIG if args.planner == "astar" else OPTIMAL_CONFIG
         cfg = SearchConfig(w_e=base.w_e if args.w_e is None else args.w_e,
                            soc_bin_pct=base.soc_bin_pct if args.soc_bin is None else args.soc_bin,
                            method="labels" if args.soc_bin is None else "binned")
-        opts = _options(args)
-        graph = load_region(args.region, chargers=opts.chargers)
-        a, la = resolve(graph, args.from_)
-        b, lb = resolve(graph, args.to)
-        if a == b:
-            raise ValueError(f"{args.from_!r} and {args.to!r} snap to the same graph node {a}")
-        from vega_core.planners.simulate import conditions
-
         graph, vp = conditions(graph, load_vehicle(args.vehicle), opts)
         trip = plan_search(graph, a, b, vp, opts, cfg, planner=args.planner)
-        trip.start["label"], trip.goal["label"] = la, lb
     else:
-        trip = plan_places(args.region, args.from_, args.to, planner=args.planner, vehicle=args.vehicle,
-                           options=_options(args))
+        trip = plan(graph, a, b, args.planner, args.vehicle, opts)
+    label_endpoints(trip, pa, pb)
     _write_exports(args, trip)
     if args.json:
         print(trip.to_json())
@@ -158,7 +177,7 @@ def cmd_plan(args) -> int:
               f"{m['energy_kwh']:.1f} kWh ({m['intensity_wh_per_km']:.1f} Wh/km); min SoC {m['min_soc_pct']:.1f}%, "
               f"arrival {m['arrival_soc_pct']:.1f}%; planned in {m['planning_s']:.3f} s")
         for c in trip.charges():
-            where = c["name"] or f"node {c['node']}"
+            where = c["name"] or f"a site {_describe(graph, c['lat'], c['lon'])}"
             kw = f", {c['site_kw']:g} kW" if c.get("site_kw") else ""
             stalls = f", {c['stalls']} stalls" if c.get("stalls") else ""
             print(f"  charge at {where}{kw}{stalls}: {c['soc_in_pct']:.1f}% -> "

@@ -44,7 +44,16 @@ from vega_core.energy.physics import VehicleParams
 from vega_core.graph.road_graph import RoadGraph
 from vega_core.planners import kernels
 from vega_core.planners.registry import register_planner
-from vega_core.planners.simulate import CHARGE, Timer, build_trip, check_endpoints, edge_model, reversed_graph
+from vega_core.planners.simulate import (
+    CHARGE,
+    Timer,
+    build_trip,
+    check_endpoints,
+    edge_model,
+    point_text,
+    reversed_graph,
+    unreachable_reason,
+)
 from vega_core.planners.trip import PlanOptions, Trip
 
 
@@ -98,7 +107,7 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
                                                       em.dsoc_pct[rev.fwd_edge], int(goal), np.inf,
                                                       no_target, -1)
     if not np.isfinite(dist[start]):
-        return [], False, f"the goal (node {goal}) cannot be reached by road from the start (node {start})"
+        return [], False, unreachable_reason(graph, start, goal)
     next_edge = np.where(pedge_rev >= 0, rev.fwd_edge[np.maximum(pedge_rev, 0)], -1)
     reserve, cap = options.reserve_pct, options.charge_cap_pct
     trigger = cfg.trigger_for(options)
@@ -147,8 +156,10 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
             # no charger in reach: keep driving while the reserve holds
         if nb < reserve or b - em.peak_pct[e] < reserve:
             nb = min(nb, b - em.peak_pct[e])
-            return actions, False, (f"battery would drop to {nb:.1f}% (< reserve {reserve:g}%) near node {u} "
-                                    f"and no unused charger is reachable from there")
+            return actions, False, (f"the greedy charging rule runs out of charge near {point_text(graph, u)}: "
+                                    f"SoC would drop to {nb:.1f} % (below the {reserve:g} % reserve) with no unused "
+                                    f"charger in reach; the 'optimal' planner finds a plan where one exists, or "
+                                    f"start with more charge or a lower reserve")
         actions.append(e)
         b = nb
         u = int(graph.indices[e])

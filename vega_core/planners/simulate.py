@@ -238,6 +238,24 @@ def check_endpoints(graph: RoadGraph, start: int, goal: int) -> None:
         raise ValueError(f"start and goal are the same node ({start}): nothing to plan; pick two different places")
 
 
+def point_text(graph: RoadGraph, node: int) -> str:
+    """Where ``node`` is, for messages: the nearest populated place ("near Salina, KS") where the gazetteer
+    knows the region, else the coordinates ("38.84, -97.61")."""
+    lat, lon = float(graph.lat_deg[node]), float(graph.lon_deg[node])
+    try:
+        from vega_core.places import describe_point
+
+        return describe_point(lat, lon, graph.region)
+    except (ImportError, ValueError, KeyError, OSError):
+        return f"{lat:.3f}, {lon:.3f}"
+
+
+def unreachable_reason(graph: RoadGraph, start: int, goal: int) -> str:
+    """The failure message when no road leads from ``start`` to ``goal``."""
+    return (f"no road leads from the start ({point_text(graph, start)}) to the goal ({point_text(graph, goal)}) on "
+            f"this network (they are on unconnected parts of it): pick places on the main road network")
+
+
 def _elevation(graph: RoadGraph, node: int) -> float | None:
     """Elevation of ``node``, m (None when the graph has none)."""
     return float(graph.elev_m[node]) if graph.elev_m.size == graph.n_nodes and graph.n_nodes else None

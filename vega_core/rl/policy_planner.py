@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from vega_core.planners.registry import register_planner
-from vega_core.planners.simulate import CHARGE, build_trip, charging_table, edge_model
+from vega_core.planners.simulate import CHARGE, build_trip, charging_table, edge_model, point_text
 from vega_core.planners.trip import PlanOptions, Trip
 from vega_core.rl import DEFAULT_POLICY, PAPER_POLICY
 from vega_core.rl.env import EVRoutingEnv, env_kwargs
@@ -116,16 +116,19 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
         if info["arrived"]:
             arrived = True
         elif info["depleted"]:
-            reason = f"battery depleted ({env.soc:.1f}% <= reserve {options.reserve_pct}%) after {env.t} steps"
+            reason = (f"the learned policy ran the battery down to {env.soc:.1f} % (reserve {options.reserve_pct:g} %) "
+                      f"near {point_text(fg, env.node)}, {env.d_t:.0f} km from the goal: 'optimal' finds a plan "
+                      f"where one exists, or start with more charge")
             break
         elif trunc:
-            reason = f"step limit N_max={env.n_max} reached {env.d_t:.0f} km from the goal"
+            reason = (f"the learned policy used its {env.n_max} decisions and stopped {env.d_t:.0f} km from the goal "
+                      f"(near {point_text(fg, env.node)}): use 'optimal' or 'astar' for this trip")
             break
     actions = [CHARGE if r.action == "charge" else int(r.edge) for r in env.history]
     if arrived and env.node != fgoal:
         tail = _finish_path(fg, tables, env.node, fgoal)
         if tail is None:
-            arrived, reason = False, "goal node not reachable from the arrival point"
+            arrived, reason = False, "the goal cannot be reached by road from where the learned policy arrived"
         else:
             actions += [e for e, _ in tail]
     actions = fold.unfold(actions, fstart, CHARGE)

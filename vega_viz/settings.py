@@ -1,0 +1,86 @@
+"""Trip settings as the explorer offers them: the knobs, their ranges, and the :class:`PlanOptions` they make.
+
+The defaults are :class:`~vega_core.planners.trip.PlanOptions`'s (so the explorer plans what ``vega plan``
+plans); the ranges are what a driver sets. A value outside its range is clamped *visibly*: the box shows
+the clamped value and the user is told (:func:`clamp`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from vega_core.planners.trip import AMBIENT_RANGE_C, PlanOptions
+
+
+@dataclass(frozen=True)
+class Knob:
+    """One numeric trip setting.
+
+    Attributes
+    ----------
+    key : str     the :class:`PlanOptions` field it sets
+    label : str   the box's label (with its unit)
+    lo, hi : float  accepted range (values outside are clamped), in the label's unit
+    step : float  the box's step
+    hint : str    tooltip
+    """
+
+    key: str
+    label: str
+    lo: float
+    hi: float
+    step: float
+    hint: str
+
+    @property
+    def default(self) -> float:
+        return float(getattr(PlanOptions(), self.key))
+
+
+SOC_KNOB = Knob("initial_soc_pct", "Initial SoC (%)", 5.0, 100.0, 1.0, "State of charge at departure")
+KNOBS: tuple[Knob, ...] = (
+    Knob("reserve_pct", "Reserve (%)", 0.0, 50.0, 1.0,
+         "Never below this SoC anywhere on the trip (so also when reaching a charger)"),
+    Knob("arrive_pct", "Arrive with (%)", 0.0, 80.0, 1.0, "Minimum SoC at the destination"),
+    Knob("charge_cap_pct", "Charge cap (%)", 50.0, 100.0, 1.0, "Charge at most to this SoC at a stop"),
+    Knob("stop_overhead_min", "Per-stop overhead (min)", 0.0, 60.0, 1.0,
+         "Minutes added to every charging stop (parking, plugging in, paying)"),
+)
+AMBIENT_KNOB = Knob("ambient_c", "Outside temperature (°C)", AMBIENT_RANGE_C[0], AMBIENT_RANGE_C[1], 1.0,
+                    "Heating / air conditioning power from the outside temperature (fitted on BMW i3 drives)")
+AMBIENT_DEFAULT_C = 20.0  #: the temperature box's value when the user ticks "Outside temperature"
+
+
+def clamp(knob: Knob, value) -> tuple[float | None, str | None]:
+    """``(value within [lo, hi], message)``: the message says what was changed (None when nothing was).
+
+    A value that is not a finite number gives ``(None, message)``: the caller keeps the last good one."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return None, f"{knob.label}: {value!r} is not a number"
+    if not math.isfinite(v):
+        return None, f"{knob.label}: {v} is not a finite number"
+    if v < knob.lo:
+        return knob.lo, f"{knob.label}: {v:g} is below {knob.lo:g}, set to {knob.lo:g}"
+    if v > knob.hi:
+        return knob.hi, f"{knob.label}: {v:g} is above {knob.hi:g}, set to {knob.hi:g}"
+    return v, None
+
+
+def plan_options(values: dict[str, float], *, paper: bool = False, terrain: bool = True,
+                 ambient_c: float | None = None) -> PlanOptions:
+    """The :class:`PlanOptions` of the settings: ``values`` maps knob keys (and ``initial_soc_pct``) to numbers.
+
+    ``paper`` gives the paper's lab setting (only the initial SoC is taken from ``values``; the charger
+    network is the server's). Raises ``ValueError`` for an inconsistent combination (e.g. a reserve above the
+    cap), with PlanOptions' message."""
+    soc = float(values.get("initial_soc_pct", SOC_KNOB.default))
+    if paper:
+        return PlanOptions.paper(initial_soc_pct=soc, chargers=None)
+    kw = {k.key: float(values.get(k.key, k.default)) for k in KNOBS}
+    return PlanOptions(initial_soc_pct=soc, terrain=bool(terrain), ambient_c=ambient_c, **kw)
+
+
+__all__ = ["AMBIENT_DEFAULT_C", "AMBIENT_KNOB", "KNOBS", "Knob", "SOC_KNOB", "clamp", "plan_options"]
