@@ -321,7 +321,7 @@ class ExplorerApp:
     def attach(self, server) -> None:
         """Draw the shared network on ``server`` and give every connecting tab its own session."""
         self.server = server
-        server.gui.configure_theme(dark_mode=True, control_width="large", show_share_button=False,
+        server.gui.configure_theme(dark_mode=True, control_width="medium", show_share_button=False,
                                    brand_color=(255, 159, 28),
                                    titlebar_content=None)
         server.scene.set_up_direction("+z")
@@ -336,8 +336,8 @@ class ExplorerApp:
         cam = server.initial_camera
         cam.far = 5000.0
         cam.near = 0.05
-        cam.position = (9.0, -58.0, 40.0)
-        cam.look_at = (9.0, -4.0, 0.0)
+        cam.position = (0.0, -1.4, 70.0)  # north-up over the whole region (it spans ~100 units)
+        cam.look_at = (0.0, 0.0, 0.0)
         cam.up = (0.0, 0.0, 1.0)
         draw_network(server.scene, self.drawing, self.frame)
         server.scene.add_light_ambient("/light", intensity=1.2)
@@ -582,6 +582,7 @@ class ExplorerSession:
         self._queries: dict[str, dict[str, str]] = {}  #: suggestion label -> resolver query, per end
         self._stale = False  #: settings changed since the shown routes were planned
         self.view_3d = False  #: the SoC ribbon and a side view (else a north-up map)
+        self._typing: dict[str, tuple] = {}  #: number boxes whose value waits for more digits (see _take_number)
         self._reframe = (0.0, 0.0)  #: (until, canvas aspect) after framing the routes (frame again if it changes)
         self._marker_scale = 1.0  #: marker size factor: proportional to the camera distance (constant on screen)
         self._markers: dict[str, Any] = {}  #: start, goal and vehicle balls, rescaled on zoom
@@ -638,8 +639,8 @@ class ExplorerSession:
             return None
         xy = np.asarray(hit[:2], float)
         tol = self.pick_tolerance_units()
-        self._charger_card(xy, tol)
         if self.geoms:
+            self._charger_card(xy, tol)
             name = self.route_at(xy, tol)
             if name is not None:
                 self.select_route(name)
@@ -835,18 +836,29 @@ class ExplorerSession:
             raise KeyError(f"unknown setting {key!r}")
         return self._take_number(knobs[key], value, self.panels.knobs[key], key)
 
-    def _take_number(self, knob, value, box, good_key: str) -> bool:
+    def _take_number(self, knob, value, box, good_key: str, final: bool = False) -> bool:
+        """Take a number box's value: in range, it is the setting; non-finite, reported and reverted; outside,
+        clamped and the user told. A value below the minimum that more digits can still bring in range (the
+        "9" of "90" typed key by key) waits until Plan (``final``) before it is clamped."""
         from vega_viz.settings import clamp
 
         p = self.panels
         v, msg = clamp(knob, value)
         if v is None:
-            self.notify(knob.label, f"{msg}; kept {p.good[good_key]:g}", error=True)
+            self.notify(knob.label, f"{_body(msg, knob.label)}; kept {p.good[good_key]:g}", error=True)
             box.value = p.good[good_key]
             return False
+        try:
+            raw = float(value)
+        except (TypeError, ValueError):
+            raw = v
+        if not final and 0 < raw < knob.lo and raw * 10 <= knob.hi:
+            self._typing[good_key] = (knob, box)
+            return False
+        self._typing.pop(good_key, None)
         p.good[good_key] = v
         if msg:
-            self.notify(knob.label, msg, error=True)
+            self.notify(knob.label, _body(msg, knob.label), error=True)
             if box.value != v:
                 box.value = v
         self.settings_changed()
@@ -961,6 +973,8 @@ class ExplorerSession:
                 self.notify("Plan", "no planner selected: tick at least one under Planners", error=True)
                 return False
             vehicle = p.vehicle.value if p.vehicle.value in self.app.vehicles else p.good["vehicle"]
+            for key, (knob, box) in list(self._typing.items()):  # a number left half-typed: clamp it now
+                self._take_number(knob, box.value, box, key, final=True)
             try:
                 options = self.plan_options()
             except ValueError as exc:
@@ -1238,8 +1252,8 @@ class ExplorerSession:
                                                scale=(1.0, 1.0, max(z, 1e-3)), visible=z > 0)
             ball = self.scene.add_icosphere("/trip/vehicle/ball", radius=0.7, color=(255, 255, 255),
                                             position=(0.0, 0.0, z + 0.5 * s), scale=(s, s, s))
-            label = self.scene.add_label("/trip/vehicle/label", text, position=(0.0, 0.0, z + 1.2 * s),
-                                         anchor="bottom-center")
+            label = self.scene.add_label("/trip/vehicle/label", text, position=(0.0, 0.0, z),
+                                         anchor="top-center")
             self._vehicle = {"frame": frame, "pin": pin, "ball": ball, "label": label}
             self._markers["vehicle"] = ball
             return
@@ -1247,7 +1261,7 @@ class ExplorerSession:
         v["pin"].scale = (1.0, 1.0, max(z, 1e-3))
         v["pin"].visible = z > 0
         v["ball"].position = (0.0, 0.0, z + 0.5 * s)
-        v["label"].position = (0.0, 0.0, z + 1.2 * s)
+        v["label"].position = (0.0, 0.0, z)
         v["label"].text = text
 
     def _remove_vehicle(self) -> None:
@@ -1314,7 +1328,7 @@ class ExplorerSession:
         if not self.view_3d:
             fov, aspect = self._camera_fov()
             half = np.tan(fov / 2.0)
-            span_x, span_y = (hi - lo) * 1.2 + 2.0
+            span_x, span_y = (hi - lo) * 1.3 + 4.0  # room for the start and goal labels at the ends
             dist = max(span_y / (2.0 * half), span_x / (2.0 * half * aspect), 8.0)
             target = np.array([mid[0], mid[1], 0.0])
             return target + _view_offset(dist, False, self._side()), target
@@ -1485,6 +1499,11 @@ class ExplorerSession:
                 f"{stop['dwell_min']:.0f} min")
         self.scene.add_label(name, text, position=(float(x), float(y), z), anchor="bottom-center",
                              font_screen_scale=0.75)
+
+
+def _body(msg: str, title: str) -> str:
+    """A message without its leading ``"title: "`` (the notification shows the title already)."""
+    return msg[len(title) + 2:] if msg.startswith(title + ": ") else msg
 
 
 def _geography(graph, frame: MapFrame):

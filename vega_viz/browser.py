@@ -54,11 +54,16 @@ def chromium_page(width: int = 1400, height: int = 860) -> Iterator:
         shutil.rmtree(profile, ignore_errors=True)
 
 
-def screenshot_rgb(page) -> np.ndarray:
-    """(H, W, 3) uint8 screenshot of the page."""
+def screenshot_rgb(page, clip: tuple[int, int, int, int] | None = None) -> np.ndarray:
+    """(H, W, 3) uint8 screenshot of the page, or of the box ``clip = (x0, y0, x1, y1)`` (CSS pixels; a smaller
+    PNG to encode and decode when polling part of the page)."""
     from PIL import Image
 
-    return np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
+    kw = {}
+    if clip is not None:
+        x0, y0, x1, y1 = clip
+        kw["clip"] = {"x": x0, "y": y0, "width": x1 - x0, "height": y1 - y0}
+    return np.asarray(Image.open(io.BytesIO(page.screenshot(**kw))).convert("RGB"))
 
 
 def color_pixels(img: np.ndarray, rgb: tuple[int, int, int], tol: int = 24) -> int:
@@ -138,8 +143,10 @@ def drawn_pixels(img: np.ndarray, min_val: int = 70) -> int:
 def readme_png(src: str | Path, dst: str | Path, width: int = 1120) -> Path:
     """Small README copy of a screenshot: downscaled, 256-colour palette (~70 KB), e.g.::
 
-        python -c "from vega_viz.browser import readme_png; readme_png('artifacts/browser/3_timeline.png',
-                   'assets/screenshots/explorer.png')"
+        python -c "from vega_viz.browser import readme_png; readme_png('artifacts/browser/readme_fr.png',
+                   'assets/screenshots/explorer_fr.png', width=1280)"
+
+    (:func:`readme_screenshots` makes the README pictures from scratch.)
     """
     from PIL import Image
 
@@ -150,3 +157,201 @@ def readme_png(src: str | Path, dst: str | Path, width: int = 1120) -> Path:
     dst.parent.mkdir(parents=True, exist_ok=True)
     im.quantize(colors=256, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE).save(dst, optimize=True)
     return dst
+
+
+# ---------------------------------------------------------------------------------------------- explorer pages
+# Helpers that drive the explorer's page as a user does (tests/test_browser.py, README screenshots).
+
+README_VIEWPORT = (1280, 720)  #: viewport of the README screenshots (and of the layout test)
+README_PRESETS = {"fr": "Paris → Toulouse", "us": "SF → NY"}
+PLANNED_RE = r"Planned \d+/\d+ route"
+
+
+def poll(predicate: Callable[[], object], timeout_s: float = 30.0, what: str = "condition",
+         interval_s: float = 0.1):
+    """Call ``predicate`` until it returns a truthy value (returned); TimeoutError saying ``what`` otherwise."""
+    t0 = time.perf_counter()
+    while True:
+        v = predicate()
+        if v:
+            return v
+        if time.perf_counter() - t0 > timeout_s:
+            raise TimeoutError(f"timed out after {timeout_s:.0f} s waiting for {what}")
+        time.sleep(interval_s)
+
+
+def field(page, label: str):
+    """The input of the GUI row labelled ``label`` (text, number or dropdown box; viser's labels are not tied
+    to their inputs, so ``get_by_label`` does not find them)."""
+    return page.locator(f"xpath=//label[normalize-space(.)={_xpath_str(label)}]"
+                        f"/ancestor::*[.//input][1]//input").first
+
+
+def _xpath_str(s: str) -> str:
+    if "'" not in s:
+        return f"'{s}'"
+    return "concat(" + ", \"'\", ".join(f"'{p}'" for p in s.split("'")) + ")"
+
+
+def type_into(page, label: str, text: str, commit: bool = True, key_by_key: bool = True) -> None:
+    """Select the row's box and type ``text`` key by key as a user does (``key_by_key=False``: in one go, as a
+    paste); with ``commit``, leave the box (Tab)."""
+    box = field(page, label)
+    box.click()
+    box.press("Control+a")
+    if key_by_key:
+        box.press_sequentially(str(text), delay=40)
+    else:
+        box.fill(str(text))
+    if commit:
+        box.press("Tab")
+
+
+def choose(page, combobox: str, option: str, timeout_s: float = 20.0) -> None:
+    """Open the dropdown named ``combobox`` and click its entry ``option`` (exact text)."""
+    box = page.get_by_role("combobox", name=combobox, exact=True)
+    box.wait_for(timeout=timeout_s * 1000)
+    box.click()
+    page.get_by_role("option", name=option, exact=True).click(timeout=timeout_s * 1000)
+
+
+def close_notifications(page) -> None:
+    """Close every notification on the page (they slide over the map's top-left corner)."""
+    for btn in page.locator(".mantine-Notification-closeButton").all():
+        try:
+            btn.click(timeout=1000)
+        except Exception:  # noqa: BLE001 - a notification may close by itself meanwhile
+            pass
+
+
+def notification_texts(page) -> list[str]:
+    """Title and body of every notification on the page."""
+    return page.locator(".mantine-Notification-root").all_inner_texts()
+
+
+def park_mouse(page) -> None:
+    """Move the pointer to the bottom-right corner (no tooltip, no hover highlight in screenshots)."""
+    vp = page.viewport_size or {"width": 1280, "height": 720}
+    page.mouse.move(vp["width"] - 4, vp["height"] - 4)
+
+
+def canvas_box(page) -> dict:
+    """Bounding box (x, y, width, height, CSS px) of the 3D canvas: the map between the docked panels."""
+    boxes = page.locator("canvas").evaluate_all(
+        "cs => cs.map(c => { const r = c.getBoundingClientRect(); return [r.x, r.y, r.width, r.height]; })")
+    if not boxes:
+        raise RuntimeError("no canvas on the page")
+    x, y, w, h = max(boxes, key=lambda b: b[2] * b[3])
+    return {"x": x, "y": y, "width": w, "height": h}
+
+
+def canvas_region(page, margin_px: int = 2) -> tuple[slice, slice]:
+    """(rows, columns) of the map canvas in a screenshot (``img[canvas_region(page)]``)."""
+    b = canvas_box(page)
+    x0, y0 = int(np.ceil(b["x"])) + margin_px, int(np.ceil(b["y"])) + margin_px
+    x1, y1 = int(b["x"] + b["width"]) - margin_px, int(b["y"] + b["height"]) - margin_px
+    return slice(y0, y1), slice(x0, x1)
+
+
+def colours_drawn(img: np.ndarray, colors: dict[str, tuple[int, int, int]],
+                  baseline: np.ndarray | None = None) -> dict[str, int]:
+    """Pixels of each colour (``hue_pixels``) in ``img`` beyond those in ``baseline`` (the map of a screenshot
+    without routes), by name: a route is drawn when its count is well above zero (the tests ask for 150)."""
+    return {n: hue_pixels(img, c) - (hue_pixels(baseline, c) if baseline is not None else 0)
+            for n, c in colors.items()}
+
+
+def in_viewport(page, box: dict | None) -> bool:
+    """``box`` (a playwright bounding box) lies entirely inside the page's viewport."""
+    vp = page.viewport_size
+    return box is not None and box["x"] >= 0 and box["y"] >= 0 and box["x"] + box["width"] <= vp["width"] + 0.5 \
+        and box["y"] + box["height"] <= vp["height"] + 0.5
+
+
+def wait_first_paint(page, timeout_s: float = 180.0) -> np.ndarray:
+    """Wait until the region's network is drawn and the page settles (the WebGL notice closed); the screenshot."""
+    def drawn(im):
+        try:
+            r = canvas_region(page)
+        except Exception:  # noqa: BLE001 - the canvas is not there yet
+            return False
+        return drawn_pixels(im[r]) > 8000
+
+    wait_stable(page, drawn, timeout_s)
+    close_notifications(page)
+    park_mouse(page)
+    return wait_stable(page, drawn, 30.0)[0]
+
+
+def plan_preset(page, preset: str, timeout_s: float = 180.0) -> np.ndarray:
+    """Choose ``preset`` (e.g. "Paris → Toulouse"), press Plan, wait for "Planned" and for the map to settle
+    with the route panel open; returns the screenshot (notifications closed, pointer parked)."""
+    import re
+
+    page.get_by_role("tab", name="Trip", exact=True).click()
+    choose(page, "Preset", preset)
+    page.get_by_text("Ready: press").wait_for(timeout=timeout_s * 1000)
+    page.get_by_role("button", name="Plan", exact=True).click()
+    page.get_by_text(re.compile(PLANNED_RE)).wait_for(timeout=timeout_s * 1000)
+    page.get_by_role("tab", name="Itinerary").wait_for(timeout=timeout_s * 1000)
+    close_notifications(page)
+    park_mouse(page)
+    wait_stable(page, timeout_s=60.0, interval_s=0.4)
+    # the camera is framed again when the route panel narrows the canvas, and the place labels follow the
+    # zoom: settled means two equal screenshots 1.5 s apart as well
+    img, _ = wait_stable(page, timeout_s=60.0, interval_s=1.5)
+    return img
+
+
+@contextmanager
+def explorer_page(region: str, width: int = README_VIEWPORT[0], height: int = README_VIEWPORT[1],
+                  **app_kwargs) -> Iterator:
+    """An in-process explorer server for ``region`` and a Chromium page on it, first paint done:
+    yields ``(app, page)``; stops both afterwards."""
+    from vega_core.geo import region_projection
+    from vega_core.graph import load_region
+    from vega_viz.app import ExplorerApp
+
+    app = ExplorerApp(load_region(region, quiet=True), region_projection(region), **app_kwargs)
+    server = app.serve("127.0.0.1", 0, verbose=False)
+    try:
+        with chromium_page(width, height) as page:
+            page.goto(f"http://127.0.0.1:{server.get_port()}")
+            wait_first_paint(page)
+            yield app, page
+    finally:
+        server.stop()
+        app.stop_warm_up()
+
+
+def readme_screenshots(regions=("fr", "us"), out_dir: str | Path | None = None,
+                       raw_dir: str | Path | None = None) -> list[Path]:
+    """Regenerate the README pictures: for each region, its preset (``README_PRESETS``) planned at 1280×720,
+    saved as ``explorer_<region>.png`` (256 colours) in ``out_dir`` (default ``assets/screenshots``) and the
+    full-colour screenshot in ``raw_dir`` (default ``artifacts/browser``)::
+
+        VEGA_MIRROR=../shared/data .venv/bin/python -m vega_viz.browser readme fr us
+    """
+    repo = Path(__file__).resolve().parent.parent
+    out_dir = Path(out_dir) if out_dir else repo / "assets" / "screenshots"
+    raw_dir = Path(raw_dir) if raw_dir else Path(os.environ.get("VEGA_ARTIFACTS", repo / "artifacts")) / "browser"
+    out = []
+    for region in regions:
+        with explorer_page(region) as (_app, page):
+            img = plan_preset(page, README_PRESETS[region])
+            raw = save_png(img, raw_dir / f"readme_{region}.png")
+            out.append(readme_png(raw, out_dir / f"explorer_{region}.png", width=README_VIEWPORT[0]))
+    return out
+
+
+if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(description="explorer screenshots in headless Chromium")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    rd = sub.add_parser("readme", help="regenerate assets/screenshots/explorer_<region>.png")
+    rd.add_argument("regions", nargs="*", default=["fr", "us"])
+    rd.add_argument("--out-dir", default=None)
+    a = ap.parse_args()
+    for p in readme_screenshots(a.regions, a.out_dir):
+        print(f"{p} ({p.stat().st_size / 1024:.0f} KB)")

@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     from vega_viz.scene import RouteGeometry
 
 DEFAULT_DEPART = "08:00"  #: departure clock time of a new trip (hh:mm)
+ROW_NAME_CHARS = 16  #: a site name longer than this is shortened in its itinerary row (the tooltip has it all)
 
 
 def parse_clock(text) -> float:
@@ -121,8 +122,9 @@ def row_label(row: dict) -> str:
     if row["kind"] == "arrive":
         return f"{row['arrive']} · arrive {row['name']} · {row['km']:,.0f} km · {row['soc_in_pct']:.0f} % left"
     kw = f" · {row['site_kw']:.0f} kW" if row.get("site_kw") else ""
-    return (f"{row['arrive']} · {row['n']}. {row['name']} · {row['km']:,.0f} km · "
-            f"{row['soc_in_pct']:.0f}→{row['soc_out_pct']:.0f} % · {row['dwell_min']:.0f} min{kw}")
+    name = row["name"] if len(row["name"]) <= ROW_NAME_CHARS else row["name"][:ROW_NAME_CHARS - 1] + "…"
+    return (f"{row['arrive']} {row['n']}. {name} · {row['km']:,.0f} km · "
+            f"{row['soc_in_pct']:.0f}→{row['soc_out_pct']:.0f}% · {row['dwell_min']:.0f} min{kw}")
 
 
 def row_hint(row: dict) -> str:

@@ -31,7 +31,7 @@ CHART_POINTS = 400  #: samples of the SoC chart's time axis
 SOC_RANGE = (SOC_KNOB.lo, SOC_KNOB.hi)  #: the initial-SoC slider's range, % (client values are clamped to it)
 #: the planners of the colour legend (the research variants, ``vega-*``, are in the "Advanced" fold)
 DEFAULT_PLANNERS = ("optimal", "astar", "dijkstra", "vega")
-ROUTE_PANEL_WIDTH_PX = 430
+ROUTE_PANEL_WIDTH_PX = 440
 
 #: compare-table rows: (metric key, label, format)
 METRIC_ROWS = (
@@ -373,6 +373,10 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
     """Create one tab's panels in ``gui`` and wire them to ``session``."""
     app = session.app
     gui.add_html(legend_html(app))
+    plan = gui.add_button("Plan", color="orange", hint="Run the ticked planners (Settings) on this trip")
+    new_trip = gui.add_button("New trip", color="gray", hint="Clear start, goal and routes; then click the map")
+    progress = gui.add_progress_bar(0.0, animated=True, visible=False)
+    status = gui.add_markdown("_Search a place or click the map for the start, then the goal; press **Plan**._")
     tabs = gui.add_tab_group()
     with tabs.add_tab("Trip"):
         start_text = gui.add_text("Start", "", hint="Type a city or town (e.g. Denver, Lyon, Sendai) and pick it "
@@ -388,10 +392,6 @@ def build_panels(gui, session: ExplorerSession) -> Panels:
         vehicle_search = gui.add_text("Find vehicle", "", hint="Type a make or model (e.g. ioniq 5, f-150, bolt) "
                                       "to narrow the vehicle list")
         vehicle = gui.add_dropdown("Vehicle", tuple(app.vehicles), initial_value=next(iter(app.vehicles)))
-        plan = gui.add_button("Plan", color="orange", hint="Run the ticked planners (Settings) on this trip")
-        new_trip = gui.add_button("New trip", color="gray", hint="Clear start, goal and routes; then click the map")
-        progress = gui.add_progress_bar(0.0, animated=True, visible=False)
-        status = gui.add_markdown("_Search a place or click the map for the start, then the goal; press **Plan**._")
     with tabs.add_tab("Settings"):
         knobs = {k.key: gui.add_number(k.label, k.default, min=k.lo, max=k.hi, step=k.step, hint=k.hint)
                  for k in KNOBS}

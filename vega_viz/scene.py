@@ -56,7 +56,7 @@ PLANNER_COLORS: dict[str, tuple[int, int, int]] = {
     "dijkstra": (177, 102, 255),
     "vega": (120, 230, 60),
 }
-EXTRA_COLORS = ((255, 99, 196), (250, 230, 90), (90, 170, 255), (255, 255, 255))
+EXTRA_COLORS = ((255, 99, 196), (90, 170, 255), (190, 140, 90), (160, 240, 255), (170, 170, 60))  # none equal to the start (white), goal (yellow) or charger (red) markers
 
 
 def planner_color(name: str, index: int = 0) -> tuple[int, int, int]:
@@ -410,8 +410,9 @@ def route_lod(geom: RouteGeometry, tol_units: float, units_per_pct: float | None
 def route_tolerance(distance_units: float, fov_deg: float = 50.0, viewport_px: int = 860, px: float = 0.5) -> float:
     """Route tolerance level (scene units) for a camera ``distance_units`` from what it looks at: about ``px``
     pixels on screen, rounded down to :data:`ROUTE_TOL_UNITS` times a power of two (so a zoom redraws the routes
-    only when the level changes)."""
-    return tolerance_level(view_tolerance(distance_units, fov_deg, viewport_px, px), ROUTE_TOL_UNITS)
+    only when the level changes); 0 (full detail) below a sixteenth of it."""
+    tol = tolerance_level(view_tolerance(distance_units, fov_deg, viewport_px, px), ROUTE_TOL_UNITS)
+    return tol if tol >= ROUTE_TOL_UNITS / 16.0 else 0.0
 
 
 class RouteLevels:
