@@ -43,6 +43,7 @@ from vega_viz.scene import (
     ROUTE_THICKNESS_PX,
     MapFrame,
     RouteGeometry,
+    RouteLevels,
     build_network_drawing,
     cap_lines,
     draw_network,
@@ -50,6 +51,7 @@ from vega_viz.scene import (
     planner_color,
     ray_plane_hit,
     route_segments,
+    route_tolerance,
     soc_ribbon,
 )
 
@@ -57,6 +59,8 @@ log = logging.getLogger(__name__)
 
 #: a map click farther than this from every road node is refused (not snapped to a far road), km
 MAX_CLICK_KM = 25.0
+#: basemap segment budgets (overview, zoomed in): the road network already takes ~12k of the browser's frame
+BASEMAP_SEGMENTS = (3500, 9000)
 #: a searched place farther than this from every road node is refused, km
 MAX_PLACE_KM = 50.0
 
@@ -582,9 +586,12 @@ class ExplorerSession:
         self._queries: dict[str, dict[str, str]] = {}  #: suggestion label -> resolver query, per end
         self._stale = False  #: settings changed since the shown routes were planned
         self.view_3d = False  #: the SoC ribbon and a side view (else a north-up map)
+        self._quiet_time = False  #: the session sets the timeline slider itself (no callback work)
         self._typing: dict[str, tuple] = {}  #: number boxes whose value waits for more digits (see _take_number)
         self._reframe = (0.0, 0.0)  #: (until, canvas aspect) after framing the routes (frame again if it changes)
         self._marker_scale = 1.0  #: marker size factor: proportional to the camera distance (constant on screen)
+        self._route_tol = 0.0  #: tolerance (scene units) of the simplified route lines drawn (0: full detail)
+        self._route_lods: dict[str, RouteLevels] = {}  #: simplified copies of each route, per tolerance level
         self._markers: dict[str, Any] = {}  #: start, goal and vehicle balls, rescaled on zoom
         self.panels = build_panels(gui, self)
         self.geography = None  #: coastlines, borders, city labels (swapped by zoom, per tab)
@@ -893,6 +900,8 @@ class ExplorerSession:
     def on_time(self, value) -> bool:
         """The timeline slider moved: clamped visibly to the trip (a non-number is reported and reverted)."""
         p = self.panels
+        if self._quiet_time:  # the session itself reset the slider (it moves the timeline next)
+            return True
         try:
             v = float(value)
             if not math.isfinite(v):
@@ -1100,12 +1109,20 @@ class ExplorerSession:
                     msg = ("**No route**: " + "; ".join(f"**{n}**: {r}" for n, r in bad.items())) if bad \
                         else "**No route.**"
                 self.panels.set_planning(True, 1.0, f"Drawing {len(self.geoms)} route(s) …")
-                with self._atomic():  # the browser applies routes, camera and panels in one go
+                with self._atomic():  # the browser applies routes and camera in one go ...
                     self._remove_vehicle()  # never a pin of the last routes (e.g. when every planner failed)
-                    self._draw_routes()
+                    self._draw_routes(self.camera_pose())
                     self.frame_routes()
-                    self.panels.show_results(self)
-                    self.panels.time.value = 0.0
+                if self.client is not None:
+                    self.client.flush()  # ... before the panels (charts, itinerary: heavy DOM work in the tab)
+                with self._atomic():
+                    self.panels.show_results(self, chart=False)  # (the chart once, with the timeline below)
+                    self.panels.good["time"] = 0.0
+                    self._quiet_time = True
+                    try:
+                        self.panels.time.value = 0.0
+                    finally:
+                        self._quiet_time = False
                     self.set_time(0.0)
                 if self.client is not None:
                     self.client.flush()  # "Planned" only once the routes have left for the browser
@@ -1199,6 +1216,9 @@ class ExplorerSession:
         d = self.camera_distance() if distance is None else float(distance)
         if self.geography is not None:
             self.geography.update(d)
+        if self.geoms and self._route_level(d) != self._route_tol:  # zoomed by 2x: the routes at that detail
+            with self._atomic():
+                self._draw_routes(distance=d)
         scale = float(np.clip(d / 80.0, 0.02, 3.0))
         if abs(scale - self._marker_scale) / self._marker_scale < 0.15:
             return
@@ -1406,10 +1426,30 @@ class ExplorerSession:
         self.panels.show_results(self)
         self.panels.show_readout("", None)
 
-    def _draw_routes(self) -> None:
-        """Every route side by side (metro-map style), the selected one wider and on top, with its stops."""
+    def _route_level(self, distance: float) -> float:
+        """Route tolerance level (scene units) for a camera ``distance`` units away: about half a pixel."""
+        fov, _ = self._camera_fov()
+        return route_tolerance(distance, fov_deg=float(np.degrees(fov)))
+
+    def _drawn_geom(self, name: str) -> RouteGeometry:
+        """Route ``name`` as drawn: simplified to the current level (the timeline keeps ``self.geoms``)."""
+        geom = self.geoms[name]
+        lods = self._route_lods.get(name)
+        if lods is None or lods.geom is not geom:
+            lods = self._route_lods[name] = RouteLevels(geom, self.app.frame.units_per_pct)
+        return lods.at(self._route_tol)
+
+    def _draw_routes(self, pose=None, distance: float | None = None) -> None:
+        """Every route side by side (metro-map style), the selected one wider and on top, with its stops.
+
+        Lines are simplified to about half a pixel for the camera ``distance`` (default: that of ``pose``, the
+        camera about to frame the routes, else the tab's camera now); the timeline keeps the full detail."""
+        if distance is None:
+            distance = float(np.linalg.norm(pose[0] - pose[1])) if pose is not None else self.camera_distance()
+        self._route_tol = self._route_level(distance)
         self.scene.remove_by_name("/trip/routes")
-        for i, (name, geom) in enumerate(self.geoms.items()):
+        for i, name in enumerate(self.geoms):
+            geom = self._drawn_geom(name)
             rgb = planner_color(name, i)
             off = self.route_offset(name)
             sel = name == self.selected
@@ -1441,10 +1481,12 @@ class ExplorerSession:
         upp = self.app.frame.units_per_pct
         cap = float((self.trips[self.selected].options or {}).get("charge_cap_pct", 80.0))
         off = self.wall_offset()
+        geom = self._drawn_geom(self.selected)  # wall and lines from one simplified polyline
         wall = soc_ribbon(geom, upp, off)
         self.scene.add_mesh_simple("/trip/ribbon/wall", wall.vertices, wall.faces, color=rgb, opacity=0.72,
                                    side="double", cast_shadow=False, receive_shadow=False)
-        self.scene.add_line_segments("/trip/ribbon/cap", cap_lines(geom, cap, upp, off), (235, 235, 235),
+        self.scene.add_line_segments("/trip/ribbon/cap", cap_lines(geom, cap, upp, off, dash_units=0.6),
+                                     (235, 235, 235),
                                      thickness=1.2, thickness_units="screen")
         self.scene.add_line_segments("/trip/ribbon/floor", cap_lines(geom, 0.0, upp, off, dash=1), rgb,
                                      thickness=1.0, thickness_units="screen")
@@ -1514,7 +1556,8 @@ def _geography(graph, frame: MapFrame):
         from vega_viz.basemap import CityLabels, build_basemap
 
         bbox = graph.meta.get("bbox") or graph.bbox
-        drawing = build_basemap(frame, bbox)
+        # a light overview (every segment costs each software-rendered frame), the detail when zoomed in
+        drawing = build_basemap(frame, bbox, max_segments=BASEMAP_SEGMENTS)
         places = region_places(graph.region, min_population=1000, bbox=bbox)
         labels = CityLabels.build(frame, places.lat, places.lon, places.population, list(places.name),
                                   bounds=drawing.clip_units)

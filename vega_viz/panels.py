@@ -221,8 +221,9 @@ class Panels:
         self.progress.value = 0.0
         self.set_status(text)
 
-    def show_results(self, session: ExplorerSession) -> None:
-        """Refresh route choice, timeline range, itinerary, chart and compare table after a plan."""
+    def show_results(self, session: ExplorerSession, chart: bool = True) -> None:
+        """Refresh route choice, timeline range, itinerary, chart (unless ``chart`` is False: the caller moves
+        the timeline next, which draws it) and compare table after a plan."""
         names = list(session.geoms)
         self.compare.content = compare_markdown(session.trips, session.errors)
         if names:
@@ -250,7 +251,8 @@ class Panels:
         if self.route_panel is not None:
             self.route_panel.visible = bool(names)
         self.show_itinerary(session)
-        self.set_chart(session)
+        if chart or not names:
+            self.set_chart(session)
 
     def show_itinerary(self, session: ExplorerSession) -> None:
         """One button per itinerary row of the selected route (a click seeks the timeline and the camera)."""
