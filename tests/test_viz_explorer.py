@@ -270,7 +270,7 @@ def test_defect10_failure_messages_say_what_failed_and_what_to_try(graph_fr):
     from vega_core.planners.simulate import point_text, unreachable_reason
 
     k = int(np.argmin(np.hypot(graph_fr.lat_deg - 48.85, graph_fr.lon_deg - 2.35)))
-    assert "Paris" in point_text(graph_fr, k)
+    assert "Paris" in point_text(graph_fr, k) and "near near" not in point_text(graph_fr, k)
     msg = unreachable_reason(graph_fr, k, k)
     assert "node" not in msg and "pick places" in msg
 

@@ -324,17 +324,16 @@ def explorer_page(region: str, width: int = README_VIEWPORT[0], height: int = RE
         app.stop_warm_up()
 
 
-def readme_screenshots(regions=("fr", "us"), out_dir: str | Path | None = None,
-                       raw_dir: str | Path | None = None) -> list[Path]:
-    """Regenerate the README pictures: for each region, its preset (``README_PRESETS``) planned at 1280×720,
-    saved as ``explorer_<region>.png`` (256 colours) in ``out_dir`` (default ``assets/screenshots``) and the
-    full-colour screenshot in ``raw_dir`` (default ``artifacts/browser``)::
+def readme_screenshots(regions, out_dir: str | Path, raw_dir: str | Path | None = None) -> list[Path]:
+    """Make the README pictures: for each region, its preset (``README_PRESETS``) planned at 1280×720, saved
+    as ``explorer_<region>.png`` (256 colours) in ``out_dir`` (explicit: pass ``assets/screenshots`` to replace
+    the shipped pictures) and the full-colour screenshot in ``raw_dir`` (default ``$VEGA_ARTIFACTS/browser``,
+    else ``./artifacts/browser``)::
 
-        VEGA_MIRROR=../shared/data .venv/bin/python -m vega_viz.browser readme fr us
+        VEGA_MIRROR=../shared/data .venv/bin/python -m vega_viz.browser readme fr us --out assets/screenshots
     """
-    repo = Path(__file__).resolve().parent.parent
-    out_dir = Path(out_dir) if out_dir else repo / "assets" / "screenshots"
-    raw_dir = Path(raw_dir) if raw_dir else Path(os.environ.get("VEGA_ARTIFACTS", repo / "artifacts")) / "browser"
+    out_dir = Path(out_dir)
+    raw_dir = Path(raw_dir) if raw_dir else Path(os.environ.get("VEGA_ARTIFACTS", "artifacts")) / "browser"
     out = []
     for region in regions:
         with explorer_page(region) as (_app, page):
@@ -349,9 +348,9 @@ if __name__ == "__main__":
 
     ap = argparse.ArgumentParser(description="explorer screenshots in headless Chromium")
     sub = ap.add_subparsers(dest="cmd", required=True)
-    rd = sub.add_parser("readme", help="regenerate assets/screenshots/explorer_<region>.png")
+    rd = sub.add_parser("readme", help="make explorer_<region>.png (the README pictures) in --out")
     rd.add_argument("regions", nargs="*", default=["fr", "us"])
-    rd.add_argument("--out-dir", default=None)
+    rd.add_argument("--out", required=True, help="folder (assets/screenshots replaces the shipped pictures)")
     a = ap.parse_args()
-    for p in readme_screenshots(a.regions, a.out_dir):
+    for p in readme_screenshots(a.regions, a.out):
         print(f"{p} ({p.stat().st_size / 1024:.0f} KB)")

@@ -156,7 +156,7 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
             # no charger in reach: keep driving while the reserve holds
         if nb < reserve or b - em.peak_pct[e] < reserve:
             nb = min(nb, b - em.peak_pct[e])
-            return actions, False, (f"the greedy charging rule runs out of charge near {point_text(graph, u)}: "
+            return actions, False, (f"the greedy charging rule runs out of charge {point_text(graph, u)}: "
                                     f"SoC would drop to {nb:.1f} % (below the {reserve:g} % reserve) with no unused "
                                     f"charger in reach; the 'optimal' planner finds a plan where one exists, or "
                                     f"start with more charge or a lower reserve")

@@ -239,15 +239,16 @@ def check_endpoints(graph: RoadGraph, start: int, goal: int) -> None:
 
 
 def point_text(graph: RoadGraph, node: int) -> str:
-    """Where ``node`` is, for messages: the nearest populated place ("near Salina, KS") where the gazetteer
-    knows the region, else the coordinates ("38.84, -97.61")."""
+    """Where ``node`` is, for messages: "at Salina, KS", "near Salina, KS" or "45 km NW of Salina, KS" (the
+    nearest populated place, where the gazetteer knows the region), else "at 38.840, -97.610"."""
     lat, lon = float(graph.lat_deg[node]), float(graph.lon_deg[node])
     try:
         from vega_core.places import describe_point
 
-        return describe_point(lat, lon, graph.region)
+        where = describe_point(lat, lon, graph.region)
     except (ImportError, ValueError, KeyError, OSError):
-        return f"{lat:.3f}, {lon:.3f}"
+        return f"at {lat:.3f}, {lon:.3f}"
+    return where if where.startswith("near ") or " of " in where else f"at {where}"
 
 
 def unreachable_reason(graph: RoadGraph, start: int, goal: int) -> str:

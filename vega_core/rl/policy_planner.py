@@ -117,12 +117,12 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
             arrived = True
         elif info["depleted"]:
             reason = (f"the learned policy ran the battery down to {env.soc:.1f} % (reserve {options.reserve_pct:g} %) "
-                      f"near {point_text(fg, env.node)}, {env.d_t:.0f} km from the goal: 'optimal' finds a plan "
+                      f"{point_text(fg, env.node)}, {env.d_t:.0f} km from the goal: 'optimal' finds a plan "
                       f"where one exists, or start with more charge")
             break
         elif trunc:
             reason = (f"the learned policy used its {env.n_max} decisions and stopped {env.d_t:.0f} km from the goal "
-                      f"(near {point_text(fg, env.node)}): use 'optimal' or 'astar' for this trip")
+                      f"({point_text(fg, env.node)}): use 'optimal' or 'astar' for this trip")
             break
     actions = [CHARGE if r.action == "charge" else int(r.edge) for r in env.history]
     if arrived and env.node != fgoal:
