@@ -1499,13 +1499,17 @@ class ExplorerSession:
         self.scene.add_label("/trip/ribbon/cap_label", f"{cap:.0f} % cap", position=(float(x0), float(y0),
                              cap * upp), anchor="bottom-left")
 
+    def _selected_stops(self) -> tuple[RouteGeometry | None, list[dict]]:
+        """(geometry, stops with their step range) of the selected route; (None, []) without one."""
+        if self.selected not in self.geoms:
+            return None, []
+        geom = self.geoms[self.selected]
+        return geom, stops_with_index(self.trips[self.selected], geom)
+
     def _draw_stop_points(self) -> None:
         """The selected route's stops as dots of a constant size on screen."""
         self.scene.remove_by_name("/trip/stops/points")
-        if self.selected not in self.geoms:
-            return
-        geom = self.geoms[self.selected]
-        stops = stops_with_index(self.trips[self.selected], geom)
+        geom, stops = self._selected_stops()
         if not stops:
             return
         rgb = planner_color(self.selected, list(self.geoms).index(self.selected))
@@ -1518,10 +1522,7 @@ class ExplorerSession:
         """Label the selected route's stops that have room at the current zoom (biggest dwell first, at least
         ~130 px apart and away from the start and goal labels), so labels never pile up."""
         self.scene.remove_by_name("/trip/stops/labels")
-        if self.selected not in self.geoms:
-            return
-        geom = self.geoms[self.selected]
-        stops = stops_with_index(self.trips[self.selected], geom)
+        geom, stops = self._selected_stops()
         if not stops:
             return
         spacing = 0.21 * self.camera_distance()
