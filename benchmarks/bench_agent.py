@@ -1,14 +1,21 @@
 """Benchmark the VEGA policy planners against ``astar`` and the exact ``optimal`` (same graph, vehicle, options).
 
 Routes: SF->NY (us), Paris->Toulouse (fr, zero-shot), Tokyo->Fukuoka (jp, zero-shot) and ``--pairs`` random
-long US pairs (haversine distance uniform in [--min-km, --max-km], inside the giant component, fixed seed).
+long pairs in ``--region`` (haversine distance uniform in [--min-km, --max-km], inside the region's giant
+component, fixed seed). ``--region us`` (the default: 500-3000 km, seed 0) gives the 50 benchmark pairs;
+``--region fr`` / ``--region jp`` (300-1200 km, seeds :data:`ZERO_SHOT_SEEDS`, fixed before any training on
+them) the zero-shot evaluation sets: the policy is trained on the US only.
 For each trip: feasibility, total time, stops, min SoC (from the shared simulator's re-simulation) and
 planning time; gaps are ``total_h / total_h(reference) - 1`` on trips where both are feasible.
 
 Usage::
 
     VEGA_MIRROR=../shared/data .venv/bin/python benchmarks/bench_agent.py [--pairs 50] [--policy FILE] \
-        [--setting default|flat|paper] [--out benchmarks/results/agent.json]
+        [--region us|fr|jp] [--setting default|flat|paper] [--out benchmarks/results/agent.json]
+
+    # zero-shot sets (30 pairs each, 300-1200 km, seeds ZERO_SHOT_SEEDS)
+    .venv/bin/python benchmarks/bench_agent.py --region fr --pairs 30 --no-named \
+        --planners vega vega-raw optimal --out benchmarks/results/agent_zeroshot_fr.json
 
 ``--setting default`` (the default) runs every planner under the realistic defaults (``PlanOptions()``: 10 %
 reserve and arrival, 5 min per stop, site power, the most recent charger list, grade-aware energy);
@@ -65,23 +72,81 @@ def setting_options(name: str) -> PlanOptions:
     return SETTINGS[name]()
 
 
+#: seeds of the zero-shot random-pair sets (fr / jp), chosen before any training on them and distinct from every
+#: seed used for training or tuning (training 1 and its environments 1000-1015, benchmark 0, tuning 7 / 123,
+#: failure-finding 31 / 47 / 500 / 1001 / 1002): never tune on these pairs
+ZERO_SHOT_SEEDS = {"fr": 1501, "jp": 1502}
+
+#: per-region defaults of the random pairs: (min_km, max_km, seed)
+PAIR_DEFAULTS = {"us": (500.0, 3000.0, 0), "fr": (300.0, 1200.0, ZERO_SHOT_SEEDS["fr"]),
+                 "jp": (300.0, 1200.0, ZERO_SHOT_SEEDS["jp"])}
+
+
+def pair_defaults(region: str, min_km: float | None = None, max_km: float | None = None,
+                  seed: int | None = None) -> tuple[float, float, int]:
+    """``(min_km, max_km, seed)`` of the random pairs of ``region``, explicit values (not None) winning."""
+    d_min, d_max, d_seed = PAIR_DEFAULTS[region]
+    return (d_min if min_km is None else float(min_km), d_max if max_km is None else float(max_km),
+            d_seed if seed is None else int(seed))
+
+
 def machine() -> dict:
     return {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count()}
 
 
-def benchmark_pairs(graph, n: int, min_km: float, max_km: float, seed: int) -> list[tuple[int, int, float]]:
+def benchmark_pairs(graph, n: int, min_km: float, max_km: float, seed: int, stats: dict | None = None,
+                    max_redraws: int = 1000) -> list[tuple[int, int, float]]:
     """The ``n`` random long pairs ``(start, goal, d_km)`` of the benchmark: straight-line distance uniform in
-    ``[min_km, max_km]``, inside the giant component (sampled with the paper's Model 3 tables), seed ``seed``."""
+    ``[min_km, max_km]``, inside the giant component (sampled with the paper's Model 3 tables), seed ``seed``.
+
+    A distance the region cannot hold (France's giant component spans about 1,050 km: no pair at 1,150 km +-10 %)
+    is drawn again from the same generator, so the pairs stay a function of the seed; ``stats["redraws"]``
+    counts them (none in the US: its draws are those of the tracked results).
+    """
     from vega_core.rl.curriculum import PairSampler
     from vega_core.rl.policy_planner import get_tables
 
     sampler = PairSampler(get_tables(graph, load_vehicle("model3-pino")))
     rng = np.random.default_rng(seed)
-    out = []
+    out, redraws = [], 0
     for _ in range(n):
-        d = float(rng.uniform(min_km, max_km))
-        s, t = sampler.sample(rng, d, 0.1)
+        while True:
+            d = float(rng.uniform(min_km, max_km))
+            try:
+                s, t = sampler.sample(rng, d, 0.1)
+                break
+            except ValueError:
+                redraws += 1
+                if redraws > max_redraws:
+                    raise ValueError(f"region {graph.region!r} has almost no pairs in {min_km:g}-{max_km:g} km: "
+                                     f"lower --max-km") from None
         out.append((s, t, d))
+    if stats is not None:
+        stats["redraws"] = redraws
+    return out
+
+
+def node_latlon(graph, node: int) -> list[float]:
+    """``[lat, lon]`` of a node (5 decimals), to find a pair on a map."""
+    return [round(float(graph.lat_deg[node]), 5), round(float(graph.lon_deg[node]), 5)]
+
+
+def worst_pairs(rows: list[dict], planners: list[str], k: int = 5) -> dict:
+    """Per planner (not ``optimal``): the pairs it does not arrive on, then the ``k`` largest gaps to ``optimal``."""
+    if "optimal" not in planners:
+        return {}
+    out = {}
+    for p in planners:
+        if p == "optimal":
+            continue
+        fails = [{"i": i, **r["pair"], "reason": r[p].get("reason")} for i, r in enumerate(rows)
+                 if not r[p].get("feasible")]
+        gaps = sorted(((gap(r[p], r["optimal"]), i) for i, r in enumerate(rows)),
+                      key=lambda x: (x[0] is None, -(x[0] or 0.0)))
+        top = [{"i": i, **rows[i]["pair"], "gap_optimal": x, "total_h": rows[i][p]["total_h"],
+                "optimal_h": rows[i]["optimal"]["total_h"], "stops": rows[i][p]["stops"],
+                "optimal_stops": rows[i]["optimal"]["stops"]} for x, i in gaps[:k] if x is not None]
+        out[p] = {"failures": fails, "largest_gaps": top}
     return out
 
 
@@ -107,22 +172,26 @@ def summarise(rows: list[dict], planners: list[str]) -> dict:
         gaps_o = [x for x in (gap(r[p], r["optimal"]) for r in rows) if x is not None] \
             if "optimal" in planners else []
         feas = [x for x in res if x.get("feasible")]
-        out[p] = {"n": len(res), "success_rate": len(feas) / len(res) if res else float("nan"),
+        out[p] = {"n": len(res), "arrived": len(feas), "success_rate": len(feas) / len(res) if res else float("nan"),
                   "mean_stops": statistics.mean(x["stops"] for x in feas) if feas else None,
                   "gap_astar_mean": statistics.mean(gaps_a) if gaps_a else None,
                   "gap_astar_median": statistics.median(gaps_a) if gaps_a else None,
                   "gap_optimal_mean": statistics.mean(gaps_o) if gaps_o else None,
                   "gap_optimal_median": statistics.median(gaps_o) if gaps_o else None,
+                  "gap_optimal_max": max(gaps_o) if gaps_o else None,
                   "planning_s_median": statistics.median(x["planning_s"] for x in res)}
     return out
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--pairs", type=int, default=50, help="random long US pairs (default 50)")
-    ap.add_argument("--min-km", type=float, default=500.0)
-    ap.add_argument("--max-km", type=float, default=3000.0)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--pairs", type=int, default=50, help="random long pairs in --region (default 50)")
+    ap.add_argument("--region", choices=tuple(PAIR_DEFAULTS), default="us",
+                    help="region of the random pairs (default us; fr / jp: the zero-shot sets)")
+    ap.add_argument("--min-km", type=float, default=None, help="default: 500 (us), 300 (fr, jp)")
+    ap.add_argument("--max-km", type=float, default=None, help="default: 3000 (us), 1200 (fr, jp)")
+    ap.add_argument("--seed", type=int, default=None,
+                    help=f"pair seed (default: 0 for us, {ZERO_SHOT_SEEDS} for the zero-shot sets)")
     ap.add_argument("--planners", nargs="+", default=["vega", "vega-noexit", "vega-noprogress", "vega-raw", "vega-paper", "vega-paper-guarded", "astar",
                                                     "optimal"])
     ap.add_argument("--policy", help="policy checkpoint (default: the shipped one / $VEGA_POLICY)")
@@ -132,6 +201,7 @@ def main(argv=None) -> int:
                          "paper's setting (default: default)")
     ap.add_argument("--out", help="output JSON (default $VEGA_CACHE/runs/bench_agent/agent-SETTING.json)")
     a = ap.parse_args(argv)
+    a.min_km, a.max_km, a.seed = pair_defaults(a.region, a.min_km, a.max_km, a.seed)
     if a.policy:
         os.environ["VEGA_POLICY"] = a.policy
     from dataclasses import asdict
@@ -168,14 +238,17 @@ def main(argv=None) -> int:
                                        if k in ("feasible", "total_h", "stops", "min_soc_pct", "planning_s",
                                                 "gap_astar", "gap_optimal")} for p, r in row.items()}))
     if a.pairs > 0:
-        g = load_region("us", chargers=opts.chargers)
-        rows = []
-        for s, t, d in track(benchmark_pairs(g, a.pairs, a.min_km, a.max_km, a.seed), description="random US pairs"):
+        g = load_region(a.region, chargers=opts.chargers)
+        rows, draw = [], {}
+        pairs = benchmark_pairs(g, a.pairs, a.min_km, a.max_km, a.seed, stats=draw)
+        for s, t, d in track(pairs, description=f"random {a.region} pairs"):
             row = {p: run_one(g, p, s, t, vp, opts) for p in a.planners}
-            row["pair"] = {"start": s, "goal": t, "d_km": d}
+            row["pair"] = {"start": s, "goal": t, "d_km": d, "start_latlon": node_latlon(g, s),
+                           "goal_latlon": node_latlon(g, t)}
             rows.append(row)
-        result["pairs"] = {"n": a.pairs, "min_km": a.min_km, "max_km": a.max_km, "seed": a.seed,
-                           "summary": summarise(rows, a.planners), "rows": rows}
+        result["pairs"] = {"region": a.region, "n": a.pairs, "min_km": a.min_km, "max_km": a.max_km, "seed": a.seed,
+                           "redraws": draw.get("redraws", 0), "summary": summarise(rows, a.planners),
+                           "worst": worst_pairs(rows, a.planners), "rows": rows}
         print(json.dumps(result["pairs"]["summary"], indent=1))
     write_results(out, result, markdown)
     return 0
@@ -195,14 +268,28 @@ def markdown(r: dict) -> str:
                              f"{f(x.get('gap_astar'), '{:+.1%}')} | {f(x.get('gap_optimal'), '{:+.1%}')} |")
     if r["pairs"]:
         s = r["pairs"]["summary"]
-        lines.append(f"\n## {r['pairs']['n']} random US pairs ({r['pairs']['min_km']:.0f}-{r['pairs']['max_km']:.0f} km)\n")
-        lines.append("| planner | success | mean stops | gap vs astar (mean / median) | gap vs optimal (mean / median) | plan s (median) |")
+        pr = r["pairs"]
+        region = pr.get("region", "us")
+        lines.append(f"\n## {pr['n']} random {region.upper()} pairs "
+                     f"({pr['min_km']:.0f}-{pr['max_km']:.0f} km, seed {pr['seed']})\n")
+        lines.append("| planner | success | mean stops | gap vs astar (mean / median) | gap vs optimal (mean / median / max) | plan s (median) |")
         lines.append("|---|---|---|---|---|---|")
         for p, x in s.items():
             f = lambda v, fmt="{:+.1%}": "-" if v is None else fmt.format(v)  # noqa: E731
-            lines.append(f"| {p} | {x['success_rate']:.0%} | {f(x['mean_stops'], '{:.1f}')} | "
+            arrived = f" ({x['arrived']}/{x['n']})" if "arrived" in x else ""
+            lines.append(f"| {p} | {x['success_rate']:.0%}{arrived} | {f(x['mean_stops'], '{:.1f}')} | "
                          f"{f(x['gap_astar_mean'])} / {f(x['gap_astar_median'])} | "
-                         f"{f(x['gap_optimal_mean'])} / {f(x['gap_optimal_median'])} | {x['planning_s_median']:.3f} |")
+                         f"{f(x['gap_optimal_mean'])} / {f(x['gap_optimal_median'])} / {f(x.get('gap_optimal_max'))} | "
+                         f"{x['planning_s_median']:.3f} |")
+        for p, w in pr.get("worst", {}).items():
+            lines.append(f"\n`{p}`: {len(w['failures'])} failure(s)"
+                         + "".join(f"; pair {x['i']} ({x['start']} -> {x['goal']}, {x['d_km']:.0f} km): {x['reason']}"
+                                   for x in w["failures"]))
+            lines.append("\n| pair | start -> goal | km | gap | h | optimal h | stops | optimal stops |")
+            lines.append("|---|---|---|---|---|---|---|---|")
+            for x in w["largest_gaps"]:
+                lines.append(f"| {x['i']} | {x['start']} -> {x['goal']} | {x['d_km']:.0f} | {x['gap_optimal']:+.1%} | "
+                             f"{x['total_h']:.2f} | {x['optimal_h']:.2f} | {x['stops']} | {x['optimal_stops']} |")
     return "\n".join(lines) + "\n"
 
 

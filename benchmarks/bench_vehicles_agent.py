@@ -1,8 +1,10 @@
-"""The learned policy across vehicles: ``vega`` vs ``optimal`` on the same random US pairs for several presets.
+"""The learned policy across vehicles: ``vega`` vs ``optimal`` on the same random pairs for several presets.
 
 For each vehicle of ``--vehicles`` (any ``--vehicle`` name: preset key, model name, JSON file) every planner of
-``--planners`` plans the ``--pairs`` random long US pairs of ``benchmarks/bench_agent.py`` (same sampler, seed and
-distance range; the pairs are drawn once, with the paper's Model 3, so every vehicle drives the same trips) and
+``--planners`` plans the ``--pairs`` random long pairs of ``benchmarks/bench_agent.py`` in ``--region`` (same
+sampler, seed and distance range, per-region defaults included: ``--region fr`` / ``jp`` are the zero-shot sets
+of ``ZERO_SHOT_SEEDS``, 300-1200 km; the pairs are drawn once, with the paper's Model 3, so every vehicle drives
+the same trips) and
 optionally the three named routes. Per vehicle: success rate, mean stops, gap of total time to ``optimal``
 (mean, median, worst) and planning time.
 
@@ -10,7 +12,7 @@ Usage::
 
     VEGA_MIRROR=../shared/data .venv/bin/python benchmarks/bench_vehicles_agent.py [--pairs 50] \
         [--vehicles "model 3" "ioniq 5" "f-150 lightning" "bolt ev" "lucid air"] [--setting default|paper] \
-        [--out benchmarks/results/agent_vehicles.json]
+        [--region us|fr|jp] [--out benchmarks/results/agent_vehicles.json]
 
 Writes ``$VEGA_CACHE/runs/bench_agent/agent-vehicles-<setting>.json`` and ``.md`` unless ``--out`` names the file.
 The full run (5 vehicles x 50 pairs x 2 planners) takes tens of minutes on a 2-core machine; ``--pairs 2`` is a
@@ -31,9 +33,12 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_agent import (  # noqa: E402
     NAMED,
+    PAIR_DEFAULTS,
     benchmark_pairs,
     gap,
     machine,
+    node_latlon,
+    pair_defaults,
     run_one,
     setting_options,
     summarise,
@@ -50,16 +55,19 @@ DEFAULT_VEHICLES = ("model 3", "ioniq 5", "f-150 lightning", "bolt ev", "lucid a
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--vehicles", nargs="+", default=list(DEFAULT_VEHICLES), help="vehicle names or files")
-    ap.add_argument("--pairs", type=int, default=50, help="random long US pairs (default 50)")
-    ap.add_argument("--min-km", type=float, default=500.0)
-    ap.add_argument("--max-km", type=float, default=3000.0)
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--pairs", type=int, default=50, help="random long pairs in --region (default 50)")
+    ap.add_argument("--region", choices=tuple(PAIR_DEFAULTS), default="us",
+                    help="region of the random pairs (default us; fr / jp: the zero-shot sets)")
+    ap.add_argument("--min-km", type=float, default=None, help="default: 500 (us), 300 (fr, jp)")
+    ap.add_argument("--max-km", type=float, default=None, help="default: 3000 (us), 1200 (fr, jp)")
+    ap.add_argument("--seed", type=int, default=None, help="pair seed (default: bench_agent's for the region)")
     ap.add_argument("--planners", nargs="+", default=["vega", "optimal"])
     ap.add_argument("--named", action="store_true", help="also SF-NY / Paris-Toulouse / Tokyo-Fukuoka")
     ap.add_argument("--setting", choices=("default", "flat", "paper"), default="default")
     ap.add_argument("--policy", help="policy checkpoint (default: the shipped one / $VEGA_POLICY)")
     ap.add_argument("--out", help="output JSON (default $VEGA_CACHE/runs/bench_agent/agent-vehicles-SETTING.json)")
     a = ap.parse_args(argv)
+    a.min_km, a.max_km, a.seed = pair_defaults(a.region, a.min_km, a.max_km, a.seed)
     if a.policy:
         os.environ["VEGA_POLICY"] = a.policy
     from dataclasses import asdict
@@ -72,19 +80,22 @@ def main(argv=None) -> int:
     opts = setting_options(a.setting)
     vehicles = [load_vehicle(v) for v in a.vehicles]
     out = Path(a.out) if a.out else runs_dir() / "bench_agent" / f"agent-vehicles-{a.setting}.json"
-    g = load_region("us", chargers=opts.chargers)
-    pairs = benchmark_pairs(g, a.pairs, a.min_km, a.max_km, a.seed)
+    g = load_region(a.region, chargers=opts.chargers)
+    draw: dict = {}
+    pairs = benchmark_pairs(g, a.pairs, a.min_km, a.max_km, a.seed, stats=draw)
     result: dict = {"machine": machine(),
                     "policy": str(policy_path()), "planners": a.planners, "setting": a.setting,
-                    "options": asdict(opts), "pairs": {"n": a.pairs, "min_km": a.min_km, "max_km": a.max_km,
-                                                       "seed": a.seed}, "vehicles": {}}
+                    "options": asdict(opts), "pairs": {"region": a.region, "n": a.pairs, "min_km": a.min_km,
+                                                       "max_km": a.max_km, "seed": a.seed,
+                                                       "redraws": draw.get("redraws", 0)}, "vehicles": {}}
     with Progress() as bar:
         task = bar.add_task("vehicles x pairs", total=len(vehicles) * (len(pairs) + (len(NAMED) if a.named else 0)))
         for spec, vp in zip(a.vehicles, vehicles, strict=True):
             rows, named = [], {}
             for s, t, d in pairs:
                 row = {p: run_one(g, p, s, t, vp, opts) for p in a.planners}
-                row["pair"] = {"start": s, "goal": t, "d_km": d}
+                row["pair"] = {"start": s, "goal": t, "d_km": d, "start_latlon": node_latlon(g, s),
+                               "goal_latlon": node_latlon(g, t)}
                 rows.append(row)
                 bar.advance(task)
             if a.named:
@@ -98,6 +109,8 @@ def main(argv=None) -> int:
             worst = [x for x in (gap(r.get("vega", {}), r.get("optimal", {})) for r in rows) if x is not None]
             if "vega" in summary:
                 summary["vega"]["gap_optimal_max"] = max(worst) if worst else None
+                summary["vega"]["failures"] = [{"i": i, **r["pair"], "reason": r["vega"].get("reason")}
+                                               for i, r in enumerate(rows) if not r["vega"].get("feasible")]
             result["vehicles"][vp.name] = {"spec": spec, "battery_kwh": vp.battery_kwh, "dc_max_kw": vp.dc_max_kw,
                                            "summary": summary, "named": named, "rows": rows}
             print(vp.name, json.dumps(summary.get("vega", {}), default=str))
@@ -109,15 +122,19 @@ def markdown(r: dict) -> str:
     def pct(x):
         return "-" if x is None else f"{100 * x:+.1f}%"
 
+    def count(x):
+        return f" ({x['arrived']}/{x['n']})" if "arrived" in x else ""
+
     lines = [f"# The learned policy across vehicles\n\npolicy `{r['policy']}`, setting `{r['setting']}`, "
-             f"{r['pairs']['n']} random US pairs ({r['pairs']['min_km']:g}-{r['pairs']['max_km']:g} km, seed "
+             f"{r['pairs']['n']} random {r['pairs'].get('region', 'us').upper()} pairs "
+             f"({r['pairs']['min_km']:g}-{r['pairs']['max_km']:g} km, seed "
              f"{r['pairs']['seed']}), machine {r['machine']}\n",
              "| vehicle | battery kWh | DC kW | `vega` success | mean gap to `optimal` | median | worst | `optimal` "
              "success |", "|---|---|---|---|---|---|---|---|"]
     for name, v in r["vehicles"].items():
         sv, so = v["summary"].get("vega", {}), v["summary"].get("optimal", {})
         lines.append(f"| {name} | {v['battery_kwh']:g} | {v['dc_max_kw'] or '-'} | "
-                     f"{100 * sv.get('success_rate', float('nan')):.0f}% | {pct(sv.get('gap_optimal_mean'))} | "
+                     f"{100 * sv.get('success_rate', float('nan')):.0f}%{count(sv)} | {pct(sv.get('gap_optimal_mean'))} | "
                      f"{pct(sv.get('gap_optimal_median'))} | {pct(sv.get('gap_optimal_max'))} | "
                      f"{100 * so.get('success_rate', float('nan')):.0f}% |")
     return "\n".join(lines) + "\n"
