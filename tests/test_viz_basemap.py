@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from vega_viz import basemap as bm
+from vega_viz.lod import point_segment_distance
 from vega_viz.scene import MapFrame
 
 
@@ -121,7 +122,7 @@ def test_douglas_peucker_matches_the_recursive_definition():
             if b - a < 2:
                 continue
             mid = p[a + 1:b]
-            d = bm._seg_distance(mid, np.repeat(p[a:a + 1], len(mid), 0), np.repeat(p[b:b + 1], len(mid), 0))
+            d = point_segment_distance(mid, np.repeat(p[a:a + 1], len(mid), 0), np.repeat(p[b:b + 1], len(mid), 0))
             i = int(np.argmax(d))
             if d[i] > tol:
                 keep[a + 1 + i] = True

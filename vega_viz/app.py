@@ -34,7 +34,7 @@ import numpy as np
 
 from vega_core.planners.trip import PlanOptions, Trip
 from vega_viz.itinerary import itinerary_rows, parse_clock, stops_with_index
-from vega_viz.lod import LodConfig
+from vega_viz.lod import LodConfig, point_segment_distance
 from vega_viz.panels import CUSTOM_TRIP
 from vega_viz.plan_queue import PlanQueue, QueueRefused
 from vega_viz.scene import (
@@ -690,7 +690,8 @@ class ExplorerSession:
         best, best_d = None, tol
         for name, geom in self.geoms.items():
             off = offset_polyline(geom.xy, self.route_offset(name))
-            d = _point_polyline_distance(xy, off)
+            d = float(point_segment_distance(xy, off[:-1], off[1:]).min()) if len(off) > 1 \
+                else float(np.hypot(*(off[0] - xy)))
             if d <= best_d:
                 best, best_d = name, d
         return best
@@ -1575,18 +1576,6 @@ def _view_offset(dist: float, view_3d: bool, side: np.ndarray) -> np.ndarray:
     if not view_3d:
         return np.array([0.0, -0.02 * dist, dist])
     return np.append(side * dist * np.cos(np.radians(40)), dist * np.sin(np.radians(40)))
-
-
-def _point_polyline_distance(p: np.ndarray, xy: np.ndarray) -> float:
-    """Distance from point ``p`` (2,) to the polyline ``xy`` (K, 2), in its units."""
-    if xy.shape[0] == 1:
-        return float(np.hypot(*(xy[0] - p)))
-    a, b = xy[:-1], xy[1:]
-    d = b - a
-    L2 = np.maximum((d * d).sum(axis=1), 1e-18)
-    t = np.clip(((p - a) * d).sum(axis=1) / L2, 0.0, 1.0)
-    q = a + t[:, None] * d
-    return float(np.hypot(q[:, 0] - p[0], q[:, 1] - p[1]).min())
 
 
 __all__ = ["CHARGER_RGB", "Endpoint", "ExplorerApp", "ExplorerSession", "TimelineState", "TokenGate",

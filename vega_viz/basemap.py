@@ -34,6 +34,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from vega_viz.lod import point_segment_distance
+
 if TYPE_CHECKING:
     from vega_viz.scene import MapFrame
 
@@ -260,14 +262,6 @@ def _densify(pts: np.ndarray, offs: np.ndarray, max_step: float) -> tuple[np.nda
     return out, new_offs.astype(np.int64)
 
 
-def _seg_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance of points ``p`` to the segments ``a -> b`` (all (N, 2))."""
-    d = b - a
-    dd = np.einsum("ij,ij->i", d, d)
-    t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-    return np.linalg.norm(p - (a + t[:, None] * d), axis=1)
-
-
 def dp_importance(pts: np.ndarray, offs: np.ndarray, min_tolerance: float, max_rounds: int = 1000) -> np.ndarray:
     """Douglas-Peucker on many polylines at once, as a (P,) importance per point.
 
@@ -298,7 +292,7 @@ def dp_importance(pts: np.ndarray, offs: np.ndarray, min_tolerance: float, max_r
         kept = np.flatnonzero(keep)
         iv = np.searchsorted(kept, act, side="right") - 1
         ia, ib = kept[iv], kept[iv + 1]
-        d = _seg_distance(pts[act], pts[ia], pts[ib])
+        d = point_segment_distance(pts[act], pts[ia], pts[ib])
         block = np.flatnonzero(np.concatenate([[True], iv[1:] != iv[:-1]]))
         mx = np.maximum.reduceat(d, block)
         blk = np.repeat(np.arange(block.size), np.diff(np.concatenate([block, [act.size]])))

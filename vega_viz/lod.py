@@ -156,16 +156,15 @@ def simplify_network(xy_km: np.ndarray, u: np.ndarray, v: np.ndarray, rank: np.n
     return NetworkLod(best[0], best[1], best_cell, n_input)
 
 
-
 # ---------------------------------------------------------------------------- polylines (routes)
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Distance of the points ``p`` (M, D) to the segment ``a``-``b`` (D,)."""
-    ab = b - a
-    den = float(ab @ ab)
-    if den <= 0.0:
-        return np.linalg.norm(p - a, axis=1)
-    t = np.clip((p - a) @ ab / den, 0.0, 1.0)
-    return np.linalg.norm(p - (a + t[:, None] * ab), axis=1)
+def point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of points ``p`` to segments ``a``-``b`` (arrays of shape (..., D), broadcast against each other:
+    e.g. (M, D) points against one segment's (D,) ends, or N points against N segments); a zero-length
+    segment is its end point."""
+    d = b - a
+    dd = np.sum(d * d, axis=-1)
+    t = np.clip(np.sum((p - a) * d, axis=-1) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return np.linalg.norm(p - (a + t[..., None] * d), axis=-1)
 
 
 def simplify_polyline(xy: np.ndarray, tol_units: float, keep: np.ndarray | None = None) -> np.ndarray:
@@ -203,7 +202,7 @@ def simplify_polyline(xy: np.ndarray, tol_units: float, keep: np.ndarray | None 
     tol = float(tol_units)
     while stack:
         a, b = stack.pop()
-        d = _segment_distance(p[a + 1:b], p[a], p[b])
+        d = point_segment_distance(p[a + 1:b], p[a], p[b])
         j = int(np.argmax(d))
         if d[j] > tol:
             m = a + 1 + j
@@ -225,7 +224,7 @@ def polyline_deviation(xy: np.ndarray, idx: np.ndarray) -> float:
     worst = 0.0
     for a, b in zip(idx[:-1], idx[1:], strict=True):
         if b - a > 1:
-            worst = max(worst, float(_segment_distance(p[a + 1:b], p[a], p[b]).max()))
+            worst = max(worst, float(point_segment_distance(p[a + 1:b], p[a], p[b]).max()))
     return worst
 
 

@@ -433,23 +433,8 @@ class RouteLevels:
         return self._levels[tol]
 
 
-def routes_segments(geoms: dict[str, RouteGeometry], z: float | dict[str, float], offsets: dict[str, float],
-                    colors: dict[str, tuple[int, int, int]]) -> tuple[np.ndarray, np.ndarray]:
-    """All routes in one line-segments node: ``(segments (M, 2, 3) float32, colors (M, 2, 3) uint8)`` (one
-    draw call instead of one per planner; ``z`` per route or shared)."""
-    segs, cols = [], []
-    for name, geom in geoms.items():
-        zz = z[name] if isinstance(z, dict) else z
-        seg = route_segments(geom, zz, offsets.get(name, 0.0))
-        segs.append(seg)
-        cols.append(np.broadcast_to(np.asarray(colors[name], np.uint8), seg.shape).copy())
-    if not segs:
-        return np.zeros((0, 2, 3), np.float32), np.zeros((0, 2, 3), np.uint8)
-    return np.concatenate(segs), np.concatenate(cols)
-
-
 __all__ = ["CHARGER_RGB", "MAP_SPAN_UNITS", "ROUTE_SPACING_UNITS", "ROUTE_THICKNESS_PX", "ROUTE_TOL_UNITS",
            "MapFrame", "NetworkDrawing", "RibbonMesh", "RouteGeometry", "RouteLevels", "build_network_drawing",
            "cap_lines", "class_ranks", "dash_segments", "draw_network", "offset_polyline", "planner_color",
            "polyline_deviation", "ray_plane_hit", "route_lod", "route_segments", "route_tolerance",
-           "routes_segments", "simplify_polyline", "soc_ribbon", "stop_points", "view_tolerance"]
+           "simplify_polyline", "soc_ribbon", "stop_points", "view_tolerance"]
