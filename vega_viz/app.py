@@ -121,8 +121,9 @@ class TimelineState:
     next_stop: dict | None
 
 
-def timeline_state(trip: Trip, geom: RouteGeometry, t_h: float) -> TimelineState:
-    """The vehicle's state at trip time ``t_h`` (hours), interpolated within the step under way."""
+def timeline_state(trip: Trip, geom: RouteGeometry, t_h: float, stops: list[dict] | None = None) -> TimelineState:
+    """The vehicle's state at trip time ``t_h`` (hours), interpolated within the step under way (``stops``: the
+    route's :func:`~vega_viz.itinerary.stops_with_index`, when the caller has them already)."""
     n = len(trip.steps)
     t = float(np.clip(t_h, 0.0, geom.total_h))
     if n == 0:
@@ -139,7 +140,7 @@ def timeline_state(trip: Trip, geom: RouteGeometry, t_h: float) -> TimelineState
     charging = trip.steps[i].action == "charge" and not arrived and 0.0 < f < 1.0
     nxt = None
     if not arrived:
-        for stop in stops_with_index(trip, geom):
+        for stop in stops if stops is not None else stops_with_index(trip, geom):
             if stop["last_step"] >= i:
                 nxt = stop
                 break
@@ -586,6 +587,7 @@ class ExplorerSession:
         self._queries: dict[str, dict[str, str]] = {}  #: suggestion label -> resolver query, per end
         self._stale = False  #: settings changed since the shown routes were planned
         self.view_3d = False  #: the SoC ribbon and a side view (else a north-up map)
+        self._stops: dict[str, tuple] = {}  #: route name -> (its geometry, its stops): see stops()
         self._quiet_time = False  #: the session sets the timeline slider itself (no callback work)
         self._typing: dict[str, tuple] = {}  #: number boxes whose value waits for more digits (see _take_number)
         self._reframe = (0.0, 0.0)  #: (until, canvas aspect) after framing the routes (frame again if it changes)
@@ -1239,7 +1241,16 @@ class ExplorerSession:
         if name not in self.geoms:
             return None
         t = self.panels.time_h() if t_h is None else float(t_h)
-        return timeline_state(self.trips[name], self.geoms[name], t)
+        return timeline_state(self.trips[name], self.geoms[name], t, self.stops(name))
+
+    def stops(self, name: str) -> list[dict]:
+        """The charging stops of route ``name`` (:func:`~vega_viz.itinerary.stops_with_index`), computed once per
+        plan: the timeline asks for them on every slider move."""
+        geom = self.geoms[name]
+        hit = self._stops.get(name)
+        if hit is None or hit[0] is not geom:
+            hit = self._stops[name] = (geom, stops_with_index(self.trips[name], geom))
+        return hit[1]
 
     def _atomic(self):
         """Group outgoing messages so the tab applies them in one frame (no-op without a client)."""
@@ -1505,7 +1516,7 @@ class ExplorerSession:
         if self.selected not in self.geoms:
             return None, []
         geom = self.geoms[self.selected]
-        return geom, stops_with_index(self.trips[self.selected], geom)
+        return geom, self.stops(self.selected)
 
     def _draw_stop_points(self) -> None:
         """The selected route's stops as dots of a constant size on screen."""

@@ -277,7 +277,6 @@ class Panels:
     def set_chart(self, session: ExplorerSession) -> None:
         """The SoC chart (selected route emphasised, its stops as points, reserve and cap lines, h:mm axis)
         and the elevation chart (when the routes have terrain)."""
-        from vega_viz.itinerary import stops_with_index
         from vega_viz.scene import planner_color
 
         names = tuple(session.geoms)
@@ -291,7 +290,7 @@ class Panels:
         x = data[0]
         trip = session.trips[sel]
         geom = session.geoms[sel]
-        stops_t = [float(geom.t_h[s["first_step"]]) for s in stops_with_index(trip, geom)]
+        stops_t = [float(geom.t_h[s["first_step"]]) for s in session.stops(sel)]
         opts = trip.options or {}
         reserve = float(opts.get("reserve_pct", 0.0))
         cap = float(opts.get("charge_cap_pct", 80.0))
