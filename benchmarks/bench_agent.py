@@ -63,6 +63,53 @@ def run_one(graph, planner: str, s: int, g: int, vp, opts) -> dict:
             "min_soc_pct": m["min_soc_pct"], "arrival_soc_pct": m["arrival_soc_pct"], "planning_s": m["planning_s"], "decisions": trip.options.get("decisions")}
 
 
+class Reference:
+    """Rows of earlier result files (this script's or ``bench_vehicles_agent.py``'s) reused for ``planners`` whose
+    code and inputs have not changed, so that a policy benchmark does not re-run hours of exact searches.
+
+    A row is reused only when the vehicle name, every trip option and both endpoints' coordinates (5 decimals, so a
+    rebuilt graph whose node ids moved does not match) are the same; everything else is planned again. Reused
+    rows carry ``"reused_from"``.
+    """
+
+    def __init__(self, paths: list[str] | None, planners: tuple[str, ...] = ("optimal",)) -> None:
+        self.rows: dict[tuple, dict] = {}
+        self.planners = tuple(planners)
+        self.hits = 0
+        for path in paths or []:
+            r = json.loads(Path(path).read_text())
+            opts = _opts_key(r.get("options") or {})
+            groups = [(v, d.get("rows", [])) for v, d in r.get("vehicles", {}).items()]
+            if "pairs" in r and isinstance(r["pairs"], dict) and r["pairs"].get("rows"):
+                groups.append((load_vehicle("model3-pino").name, r["pairs"]["rows"]))  # bench_agent: the paper's car
+            for vname, rows in groups:
+                for row in rows:
+                    pr = row.get("pair", {})
+                    if "start_latlon" not in pr:
+                        continue
+                    for p in self.planners:
+                        if p in row:
+                            key = (p, vname, opts, tuple(pr["start_latlon"]), tuple(pr["goal_latlon"]))
+                            self.rows[key] = {**row[p], "reused_from": str(path)}
+
+    def run(self, graph, planner: str, s: int, g: int, vp, opts) -> dict:
+        """The reused row when there is one, else :func:`run_one`."""
+        from dataclasses import asdict
+
+        if planner in self.planners:
+            key = (planner, vp.name, _opts_key(asdict(opts)), tuple(node_latlon(graph, s)),
+                   tuple(node_latlon(graph, g)))
+            hit = self.rows.get(key)
+            if hit is not None:
+                self.hits += 1
+                return dict(hit)
+        return run_one(graph, planner, s, g, vp, opts)
+
+
+def _opts_key(d: dict) -> str:
+    return json.dumps(d, sort_keys=True, default=str)
+
+
 #: the trip options of ``--setting``
 SETTINGS = {"default": PlanOptions, "flat": lambda: PlanOptions(terrain=False), "paper": PlanOptions.paper}
 
@@ -200,8 +247,11 @@ def main(argv=None) -> int:
                     help="trip options: the realistic defaults (terrain on), the same on flat roads, or the "
                          "paper's setting (default: default)")
     ap.add_argument("--out", help="output JSON (default $VEGA_CACHE/runs/bench_agent/agent-SETTING.json)")
+    ap.add_argument("--reference", nargs="+", help="earlier result JSON files whose 'optimal' rows are reused where "
+                                                    "vehicle, options and endpoints match (see Reference)")
     a = ap.parse_args(argv)
     a.min_km, a.max_km, a.seed = pair_defaults(a.region, a.min_km, a.max_km, a.seed)
+    ref = Reference(a.reference)
     if a.policy:
         os.environ["VEGA_POLICY"] = a.policy
     from dataclasses import asdict
@@ -242,12 +292,12 @@ def main(argv=None) -> int:
         rows, draw = [], {}
         pairs = benchmark_pairs(g, a.pairs, a.min_km, a.max_km, a.seed, stats=draw)
         for s, t, d in track(pairs, description=f"random {a.region} pairs"):
-            row = {p: run_one(g, p, s, t, vp, opts) for p in a.planners}
+            row = {p: ref.run(g, p, s, t, vp, opts) for p in a.planners}
             row["pair"] = {"start": s, "goal": t, "d_km": d, "start_latlon": node_latlon(g, s),
                            "goal_latlon": node_latlon(g, t)}
             rows.append(row)
         result["pairs"] = {"region": a.region, "n": a.pairs, "min_km": a.min_km, "max_km": a.max_km, "seed": a.seed,
-                           "redraws": draw.get("redraws", 0), "summary": summarise(rows, a.planners),
+                           "redraws": draw.get("redraws", 0), "reused_rows": ref.hits, "summary": summarise(rows, a.planners),
                            "worst": worst_pairs(rows, a.planners), "rows": rows}
         print(json.dumps(result["pairs"]["summary"], indent=1))
     write_results(out, result, markdown)

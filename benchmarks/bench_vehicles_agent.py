@@ -34,6 +34,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from bench_agent import (  # noqa: E402
     NAMED,
     PAIR_DEFAULTS,
+    Reference,
     benchmark_pairs,
     gap,
     machine,
@@ -66,8 +67,11 @@ def main(argv=None) -> int:
     ap.add_argument("--setting", choices=("default", "flat", "paper"), default="default")
     ap.add_argument("--policy", help="policy checkpoint (default: the shipped one / $VEGA_POLICY)")
     ap.add_argument("--out", help="output JSON (default $VEGA_CACHE/runs/bench_agent/agent-vehicles-SETTING.json)")
+    ap.add_argument("--reference", nargs="+", help="earlier result JSON files whose 'optimal' rows are reused where "
+                                                    "vehicle, options and endpoints match (bench_agent.Reference)")
     a = ap.parse_args(argv)
     a.min_km, a.max_km, a.seed = pair_defaults(a.region, a.min_km, a.max_km, a.seed)
+    ref = Reference(a.reference)
     if a.policy:
         os.environ["VEGA_POLICY"] = a.policy
     from dataclasses import asdict
@@ -93,7 +97,7 @@ def main(argv=None) -> int:
         for spec, vp in zip(a.vehicles, vehicles, strict=True):
             rows, named = [], {}
             for s, t, d in pairs:
-                row = {p: run_one(g, p, s, t, vp, opts) for p in a.planners}
+                row = {p: ref.run(g, p, s, t, vp, opts) for p in a.planners}
                 row["pair"] = {"start": s, "goal": t, "d_km": d, "start_latlon": node_latlon(g, s),
                                "goal_latlon": node_latlon(g, t)}
                 rows.append(row)
@@ -114,7 +118,8 @@ def main(argv=None) -> int:
             result["vehicles"][vp.name] = {"spec": spec, "battery_kwh": vp.battery_kwh, "dc_max_kw": vp.dc_max_kw,
                                            "summary": summary, "named": named, "rows": rows}
             print(vp.name, json.dumps(summary.get("vega", {}), default=str))
-    write_results(out, result, markdown)
+            result["reused_rows"] = ref.hits
+            write_results(out, result, markdown)  # after every vehicle: a long run keeps what it has
     return 0
 
 

@@ -13,6 +13,8 @@ class Args:
     2-core CPU; the shipped ``assets/policy/vega_policy.pt``, 79 min); ``quick``: a 13-minute PPO time box
     (``assets/policy/vega_policy_quick.pt``;
     ``assets/policy/vega_policy_extended.pt`` came from ``quick --minutes 26 --action-set extended``);
+    ``realistic`` (issue 15): randomised library cars, reserves and initial SoC under the realistic defaults
+    (terrain, site power), 'vehicle' observation, warm-started from the shipped policy, 2 worker processes;
     ``tiny``: seconds (tests)."""
 
     config: str = "default"
@@ -33,6 +35,21 @@ class Args:
     """trip options of every episode: 'paper' (``PlanOptions.paper()``: reserve 0, no overhead, one curve, the
     2022 chargers; the shipped policy) or 'default' (the realistic ``PlanOptions()``: 10 % reserve and arrival,
     5 min per stop, each site's own power, the most recent chargers)"""
+    observation: str = "table2"
+    """observation set: 'table2' (the paper's 26 values) or 'vehicle' (26 + the car's consumption, range,
+    battery and charge-curve minutes, the next charge step's minutes at this site and the reserve; issue 15)"""
+    vehicles: str = ""
+    """randomised cars ('' = ``vehicle`` only): 'library:N' (N library cars spread over the consumption range,
+    the benchmark's five held out, vega_core.rl.conditions) or a comma-separated list; each episode draws one"""
+    reserve_min_pct: float = 0.0
+    """with ``vehicles``: each episode draws its reserve (= arrival minimum) uniformly from [min, max], %"""
+    reserve_max_pct: float = 20.0
+    """upper end of the drawn reserve, %"""
+    init_policy: str = ""
+    """warm start (no behaviour cloning) from this policy file ('shipped': assets/policy/vega_policy.pt); a
+    Table II policy is widened to the 'vehicle' observation with zero weights on the new inputs"""
+    workers: int = 0
+    """worker processes stepping the environments (0 = in the trainer's process; vega_core.rl.vector)"""
     initial_soc_pct: float = 80.0
     """SoC at the start of every episode, %"""
     start_soc_min_pct: float = 20.0
@@ -107,6 +124,10 @@ class Args:
 CONFIGS: dict[str, dict] = {
     "default": {},
     "quick": {"config": "quick", "minutes": 13.0, "bc_pairs": 360, "bc_epochs": 15, "reward": "time"},
+    # issue 15: one policy for every car, terrain and site power, trained on the US under the realistic defaults
+    "realistic": {"config": "realistic", "setting": "default", "observation": "vehicle", "vehicles": "library:24",
+                  "init_policy": "shipped", "bc_pairs": 0, "minutes": 45.0, "workers": 2, "initial_soc_pct": 90.0,
+                  "reward": "time"},
     "tiny": {"config": "tiny", "region": "fr", "total_timesteps": 1024, "minutes": 0.0, "num_envs": 4, "num_steps": 64,
              "batch_growth": 1, "bc_pairs": 6, "bc_epochs": 2, "bc_max_km": 60.0, "long_max_km": 200.0,
              "hidden": 32, "checkpoint_every": 2, "update_epochs": 2, "num_minibatches": 2, "progress": False},

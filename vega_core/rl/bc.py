@@ -18,7 +18,7 @@ from torch import nn
 
 from vega_core.energy.physics import DEFAULT_CHARGING_CURVE
 from vega_core.planners.trip import PlanOptions
-from vega_core.rl.features import CHARGE_ACTION, N_ACTIONS, OBS_DIM, normalise
+from vega_core.rl.features import CHARGE_ACTION, N_ACTIONS, normalise
 from vega_core.rl.policy import MaskedPolicy
 
 TeacherSteps = list[tuple[str, int]]  # [("move"|"charge", node after the step), ...]
@@ -30,7 +30,7 @@ class TeacherData:
 
     Attributes
     ----------
-    obs : (n, 26) float64     raw observations
+    obs : (n, D) float64      raw observations (D = 26, or 32 for the 'vehicle' observation)
     masks : (n, 9) bool       action masks
     actions : (n,) int64      teacher actions in the 9-action space
     stats : dict              trips, moves, covered moves, coverage, charge actions, failures
@@ -176,7 +176,7 @@ def collect_teacher_data(graph, tables, pairs: list[tuple[int, int]], options: P
     st["samples"] = len(acts)
     st["top1_rate"] = st["top1"] / st["covered_moves"] if st["covered_moves"] else float("nan")
     if not acts:
-        return TeacherData(np.zeros((0, OBS_DIM)), np.zeros((0, N_ACTIONS), bool), np.zeros(0, np.int64), st)
+        return TeacherData(np.zeros((0, env.obs_dim)), np.zeros((0, N_ACTIONS), bool), np.zeros(0, np.int64), st)
     return TeacherData(np.asarray(obs), np.asarray(masks), np.asarray(acts, dtype=np.int64), st)
 
 

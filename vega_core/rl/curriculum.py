@@ -107,4 +107,5 @@ class Curriculum:
                 a, b = pairs.sample(rng, self.stages_km[0], 0.5)
             return a, b, s
 
+        sampler.curriculum = self  # vega_core.rl.vector sets the stage of a worker's copy through this
         return sampler

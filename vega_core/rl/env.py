@@ -17,7 +17,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import gymnasium as gym
 import numpy as np
@@ -30,12 +30,13 @@ from vega_core.rl.features import (
     K_NEIGHBOURS,
     N_ACTIONS,
     NEAR_GOAL_KM,
-    OBS_DIM,
     GraphTables,
     curriculum_stage_for,
     first_target_kwh,
     need_ahead_pct,
+    obs_dim,
     raw_observation,
+    reduced_times,
 )
 from vega_core.rl.reward import RewardConfig, step_reward
 
@@ -134,6 +135,16 @@ class EVRoutingEnv(gym.Env):
         (%) + the SoC needed for the goal when that fits under the cap, i.e. the last stop, else for the nearest
         charger ahead, ``need_ahead()[0]``): moves are masked below that level, charging above it. None
         (default, as trained): the policy decides when to leave.
+    observation : str
+        ``"table2"`` (default: the paper's 26 values) or ``"vehicle"`` (26 + the six named slots of
+        :data:`vega_core.rl.features.VEHICLE_OBS_NAMES`: the car, the next charge step's minutes here, the
+        reserve; issue 15). Needs ``vehicle_obs`` or ``conditions``.
+    vehicle_obs : (4,) array, optional
+        :func:`vega_core.rl.features.vehicle_features` of the car ``tables`` was built for.
+    conditions : Conditions, optional
+        Randomised training conditions (:class:`vega_core.rl.conditions.Conditions`): each sampled episode
+        draws a car (its tables, site charging and features replace the environment's) and a reserve (also the
+        arrival minimum), then the initial SoC from ``start_soc_range`` above that reserve.
     strand_guard : bool
         Deployment guard (needs the network ranking and the charger macro): away from a charger, while the SoC
         above the reserve does not reach the nearest charger ahead or the goal (``need_ahead()[0]``), only the
@@ -153,7 +164,8 @@ class EVRoutingEnv(gym.Env):
                  topup_guard_pct: float | None = None, need_features: bool = False,
                  macro_guard: str = "none", topup_need: bool = False,
                  charge_exit_margin_pct: float | None = None, strand_guard: bool = False,
-                 site_charging=None, site_legs=None) -> None:
+                 site_charging=None, site_legs=None, observation: str = "table2",
+                 vehicle_obs: np.ndarray | None = None, conditions=None) -> None:
         if ranking not in RANKINGS:
             raise ValueError(f"unknown candidate ranking {ranking!r}: use one of {RANKINGS}")
         if need_features and ranking != "network":
@@ -168,6 +180,13 @@ class EVRoutingEnv(gym.Env):
             raise ValueError(f"unknown loop guard {loop_guard!r}: use one of {LOOP_GUARDS}")
         if nmax_factor <= 0:
             raise ValueError("nmax_factor must be > 0")
+        self.observation = observation
+        self.obs_dim = obs_dim(observation)
+        if observation == "vehicle" and vehicle_obs is None and conditions is None:
+            raise ValueError("the 'vehicle' observation needs vehicle_obs (vehicle_features of the car) or conditions")
+        self.vehicle_obs = None if vehicle_obs is None else np.asarray(vehicle_obs, dtype=np.float64)
+        self.conditions = conditions
+        self.vehicle_name = ""  #: the drawn car's name under ``conditions``
         self.tables = tables
         self.reward_cfg = reward or RewardConfig()
         self.plan_options = options or PlanOptions()
@@ -204,7 +223,8 @@ class EVRoutingEnv(gym.Env):
         self._ws = None
         self._chg_target = None
         self._need_cache: dict[int, tuple[float, float, float]] = {}
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(OBS_DIM,), dtype=np.float64)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(self.obs_dim,), dtype=np.float64)
+        self._base_options = self.plan_options
         self.action_space = gym.spaces.Discrete(N_ACTIONS)
         self.node = self.goal = -1
         self._macro_failed_at = -1
@@ -229,9 +249,18 @@ class EVRoutingEnv(gym.Env):
         n = self.tables.n_nodes
         if not (0 <= start < n and 0 <= goal < n):
             raise ValueError(f"start {start} / goal {goal} outside the graph's 0..{n - 1} nodes")
+        sampled = "soc" not in options and "start" not in options
+        if sampled and self.conditions is not None:
+            self._use_conditions(*self.conditions.draw(self.np_random))
+        elif self.observation == "vehicle" and self.vehicle_obs is None:
+            raise ValueError("an explicit start/goal keeps the environment's own car: give vehicle_obs "
+                             "(vehicle_features of the car the tables were built for)")
         soc = float(options.get("soc", self.plan_options.initial_soc_pct))
-        if "soc" not in options and "start" not in options and self.start_soc_range is not None:
-            soc = float(self.np_random.uniform(*self.start_soc_range))
+        if sampled and self.start_soc_range is not None:
+            lo, hi = self.start_soc_range
+            if self.conditions is not None:  # start at least 10 points above the drawn reserve
+                lo = min(max(lo, self.plan_options.reserve_pct + 10.0), hi)
+            soc = float(self.np_random.uniform(lo, hi))
         if not 0.0 < soc <= 100.0:
             raise ValueError(f"initial SoC {soc}% outside (0, 100]")
         self.node, self.goal = start, goal
@@ -317,7 +346,7 @@ class EVRoutingEnv(gym.Env):
         self.time_h += dt_h
         self.t += 1
         self._refresh()
-        arrived = self.d_t < NEAR_GOAL_KM
+        arrived = self.d_t < NEAR_GOAL_KM and self.arrival_ok()
         depleted = self.soc <= self.reserve_pct
         terminated = arrived or depleted
         truncated = (not terminated) and self.t >= self.n_max
@@ -370,6 +399,18 @@ class EVRoutingEnv(gym.Env):
             m[0] = True  # dead end without charger: the null action keeps the episode well-defined
         return m
 
+    def arrival_ok(self) -> bool:
+        """Near the goal (``D_t < 5 km``), whether the rest of the way keeps the trip's floors: the SoC minus the
+        most the fastest path to the goal draws (:meth:`need_goal`) stays at or above the arrival minimum and
+        above the reserve. Without the network ranking (the paper's action set) it is always True, as in the
+        paper. Without this check an episode could end 5 km out with the charge the last few km need missing
+        (the deployed roll-out then arrived below the arrival minimum)."""
+        if self.t2g is None:
+            return True
+        o = self.plan_options
+        left = self.soc - self.need_goal()
+        return left >= o.arrive_floor_pct and left > o.reserve_pct
+
     def charge_exit_level_pct(self) -> float:
         """SoC (%) at which ``charge_exit_margin_pct`` ends a session here: reserve + margin + the need to reach
         the goal when that fits under the charge cap (the last stop), else the need to reach the nearest charger
@@ -400,6 +441,28 @@ class EVRoutingEnv(gym.Env):
         return hit
 
     # ------------------------------------------------------------------ internals
+    def _use_conditions(self, ctx, reserve_pct: float) -> None:
+        """Drive ``ctx`` (:class:`vega_core.rl.conditions.VehicleContext`) with ``reserve_pct`` as the reserve
+        and the arrival minimum from this episode on."""
+        self.tables = ctx.tables
+        self.site_charging = ctx.site_charging
+        self.vehicle_obs = ctx.features
+        self.vehicle_name = ctx.name
+        self.plan_options = replace(self._base_options, reserve_pct=float(reserve_pct), arrive_pct=float(reserve_pct))
+        self.reserve_pct = float(reserve_pct)
+        self._level_cache.clear()
+
+    def _extension(self) -> np.ndarray:
+        """(6,) the ``"vehicle"`` slots 26-31 (:data:`vega_core.rl.features.VEHICLE_OBS_NAMES`)."""
+        step_min = 0.0
+        cap = self.plan_options.charge_cap_pct
+        if self.tables.is_charger[self.node] and self.soc < cap:
+            b1 = charge_step(self.soc, cap)
+            step_min = (self.site_charging.charge_time_min(self.node, self.soc, b1) if self.site_charging is not None
+                        else float(self.curve.charge_time_min(self.soc, b1)))
+        # the floor the episode keeps: the reserve, plus the longest folded access leg in deployment (see __init__)
+        return np.concatenate([self.vehicle_obs, [step_min, self.reserve_pct]])
+
     def _drive_leg(self, k: int) -> float:
         """Drive the folded station's leg at this node (``k`` 0: out to the site, 2: back): SoC and energy
         bookkeeping; returns its hours."""
@@ -423,9 +486,6 @@ class EVRoutingEnv(gym.Env):
         if self.t2g is not None:
             # A*-style: Dijkstra on reduced times w + T(v) - T(u) (T = exact time to goal, so w' >= 0) settles
             # chargers in order of time-to-charger + time-from-charger-to-goal: the first one is the best.
-            if self._reduced_w is None:
-                t2g = np.where(np.isfinite(self.t2g), self.t2g, 1e3)
-                self._reduced_w = np.maximum(tb.edge_time_h + t2g[tb.indices] - t2g[tb.edge_src], 0.0)
             target = tb.is_charger.copy()
             target[list(self.visits)] = False
             guard = self.macro_guard
@@ -434,7 +494,7 @@ class EVRoutingEnv(gym.Env):
                 guard = "progress" if self.soc - self.reserve_pct > self.need_ahead()[0] else "none"
             if guard == "progress":
                 target &= self.t2g < self.t2g[self.node]
-            _, _, pedge, v = dijkstra_kernel(tb.indptr, tb.indices, self._reduced_w, tb.edge_energy_kwh,
+            _, _, pedge, v = dijkstra_kernel(tb.indptr, tb.indices, self._reduced(), tb.edge_energy_kwh,
                                              int(self.node), float(avail_kwh), target, -1)
             if v < 0:
                 return None
@@ -453,15 +513,16 @@ class EVRoutingEnv(gym.Env):
             v = int(tb.edge_src[e])
         edges.reverse()
         dt_total = 0.0
-        for e in edges:
-            energy = float(tb.edge_energy_kwh[e])
+        idx = np.asarray(edges, dtype=np.int64)
+        for e, energy, km, h, head in zip(edges, tb.edge_energy_kwh[idx].tolist(), tb.edge_length_km[idx].tolist(),
+                                          tb.edge_time_h[idx].tolist(), tb.indices[idx].tolist(), strict=True):
             self.soc = float(soc_after_move_pct(self.soc, energy, tb.battery_kwh))
             self.energy_kwh += energy
-            self.dist_km += float(tb.edge_length_km[e])
-            dt_total += float(tb.edge_time_h[e])
-            self.node = int(tb.indices[e])
-            self._visit(self.node)
-            self._log("move", self.node, e, energy, float(tb.edge_time_h[e]))
+            self.dist_km += km
+            dt_total += h
+            self.node = head
+            self._visit(head)
+            self._log("move", head, e, energy, h)
         self.in_session = False
         return dt_total
 
@@ -507,9 +568,6 @@ class EVRoutingEnv(gym.Env):
         if hit is not None:
             return hit
         tb = self.tables
-        if self._reduced_w is None:
-            t2g = np.where(np.isfinite(self.t2g), self.t2g, 1e3)
-            self._reduced_w = np.maximum(tb.edge_time_h + t2g[tb.indices] - t2g[tb.edge_src], 0.0)
         if self._chg_target is None:
             self._chg_target = tb.is_charger.copy()
             self._chg_target[list(self.visits)] = False
@@ -517,7 +575,7 @@ class EVRoutingEnv(gym.Env):
             n = tb.n_nodes
             if self._ws is None or self._ws[0].shape[0] != n:
                 self._ws = (np.full(n, np.inf), np.full(n, np.inf), np.full(n, np.inf), np.zeros(n, np.int64))
-        kwh = first_target_kwh(tb.indptr, tb.indices, tb.edge_time_h, tb.edge_energy_kwh, self._reduced_w,
+        kwh = first_target_kwh(tb.indptr, tb.indices, tb.edge_time_h, tb.edge_energy_kwh, self._reduced(),
                                int(self.node), self._chg_target, float(tb.battery_kwh), NEED_DETOUR_H, *self._ws)
         need_chg = min(100.0, 100.0 * max(0.0, kwh) / tb.battery_kwh) if np.isfinite(kwh) else 100.0
         need_path, need_goal = need_ahead_pct(tb.indptr, tb.indices, tb.edge_time_h, tb.edge_energy_kwh, self.t2g,
@@ -525,6 +583,14 @@ class EVRoutingEnv(gym.Env):
         out = (float(need_chg), float(need_path), float(need_goal))
         self._need_cache[self.node] = out
         return out
+
+    def _reduced(self) -> np.ndarray:
+        """(E,) reduced edge times ``max(0, w + T(v) - T(u))`` of this episode's goal (``T`` = ``t2g``, 1000 h
+        beyond the bounded search), built once per episode (:func:`vega_core.rl.features.reduced_times`)."""
+        if self._reduced_w is None:
+            tb = self.tables
+            self._reduced_w = reduced_times(tb.indptr, tb.indices, tb.edge_time_h, self.t2g)
+        return self._reduced_w
 
     def _visit(self, node: int) -> None:
         self.visits[node] = self.visits.get(node, 0) + 1
@@ -539,7 +605,8 @@ class EVRoutingEnv(gym.Env):
         return raw_observation(self.tables, self.node, self.goal, self.soc, self.d0, self.energy_kwh, self.dist_km,
                                self.stage, self.t, self.n_max, self.session_start_soc, self.cand_dists,
                                self.cand_count, cap_pct=self.plan_options.charge_cap_pct,
-                               need_next_pct=nn, need_path_pct=npth)
+                               need_next_pct=nn, need_path_pct=npth,
+                               extension=self._extension() if self.observation == "vehicle" else None)
 
     def _info(self) -> dict:
         return {"node": self.node, "goal": self.goal, "soc_pct": self.soc, "t": self.t, "n_max": self.n_max,

@@ -47,6 +47,51 @@ assert len(OBS_NAMES) == OBS_DIM
 IDX = {n: i for i, n in enumerate(OBS_NAMES)}
 NBR_SLICE = slice(IDX["nbr0_dist_goal_km"], IDX["nbr0_dist_goal_km"] + K_NEIGHBOURS)
 
+#: the named extension of the ``"vehicle"`` observation (issue 15), slots 26..31 after the 26 of Table II:
+#: what a policy needs to act for any car, site and reserve (:func:`vehicle_features`, ``EVRoutingEnv._extension``)
+VEHICLE_OBS_NAMES: tuple[str, ...] = (
+    "veh_kwh_per_100km",  # the car's flat-road consumption at V_REF_OBS_KMH, kWh/100 km
+    "veh_range_km",  # usable battery / that consumption, km
+    "veh_battery_kwh",  # usable battery B, kWh
+    "veh_charge_min_10_80",  # minutes from 10 to 80 % on the car's own curve (no site limit)
+    "site_min_next_step",  # minutes the next 5 % charge action takes here (site power and curve), 0 off a charger
+    "reserve_pct",  # the floor the episode keeps (%): the reserve, + the longest folded access leg when deployed
+)
+#: observation sets: ``"table2"`` (the paper's 26 values) and ``"vehicle"`` (26 + :data:`VEHICLE_OBS_NAMES`)
+OBS_SETS: dict[str, tuple[str, ...]] = {"table2": OBS_NAMES, "vehicle": OBS_NAMES + VEHICLE_OBS_NAMES}
+V_REF_OBS_KMH = 100.0  #: reference speed of ``veh_kwh_per_100km``, km/h
+
+
+def obs_dim(observation: str = "table2") -> int:
+    """Width of an observation set (26 or 32)."""
+    if observation not in OBS_SETS:
+        raise ValueError(f"unknown observation set {observation!r}: use one of {', '.join(OBS_SETS)}")
+    return len(OBS_SETS[observation])
+
+
+def vehicle_features(vehicle: VehicleParams) -> np.ndarray:
+    """(4,) float64 the per-car slots 26-29 of the ``"vehicle"`` observation: consumption at 100 km/h on a
+    flat road (kWh/100 km, :func:`vega_core.energy.physics.segment_energy_kwh`), range at that speed (km),
+    usable battery (kWh) and minutes from 10 to 80 % on the car's own curve (its DC maximum applies, no site
+    limit; the paper's polynomial when the car has none)."""
+    from vega_core.energy.charging import (
+        DEFAULT_CHARGING_CURVE,
+        capped_grid,
+        soc_grid,
+        tabulate,
+        vehicle_curve,
+    )
+    from vega_core.energy.physics import segment_energy_kwh
+
+    kwh_km = float(segment_energy_kwh(vehicle, 1.0, V_REF_OBS_KMH))
+    curve = vehicle_curve(vehicle) or DEFAULT_CHARGING_CURVE
+    grid = tabulate(curve)
+    if vehicle.dc_max_kw:
+        grid = capped_grid(grid, vehicle.battery_kwh, float(vehicle.dc_max_kw))
+    s = soc_grid()
+    minutes = float(np.interp(80.0, s, grid) - np.interp(10.0, s, grid))
+    return np.array([100.0 * kwh_km, vehicle.battery_kwh / max(kwh_km, 1e-6), vehicle.battery_kwh, minutes])
+
 
 @dataclass
 class GraphTables:
@@ -213,6 +258,23 @@ class GraphTables:
                    median_edge_km=float(np.median(length)), giant=giant, battery_kwh=float(vehicle.battery_kwh),
                    region=graph.region, indptr=indptr, indices=np.asarray(graph.indices, dtype=np.int64))
 
+    def for_vehicle(self, graph, vehicle: VehicleParams) -> GraphTables:
+        """The tables of another car on the same ``graph``: new edge energies, peaks and battery; every
+        topology array (and the cached reverse graph) shared with ``self``."""
+        from dataclasses import replace
+
+        from vega_core.planners.simulate import edge_model
+
+        if graph.n_nodes != self.n_nodes or graph.n_edges != self.edge_time_h.shape[0]:
+            raise ValueError("for_vehicle needs the graph these tables were built on")
+        em = edge_model(graph, vehicle)
+        out = replace(self, edge_energy_kwh=em.energy_kwh, edge_peak_kwh=em.peak_pct * vehicle.battery_kwh / 100.0,
+                      battery_kwh=float(vehicle.battery_kwh))
+        for k in ("charger_nodes", "edge_src", "reverse_time", "_no_targets"):  # car-independent cached values
+            if k in self.__dict__:
+                out.__dict__[k] = self.__dict__[k]
+        return out
+
     # ------------------------------------------------------------------ per-step helpers
     def dist_km(self, node, goal: int):
         """Haversine distance from ``node`` (int or array) to ``goal``, km."""
@@ -265,7 +327,7 @@ def raw_observation(tables: GraphTables, node: int, goal: int, soc_pct: float, d
                     energy_kwh: float, dist_km: float, stage: int, t: int, n_max: int,
                     session_start_soc_pct: float, cand_dists: np.ndarray, cand_count: int,
                     cap_pct: float = CHARGE_CAP_PCT, need_next_pct: float | None = None,
-                    need_path_pct: float | None = None) -> np.ndarray:
+                    need_path_pct: float | None = None, extension: np.ndarray | None = None) -> np.ndarray:
     """The 26 observation values with the paper's definitions (Table II, eq. obs_defs).
 
     Parameters
@@ -293,7 +355,7 @@ def raw_observation(tables: GraphTables, node: int, goal: int, soc_pct: float, d
     """
     d_t = float(tables.dist_km(node, goal))
     d_chg = float(tables.dist_charger_km[node])
-    x = np.empty(OBS_DIM, dtype=np.float64)
+    x = np.empty(OBS_DIM + (0 if extension is None else len(extension)), dtype=np.float64)
     x[0] = tables.phi[node]
     x[1] = tables.phi[goal]
     x[2] = d_t
@@ -317,6 +379,8 @@ def raw_observation(tables: GraphTables, node: int, goal: int, soc_pct: float, d
         x[12] = need_next_pct / CHARGE_STEP_PCT
     if need_path_pct is not None:
         x[25] = need_path_pct
+    if extension is not None:
+        x[OBS_DIM:] = extension
     return x
 
 
@@ -360,6 +424,23 @@ def need_ahead_pct(indptr, indices, edge_time_h, edge_energy_kwh, t2g, is_charge
     if nxt < 0.0:
         nxt = cap_kwh
     return min(nxt, cap_kwh) / battery_kwh * 100.0, max_pct
+
+
+@njit(cache=True, nogil=True)
+def reduced_times(indptr, indices, edge_time_h, t2g, beyond_h=1e3):
+    """(E,) float64 reduced edge times ``max(0, time(e) + T(head) - T(tail))`` for the exact times to the goal
+    ``t2g`` (N,) (h; ``beyond_h`` where the bounded backward search did not reach): Dijkstra on them settles
+    nodes in order of time-from-here plus time-to-goal, as A* with an exact heuristic. One pass over the edges."""
+    n = indptr.shape[0] - 1
+    out = np.empty(edge_time_h.shape[0])
+    for u in range(n):
+        tu = t2g[u] if np.isfinite(t2g[u]) else beyond_h
+        for e in range(indptr[u], indptr[u + 1]):
+            v = indices[e]
+            tv = t2g[v] if np.isfinite(t2g[v]) else beyond_h
+            r = edge_time_h[e] + tv - tu
+            out[e] = r if r > 0.0 else 0.0
+    return out
 
 
 @njit(cache=True, nogil=True)
@@ -411,10 +492,12 @@ def first_target_kwh(indptr, indices, weight, energy, detour, source, target_mas
 
 
 def normalise(x: np.ndarray) -> np.ndarray:
-    """Network input from raw observations (fixed transform, keeps shape ``(..., 26)``, float32).
+    """Network input from raw observations (fixed transform, keeps shape ``(..., 26)`` or ``(..., 32)``, float32).
 
     Distances are log-compressed; neighbour distances become the change in distance to goal relative to
     ``D_t`` (km / 5, clipped to [-3, 3]), which is what ranks the moves; SoC-like values are divided by 100.
+    The ``"vehicle"`` slots: consumption / 20 kWh/100 km, range / 500 km, battery / 100 kWh, minutes 10-80 % / 60,
+    next-step minutes / 10 (clipped at 3), reserve / 100.
     """
     x = np.asarray(x, dtype=np.float64)
     y = np.empty_like(x)
@@ -434,6 +517,13 @@ def normalise(x: np.ndarray) -> np.ndarray:
     y[..., 23] = x[..., 23]
     y[..., 24] = x[..., 24] / 100.0
     y[..., 25] = x[..., 25] / 100.0
+    if x.shape[-1] > OBS_DIM:
+        y[..., 26] = x[..., 26] / 20.0
+        y[..., 27] = x[..., 27] / 500.0
+        y[..., 28] = x[..., 28] / 100.0
+        y[..., 29] = x[..., 29] / 60.0
+        y[..., 30] = np.minimum(x[..., 30] / 10.0, 3.0)
+        y[..., 31] = x[..., 31] / 100.0
     return y.astype(np.float32)
 
 

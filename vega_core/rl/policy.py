@@ -1,6 +1,6 @@
 """Masked categorical MLP policy (actor) with a value head (critic), and a fast numpy forward for planning.
 
-Input: the normalised 26-value observation (:func:`vega_core.rl.features.normalise`); output: 9 logits,
+Input: the normalised observation, 26 values (Table II) or 32 (the "vehicle" set; :func:`vega_core.rl.features.normalise`); output: 9 logits,
 masked to ``-1e9`` where :meth:`EVRoutingEnv.action_masks` is False.
 
 Checkpoint format (weights only; nothing in a policy file can run code)
@@ -33,9 +33,10 @@ import torch
 from torch import nn
 from torch.distributions import Categorical
 
-from vega_core.rl.features import N_ACTIONS, OBS_DIM
+from vega_core.rl.features import N_ACTIONS, OBS_DIM, OBS_SETS
 
 MASK_VALUE = -1e9
+OBS_WIDTHS = frozenset(len(v) for v in OBS_SETS.values())  #: input widths a policy may have (26, 32)
 
 
 def _layer(i: int, o: int, std: float = float(np.sqrt(2))) -> nn.Linear:
@@ -50,16 +51,37 @@ class MaskedPolicy(nn.Module):
 
     Parameters
     ----------
-    hidden : int  width of the two hidden layers of each MLP
+    hidden : int   width of the two hidden layers of each MLP
+    obs_dim : int  input width: 26 (Table II) or 32 (the ``"vehicle"`` observation set,
+                   :data:`vega_core.rl.features.OBS_SETS`)
     """
 
-    def __init__(self, hidden: int = 128) -> None:
+    def __init__(self, hidden: int = 128, obs_dim: int = OBS_DIM) -> None:
         super().__init__()
+        if obs_dim not in OBS_WIDTHS:
+            raise ValueError(f"policy input width {obs_dim} is none of the observation sets' {sorted(OBS_WIDTHS)}")
         self.hidden = int(hidden)
-        self.actor = nn.Sequential(_layer(OBS_DIM, hidden), nn.Tanh(), _layer(hidden, hidden), nn.Tanh(),
+        self.obs_dim = int(obs_dim)
+        self.actor = nn.Sequential(_layer(obs_dim, hidden), nn.Tanh(), _layer(hidden, hidden), nn.Tanh(),
                                    _layer(hidden, N_ACTIONS, 0.01))
-        self.critic = nn.Sequential(_layer(OBS_DIM, hidden), nn.Tanh(), _layer(hidden, hidden), nn.Tanh(),
+        self.critic = nn.Sequential(_layer(obs_dim, hidden), nn.Tanh(), _layer(hidden, hidden), nn.Tanh(),
                                     _layer(hidden, 1, 1.0))
+
+    @classmethod
+    def widened_from(cls, other: MaskedPolicy, obs_dim: int) -> MaskedPolicy:
+        """A copy of ``other`` taking ``obs_dim >= other.obs_dim`` inputs: the extra input columns of both first
+        layers are zero, so the copy acts exactly as ``other`` until training gives them weight (a warm start
+        of a ``"vehicle"`` policy from a Table II one)."""
+        if obs_dim < other.obs_dim:
+            raise ValueError(f"cannot narrow a policy from {other.obs_dim} to {obs_dim} inputs")
+        new = cls(other.hidden, obs_dim)
+        state = {k: v.clone() for k, v in other.state_dict().items()}
+        for k in ("actor.0.weight", "critic.0.weight"):
+            w = torch.zeros(other.hidden, obs_dim, dtype=state[k].dtype)
+            w[:, :other.obs_dim] = state[k]
+            state[k] = w
+        new.load_state_dict(state)
+        return new
 
     def masked_logits(self, x: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
         """(B, 9) logits with masked actions at ``MASK_VALUE``."""
@@ -69,7 +91,7 @@ class MaskedPolicy(nn.Module):
         return self.critic(x).squeeze(-1)
 
     def get_action_and_value(self, x: torch.Tensor, mask: torch.Tensor, action: torch.Tensor | None = None):
-        """CleanRL-style: (action, log_prob, entropy, value) for a batch ``x`` (B, 26) and ``mask`` (B, 9)."""
+        """CleanRL-style: (action, log_prob, entropy, value) for a batch ``x`` (B, obs_dim) and ``mask`` (B, 9)."""
         dist = Categorical(logits=self.masked_logits(x, mask))
         if action is None:
             action = dist.sample()
@@ -85,7 +107,7 @@ class MaskedPolicy(nn.Module):
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(path.name + ".tmp")
         torch.save({k: v.detach().cpu() for k, v in self.state_dict().items()}, tmp)
-        doc = {"format": POLICY_FORMAT, "version": POLICY_VERSION, "hidden": self.hidden, "obs_dim": OBS_DIM,
+        doc = {"format": POLICY_FORMAT, "version": POLICY_VERSION, "hidden": self.hidden, "obs_dim": self.obs_dim,
                "n_actions": N_ACTIONS, "weights": path.name, "weights_sha256": _sha256(tmp), "meta": meta or {}}
         write_json_atomic(meta_path(path), doc)
         os.replace(tmp, path)
@@ -134,7 +156,7 @@ class MaskedPolicy(nn.Module):
             meta, hidden = doc.get("meta", {}), doc.get("hidden")
         if not isinstance(meta, dict):
             raise ValueError(f"policy {path}: metadata 'meta' must be a JSON object, got {type(meta).__name__}")
-        pol = cls(hidden=_hidden_of(state, path, hidden))
+        pol = cls(hidden=_hidden_of(state, path, hidden), obs_dim=int(state["actor.0.weight"].shape[1]))
         try:
             pol.load_state_dict(state)
         except (RuntimeError, KeyError, TypeError) as exc:
@@ -240,9 +262,9 @@ def _hidden_of(state, path: Path, hidden) -> int:
         raise ValueError(f"policy {path} holds no policy weights (expected a {{name: tensor}} state_dict); "
                          f"give a file written by 'vega train'")
     w = state.get("actor.0.weight")
-    if w is None or w.ndim != 2 or w.shape[1] != OBS_DIM:
-        raise ValueError(f"policy {path} has no actor input layer of width {OBS_DIM}; give a file written by "
-                         f"'vega train'")
+    if w is None or w.ndim != 2 or w.shape[1] not in OBS_WIDTHS:
+        raise ValueError(f"policy {path} has no actor input layer of width {' or '.join(map(str, sorted(OBS_WIDTHS)))}; "
+                         f"give a file written by 'vega train'")
     h = int(w.shape[0])
     if hidden is not None and (not isinstance(hidden, int) or isinstance(hidden, bool) or int(hidden) != h):
         raise ValueError(f"policy {path}: metadata says hidden={hidden!r} but the weights have {h}")

@@ -40,7 +40,7 @@ from vega_core.planners.simulate import CHARGE, build_trip, charging_table, edge
 from vega_core.planners.trip import PlanOptions, Trip
 from vega_core.rl import DEFAULT_POLICY, PAPER_POLICY
 from vega_core.rl.env import EVRoutingEnv, env_kwargs
-from vega_core.rl.features import GraphTables, normalise
+from vega_core.rl.features import GraphTables, normalise, vehicle_features
 from vega_core.rl.stations_view import FoldedStations, fold_stations
 
 TOPUP_GUARD_PCT = 50.0  #: ``vega``: no new charging stop at or above this SoC (tuned on SF-NY + 30 pairs, seed 123)
@@ -101,6 +101,10 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
     em = edge_model(graph, vehicle)
     legs = None if fold.identity else fold.leg_tables(em.energy_kwh, em.time_h)
     kw = env_kwargs(action_set)  # the issue-6 guards act with the network ranking only
+    observation = targs.get("observation", "table2")
+    kw["observation"] = observation
+    if observation == "vehicle":
+        kw["vehicle_obs"] = vehicle_features(vehicle)
     env = EVRoutingEnv(tables, options=options, nmax_factor=nmax_factor, loop_guard=loop_guard,
                        feasibility_mask=feasibility_mask, topup_guard_pct=topup_guard_pct, record=True,
                        macro_guard=macro_guard, topup_need=topup_need and kw["ranking"] == "network",

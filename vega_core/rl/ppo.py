@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -115,53 +115,98 @@ class _Recorder:
         rr.reset_time()
 
 
+@dataclass
+class TrainingSetup:
+    """Everything Phase A and B train on, built once from :class:`Args` (:meth:`build`); also what
+    ``benchmarks/bench_rl_throughput.py`` measures. ``graph`` is the folded view (chargers on road nodes, as the
+    policy is deployed: :mod:`vega_core.rl.stations_view`)."""
+
+    args: Args
+    graph: object
+    vehicle: object
+    options: object
+    tables: object
+    site_charging: object
+    reward: object
+    dim: int
+    env_kwargs: dict
+    conditions: object
+    soc_range: tuple[float, float]
+    curriculum: object
+    pairs: object
+    sampler: object = None
+
+    @classmethod
+    def build(cls, args: Args, graph=None) -> TrainingSetup:
+        from vega_core.energy.physics import load_vehicle
+        from vega_core.planners.simulate import charging_table
+        from vega_core.planners.trip import PlanOptions
+        from vega_core.rl.curriculum import Curriculum, PairSampler
+        from vega_core.rl.features import GraphTables, obs_dim, vehicle_features
+        from vega_core.rl.policy_planner import folded_view
+        from vega_core.rl.reward import RewardConfig
+
+        if args.setting not in ("paper", "default"):
+            raise ValueError(f"setting must be 'paper' or 'default', got {args.setting!r}")
+        # the shipped policy was trained in the paper's setting (reserve 0, no overhead, one curve, 2022 chargers)
+        options = PlanOptions.paper(initial_soc_pct=args.initial_soc_pct) if args.setting == "paper" \
+            else PlanOptions(initial_soc_pct=args.initial_soc_pct)
+        if graph is None:
+            from vega_core.graph import load_region
+
+            graph = load_region(args.region, chargers=options.chargers)
+        vehicle = load_vehicle(args.vehicle)
+        graph = folded_view(graph, vehicle, options).graph
+        tables = GraphTables.build(graph, vehicle)
+        ekw = {**env_kwargs(args.action_set), "observation": args.observation,
+               "vehicle_obs": vehicle_features(vehicle) if args.observation == "vehicle" else None}
+        curriculum = Curriculum(long_max_km=args.long_max_km)
+        pairs = PairSampler(tables)
+        out = cls(args, graph, vehicle, options, tables, charging_table(graph, vehicle, options),
+                  RewardConfig.preset(args.reward), obs_dim(args.observation), ekw,
+                  training_conditions(args, graph, options, tables),
+                  (min(args.start_soc_min_pct, args.initial_soc_pct), args.initial_soc_pct), curriculum, pairs)
+        out.sampler = curriculum.make_sampler(pairs)
+        return out
+
+    def make_env(self, i: int = 0):
+        """Phase B environment ``i`` (all share the curriculum sampler; seeds are given at reset)."""
+        from vega_core.rl.env import EVRoutingEnv
+
+        a = self.args
+        return EVRoutingEnv(self.tables, reward=self.reward, options=self.options, sampler=self.sampler,
+                            nmax_factor=a.nmax_factor, start_soc_range=self.soc_range, site_charging=self.site_charging,
+                            conditions=self.conditions, **self.env_kwargs)
+
+
 def train(args: Args, graph=None) -> dict:
     """Run Phase A (BC) and Phase B (PPO) and write the policy to ``args.out``; returns a summary dict."""
-    from vega_core.energy.physics import load_vehicle
-    from vega_core.planners.trip import PlanOptions
     from vega_core.rl.bc import collect_teacher_data, train_bc
-    from vega_core.rl.curriculum import Curriculum, PairSampler
-    from vega_core.rl.env import EVRoutingEnv
-    from vega_core.rl.features import GraphTables, normalise
+    from vega_core.rl.features import normalise
     from vega_core.rl.policy import MaskedPolicy
-    from vega_core.rl.reward import RewardConfig
+    from vega_core.rl.vector import VecEnv
 
     t_start = time.time()
     torch.set_num_threads(max(1, args.threads))
     torch.manual_seed(args.seed)
     torch.use_deterministic_algorithms(True)
-    if args.setting not in ("paper", "default"):
-        raise ValueError(f"setting must be 'paper' or 'default', got {args.setting!r}")
-    # the shipped policy was trained in the paper's setting (reserve 0, no overhead, one curve, 2022 chargers)
-    options = PlanOptions.paper(initial_soc_pct=args.initial_soc_pct) if args.setting == "paper" \
-        else PlanOptions(initial_soc_pct=args.initial_soc_pct)
-    if graph is None:
-        from vega_core.graph import load_region
-
-        graph = load_region(args.region, chargers=options.chargers)
-    # the policy's MDP has chargers on road nodes (the paper's): train on the folded view, as it is deployed
-    # (vega_core.rl.stations_view; the deployed roll-out adds the access legs back)
-    from vega_core.planners.simulate import charging_table
-    from vega_core.rl.policy_planner import folded_view
-
-    vehicle = load_vehicle(args.vehicle)
-    graph = folded_view(graph, vehicle, options).graph
-    site_charging = charging_table(graph, vehicle, options)
-    tables = GraphTables.build(graph, vehicle)
-    reward = RewardConfig.preset(args.reward)
-    ekw = env_kwargs(args.action_set)
-    soc_range = (min(args.start_soc_min_pct, args.initial_soc_pct), args.initial_soc_pct)
-    curriculum = Curriculum(long_max_km=args.long_max_km)
-    pairs = PairSampler(tables)
+    setup = TrainingSetup.build(args, graph)
+    graph, vehicle, options, tables, reward = setup.graph, setup.vehicle, setup.options, setup.tables, setup.reward
+    dim, ekw, conditions, soc_range = setup.dim, setup.env_kwargs, setup.conditions, setup.soc_range
+    curriculum, pairs = setup.curriculum, setup.pairs
     ckpt_path = Path(args.checkpoint) if args.checkpoint else \
         cache_dir() / "rl" / f"{args.config}-seed{args.seed}.ckpt"
 
     if ckpt_path.is_dir():
         raise ValueError(f"checkpoint {ckpt_path} is a directory: give a file path for --checkpoint")
-    policy = MaskedPolicy(args.hidden)
+    policy = MaskedPolicy(args.hidden, dim)
+    if args.init_policy:
+        policy = warm_start(args, dim)
     optimizer = torch.optim.Adam(policy.parameters(), lr=args.learning_rate, eps=1e-5)
     rec = _Recorder(args.rrd)
     summary: dict = {"args": asdict(args), "region": graph.region, "graph_nodes": graph.n_nodes}
+    if conditions is not None:
+        summary["vehicles"] = [c.name for c in conditions.contexts]
     global_step, update, ppo_elapsed = 0, 0, 0.0
     env_rng_states = None
     if args.resume and ckpt_path.is_file():
@@ -177,6 +222,8 @@ def train(args: Args, graph=None) -> dict:
         env_rng_states = ck["env_rng"]
         summary.update(ck.get("summary", {}))
         summary["resumed_from_update"] = update
+    elif args.init_policy:
+        summary["init_policy"] = str(args.init_policy)  # warm start: no behaviour cloning
     else:
         # ---------------------------------------------------------------- Phase A: behaviour cloning
         rng = np.random.default_rng(args.seed)
@@ -202,22 +249,10 @@ def train(args: Args, graph=None) -> dict:
             summary["bc"] = train_bc(policy, data, epochs=args.bc_epochs, lr=args.bc_lr, seed=args.seed)
 
     # -------------------------------------------------------------------- Phase B: PPO with curriculum
-    envs = [EVRoutingEnv(tables, reward=reward, options=options, sampler=curriculum.make_sampler(pairs),
-                         nmax_factor=args.nmax_factor, start_soc_range=soc_range, site_charging=site_charging, **ekw)
-            for _ in range(args.num_envs)]
-    obs_raw, masks = [], []
-    for i, e in enumerate(envs):
-        o, _ = e.reset(seed=args.seed * 1000 + i)
-        if env_rng_states is not None:
-            e.np_random.bit_generator.state = env_rng_states[i]
-            o, _ = e.reset()
-        obs_raw.append(o)
-        masks.append(e.action_masks())
-    obs_raw, masks = np.asarray(obs_raw), np.asarray(masks)
-    ep_ret = np.zeros(args.num_envs)
-    ep_len = np.zeros(args.num_envs, dtype=np.int64)
-    ep_route: list[list[int]] = [[e.node] for e in envs]
-    ep_soc: list[list[float]] = [[e.soc] for e in envs]
+    vec = VecEnv(setup.make_env, args.num_envs, args.workers)
+    obs_raw, masks = vec.reset([args.seed * 1000 + i for i in range(args.num_envs)])
+    if env_rng_states is not None:
+        obs_raw, masks = vec.set_rng_states(env_rng_states)
     finished: list[dict] = []
     history: list[dict] = summary.get("history", [])
 
@@ -244,94 +279,18 @@ def train(args: Args, graph=None) -> dict:
             n_steps = args.num_steps * (args.batch_growth if stage == curriculum.n_stages else 1)
             if args.anneal_lr:
                 optimizer.param_groups[0]["lr"] = args.learning_rate * max(0.02, 1.0 - prog)
-            b_obs = np.zeros((n_steps, args.num_envs, 26), np.float32)
-            b_mask = np.zeros((n_steps, args.num_envs, 9), bool)
-            b_act = np.zeros((n_steps, args.num_envs), np.int64)
-            b_logp = np.zeros((n_steps, args.num_envs), np.float32)
-            b_rew = np.zeros((n_steps, args.num_envs), np.float32)
-            b_done = np.zeros((n_steps, args.num_envs), np.float32)
-            b_val = np.zeros((n_steps, args.num_envs), np.float32)
-            next_done = np.zeros(args.num_envs, np.float32)
-            for step in range(n_steps):
-                x = normalise(obs_raw)
-                b_obs[step], b_mask[step], b_done[step] = x, masks, next_done
-                with torch.no_grad():
-                    a, logp, _, v = policy.get_action_and_value(torch.from_numpy(x), torch.from_numpy(masks))
-                a = a.numpy()
-                b_act[step], b_logp[step], b_val[step] = a, logp.numpy(), v.numpy()
-                for i, e in enumerate(envs):
-                    o, r, term, trunc, info = e.step(int(a[i]))
-                    ep_ret[i] += r
-                    ep_len[i] += 1
-                    b_rew[step, i] = r * args.reward_scale
-                    if len(ep_route[i]) < 20000:
-                        ep_route[i].append(e.node)
-                        ep_soc[i].append(e.soc)
-                    done = term or trunc
-                    next_done[i] = float(done)
-                    if done:
-                        finished.append({"return": ep_ret[i], "length": int(ep_len[i]), "success": info["arrived"],
-                                         "depleted": info["depleted"], "stage": e.stage, "d0": e.d0,
-                                         "route": ep_route[i], "soc": ep_soc[i]})
-                        ep_ret[i], ep_len[i] = 0.0, 0
-                        o, _ = e.reset()
-                        ep_route[i], ep_soc[i] = [e.node], [e.soc]
-                    obs_raw[i] = o
-                    masks[i] = e.action_masks()
-                global_step += args.num_envs
-            # GAE
+            batch, obs_raw, masks, ended = collect_rollout(vec, policy, obs_raw, masks, n_steps, stage,
+                                                           args.reward_scale)
+            finished.extend(ended)
+            global_step += n_steps * args.num_envs
             with torch.no_grad():
                 next_value = policy.get_value(torch.from_numpy(normalise(obs_raw))).numpy()
-            adv = np.zeros_like(b_rew)
-            last = np.zeros(args.num_envs, np.float32)
-            for t in reversed(range(n_steps)):
-                if t == n_steps - 1:
-                    nonterm, nv = 1.0 - next_done, next_value
-                else:
-                    nonterm, nv = 1.0 - b_done[t + 1], b_val[t + 1]
-                delta = b_rew[t] + args.gamma * nv * nonterm - b_val[t]
-                last = delta + args.gamma * args.gae_lambda * nonterm * last
-                adv[t] = last
-            ret = adv + b_val
-            # PPO update
-            B = n_steps * args.num_envs
-            t_obs = torch.from_numpy(b_obs.reshape(B, 26))
-            t_mask = torch.from_numpy(b_mask.reshape(B, 9))
-            t_act = torch.from_numpy(b_act.reshape(B))
-            t_logp = torch.from_numpy(b_logp.reshape(B))
-            t_adv = torch.from_numpy(adv.reshape(B))
-            t_ret = torch.from_numpy(ret.reshape(B))
-            mb = max(1, B // args.num_minibatches)
-            clipfracs, approx_kl, ent_v, pg_v, v_v = [], 0.0, 0.0, 0.0, 0.0
-            for _epoch in range(args.update_epochs):
-                perm = torch.randperm(B)
-                for s in range(0, B, mb):
-                    idx = perm[s:s + mb]
-                    _, newlogp, entropy, newv = policy.get_action_and_value(t_obs[idx], t_mask[idx], t_act[idx])
-                    logratio = newlogp - t_logp[idx]
-                    ratio = logratio.exp()
-                    with torch.no_grad():
-                        approx_kl = float(((ratio - 1) - logratio).mean())
-                        clipfracs.append(float(((ratio - 1.0).abs() > args.clip_coef).float().mean()))
-                    a_mb = t_adv[idx]
-                    a_mb = (a_mb - a_mb.mean()) / (a_mb.std() + 1e-8)
-                    pg = torch.max(-a_mb * ratio, -a_mb * ratio.clamp(1 - args.clip_coef, 1 + args.clip_coef)).mean()
-                    vl = 0.5 * ((newv - t_ret[idx]) ** 2).mean()
-                    ent = entropy.mean()
-                    loss = pg - args.ent_coef * ent + args.vf_coef * vl
-                    optimizer.zero_grad()
-                    loss.backward()
-                    nn.utils.clip_grad_norm_(policy.parameters(), args.max_grad_norm)
-                    optimizer.step()
-                    ent_v, pg_v, v_v = float(ent.detach()), float(pg.detach()), float(vl.detach())
-                if args.target_kl and approx_kl > args.target_kl:
-                    break
+            adv, ret = gae(batch, next_value, args.gamma, args.gae_lambda)
+            stats = ppo_update(policy, optimizer, batch, adv, ret, args)
             update += 1
             recent = finished[-200:]
             row = {"update": update, "global_step": global_step, "stage": stage,
-                   "episodes": len(finished), "approx_kl": approx_kl, "entropy": ent_v, "pg_loss": pg_v,
-                   "value_loss": v_v, "clipfrac": float(np.mean(clipfracs)) if clipfracs else 0.0,
-                   "lr": optimizer.param_groups[0]["lr"]}
+                   "episodes": len(finished), **stats, "lr": optimizer.param_groups[0]["lr"]}
             if recent:
                 row.update(return_mean=float(np.mean([f["return"] for f in recent])),
                            success_rate=float(np.mean([f["success"] for f in recent])),
@@ -355,9 +314,10 @@ def train(args: Args, graph=None) -> dict:
                               "torch_rng": torch.get_rng_state()},
                              {"global_step": global_step, "update": update,
                               "ppo_elapsed": ppo_elapsed + time.time() - t_phase,
-                              "env_rng": [e.np_random.bit_generator.state for e in envs],
+                              "env_rng": vec.rng_states(),
                               "summary": summary, "hidden": args.hidden}, ckpt_path)
     finally:
+        vec.close()
         if bar is not None:
             bar.stop()
     summary["history"] = history
@@ -370,3 +330,137 @@ def train(args: Args, graph=None) -> dict:
     hist_path.write_text(json.dumps({"meta": meta, "history": history}, indent=1, default=str))
     summary["out"] = str(args.out)
     return summary
+
+
+def collect_rollout(vec, policy, obs_raw: np.ndarray, masks: np.ndarray, n_steps: int, stage: int,
+                    reward_scale: float, timers: dict | None = None):
+    """``n_steps`` lock-step transitions of every environment of ``vec`` (:class:`~vega_core.rl.vector.VecEnv`)
+    with actions sampled from ``policy``.
+
+    Returns ``(batch, obs_raw, masks, finished)``: ``batch`` holds ``obs`` (T, N, D) float32 normalised,
+    ``mask`` (T, N, 9), ``act`` / ``logp`` / ``val`` / ``rew`` (scaled by ``reward_scale``) / ``done`` (T, N)
+    (``done[t]``: the observation ``t`` starts a new episode) and ``next_done`` (N,); then the observations
+    and masks to continue from and the episodes that ended. ``timers`` (optional) accumulates the seconds of
+    ``"policy"`` (normalise + forward + sampling) and ``"env"`` (the vector step, workers included)."""
+    from vega_core.rl.features import normalise
+
+    n = obs_raw.shape[0]
+    b = {"obs": np.zeros((n_steps, n, obs_raw.shape[1]), np.float32), "mask": np.zeros((n_steps, n, 9), bool),
+         "act": np.zeros((n_steps, n), np.int64), "logp": np.zeros((n_steps, n), np.float32),
+         "rew": np.zeros((n_steps, n), np.float32), "done": np.zeros((n_steps, n), np.float32),
+         "val": np.zeros((n_steps, n), np.float32)}
+    next_done = np.zeros(n, np.float32)
+    finished: list[dict] = []
+    clock = time.perf_counter
+    for step in range(n_steps):
+        t0 = clock()
+        x = normalise(obs_raw)
+        b["obs"][step], b["mask"][step], b["done"][step] = x, masks, next_done
+        with torch.no_grad():
+            a, logp, _, v = policy.get_action_and_value(torch.from_numpy(x), torch.from_numpy(masks))
+        a = a.numpy()
+        b["act"][step], b["logp"][step], b["val"][step] = a, logp.numpy(), v.numpy()
+        t1 = clock()
+        obs_raw, masks, r, done, ended = vec.step(a, stage)
+        if timers is not None:
+            timers["policy"] = timers.get("policy", 0.0) + t1 - t0
+            timers["env"] = timers.get("env", 0.0) + clock() - t1
+        b["rew"][step] = r * reward_scale
+        next_done = done.astype(np.float32)
+        finished.extend(ended)
+    b["next_done"] = next_done
+    return b, obs_raw, masks, finished
+
+
+def gae(batch: dict, next_value: np.ndarray, gamma: float, lam: float) -> tuple[np.ndarray, np.ndarray]:
+    """Generalised advantage estimates and returns ``(adv, ret)``, both (T, N), of a :func:`collect_rollout`
+    batch; ``next_value`` (N,) is the critic's value of the observations after the last step."""
+    rew, val, done = batch["rew"], batch["val"], batch["done"]
+    n_steps = rew.shape[0]
+    adv = np.zeros_like(rew)
+    last = np.zeros(rew.shape[1], np.float32)
+    for t in reversed(range(n_steps)):
+        if t == n_steps - 1:
+            nonterm, nv = 1.0 - batch["next_done"], next_value
+        else:
+            nonterm, nv = 1.0 - done[t + 1], val[t + 1]
+        delta = rew[t] + gamma * nv * nonterm - val[t]
+        last = delta + gamma * lam * nonterm * last
+        adv[t] = last
+    return adv, adv + val
+
+
+def ppo_update(policy, optimizer, batch: dict, adv: np.ndarray, ret: np.ndarray, args: Args) -> dict:
+    """The clipped PPO update (``update_epochs`` x ``num_minibatches``, advantage normalisation per minibatch,
+    gradient clipping, early stop above ``target_kl``) on one batch; returns the last values of ``approx_kl``,
+    ``entropy``, ``pg_loss``, ``value_loss`` and the mean ``clipfrac``."""
+    T, N = batch["act"].shape
+    B = T * N
+    t_obs = torch.from_numpy(batch["obs"].reshape(B, -1))
+    t_mask = torch.from_numpy(batch["mask"].reshape(B, 9))
+    t_act = torch.from_numpy(batch["act"].reshape(B))
+    t_logp = torch.from_numpy(batch["logp"].reshape(B))
+    t_adv = torch.from_numpy(adv.reshape(B))
+    t_ret = torch.from_numpy(ret.reshape(B))
+    mb = max(1, B // args.num_minibatches)
+    clipfracs, approx_kl, ent_v, pg_v, v_v = [], 0.0, 0.0, 0.0, 0.0
+    for _epoch in range(args.update_epochs):
+        perm = torch.randperm(B)
+        for s in range(0, B, mb):
+            idx = perm[s:s + mb]
+            _, newlogp, entropy, newv = policy.get_action_and_value(t_obs[idx], t_mask[idx], t_act[idx])
+            logratio = newlogp - t_logp[idx]
+            ratio = logratio.exp()
+            with torch.no_grad():
+                approx_kl = float(((ratio - 1) - logratio).mean())
+                clipfracs.append(float(((ratio - 1.0).abs() > args.clip_coef).float().mean()))
+            a_mb = t_adv[idx]
+            a_mb = (a_mb - a_mb.mean()) / (a_mb.std() + 1e-8)
+            pg = torch.max(-a_mb * ratio, -a_mb * ratio.clamp(1 - args.clip_coef, 1 + args.clip_coef)).mean()
+            vl = 0.5 * ((newv - t_ret[idx]) ** 2).mean()
+            ent = entropy.mean()
+            loss = pg - args.ent_coef * ent + args.vf_coef * vl
+            optimizer.zero_grad()
+            loss.backward()
+            nn.utils.clip_grad_norm_(policy.parameters(), args.max_grad_norm)
+            optimizer.step()
+            ent_v, pg_v, v_v = float(ent.detach()), float(pg.detach()), float(vl.detach())
+        if args.target_kl and approx_kl > args.target_kl:
+            break
+    return {"approx_kl": approx_kl, "entropy": ent_v, "pg_loss": pg_v, "value_loss": v_v,
+            "clipfrac": float(np.mean(clipfracs)) if clipfracs else 0.0}
+
+
+def training_conditions(args: Args, graph, options, tables):
+    """The randomised :class:`~vega_core.rl.conditions.Conditions` of ``args.vehicles`` on the (folded)
+    ``graph`` (None without ``vehicles``); each car's tables share ``tables``' topology."""
+    if not args.vehicles:
+        return None
+    from vega_core.rl.conditions import Conditions, VehicleContext, training_vehicles
+
+    cars = training_vehicles(args.vehicles)
+    it = cars
+    if args.progress:
+        from rich.progress import track
+
+        it = track(cars, description=f"{len(cars)} training cars")
+    ctxs = tuple(VehicleContext.build(graph, v, options, base=tables) for v in it)
+    return Conditions(ctxs, (args.reserve_min_pct, args.reserve_max_pct))
+
+
+def warm_start(args: Args, dim: int):
+    """The policy of ``args.init_policy`` (``"shipped"``: the shipped ``vega`` policy) widened to ``dim``
+    inputs (:meth:`~vega_core.rl.policy.MaskedPolicy.widened_from`)."""
+    from vega_core.rl import DEFAULT_POLICY
+    from vega_core.rl.policy import MaskedPolicy
+
+    path = DEFAULT_POLICY if args.init_policy == "shipped" else Path(args.init_policy)
+    src, meta = MaskedPolicy.load(path)
+    if src.hidden != args.hidden:
+        raise ValueError(f"--init-policy {path} has hidden width {src.hidden}, this run {args.hidden}: "
+                         f"give --hidden {src.hidden}")
+    src_set = meta.get("args", {}).get("action_set")
+    if src_set and src_set != args.action_set:
+        raise ValueError(f"--init-policy {path} was trained with the {src_set!r} action set, this run uses "
+                         f"{args.action_set!r}")
+    return MaskedPolicy.widened_from(src, dim)
