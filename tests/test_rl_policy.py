@@ -25,8 +25,12 @@ def test_shipped_policy_is_small_and_loads():
     from vega_core.rl.policy import MaskedPolicy
 
     assert DEFAULT_POLICY.stat().st_size < 2_000_000
-    _, meta = MaskedPolicy.load(DEFAULT_POLICY)
-    assert meta["args"]["action_set"] in ("paper", "extended", "extended-need") and meta["teacher"]["coverage"] > 0.99
+    pol, meta = MaskedPolicy.load(DEFAULT_POLICY)
+    assert meta["args"]["action_set"] == "extended-need" and meta["args"]["observation"] == "vehicle"
+    assert pol.obs_dim == 32 and len(meta["vehicles"]) == 24  # issue 15: one policy for 24 library cars
+    from vega_core.rl.conditions import HELD_OUT
+
+    assert not any(h in v.lower() for v in meta["vehicles"] for h in HELD_OUT)  # the benchmark's cars are unseen
 
 
 @pytest.mark.slow
@@ -65,14 +69,18 @@ def test_zero_shot_regions_return_a_consistent_trip(region, a, b):
 
 
 def test_shipped_policies_default_run_and_quick():
-    """The shipped policy is the full default-config run; the quick-config policy ships beside it and plans."""
+    """The shipped policy is the realistic-config run warm-started from the Table II policy of the full default-config
+    run (shipped beside it, with the quick-config one); both earlier policies still plan."""
     from vega_core.graph import load_region
-    from vega_core.rl import DEFAULT_POLICY, QUICK_POLICY
+    from vega_core.rl import DEFAULT_POLICY, QUICK_POLICY, TABLE2_POLICY
     from vega_core.rl.policy import MaskedPolicy
     from vega_core.rl.policy_planner import rollout
 
     _, meta = MaskedPolicy.load(DEFAULT_POLICY)
-    assert meta["args"]["config"] == "default" and meta["global_step"] >= 8_000_000
+    assert meta["args"]["config"] == "realistic" and meta["args"]["init_policy"] == "table2"
+    t2, meta = MaskedPolicy.load(TABLE2_POLICY)
+    assert t2.obs_dim == 26 and meta["args"]["config"] == "default" and meta["global_step"] >= 8_000_000
+    assert meta["teacher"]["coverage"] > 0.99
     _, meta = MaskedPolicy.load(QUICK_POLICY)
     assert meta["args"]["config"] == "quick"
     g = load_region("fr")

@@ -10,11 +10,12 @@ from dataclasses import dataclass, fields, replace
 @dataclass
 class Args:
     """Training configuration. Defaults: the full run (8 M steps or 110 min of PPO, whichever comes first, on a
-    2-core CPU; the shipped ``assets/policy/vega_policy.pt``, 79 min); ``quick``: a 13-minute PPO time box
+    2-core CPU; ``assets/policy/vega_policy_table2.pt``, shipped before issue 15, 79 min); ``quick``: a 13-minute PPO time box
     (``assets/policy/vega_policy_quick.pt``;
     ``assets/policy/vega_policy_extended.pt`` came from ``quick --minutes 26 --action-set extended``);
     ``realistic`` (issue 15): randomised library cars, reserves and initial SoC under the realistic defaults
-    (terrain, site power), 'vehicle' observation, warm-started from the shipped policy, 2 worker processes;
+    (terrain, site power), 'vehicle' observation, warm-started from the Table II policy, 2 worker processes, 45 min
+    of PPO (the shipped ``assets/policy/vega_policy.pt``);
     ``tiny``: seconds (tests)."""
 
     config: str = "default"
@@ -33,7 +34,7 @@ class Args:
     slots 12 / 25 = SoC needed to reach the next charger ahead)"""
     setting: str = "paper"
     """trip options of every episode: 'paper' (``PlanOptions.paper()``: reserve 0, no overhead, one curve, the
-    2022 chargers; the shipped policy) or 'default' (the realistic ``PlanOptions()``: 10 % reserve and arrival,
+    2022 chargers; the Table II policy) or 'default' (the realistic ``PlanOptions()``: 10 % reserve and arrival,
     5 min per stop, each site's own power, the most recent chargers)"""
     observation: str = "table2"
     """observation set: 'table2' (the paper's 26 values) or 'vehicle' (26 + the car's consumption, range,
@@ -46,8 +47,9 @@ class Args:
     reserve_max_pct: float = 20.0
     """upper end of the drawn reserve, %"""
     init_policy: str = ""
-    """warm start (no behaviour cloning) from this policy file ('shipped': assets/policy/vega_policy.pt); a
-    Table II policy is widened to the 'vehicle' observation with zero weights on the new inputs"""
+    """warm start (no behaviour cloning) from this policy file ('shipped': assets/policy/vega_policy.pt, 'table2':
+    assets/policy/vega_policy_table2.pt, the Table II policy shipped before issue 15); a Table II policy is
+    widened to the 'vehicle' observation with zero weights on the new inputs"""
     workers: int = 0
     """worker processes stepping the environments (0 = in the trainer's process; vega_core.rl.vector)"""
     initial_soc_pct: float = 80.0
@@ -126,7 +128,7 @@ CONFIGS: dict[str, dict] = {
     "quick": {"config": "quick", "minutes": 13.0, "bc_pairs": 360, "bc_epochs": 15, "reward": "time"},
     # issue 15: one policy for every car, terrain and site power, trained on the US under the realistic defaults
     "realistic": {"config": "realistic", "setting": "default", "observation": "vehicle", "vehicles": "library:24",
-                  "init_policy": "shipped", "bc_pairs": 0, "minutes": 45.0, "workers": 2, "initial_soc_pct": 90.0,
+                  "init_policy": "table2", "bc_pairs": 0, "minutes": 45.0, "workers": 2, "initial_soc_pct": 90.0,
                   "reward": "time"},
     "tiny": {"config": "tiny", "region": "fr", "total_timesteps": 1024, "minutes": 0.0, "num_envs": 4, "num_steps": 64,
              "batch_growth": 1, "bc_pairs": 6, "bc_epochs": 2, "bc_max_km": 60.0, "long_max_km": 200.0,

@@ -40,7 +40,8 @@ from vega_core.rl.features import (
 )
 from vega_core.rl.reward import RewardConfig, step_reward
 
-LOOP_GUARDS = ("none", "visited")
+LOOP_GUARDS = ("none", "visited", "repeat")
+LOOP_REPEAT_VISITS = 3  #: ``loop_guard="repeat"``: the least-visited rule acts at a node reached this many times
 MACRO_GUARDS = ("none", "progress", "need-progress")
 RANKINGS = ("haversine", "network")
 NEED_DETOUR_H = 0.05  #: "extended-need": chargers within 3 min of detour count as "ahead"
@@ -91,7 +92,9 @@ class EVRoutingEnv(gym.Env):
     feasibility_mask : bool
         Deployment-time mask of moves whose SoC after the edge is at or below the reserve.
     loop_guard : str
-        ``"none"`` (paper) or ``"visited"``: only the least-visited candidate moves stay unmasked.
+        ``"none"`` (paper), ``"visited"``: only the least-visited candidate moves stay unmasked, or ``"repeat"``
+        (issue 15): the same, only at a node the episode has reached :data:`LOOP_REPEAT_VISITS` times (a greedy
+        roll-out caught in a cycle, e.g. two nodes swapped back and forth until ``N_max``).
     record : bool
         Keep :class:`StepRecord` history (``self.history``) for trip building.
     charge_macro : bool
@@ -390,7 +393,8 @@ class EVRoutingEnv(gym.Env):
             ok = after > self.reserve_pct
             if ok.any() or m[CHARGE_ACTION]:
                 moves[np.flatnonzero(moves)] = ok
-        if self.loop_guard == "visited" and moves.any():
+        if moves.any() and (self.loop_guard == "visited" or (
+                self.loop_guard == "repeat" and self.visits.get(self.node, 0) >= LOOP_REPEAT_VISITS)):
             idx = np.flatnonzero(moves)
             counts = np.array([self.visits.get(int(v), 0) for v in self.cand_nodes[idx]])
             moves[idx] = counts == counts.min()

@@ -48,6 +48,9 @@ TOPUP_NEED = True  #: ``vega``: the top-up guard lets a stop start when the SoC 
 MACRO_GUARD = "need-progress"  #: ``vega``: macro only forward while the SoC covers the next leg (issue 6)
 CHARGE_EXIT_MARGIN_PCT = 10.0  #: ``vega``: leave a charger once the SoC covers the next leg + this (tuning sets 7 / 123)
 STRAND_GUARD = True  #: ``vega``: go to a charger when the SoC does not reach the next charger ahead (issue 6)
+#: ``vega``: the least-visited rule at a node reached 3 times (issue 15: the library-car policy swapped two nodes
+#: until N_max on one tuning pair, seed 7 pair 25, for all three tuning cars)
+LOOP_GUARD = "repeat"
 _TABLES: dict[tuple, GraphTables] = {}
 _ACTORS: dict[str, tuple] = {}
 
@@ -183,7 +186,7 @@ def _finish_path(graph, tables: GraphTables, node: int, goal: int) -> list[tuple
 
 
 #: the guards ``vega`` and ``vega-noexit`` share (``vega`` adds the session-length guard)
-_VEGA_GUARDS = {"loop_guard": "none", "feasibility_mask": True, "topup_guard_pct": TOPUP_GUARD_PCT,
+_VEGA_GUARDS = {"loop_guard": LOOP_GUARD, "feasibility_mask": True, "topup_guard_pct": TOPUP_GUARD_PCT,
                 "macro_guard": MACRO_GUARD, "topup_need": TOPUP_NEED, "strand_guard": STRAND_GUARD}
 
 

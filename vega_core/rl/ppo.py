@@ -449,12 +449,12 @@ def training_conditions(args: Args, graph, options, tables):
 
 
 def warm_start(args: Args, dim: int):
-    """The policy of ``args.init_policy`` (``"shipped"``: the shipped ``vega`` policy) widened to ``dim``
-    inputs (:meth:`~vega_core.rl.policy.MaskedPolicy.widened_from`)."""
-    from vega_core.rl import DEFAULT_POLICY
+    """The policy of ``args.init_policy`` (``"shipped"``: the shipped ``vega`` policy; ``"table2"``: the Table II
+    policy shipped before issue 15) widened to ``dim`` inputs (:meth:`~vega_core.rl.policy.MaskedPolicy.widened_from`)."""
+    from vega_core.rl import DEFAULT_POLICY, TABLE2_POLICY
     from vega_core.rl.policy import MaskedPolicy
 
-    path = DEFAULT_POLICY if args.init_policy == "shipped" else Path(args.init_policy)
+    path = {"shipped": DEFAULT_POLICY, "table2": TABLE2_POLICY}.get(args.init_policy) or Path(args.init_policy)
     src, meta = MaskedPolicy.load(path)
     if src.hidden != args.hidden:
         raise ValueError(f"--init-policy {path} has hidden width {src.hidden}, this run {args.hidden}: "
