@@ -296,3 +296,28 @@ def test_reduced_times_kernel_matches_the_formula(fr):
     t = np.where(np.isfinite(t2g), t2g, 1e3)
     want = np.maximum(tb.edge_time_h + t[tb.indices] - t[tb.edge_src], 0.0)
     np.testing.assert_array_equal(reduced_times(tb.indptr, tb.indices, tb.edge_time_h, t2g), want)
+
+
+def test_loop_guard_repeat_breaks_a_two_node_cycle():
+    """Bug of issue 15 (tuning pair 25): the greedy roll-out swapped two nodes until N_max. With
+    ``loop_guard="repeat"`` the least-visited rule acts at a node reached 3 times, and only there."""
+    from test_rl_env import hand_graph
+
+    g = hand_graph()
+    tb = GraphTables.build(g, VP)
+    env = EVRoutingEnv(tb, options=PlanOptions.paper(), loop_guard="repeat")
+    env.reset(options={"start": 0, "goal": 5, "soc": 80.0})
+
+    def slot_to(node):
+        return int(np.flatnonzero(env.cand_nodes == node)[0])
+
+    path = [1, 0, 1, 0]
+    for v in path:  # 0 -> 1 -> 0 -> 1 -> 0: every move still allowed (no node reached 3 times yet)
+        m = env.action_masks()
+        assert m[slot_to(v)]
+        env.step(slot_to(v))
+    env.step(slot_to(1))  # node 1 reached the 3rd time
+    m = env.action_masks()
+    assert not m[slot_to(0)] and m[slot_to(2)] and m[slot_to(4)]  # back to the twice-visited node 0 is masked
+    with pytest.raises(ValueError, match="loop guard"):
+        EVRoutingEnv(tb, loop_guard="sometimes")

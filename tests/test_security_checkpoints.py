@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import torch
 
-from vega_core.rl import DEFAULT_POLICY, EXTENDED_POLICY, PAPER_POLICY, QUICK_POLICY
-from vega_core.rl.features import N_ACTIONS, OBS_DIM
+from vega_core.rl import DEFAULT_POLICY, EXTENDED_POLICY, PAPER_POLICY, QUICK_POLICY, TABLE2_POLICY
+from vega_core.rl.features import N_ACTIONS
 from vega_core.rl.policy import MaskedPolicy, NumpyActor, meta_path
 
 
@@ -182,9 +182,11 @@ def test_legacy_single_file_policy_still_loads_weights_only(tmp_path):
 
 
 #: sha256 over (name, dtype, shape, bytes) of every tensor of the shipped policies, taken from the files as
-#: they were before the weights-only migration: the migration changed no weight.
+#: they were before the weights-only migration: the migration changed no weight (the Table II policy was the
+#: shipped ``vega_policy.pt`` until issue 15, whose policy replaced it).
 SHIPPED_WEIGHTS_SHA256 = {
-    DEFAULT_POLICY: "32e780eea93cfefe5b58a6a2ba9ec06965164807257052408efd5223c91e10e6",
+    DEFAULT_POLICY: "2ce7f881762a118ca4cce032b98750e35e47980f1da3dc3bca838ef84e784336",
+    TABLE2_POLICY: "32e780eea93cfefe5b58a6a2ba9ec06965164807257052408efd5223c91e10e6",
     EXTENDED_POLICY: "8b2a1e5c5821552d0e34bd9ed55675d5a9fe022ce8e54d59802c74b1e49bd559",
     PAPER_POLICY: "81b064b9636d2345f0c3f066737345f9c68574e0443f5c7f6eff17a70de954fe",
     QUICK_POLICY: "bb3785603bf1849afc17828942a2367036ec494e93fe844dd528790fb629c1bd",
@@ -204,7 +206,7 @@ def test_shipped_policies_are_weights_only_and_unchanged(path):
     assert h.hexdigest() == SHIPPED_WEIGHTS_SHA256[path]
     pol, meta = MaskedPolicy.load(path)
     assert meta["args"]["action_set"] in ("paper", "extended", "extended-need") and "global_step" in meta
-    x = np.random.default_rng(0).normal(size=(64, OBS_DIM))
+    x = np.random.default_rng(0).normal(size=(64, pol.obs_dim))
     lg = NumpyActor(pol).logits(x)
     ref = pol.actor(torch.from_numpy(x.astype(np.float32))).detach().numpy()
     assert lg.shape == (64, N_ACTIONS)

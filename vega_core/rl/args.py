@@ -14,7 +14,7 @@ class Args:
     (``assets/policy/vega_policy_quick.pt``;
     ``assets/policy/vega_policy_extended.pt`` came from ``quick --minutes 26 --action-set extended``);
     ``realistic`` (issue 15): randomised library cars, reserves and initial SoC under the realistic defaults
-    (terrain, site power), 'vehicle' observation, warm-started from the Table II policy, 2 worker processes, 45 min
+    (terrain, site power), 'vehicle' observation, warm-started from the Table II policy, 45 min
     of PPO (the shipped ``assets/policy/vega_policy.pt``);
     ``tiny``: seconds (tests)."""
 
@@ -128,7 +128,7 @@ CONFIGS: dict[str, dict] = {
     "quick": {"config": "quick", "minutes": 13.0, "bc_pairs": 360, "bc_epochs": 15, "reward": "time"},
     # issue 15: one policy for every car, terrain and site power, trained on the US under the realistic defaults
     "realistic": {"config": "realistic", "setting": "default", "observation": "vehicle", "vehicles": "library:24",
-                  "init_policy": "table2", "bc_pairs": 0, "minutes": 45.0, "workers": 2, "initial_soc_pct": 90.0,
+                  "init_policy": "table2", "bc_pairs": 0, "minutes": 45.0, "workers": 0, "initial_soc_pct": 90.0,
                   "reward": "time"},
     "tiny": {"config": "tiny", "region": "fr", "total_timesteps": 1024, "minutes": 0.0, "num_envs": 4, "num_steps": 64,
              "batch_growth": 1, "bc_pairs": 6, "bc_epochs": 2, "bc_max_km": 60.0, "long_max_km": 200.0,

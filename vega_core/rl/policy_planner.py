@@ -2,13 +2,19 @@
 
 - ``vega``: the shipped policy (``assets/policy/vega_policy.pt``, or ``$VEGA_POLICY``) in the action set it
   was trained with, plus the deployment-time guards ``feasibility_mask`` (moves that would end at or below
-  the reserve are dropped) and ``topup_guard_pct=50`` (no new charging stop while the SoC is at or above
-  50 %). The loop guard (``loop_guard="visited"``: only the least-visited candidates stay) is available in
-  :func:`rollout` but off: with the network ranking it lowered success (29-30/31 vs 31/31 tuning pairs).
+  the reserve are dropped) and ``topup_guard_pct`` (:data:`TOPUP_GUARD_PCT`: no new charging stop while the SoC
+  is at or above 25 %, 50 % before issue 15). The loop guard ``loop_guard="visited"`` (only the least-visited
+  candidates stay) is available in :func:`rollout` but off: with the network ranking it lowered success (29-30/31
+  vs 31/31 tuning pairs); ``vega`` uses ``"repeat"`` (:data:`LOOP_GUARD`, issue 15): the same rule only at a node
+  reached 3 times.
+  Issue 15 tuning set (US seed 7, 30 pairs, three library cars that are not benchmark cars: Rivian R1T, Kia EV6
+  LR RWD, VW ID.4 Pro RWD 2024; 90 trips, all arrive with every setting): the top-up threshold 50 / 40 / 35 / 30 /
+  25 / 20 / 15 % / off gives a mean trip time of 22.27 / 22.14 / 22.07 / 22.05 / 22.04 / 22.05 / 22.00 / 22.52 h;
+  25 % is the middle of the flat part. Session-length margins 20 / 30 % instead of 10 % were slower (+0.2-0.6 %).
   Issue 6: ``macro_guard="need-progress"`` (:data:`MACRO_GUARD`; while the SoC already reaches the nearest
   charger ahead or the goal, the drive-to-charger macro only targets chargers closer to the goal in network
   time, so it cannot hop backwards from charger to charger) and ``topup_need`` (:data:`TOPUP_NEED`; the
-  50 % top-up guard lets a stop start when the SoC does not reach the nearest charger ahead).
+  top-up guard lets a stop start when the SoC does not reach the nearest charger ahead).
   Issue 6, third round: ``charge_exit_margin_pct`` (:data:`CHARGE_EXIT_MARGIN_PCT`; a session ends once the
   SoC covers the next leg, i.e. the goal when it fits under the cap, else the nearest charger ahead, plus the
   margin: the trained policy charges to ~80 % and arrives at the next charger with 25-35 % unused).
@@ -43,7 +49,7 @@ from vega_core.rl.env import EVRoutingEnv, env_kwargs
 from vega_core.rl.features import GraphTables, normalise, vehicle_features
 from vega_core.rl.stations_view import FoldedStations, fold_stations
 
-TOPUP_GUARD_PCT = 50.0  #: ``vega``: no new charging stop at or above this SoC (tuned on SF-NY + 30 pairs, seed 123)
+TOPUP_GUARD_PCT = 25.0  #: ``vega``: no new charging stop at or above this SoC unless needed (issue 15 tuning set, see below)
 TOPUP_NEED = True  #: ``vega``: the top-up guard lets a stop start when the SoC does not reach the next charger
 MACRO_GUARD = "need-progress"  #: ``vega``: macro only forward while the SoC covers the next leg (issue 6)
 CHARGE_EXIT_MARGIN_PCT = 10.0  #: ``vega``: leave a charger once the SoC covers the next leg + this (tuning sets 7 / 123)
@@ -190,7 +196,7 @@ _VEGA_GUARDS = {"loop_guard": LOOP_GUARD, "feasibility_mask": True, "topup_guard
                 "macro_guard": MACRO_GUARD, "topup_need": TOPUP_NEED, "strand_guard": STRAND_GUARD}
 
 
-@register_planner("vega", "VEGA policy, greedy roll-out with deployment guards (feasibility mask, no top-ups >= 50 % "
+@register_planner("vega", "VEGA policy, greedy roll-out with deployment guards (feasibility mask, no top-ups >= 25 % "
                           "unless needed, macro forward only while the SoC covers the next leg, leave a charger once "
                           "the next leg + 10 % is covered, charge first when the next charger is out of reach)")
 def plan_vega(graph, start, goal, vehicle, options):
