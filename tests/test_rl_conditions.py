@@ -321,3 +321,15 @@ def test_loop_guard_repeat_breaks_a_two_node_cycle():
     assert not m[slot_to(0)] and m[slot_to(2)] and m[slot_to(4)]  # back to the twice-visited node 0 is masked
     with pytest.raises(ValueError, match="loop guard"):
         EVRoutingEnv(tb, loop_guard="sometimes")
+
+
+def test_depletion_message_names_the_floor_the_policy_keeps(graph_fr):
+    """The deployed floor is the reserve plus the longest folded access leg; the message says so instead of
+    printing a SoC above the reserve as if it were below it."""
+    from vega_core.planners.registry import get_planner
+
+    a, _ = graph_fr.nearest_node(48.8566, 2.3522)
+    b, _ = graph_fr.nearest_node(43.6047, 1.4442)
+    trip = get_planner("vega-raw").fn(graph_fr, a, b, VP, PlanOptions(initial_soc_pct=11.0))
+    assert not trip.feasible and "ran the battery down" in trip.reason  # 11 % is below fr's 10.9 % floor soon
+    assert "its floor 10.9 %" in trip.reason and "10 % reserve plus the longest station access leg" in trip.reason

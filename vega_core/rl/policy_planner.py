@@ -129,7 +129,10 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
         if info["arrived"]:
             arrived = True
         elif info["depleted"]:
-            reason = (f"the learned policy ran the battery down to {env.soc:.1f} % (reserve {options.reserve_pct:g} %) "
+            floor = (f"reserve {options.reserve_pct:g} %" if env.reserve_pct <= options.reserve_pct + 1e-9 else
+                     f"its floor {env.reserve_pct:.1f} %: the {options.reserve_pct:g} % reserve plus the longest station "
+                     f"access leg, so that any stop still reaches its station")
+            reason = (f"the learned policy ran the battery down to {env.soc:.1f} % ({floor}) "
                       f"{point_text(fg, env.node)}, {env.d_t:.0f} km from the goal: 'optimal' finds a plan "
                       f"where one exists, or start with more charge")
             break
