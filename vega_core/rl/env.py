@@ -309,10 +309,7 @@ class EVRoutingEnv(gym.Env):
                 if started:
                     self.session_start_soc = self.soc
                 b1 = charge_step(self.soc, cap)
-                if self.site_charging is not None:
-                    dt_h = self.site_charging.charge_time_min(self.node, self.soc, b1) / 60.0
-                else:
-                    dt_h = float(self.curve.charge_time_min(self.soc, b1)) / 60.0
+                dt_h = self._charge_min(b1) / 60.0
                 if started:
                     dt_h += self.plan_options.stop_overhead_min / 60.0
                 dt_h += leg_h
@@ -461,11 +458,16 @@ class EVRoutingEnv(gym.Env):
         step_min = 0.0
         cap = self.plan_options.charge_cap_pct
         if self.tables.is_charger[self.node] and self.soc < cap:
-            b1 = charge_step(self.soc, cap)
-            step_min = (self.site_charging.charge_time_min(self.node, self.soc, b1) if self.site_charging is not None
-                        else float(self.curve.charge_time_min(self.soc, b1)))
+            step_min = self._charge_min(charge_step(self.soc, cap))
         # the floor the episode keeps: the reserve, plus the longest folded access leg in deployment (see __init__)
         return np.concatenate([self.vehicle_obs, [step_min, self.reserve_pct]])
+
+    def _charge_min(self, to_pct: float) -> float:
+        """Minutes to charge from the current SoC to ``to_pct`` here: the site's table when there is one, else the
+        environment's one charging curve."""
+        if self.site_charging is not None:
+            return self.site_charging.charge_time_min(self.node, self.soc, to_pct)
+        return float(self.curve.charge_time_min(self.soc, to_pct))
 
     def _drive_leg(self, k: int) -> float:
         """Drive the folded station's leg at this node (``k`` 0: out to the site, 2: back): SoC and energy
