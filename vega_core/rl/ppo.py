@@ -134,7 +134,8 @@ class TrainingSetup:
     soc_range: tuple[float, float]
     curriculum: object
     pairs: object
-    sampler: object = None
+    sampler: object
+    """the curriculum sampler every environment shares (:meth:`Curriculum.make_sampler`)"""
 
     @classmethod
     def build(cls, args: Args, graph=None) -> TrainingSetup:
@@ -148,7 +149,7 @@ class TrainingSetup:
 
         if args.setting not in ("paper", "default"):
             raise ValueError(f"setting must be 'paper' or 'default', got {args.setting!r}")
-        # the shipped policy was trained in the paper's setting (reserve 0, no overhead, one curve, 2022 chargers)
+        # 'paper': reserve 0, no overhead, one curve, the 2022 chargers (the Table II policy); 'default': PlanOptions()
         options = PlanOptions.paper(initial_soc_pct=args.initial_soc_pct) if args.setting == "paper" \
             else PlanOptions(initial_soc_pct=args.initial_soc_pct)
         if graph is None:
@@ -162,12 +163,11 @@ class TrainingSetup:
                "vehicle_obs": vehicle_features(vehicle) if args.observation == "vehicle" else None}
         curriculum = Curriculum(long_max_km=args.long_max_km)
         pairs = PairSampler(tables)
-        out = cls(args, graph, vehicle, options, tables, charging_table(graph, vehicle, options),
-                  RewardConfig.preset(args.reward), obs_dim(args.observation), ekw,
-                  training_conditions(args, graph, options, tables),
-                  (min(args.start_soc_min_pct, args.initial_soc_pct), args.initial_soc_pct), curriculum, pairs)
-        out.sampler = curriculum.make_sampler(pairs)
-        return out
+        return cls(args, graph, vehicle, options, tables, charging_table(graph, vehicle, options),
+                   RewardConfig.preset(args.reward), obs_dim(args.observation), ekw,
+                   training_conditions(args, graph, options, tables),
+                   (min(args.start_soc_min_pct, args.initial_soc_pct), args.initial_soc_pct), curriculum, pairs,
+                   curriculum.make_sampler(pairs))
 
     def make_env(self, i: int = 0):
         """Phase B environment ``i`` (all share the curriculum sampler; seeds are given at reset)."""
