@@ -15,7 +15,7 @@ over ``k`` forked processes), :func:`~vega_core.rl.ppo.collect_rollout`, :func:`
 ``env_step_s`` / ``env_reset_s`` are the seconds inside ``EVRoutingEnv.step`` / ``reset``, summed over the
 environments (with workers they overlap in wall time). Steps are environment transitions (a drive-to-charger macro
 is one step). ``rollout_steps_per_s`` counts the rollout only; ``steps_per_s`` includes GAE and the update (what
-training sees). The acting policy is the shipped one by default (``--policy random`` for a fresh network) and
+training sees). The acting policy is the shipped one of the config's observation width by default (``--policy random`` for a fresh network) and
 the curriculum stage is fixed per row (``--stages``; 7 = the long 300-3000 km stage where training spends most of
 its steps).
 
@@ -129,14 +129,17 @@ def main(argv=None) -> int:
     ap.add_argument("--stages", nargs="+", type=int, default=[7], help="curriculum stages 1-7 (default 7: long)")
     ap.add_argument("--region", default="us")
     ap.add_argument("--config", default="default", help="training config of the Args (default: default)")
-    ap.add_argument("--policy", default="shipped", help="'shipped' (assets/policy/vega_policy.pt), 'random' or a file")
+    ap.add_argument("--policy", default="shipped",
+                    help="'shipped' (of the config's observation: assets/policy/vega_policy.pt for 'vehicle', "
+                         "vega_policy_table2.pt for 'table2'), 'random' or a file")
     ap.add_argument("--no-update", action="store_true", help="rollouts only (no GAE / PPO update)")
     ap.add_argument("--out", help="output JSON (.md beside it); default: print only")
     a = ap.parse_args(argv)
 
+    from dataclasses import replace
+
     import torch
 
-    from vega_core.rl import DEFAULT_POLICY
     from vega_core.rl.args import make_args
     from vega_core.rl.policy import MaskedPolicy
     from vega_core.rl.ppo import TrainingSetup, warm_start
@@ -157,10 +160,11 @@ def main(argv=None) -> int:
                     continue
                 if a.policy == "random":
                     policy = MaskedPolicy(args.hidden, setup.dim)
-                elif a.policy == "shipped" and setup.dim != 26:
-                    policy = warm_start(args, setup.dim)
+                elif a.policy == "shipped":  # the shipped policy of the config's observation width
+                    policy = warm_start(replace(args, init_policy="shipped" if setup.dim == 32 else "table2"),
+                                        setup.dim)
                 else:
-                    policy, _ = MaskedPolicy.load(DEFAULT_POLICY if a.policy == "shipped" else a.policy)
+                    policy, _ = MaskedPolicy.load(a.policy)
                 optimizer = torch.optim.Adam(policy.parameters(), lr=args.learning_rate, eps=1e-5)
                 r = measure(setup, policy, optimizer, n, w, stage, a.seconds, update=not a.no_update)
                 rows.append(r)
