@@ -39,6 +39,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from _results import write_json_md  # noqa: E402  (benchmarks/, beside this script)
+
 from vega_core.energy.physics import load_vehicle  # noqa: E402
 from vega_core.graph import load_region  # noqa: E402
 from vega_core.planners.registry import get_planner  # noqa: E402
@@ -178,6 +180,12 @@ def node_latlon(graph, node: int) -> list[float]:
     return [round(float(graph.lat_deg[node]), 5), round(float(graph.lon_deg[node]), 5)]
 
 
+def failures(rows: list[dict], planner: str) -> list[dict]:
+    """The pairs ``planner`` does not arrive on: index, pair and the planner's reason."""
+    return [{"i": i, **r["pair"], "reason": r[planner].get("reason")} for i, r in enumerate(rows)
+            if not r[planner].get("feasible")]
+
+
 def worst_pairs(rows: list[dict], planners: list[str], k: int = 5) -> dict:
     """Per planner (not ``optimal``): the pairs it does not arrive on, then the ``k`` largest gaps to ``optimal``."""
     if "optimal" not in planners:
@@ -186,8 +194,7 @@ def worst_pairs(rows: list[dict], planners: list[str], k: int = 5) -> dict:
     for p in planners:
         if p == "optimal":
             continue
-        fails = [{"i": i, **r["pair"], "reason": r[p].get("reason")} for i, r in enumerate(rows)
-                 if not r[p].get("feasible")]
+        fails = failures(rows, p)
         gaps = sorted(((gap(r[p], r["optimal"]), i) for i, r in enumerate(rows)),
                       key=lambda x: (x[0] is None, -(x[0] or 0.0)))
         top = [{"i": i, **rows[i]["pair"], "gap_optimal": x, "total_h": rows[i][p]["total_h"],
@@ -199,10 +206,7 @@ def worst_pairs(rows: list[dict], planners: list[str], k: int = 5) -> dict:
 
 def write_results(out: Path, result: dict, markdown) -> None:
     """``out`` (JSON) and ``out`` with ``.md`` (``markdown(result)``)."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=1, default=str))
-    out.with_suffix(".md").write_text(markdown(result))
-    print(f"wrote {out}")
+    write_json_md(out, result, markdown(result))
 
 
 def gap(a: dict, ref: dict) -> float | None:

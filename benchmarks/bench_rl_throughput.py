@@ -183,11 +183,9 @@ def main(argv=None) -> int:
     md = markdown(res)
     print(md)
     if a.out:
-        out = Path(a.out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(res, indent=1))
-        out.with_suffix(".md").write_text(md)
-        print(f"wrote {out}")
+        from _results import write_json_md
+
+        write_json_md(Path(a.out), res, md)
     return 0
 
 

@@ -36,7 +36,7 @@ from bench_agent import (  # noqa: E402
     PAIR_DEFAULTS,
     Reference,
     benchmark_pairs,
-    gap,
+    failures,
     machine,
     node_latlon,
     pair_defaults,
@@ -110,11 +110,8 @@ def main(argv=None) -> int:
                     named[key] = {p: run_one(gr, p, s, t, vp, opts) for p in a.planners}
                     bar.advance(task)
             summary = summarise(rows, a.planners) if rows else {}
-            worst = [x for x in (gap(r.get("vega", {}), r.get("optimal", {})) for r in rows) if x is not None]
-            if "vega" in summary:
-                summary["vega"]["gap_optimal_max"] = max(worst) if worst else None
-                summary["vega"]["failures"] = [{"i": i, **r["pair"], "reason": r["vega"].get("reason")}
-                                               for i, r in enumerate(rows) if not r["vega"].get("feasible")]
+            if "vega" in summary:  # (summarise gives gap_optimal_max)
+                summary["vega"]["failures"] = failures(rows, "vega")
             result["vehicles"][vp.name] = {"spec": spec, "battery_kwh": vp.battery_kwh, "dc_max_kw": vp.dc_max_kw,
                                            "summary": summary, "named": named, "rows": rows}
             print(vp.name, json.dumps(summary.get("vega", {}), default=str))

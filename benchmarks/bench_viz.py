@@ -369,10 +369,9 @@ def main(argv: list[str] | None = None) -> int:
     print(md)
     print(json.dumps({k: v for k, v in rec.items() if k != "runs"}, indent=2))
     if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps(rec, indent=1))
-        out.with_suffix(".md").write_text(md)
-        print(f"wrote {out} and {out.with_suffix('.md')}")
+        from _results import write_json_md
+
+        write_json_md(out, rec, md)
     return 0
 
 
