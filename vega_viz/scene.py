@@ -56,7 +56,7 @@ PLANNER_COLORS: dict[str, tuple[int, int, int]] = {
     "dijkstra": (177, 102, 255),
     "vega": (120, 230, 60),
 }
-EXTRA_COLORS = ((255, 99, 196), (90, 170, 255), (190, 140, 90), (160, 240, 255), (170, 170, 60))  # none equal to the start (white), goal (yellow) or charger (red) markers
+EXTRA_COLORS = ((255, 99, 196), (90, 170, 255), (190, 140, 90), (160, 240, 255), (170, 170, 60), (140, 120, 255))  # none equal to the start (white), goal (yellow) or charger (red) markers
 
 
 def planner_color(name: str, index: int = 0) -> tuple[int, int, int]:

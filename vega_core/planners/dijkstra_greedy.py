@@ -135,10 +135,10 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
             target = is_ch & ~used
             if cfg.choose == "nearest":
                 dfw, _, pe, found = kernels.dijkstra_kernel(graph.indptr, graph.indices, em.time_h,
-                                                            em.dsoc_pct, u, b - reserve, target, u)
+                                                            em.dsoc_pct, u, b - reserve, target, u, -1, np.inf)
             else:
                 dfw, _, pe, _ = kernels.dijkstra_kernel(graph.indptr, graph.indices, em.time_h, em.dsoc_pct,
-                                                        u, b - reserve, no_target, -1)
+                                                        u, b - reserve, no_target, -1, -1, np.inf)
                 target[u] = False
                 cand = np.flatnonzero(target & np.isfinite(dfw))
                 found = int(cand[np.argmin(dfw[cand] + dist[cand])]) if cand.size else -1

@@ -4,6 +4,9 @@ Nothing here knows about vehicles or Trips: inputs are plain arrays (edge cost, 
 charger mask, heuristic) and outputs are parent pointers. See :mod:`vega_core.planners.astar` for the
 state space these loops search and its exact definition.
 
+Hot callers pass every argument, defaults included: numba dispatches a call with an omitted default through
+its slow Python path (~0.3 ms a call; issue 15 found ~1,000 such calls per SF->NY roll-out).
+
 All kernels are ``@njit(cache=True, nogil=True)`` (threads can plan concurrently): the first call of a fresh install compiles them (a few seconds,
 cached on disk in ``__pycache__``), later processes load the machine code.
 """

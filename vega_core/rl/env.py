@@ -501,7 +501,7 @@ class EVRoutingEnv(gym.Env):
             if guard == "progress":
                 target &= self.t2g < self.t2g[self.node]
             _, _, pedge, v = dijkstra_kernel(tb.indptr, tb.indices, self._reduced(), tb.edge_energy_kwh,
-                                             int(self.node), float(avail_kwh), target, -1)
+                                             int(self.node), float(avail_kwh), target, -1, -1, np.inf)
             if v < 0:
                 return None
         else:
@@ -585,7 +585,8 @@ class EVRoutingEnv(gym.Env):
                                int(self.node), self._chg_target, float(tb.battery_kwh), NEED_DETOUR_H, *self._ws)
         need_chg = min(100.0, 100.0 * max(0.0, kwh) / tb.battery_kwh) if np.isfinite(kwh) else 100.0
         need_path, need_goal = need_ahead_pct(tb.indptr, tb.indices, tb.edge_time_h, tb.edge_energy_kwh, self.t2g,
-                                              tb.is_charger, int(self.node), int(self.goal), float(tb.battery_kwh))
+                                              tb.is_charger, int(self.node), int(self.goal), float(tb.battery_kwh),
+                                              100.0)
         out = (float(need_chg), float(need_path), float(need_goal))
         self._need_cache[self.node] = out
         return out

@@ -152,24 +152,22 @@ class GraphTables:
         """(E,) int64 tail node of each edge."""
         return np.repeat(np.arange(self.n_nodes, dtype=np.int64), self.degree)
 
-    @cached_property
-    def reverse_time(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Reversed graph ``(indptr, indices, time_h)`` for times *to* a node."""
-        rt = self.time_csr().T.tocsr()
-        rt.sort_indices()
-        return rt.indptr.astype(np.int64), rt.indices.astype(np.int64), rt.data.astype(np.float64)
-
     def time_to_goal(self, goal: int, stop_node: int = -1, stop_factor: float = np.inf) -> np.ndarray:
         """(N,) driving hours from every node to ``goal`` on the fastest path (inf beyond the bound).
 
         With ``stop_node`` the backward search stops once it is ``stop_factor`` times farther than that node.
+        The search runs on the graph with its degree-2 chains contracted (:attr:`chains`, exact up to float
+        round-off; ~3x faster on the US graph than the full-graph Dijkstra it replaced in issue 15).
         """
-        from vega_core.planners.kernels import dijkstra_kernel
+        return self.chains.time_to(int(goal), int(stop_node), float(stop_factor))
 
-        ip, ix, w = self.reverse_time
-        dist, _, _, _ = dijkstra_kernel(ip, ix, w, np.zeros_like(w), int(goal), np.inf, self._no_targets, -1,
-                                        int(stop_node), float(stop_factor))
-        return dist
+    @cached_property
+    def chains(self):
+        """The degree-2 chain contraction of the graph for :meth:`time_to_goal`
+        (:class:`vega_core.graph.chains.Chains`; car-independent, shared by :meth:`for_vehicle`)."""
+        from vega_core.graph.chains import Chains
+
+        return Chains.build(self.indptr, self.indices, self.edge_time_h)
 
     def reachable_tree(self, node: int, avail_kwh: float) -> tuple[np.ndarray, np.ndarray]:
         """Fastest-path tree from ``node`` over nodes reachable with ``avail_kwh`` of energy.
@@ -270,7 +268,7 @@ class GraphTables:
         em = edge_model(graph, vehicle)
         out = replace(self, edge_energy_kwh=em.energy_kwh, edge_peak_kwh=em.peak_pct * vehicle.battery_kwh / 100.0,
                       battery_kwh=float(vehicle.battery_kwh))
-        for k in ("charger_nodes", "edge_src", "reverse_time", "_no_targets"):  # car-independent cached values
+        for k in ("charger_nodes", "edge_src", "_no_targets", "chains"):  # car-independent cached
             if k in self.__dict__:
                 out.__dict__[k] = self.__dict__[k]
         return out

@@ -20,7 +20,17 @@
   margin: the trained policy charges to ~80 % and arrives at the next charger with 25-35 % unused).
   Fourth round: ``strand_guard`` (:data:`STRAND_GUARD`; while the SoC does not reach the nearest charger ahead,
   away from a charger only the drive-to-charger macro is allowed).
-- ``vega-noexit``: ``vega`` without the session-length guard (the policy decides when to leave).
+  Issue 15, the stop schedule (:data:`CHARGE_SCHEDULE`): the policy chooses the road path and where about to
+  charge; :func:`vega_core.planners.path_charging.repair` then gives that path the fastest stops (an exact sweep
+  over the chargers on it, departure SoCs 0.25 % apart), re-routes the fastest roads between consecutive stops
+  and schedules again while that shortens the trip (:data:`~vega_core.planners.path_charging.SHORTCUT_ROUNDS`).
+  The schedule is kept when it is faster than the policy's own stops, or when the policy did not arrive (its
+  path is then completed by the fastest roads to the goal: a depletion the schedule can avoid is no failure).
+  The trip's ``options["stops_from"]`` says which (``"schedule"`` or ``"policy"``), and
+  ``options["policy_outcome"]`` how the policy's own roll-out ended. Tuning set (above): mean trip time 22.04 h
+  without, 21.43 h with the schedule (one round: 21.43 h, none: 21.54 h); all 90 trips arrive either way.
+- ``vega-norepair``: ``vega`` without the stop schedule (the policy's own stops, the guards only).
+- ``vega-noexit``: ``vega-norepair`` without the session-length guard (the policy decides when to leave).
 - ``vega-noprogress``: ``vega-noexit`` without the two issue-6 macro / top-up guards (for comparison).
 - ``vega-raw``: the same policy without the deployment guards (charge / padding masks only).
 - ``vega-paper``: the paper-faithful action set (haversine ranking, no macro) and no guards, with
@@ -39,8 +49,7 @@ import os
 import time
 from pathlib import Path
 
-import numpy as np
-
+from vega_core.planners.path_charging import fastest_path, repair
 from vega_core.planners.registry import register_planner
 from vega_core.planners.simulate import CHARGE, build_trip, charging_table, edge_model, point_text
 from vega_core.planners.trip import PlanOptions, Trip
@@ -57,6 +66,9 @@ STRAND_GUARD = True  #: ``vega``: go to a charger when the SoC does not reach th
 #: ``vega``: the least-visited rule at a node reached 3 times (issue 15: the library-car policy swapped two nodes
 #: until N_max on one tuning pair, seed 7 pair 25, for all three tuning cars)
 LOOP_GUARD = "repeat"
+#: ``vega``: the policy's road path gets the fastest stops on it, then the fastest roads between those stops
+#: (:func:`vega_core.planners.path_charging.repair`; issue 15 tuning set: 22.04 -> 21.43 h mean trip time)
+CHARGE_SCHEDULE = True
 _TABLES: dict[tuple, GraphTables] = {}
 _ACTORS: dict[str, tuple] = {}
 
@@ -67,12 +79,14 @@ def policy_path() -> Path:
 
 
 def get_tables(graph, vehicle) -> GraphTables:
-    """Per-(graph, vehicle) tables, cached for the process."""
+    """Per-(graph, vehicle) tables, cached for the process; another car on a graph already seen shares its
+    topology tables (:meth:`GraphTables.for_vehicle`, the chain contraction included)."""
     key = (id(graph), graph.n_nodes, graph.n_edges, vehicle)
     if key not in _TABLES:
+        same = [t for k, t in _TABLES.items() if k[:3] == key[:3]]
         if len(_TABLES) > 4:
             _TABLES.clear()
-        _TABLES[key] = GraphTables.build(graph, vehicle)
+        _TABLES[key] = same[-1].for_vehicle(graph, vehicle) if same else GraphTables.build(graph, vehicle)
     return _TABLES[key]
 
 
@@ -91,7 +105,7 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
             feasibility_mask: bool = True, topup_guard_pct: float | None = TOPUP_GUARD_PCT,
             policy: str | Path | None = None, nmax_factor: float | None = None, action_set: str | None = None,
             macro_guard: str = "none", topup_need: bool = False, charge_exit_margin_pct: float | None = None,
-            strand_guard: bool = False, name: str = "vega") -> Trip:
+            strand_guard: bool = False, charge_schedule: bool = False, name: str = "vega") -> Trip:
     """Greedy policy roll-out from ``start`` to ``goal``; returns a :class:`Trip` (``planning_s`` = wall time).
 
     ``action_set`` and ``nmax_factor`` default to the values the policy was trained with (checkpoint meta).
@@ -141,24 +155,38 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
                       f"({point_text(fg, env.node)}): use 'optimal' or 'astar' for this trip")
             break
     actions = [CHARGE if r.action == "charge" else int(r.edge) for r in env.history]
+    policy_h = env.time_h
+    outcome = "arrived" if arrived else ("depleted" if reason.startswith("the learned policy ran") else "stopped")
     if arrived and env.node != fgoal:
-        tail = _finish_path(fg, tables, env.node, fgoal)
+        tail = fastest_path(fg, tables.edge_time_h, env.node, fgoal)
         if tail is None:
             arrived, reason = False, "the goal cannot be reached by road from where the learned policy arrived"
         else:
-            actions += [e for e, _ in tail]
+            actions += tail
+            policy_h += float(tables.edge_time_h[tail].sum())
     actions = fold.unfold(actions, fstart, CHARGE)
-    # the shared simulator re-simulates SoC and time from the actions on the real graph (legs included) and
-    # downgrades a plan that runs below the reserve or arrives below the arrival minimum
-    return build_trip(graph, name, vehicle, options, int(start), int(goal), actions, feasible=bool(arrived),
-                      reason="" if arrived else reason, planning_s=time.perf_counter() - t0,
-                      extra_options={"loop_guard": loop_guard, "feasibility_mask": feasibility_mask,
-                                     "action_set": action_set, "topup_guard_pct": topup_guard_pct,
-                                     "macro_guard": macro_guard, "topup_need": topup_need,
-                                     "charge_exit_margin_pct": charge_exit_margin_pct,
-                                     "strand_guard": strand_guard,
-                                     "policy": str(policy or policy_path()),
-                                     "decisions": env.t, "stations_folded": not fold.identity})
+    extra = {"loop_guard": loop_guard, "feasibility_mask": feasibility_mask, "action_set": action_set,
+             "topup_guard_pct": topup_guard_pct, "macro_guard": macro_guard, "topup_need": topup_need,
+             "charge_exit_margin_pct": charge_exit_margin_pct, "strand_guard": strand_guard,
+             "charge_schedule": charge_schedule, "policy": str(policy or policy_path()), "decisions": env.t,
+             "stations_folded": not fold.identity, "policy_outcome": outcome, "stops_from": "policy"}
+    trip = None
+    if charge_schedule:
+        # the fastest stops on the policy's road path, then on the fastest roads between them (path_charging.repair);
+        # kept when faster than the policy's own stops, or when the policy itself did not arrive
+        fixed = repair(graph, vehicle, options, int(start), int(goal), actions)
+        if fixed is not None and (not arrived or fixed[1] / 60.0 < policy_h - 1e-9):
+            trip = build_trip(graph, name, vehicle, options, int(start), int(goal), fixed[0],
+                              extra_options={**extra, "stops_from": "schedule"})
+            if not trip.feasible:
+                trip = None
+    if trip is None:
+        # the shared simulator re-simulates SoC and time from the actions on the real graph (legs included) and
+        # downgrades a plan that runs below the reserve or arrives below the arrival minimum
+        trip = build_trip(graph, name, vehicle, options, int(start), int(goal), actions, feasible=bool(arrived),
+                          reason="" if arrived else reason, extra_options=extra)
+    trip.planning_s = time.perf_counter() - t0
+    return trip
 
 
 def folded_view(graph, vehicle, options: PlanOptions) -> FoldedStations:
@@ -174,26 +202,6 @@ def folded_view(graph, vehicle, options: PlanOptions) -> FoldedStations:
     return c[key]
 
 
-def _finish_path(graph, tables: GraphTables, node: int, goal: int) -> list[tuple[int, int]] | None:
-    """Fastest ``[(edge, head), ...]`` from ``node`` to ``goal`` (Dijkstra stopped at the goal), None if unreachable."""
-    from vega_core.planners.kernels import dijkstra_kernel
-
-    target = np.zeros(tables.n_nodes, dtype=np.bool_)
-    target[goal] = True
-    _, _, pedge, found = dijkstra_kernel(tables.indptr, tables.indices, tables.edge_time_h,
-                                         np.zeros_like(tables.edge_time_h), int(node), np.inf, target, -1)
-    if found != goal:
-        return None
-    out = []
-    v = int(goal)
-    while v != node:
-        e = int(pedge[v])
-        out.append((e, v))
-        v = int(tables.edge_src[e])
-    out.reverse()
-    return out
-
-
 #: the guards ``vega`` and ``vega-noexit`` share (``vega`` adds the session-length guard)
 _VEGA_GUARDS = {"loop_guard": LOOP_GUARD, "feasibility_mask": True, "topup_guard_pct": TOPUP_GUARD_PCT,
                 "macro_guard": MACRO_GUARD, "topup_need": TOPUP_NEED, "strand_guard": STRAND_GUARD}
@@ -201,10 +209,18 @@ _VEGA_GUARDS = {"loop_guard": LOOP_GUARD, "feasibility_mask": True, "topup_guard
 
 @register_planner("vega", "VEGA policy, greedy roll-out with deployment guards (feasibility mask, no top-ups >= 25 % "
                           "unless needed, macro forward only while the SoC covers the next leg, leave a charger once "
-                          "the next leg + 10 % is covered, charge first when the next charger is out of reach)")
+                          "the next leg + 10 % is covered, charge first when the next charger is out of reach), then "
+                          "the fastest stops on its road path and on the fastest roads between them")
 def plan_vega(graph, start, goal, vehicle, options):
     return rollout(graph, start, goal, vehicle, options, **_VEGA_GUARDS, charge_exit_margin_pct=CHARGE_EXIT_MARGIN_PCT,
-                   name="vega")
+                   charge_schedule=CHARGE_SCHEDULE, name="vega")
+
+
+@register_planner("vega-norepair", "VEGA policy with the deployment guards of 'vega', its own stops kept (no "
+                                   "stop schedule)")
+def plan_vega_norepair(graph, start, goal, vehicle, options):
+    return rollout(graph, start, goal, vehicle, options, **_VEGA_GUARDS, charge_exit_margin_pct=CHARGE_EXIT_MARGIN_PCT,
+                   name="vega-norepair")
 
 
 @register_planner("vega-noexit", "VEGA policy, guards of 'vega' without the session-length guard (policy ends sessions)")
