@@ -5,6 +5,7 @@ All angles are degrees at the API edge; distances are km at the API edge.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,7 +14,13 @@ EARTH_RADIUS_KM = 6371.0088  # mean Earth radius (IUGG), km
 
 
 def haversine_km(lat1, lon1, lat2, lon2):
-    """Great-circle distance in km between points given in degrees (numpy-broadcasting)."""
+    """Great-circle distance in km between points given in degrees (numpy-broadcasting; four scalars take a
+    ``math`` path with the same operations, ~10x faster per call, for the environment's per-step distances)."""
+    if np.ndim(lat1) == 0 and np.ndim(lon1) == 0 and np.ndim(lat2) == 0 and np.ndim(lon2) == 0:
+        p1, p2 = math.radians(lat1), math.radians(lat2)
+        sy, sx = math.sin((p2 - p1) / 2.0), math.sin(math.radians(lon2 - lon1) / 2.0)
+        a = min(1.0, max(0.0, sy * sy + math.cos(p1) * math.cos(p2) * (sx * sx)))
+        return np.float64(2.0 * EARTH_RADIUS_KM * math.asin(math.sqrt(a)))
     lat1 = np.radians(lat1)
     lat2 = np.radians(lat2)
     dlat = lat2 - lat1

@@ -101,8 +101,12 @@ def charge_step(soc_pct: float, cap_pct: float = CHARGE_CAP_PCT, step_pct: float
 
 # ---------------------------------------------------------------------------- tabulation and site power
 def soc_grid() -> np.ndarray:
-    """The tabulation SoC grid, 0..100 % every :data:`GRID_PCT` (G,) float64."""
-    return np.linspace(0.0, 100.0, int(round(100.0 / GRID_PCT)) + 1)
+    """The tabulation SoC grid, 0..100 % every :data:`GRID_PCT` (G,) float64 (one shared read-only array)."""
+    return _SOC_GRID
+
+
+_SOC_GRID = np.linspace(0.0, 100.0, int(round(100.0 / GRID_PCT)) + 1)
+_SOC_GRID.flags.writeable = False
 
 
 def tabulate(curve) -> np.ndarray:

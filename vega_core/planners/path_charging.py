@@ -26,6 +26,7 @@ from numba import njit
 
 from vega_core.energy.charging import SiteCharging
 from vega_core.energy.physics import VehicleParams
+from vega_core.geo import haversine_km
 from vega_core.graph.road_graph import RoadGraph
 from vega_core.planners.kernels import _haversine_rad, tcum_interp
 from vega_core.planners.simulate import (
@@ -42,6 +43,12 @@ from vega_core.planners.trip import PlanOptions
 TARGET_STEP_PCT = 0.25
 #: :func:`repair`: rounds of "fastest roads between the chosen stops, then the fastest stops on them"
 SHORTCUT_ROUNDS = 3
+#: :func:`repair`: at most this many schedules of paths that skip a stop off the best corridor
+DROP_TRIES = 8
+#: :func:`repair`: a stop is skipped only where the fastest roads around it save at least this, minutes
+DROP_MIN_GAIN_MIN = 1.0
+#: :func:`repair`: stops whose straight-line detour (km) between the stop before and after is smaller are not tried
+DROP_MIN_OFFSET_KM = 2.0
 #: minutes: labels whose time differs by less are treated as equal in the dominance test
 _EPS_MIN = 1e-9
 
@@ -53,36 +60,39 @@ def road_edges(graph: RoadGraph, actions) -> list[int]:
     return [int(a) for a in actions if not isinstance(a, ChargeTo) and int(a) != CHARGE and not leg[int(a)]]
 
 
-def _site_options(graph: RoadGraph) -> dict[int, list[tuple[int, int, int]]]:
-    """``{road node: [(charger node, leg out, leg in), ...]}``: the chargers a stop at that node can use
-    (the node itself, leg ids -1, or each site attached there); cached on the graph."""
+def _site_options(graph: RoadGraph) -> tuple[np.ndarray, np.ndarray]:
+    """``(ptr, rows)``: the chargers a stop at road node ``v`` can use are ``rows[ptr[v]:ptr[v+1]]``, each
+    ``(charger node, leg out, leg in)``: the node itself (legs -1) or a site attached there; cached on the graph."""
     c = graph.__dict__.setdefault("_vega_planner_cache", {})
     if "site_options" not in c:
-        out: dict[int, list[tuple[int, int, int]]] = {}
+        out: list[tuple[int, int, int, int]] = []  # (road node, charger, leg out, leg in)
         site = graph.is_site_node
         for v in np.flatnonzero(graph.is_charger & ~site):
-            out.setdefault(int(v), []).append((int(v), -1, -1))
+            out.append((int(v), int(v), -1, -1))
         src, dst = graph.edge_source, graph.indices
         for e in np.flatnonzero(site[dst] & ~site[src]):  # P -> S
             s, p = int(dst[e]), int(src[e])
             back = [int(k) for k in range(graph.indptr[s], graph.indptr[s + 1]) if int(dst[k]) == p]
             if back and graph.is_charger[s]:
-                out.setdefault(p, []).append((s, int(e), back[0]))
-        c["site_options"] = out
+                out.append((p, s, int(e), back[0]))
+        arr = np.asarray(sorted(out), np.int64).reshape(-1, 4)
+        ptr = np.zeros(graph.n_nodes + 1, np.int64)
+        np.cumsum(np.bincount(arr[:, 0], minlength=graph.n_nodes), out=ptr[1:])
+        c["site_options"] = (ptr, np.ascontiguousarray(arr[:, 1:]))
     return c["site_options"]
 
 
 def _option_table(graph: RoadGraph, path: np.ndarray, start: int) -> tuple[np.ndarray, np.ndarray]:
     """The stop options along ``path``: ``opt_ptr`` (P+1,) into ``opt`` (K, 3) rows ``(charger, leg out, leg in)``
     for each position ``p`` of the path (the node edge ``p`` leaves; the goal is no candidate)."""
-    opts = _site_options(graph)
-    nodes = np.concatenate([[int(start)], graph.indices[path[:-1]]]) if path.size else np.zeros(0, np.int64)
-    rows: list[tuple[int, int, int]] = []
-    ptr = np.zeros(path.size + 1, np.int64)
-    for p, v in enumerate(nodes.tolist()):
-        rows += opts.get(int(v), [])
-        ptr[p + 1] = len(rows)
-    return ptr, np.asarray(rows, np.int64).reshape(-1, 3)
+    ptr, rows = _site_options(graph)
+    nodes = np.concatenate([[int(start)], np.asarray(graph.indices[path[:-1]], np.int64)]) if path.size \
+        else np.zeros(0, np.int64)
+    lo, cnt = ptr[nodes], ptr[nodes + 1] - ptr[nodes]
+    opt_ptr = np.zeros(path.size + 1, np.int64)
+    np.cumsum(cnt, out=opt_ptr[1:])
+    idx = np.repeat(lo - opt_ptr[:-1], cnt) + np.arange(int(opt_ptr[-1]))
+    return opt_ptr, rows[idx]
 
 
 def best_charging(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start: int,
@@ -284,12 +294,13 @@ def _heuristic_scale(graph: RoadGraph, time_h: np.ndarray) -> float:
     """Hours per km of straight line that never exceed an edge's time: ``min(time / chord)`` over the edges
     (a consistent A* heuristic ``chord(v, goal) x scale``); cached on the graph per edge-time array."""
     c = graph.__dict__.setdefault("_vega_planner_cache", {})
-    key = ("astar_scale", time_h.shape[0], float(time_h.sum()))
-    if key not in c:
+    hit = c.get("astar_scale")
+    if hit is None or hit[0] is not time_h:
         chord = edge_chord_km(graph)
         ok = chord > 1e-9
-        c[key] = float(np.min(time_h[ok] / chord[ok])) if ok.any() else 0.0
-    return c[key]
+        hit = (time_h, float(np.min(time_h[ok] / chord[ok])) if ok.any() else 0.0)
+        c["astar_scale"] = hit
+    return hit[1]
 
 
 def fastest_path(graph: RoadGraph, time_h: np.ndarray, u: int, v: int, work: _Workspace | None = None
@@ -355,59 +366,135 @@ def _astar(indptr, indices, time_h, lat, lon, scale, u, v, dist, pedge, closed, 
 def stop_nodes(graph: RoadGraph, start: int, actions) -> list[int]:
     """The road nodes where the stops of ``actions`` leave the road (a site's attach point, or the charger
     node itself), in order."""
+    return [v for v, _ in stop_positions(graph, start, actions)]
+
+
+def stop_positions(graph: RoadGraph, start: int, actions) -> list[tuple[int, int]]:
+    """``[(road node, road edges before it), ...]`` of the stops of ``actions``, in order: the node where each
+    stop leaves the road (a site's attach point, or the charger node itself) and its position on the road path
+    (:func:`road_edges`)."""
     leg = access_edges(graph)
-    node, out, prev_leg = int(start), [], False
+    node, out, prev_leg, k = int(start), [], False, 0
     for a in actions:
         if isinstance(a, ChargeTo) or int(a) == CHARGE:
-            if not prev_leg and (not out or out[-1] != node):
-                out.append(node)
+            if not prev_leg and (not out or out[-1][0] != node):
+                out.append((node, k))
             continue
         a = int(a)
-        if leg[a] and graph.is_site_node[graph.indices[a]]:
-            out.append(node)
+        if leg[a]:
+            if graph.is_site_node[graph.indices[a]]:
+                out.append((node, k))
             prev_leg = True
         else:
             prev_leg = False
+            k += 1
         node = int(graph.indices[a])
     return out
 
 
+def without_loops(graph: RoadGraph, start: int, path: list[int]) -> list[int]:
+    """``path`` with every cycle cut out (a node visited twice keeps the first visit and what follows the last)."""
+    out: list[int] = []
+    seen = {int(start): 0}
+    for e in path:
+        v = int(graph.indices[e])
+        if v in seen:
+            k = seen[v]
+            for f in out[k:]:
+                seen.pop(int(graph.indices[f]), None)
+            del out[k:]
+            seen[v] = k
+        else:
+            out.append(int(e))
+            seen[v] = len(out)
+    return out
+
+
 def repair(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start: int, goal: int, actions,
-           rounds: int | None = None) -> tuple[list, float] | None:
-    """A faster plan along the road path of ``actions`` (any planner's; one that stops short of ``goal`` is
-    completed by the fastest roads to it): the fastest stops on that path (:func:`best_charging`), then up to
-    ``rounds`` times the fastest roads between consecutive stops with the fastest stops on those, while that
-    shortens the trip (default :data:`SHORTCUT_ROUNDS`). Returns ``(actions, total_min)`` of the fastest schedule
-    found (driving, detours, charging and overheads, minutes), None when none keeps the reserve and the arrival
-    minimum."""
+           rounds: int | None = None, drops: int | None = None) -> tuple[list, float] | None:
+    """A faster plan along the road path of ``actions`` (any planner's; one that stops short of ``goal`` is cut
+    where it came closest to the goal and completed by the fastest roads from there). Each step keeps its result
+    only when it shortens the trip:
+
+    1. the fastest stops (:func:`best_charging`) on that path, and on it with its loops cut out;
+    2. up to ``rounds`` times (default :data:`SHORTCUT_ROUNDS`): the fastest roads between consecutive stops, and
+       the fastest stops on those;
+    3. up to ``drops`` tries (default :data:`DROP_TRIES`): the fastest roads from the stop before a stop to the
+       stop after it, where those are at least :data:`DROP_MIN_GAIN_MIN` faster than the way through it (a stop
+       off the best corridor; stops within :data:`DROP_MIN_OFFSET_KM` of the straight line between those two are not
+       tried), and the fastest stops on the new path.
+
+    Returns ``(actions, total_min)`` of the fastest schedule found (driving, detours, charging and overheads,
+    minutes), None when none keeps the reserve and the arrival minimum."""
     rounds = SHORTCUT_ROUNDS if rounds is None else int(rounds)
+    drops = DROP_TRIES if drops is None else int(drops)
     em = edge_model(graph, vehicle)
     table = charging_table(graph, vehicle, options)
     work = _Workspace.of(graph)
+    start, goal = int(start), int(goal)
     path = road_edges(graph, actions)
-    end = int(graph.indices[path[-1]]) if path else int(start)
-    if end != int(goal):
-        rest = fastest_path(graph, em.time_h, end, int(goal), work)
+    end = int(graph.indices[path[-1]]) if path else start
+    if end != goal:  # cut where the path came closest to the goal (a roll-out that wandered), then the fastest roads
+        nodes = np.concatenate([[start], np.asarray(graph.indices[path], np.int64)]) if path else np.array([start])
+        k = int(np.argmin(haversine_km(graph.lat_deg[nodes], graph.lon_deg[nodes], graph.lat_deg[goal],
+                                       graph.lon_deg[goal])))
+        rest = fastest_path(graph, em.time_h, int(nodes[k]), goal, work)
         if rest is None:
             return None
-        path = path + rest
-    best, best_min = None, np.inf
-    for _ in range(rounds + 1):
-        res = best_charging(graph, vehicle, options, start, path, table)
-        if res is None:
-            break
-        total = 60.0 * float(em.time_h[path].sum()) + res[1]
-        if total >= best_min - 1e-6:
-            break
-        best, best_min = res[0], total
-        way = [int(start)] + stop_nodes(graph, start, best) + [int(goal)]
+        path = path[:k] + rest
+
+    def schedule(p: list[int]) -> tuple[list, float] | None:
+        res = best_charging(graph, vehicle, options, start, p, table)
+        return None if res is None else (res[0], 60.0 * float(em.time_h[p].sum()) + res[1])
+
+    best, best_min, best_path = None, np.inf, path
+    flat = without_loops(graph, start, path)
+    for p in (path, flat) if flat != path else (path,):
+        r = schedule(p)
+        if r is not None and r[1] < best_min - 1e-6:
+            (best, best_min), best_path = r, p
+    if best is None:
+        return None
+    for _ in range(rounds):
+        way = [start] + stop_nodes(graph, start, best) + [goal]
         new: list[int] = []
         for u, v in zip(way[:-1], way[1:], strict=True):
             seg = fastest_path(graph, em.time_h, u, v, work)
             if seg is None:
                 return best, best_min
             new += seg
-        if new == path:
+        if new == best_path:
             break
-        path = road_edges(graph, new)
-    return None if best is None else (best, best_min)
+        r = schedule(new)
+        if r is None or r[1] >= best_min - 1e-6:
+            break
+        (best, best_min), best_path = r, new
+    tries = 0
+    while tries < drops:
+        stops = stop_positions(graph, start, best)
+        way = [(start, 0)] + stops + [(goal, len(best_path))]
+        cum = np.concatenate([[0.0], np.cumsum(em.time_h[best_path])])
+        better = False
+        ids = np.array([v for v, _ in way], np.int64)
+        lat, lon = graph.lat_deg[ids], graph.lon_deg[ids]
+        leg_km = haversine_km(lat[:-1], lon[:-1], lat[1:], lon[1:])
+        skip_km = haversine_km(lat[:-2], lon[:-2], lat[2:], lon[2:])
+        for k in range(1, len(way) - 1):
+            if leg_km[k - 1] + leg_km[k] - skip_km[k - 1] < DROP_MIN_OFFSET_KM:
+                continue  # the stop is on the straight line from the one before to the one after
+            (u, i), (w, j) = way[k - 1], way[k + 1]
+            direct = fastest_path(graph, em.time_h, u, w, work)
+            if direct is None or 60.0 * (cum[j] - cum[i] - float(em.time_h[direct].sum())) < DROP_MIN_GAIN_MIN:
+                continue
+            tries += 1
+            new = best_path[:i] + direct + best_path[j:]
+            r = schedule(new)
+            if r is not None and r[1] < best_min - 1e-6:
+                (best, best_min), best_path = r, new
+                better = True
+                break
+            if tries >= drops:
+                break
+        if not better:
+            break
+    return best, best_min

@@ -489,6 +489,12 @@ def first_target_kwh(indptr, indices, weight, energy, detour, source, target_mas
     return out
 
 
+#: divisors of the slots :func:`normalise` scales (1: kept as is; the others are overwritten there)
+_NORM_DIVISORS = np.array([1.0, 1.0, 1.0, 100.0, 1.0, 1.0, 0.2, 1.0, 1.0, 1.0, 1.0, 1.0, 16.0]
+                          + [1.0] * 8 + [7.0, 8.0, 1.0, 100.0, 100.0]
+                          + [20.0, 500.0, 100.0, 60.0, 1.0, 100.0])
+
+
 def normalise(x: np.ndarray) -> np.ndarray:
     """Network input from raw observations (fixed transform, keeps shape ``(..., 26)`` or ``(..., 32)``, float32).
 
@@ -498,30 +504,16 @@ def normalise(x: np.ndarray) -> np.ndarray:
     next-step minutes / 10 (clipped at 3), reserve / 100.
     """
     x = np.asarray(x, dtype=np.float64)
-    y = np.empty_like(x)
-    d_t = x[..., 2:3]
-    y[..., 0:2] = x[..., 0:2]
+    w = x.shape[-1]
+    if w not in (OBS_DIM, len(OBS_SETS["vehicle"])):
+        raise ValueError(f"observations have {w} values; expected {OBS_DIM} or {len(OBS_SETS['vehicle'])}")
+    y = x / _NORM_DIVISORS[:w]  # the slots that are a plain scale (divisor 1: unchanged)
     y[..., 2] = np.log1p(x[..., 2]) / 8.0
-    y[..., 3] = x[..., 3] / 100.0
-    y[..., 4] = x[..., 4]
     y[..., 5] = np.clip(x[..., 5], -2.0, 1.0)
-    y[..., 6] = x[..., 6] / 0.2
-    y[..., 7:11] = x[..., 7:11]
     y[..., 11] = np.log1p(np.minimum(x[..., 11], 1e4)) / 5.0
-    y[..., 12] = x[..., 12] / 16.0
-    y[..., NBR_SLICE] = np.clip((x[..., NBR_SLICE] - d_t) / 5.0, -3.0, 3.0)
-    y[..., 21] = x[..., 21] / 7.0
-    y[..., 22] = x[..., 22] / 8.0
-    y[..., 23] = x[..., 23]
-    y[..., 24] = x[..., 24] / 100.0
-    y[..., 25] = x[..., 25] / 100.0
-    if x.shape[-1] > OBS_DIM:
-        y[..., 26] = x[..., 26] / 20.0
-        y[..., 27] = x[..., 27] / 500.0
-        y[..., 28] = x[..., 28] / 100.0
-        y[..., 29] = x[..., 29] / 60.0
+    y[..., NBR_SLICE] = np.clip((x[..., NBR_SLICE] - x[..., 2:3]) / 5.0, -3.0, 3.0)
+    if w > OBS_DIM:
         y[..., 30] = np.minimum(x[..., 30] / 10.0, 3.0)
-        y[..., 31] = x[..., 31] / 100.0
     return y.astype(np.float32)
 
 
