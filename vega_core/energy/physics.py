@@ -323,13 +323,18 @@ def edge_energy_kwh(vp: VehicleParams, length_km, speed_kmh, seg_ptr=None, seg_l
 
 
 def soc_after_edge_pct(soc_pct, dsoc_pct):
-    """SoC after an edge that uses ``dsoc_pct`` (%, < 0 on a recovering descent): never above 100 %."""
+    """SoC after an edge that uses ``dsoc_pct`` (%, < 0 on a recovering descent): never above 100 %.
+    (Two Python floats take a scalar path with the same arithmetic: the per-step loops call it thousands of times.)"""
+    if type(soc_pct) is float and type(dsoc_pct) is float:
+        return np.float64(min(100.0, soc_pct - dsoc_pct))
     return np.minimum(100.0, np.asarray(soc_pct) - dsoc_pct)
 
 
 def soc_after_move_pct(soc_pct, energy_kwh, battery_kwh):
     """SoC after using ``energy_kwh``: ``min(100, b - 100 E / B)`` (%; ``E < 0``, a recovering descent, raises
     it, never above a full battery)."""
+    if type(soc_pct) is float and type(energy_kwh) is float:
+        return soc_after_edge_pct(soc_pct, 100.0 * energy_kwh / float(battery_kwh))
     return soc_after_edge_pct(soc_pct, 100.0 * np.asarray(energy_kwh) / battery_kwh)
 
 
