@@ -71,3 +71,46 @@ def test_normalise_is_bit_identical_to_the_slot_by_slot_transform():
 
     with pytest.raises(ValueError, match="expected 26 or 32"):
         normalise(np.zeros(27))
+
+
+def _rank_reference(nb, ed, t2g, edge_time_h, node, d_t, k_max=8, v_ref_kmh=100.0):
+    """The network ranking as numpy (the form before issue 15 moved it into a numba kernel)."""
+    nodes = np.full(k_max, -1, dtype=np.int64)
+    edges = np.full(k_max, -1, dtype=np.int64)
+    dists = np.full(k_max, d_t)
+    c = 0
+    if nb.size:
+        via = t2g[nb] + edge_time_h[ed]
+        order = np.argsort(via, kind="stable")[:k_max]
+        c = order.shape[0]
+        nodes[:c], edges[:c] = nb[order], ed[order]
+        best = t2g[node] if np.isfinite(t2g[node]) else via[order[0]]
+        with np.errstate(invalid="ignore"):
+            extra = np.where(np.isfinite(via[order]), v_ref_kmh * (via[order] - best), 1000.0)
+        dists[:c] = d_t + np.clip(extra, 0.0, 1000.0)
+    return nodes, edges, dists, c
+
+
+def test_rank_neighbours_equals_the_numpy_ranking():
+    from vega_core.rl.features import rank_neighbours
+
+    rng = np.random.default_rng(3)
+    n, e = 50, 400
+    t2g = rng.uniform(0, 10, n)
+    t2g[rng.choice(n, 8, replace=False)] = np.inf
+    t2g[[3, 4]] = 2.5  # ties keep their order
+    edge_time_h = rng.uniform(0, 1, e)
+    edge_time_h[:20] = 0.5
+    for _ in range(300):
+        d = int(rng.integers(0, 12))
+        nb = rng.integers(0, n, d).astype(np.int32)
+        ed = rng.integers(0, e, d).astype(np.int64)
+        node = int(rng.integers(0, n))
+        d_t = float(rng.uniform(0, 900))
+        pad_nb = np.concatenate([nb, np.full(3, -1, np.int32)])
+        pad_ed = np.concatenate([ed, np.full(3, -1, np.int64)])
+        got = rank_neighbours(pad_nb, pad_ed, d, t2g, edge_time_h, node, d_t, 8, 100.0)
+        want = _rank_reference(nb, ed, t2g, edge_time_h, node, d_t)
+        for g_, w_ in zip(got[:3], want[:3], strict=True):
+            assert np.array_equal(g_, w_)
+        assert got[3] == want[3]

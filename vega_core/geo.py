@@ -14,9 +14,10 @@ EARTH_RADIUS_KM = 6371.0088  # mean Earth radius (IUGG), km
 
 
 def haversine_km(lat1, lon1, lat2, lon2):
-    """Great-circle distance in km between points given in degrees (numpy-broadcasting; four scalars take a
-    ``math`` path with the same operations, ~10x faster per call, for the environment's per-step distances)."""
-    if np.ndim(lat1) == 0 and np.ndim(lon1) == 0 and np.ndim(lat2) == 0 and np.ndim(lon2) == 0:
+    """Great-circle distance in km between points given in degrees (numpy-broadcasting; four floats take a
+    ``math`` path with the same operations, ~10x faster per call, for the environment's per-step
+    distances)."""
+    if all(isinstance(v, (float, np.floating)) for v in (lat1, lon1, lat2, lon2)):
         p1, p2 = math.radians(lat1), math.radians(lat2)
         sy, sx = math.sin((p2 - p1) / 2.0), math.sin(math.radians(lon2 - lon1) / 2.0)
         a = min(1.0, max(0.0, sy * sy + math.cos(p1) * math.cos(p2) * (sx * sx)))

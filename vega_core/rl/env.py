@@ -35,6 +35,7 @@ from vega_core.rl.features import (
     first_target_kwh,
     need_ahead_pct,
     obs_dim,
+    rank_neighbours,
     raw_observation,
     reduced_times,
 )
@@ -492,14 +493,15 @@ class EVRoutingEnv(gym.Env):
         if self.t2g is not None:
             # A*-style: Dijkstra on reduced times w + T(v) - T(u) (T = exact time to goal, so w' >= 0) settles
             # chargers in order of time-to-charger + time-from-charger-to-goal: the first one is the best.
-            target = tb.is_charger.copy()
-            target[list(self.visits)] = False
+            target = self._unvisited_chargers().copy()  # (it marks the goal too: the macro's goal is a charger)
+            target[self.goal] = bool(tb.is_charger[self.goal]) and self.goal not in self.visits
             guard = self.macro_guard
             if guard == "need-progress":
                 # the SoC reaches the nearest charger ahead (or the goal): only chargers closer to the goal
                 guard = "progress" if self.soc - self.reserve_pct > self.need_ahead()[0] else "none"
             if guard == "progress":
-                target &= self.t2g < self.t2g[self.node]
+                cn = tb.charger_nodes
+                target[cn[self.t2g[cn] >= self.t2g[self.node]]] = False
             _, _, pedge, v = dijkstra_kernel(tb.indptr, tb.indices, self._reduced(), tb.edge_energy_kwh,
                                              int(self.node), float(avail_kwh), target, -1, -1, np.inf)
             if v < 0:
@@ -539,23 +541,9 @@ class EVRoutingEnv(gym.Env):
                 self.tables.candidates(self.node, self.goal)
             return
         tb = self.tables
-        d = int(tb.degree[self.node])
-        nodes = np.full(K_NEIGHBOURS, -1, dtype=np.int64)
-        edges = np.full(K_NEIGHBOURS, -1, dtype=np.int64)
-        dists = np.full(K_NEIGHBOURS, self.d_t)
-        c = 0
-        if d:
-            nb = tb.nbr[self.node, :d]
-            ed = tb.nbr_edge[self.node, :d]
-            via = self.t2g[nb] + tb.edge_time_h[ed]
-            order = np.argsort(via, kind="stable")[:K_NEIGHBOURS]
-            c = order.shape[0]
-            nodes[:c], edges[:c] = nb[order], ed[order]
-            best = self.t2g[self.node] if np.isfinite(self.t2g[self.node]) else via[order[0]]
-            with np.errstate(invalid="ignore"):
-                extra = np.where(np.isfinite(via[order]), V_REF_KMH * (via[order] - best), 1000.0)
-            dists[:c] = self.d_t + np.clip(extra, 0.0, 1000.0)
-        self.cand_nodes, self.cand_edges, self.cand_dists, self.cand_count = nodes, edges, dists, c
+        self.cand_nodes, self.cand_edges, self.cand_dists, self.cand_count = rank_neighbours(
+            tb.nbr[self.node], tb.nbr_edge[self.node], int(tb.degree[self.node]), self.t2g, tb.edge_time_h,
+            int(self.node), self.d_t, K_NEIGHBOURS, float(V_REF_KMH))
 
     def need_ahead(self) -> tuple[float, float]:
         """``(need_near_pct, need_path_pct)``: SoC needed to reach the nearest charger ahead (fewest driving
@@ -574,13 +562,7 @@ class EVRoutingEnv(gym.Env):
         if hit is not None:
             return hit
         tb = self.tables
-        if self._chg_target is None:
-            self._chg_target = tb.is_charger.copy()
-            self._chg_target[list(self.visits)] = False
-            self._chg_target[self.goal] = True  # the goal ends a leg like a charger
-            n = tb.n_nodes
-            if self._ws is None or self._ws[0].shape[0] != n:
-                self._ws = (np.full(n, np.inf), np.full(n, np.inf), np.full(n, np.inf), np.zeros(n, np.int64))
+        self._unvisited_chargers()
         kwh = first_target_kwh(tb.indptr, tb.indices, tb.edge_time_h, tb.edge_energy_kwh, self._reduced(),
                                int(self.node), self._chg_target, float(tb.battery_kwh), NEED_DETOUR_H, *self._ws)
         need_chg = min(100.0, 100.0 * max(0.0, kwh) / tb.battery_kwh) if np.isfinite(kwh) else 100.0
@@ -590,6 +572,19 @@ class EVRoutingEnv(gym.Env):
         out = (float(need_chg), float(need_path), float(need_goal))
         self._need_cache[self.node] = out
         return out
+
+    def _unvisited_chargers(self) -> np.ndarray:
+        """(N,) bool, built once per episode and kept up to date by :meth:`_visit`: chargers not visited yet, and
+        the goal (it ends a leg like a charger); also allocates the charge-need search's workspace."""
+        if self._chg_target is None:
+            tb = self.tables
+            self._chg_target = tb.is_charger.copy()
+            self._chg_target[list(self.visits)] = False
+            self._chg_target[self.goal] = True  # the goal ends a leg like a charger
+            n = tb.n_nodes
+            if self._ws is None or self._ws[0].shape[0] != n:
+                self._ws = (np.full(n, np.inf), np.full(n, np.inf), np.full(n, np.inf), np.zeros(n, np.int64))
+        return self._chg_target
 
     def _reduced(self) -> np.ndarray:
         """(E,) reduced edge times ``max(0, w + T(v) - T(u))`` of this episode's goal (``T`` = ``t2g``, 1000 h

@@ -425,6 +425,33 @@ def need_ahead_pct(indptr, indices, edge_time_h, edge_energy_kwh, t2g, is_charge
 
 
 @njit(cache=True, nogil=True)
+def rank_neighbours(nbr_row, edge_row, degree, t2g, edge_time_h, node, d_t, k_max, v_ref_kmh):
+    """The network ranking of the moves at ``node`` (``EVRoutingEnv`` with ``ranking="network"``): the out-neighbours
+    ``nbr_row[:degree]`` (edges ``edge_row``) sorted by the exact time to the goal through them (``t2g[v]`` + the
+    edge's hours, stable), the first ``k_max``; their "distance to goal" slot is ``d_t`` plus the extra time over
+    the best route in km at ``v_ref_kmh`` (clipped to [0, 1000] km, 1000 where the goal is out of reach).
+    Returns ``(nodes, edges, dists, count)`` padded with -1 / -1 / ``d_t``."""
+    nodes = np.full(k_max, -1, np.int64)
+    edges = np.full(k_max, -1, np.int64)
+    dists = np.full(k_max, d_t)
+    if degree == 0:
+        return nodes, edges, dists, 0
+    via = np.empty(degree)
+    for i in range(degree):
+        via[i] = t2g[nbr_row[i]] + edge_time_h[edge_row[i]]
+    order = np.argsort(via, kind="mergesort")
+    c = min(degree, k_max)
+    best = t2g[node] if np.isfinite(t2g[node]) else via[order[0]]
+    for j in range(c):
+        i = order[j]
+        nodes[j] = nbr_row[i]
+        edges[j] = edge_row[i]
+        extra = v_ref_kmh * (via[i] - best) if np.isfinite(via[i]) else 1000.0
+        dists[j] = d_t + min(max(extra, 0.0), 1000.0)
+    return nodes, edges, dists, c
+
+
+@njit(cache=True, nogil=True)
 def reduced_times(indptr, indices, edge_time_h, t2g, beyond_h=1e3):
     """(E,) float64 reduced edge times ``max(0, time(e) + T(head) - T(tail))`` for the exact times to the goal
     ``t2g`` (N,) (h; ``beyond_h`` where the bounded backward search did not reach): Dijkstra on them settles
