@@ -45,6 +45,9 @@ TARGET_STEP_PCT = 0.25
 SHORTCUT_ROUNDS = 3
 #: :func:`repair`: at most this many schedules of paths that skip a stop off the best corridor
 DROP_TRIES = 8
+#: :func:`repair`: the most consecutive stops one skip replaces by the fastest roads around them (tuning set: 1 gives
+#: 21.375 h mean trip time, 2 gives 21.367 h at +23 % median planning time; 1 kept)
+DROP_SPAN = 1
 #: :func:`repair`: a stop is skipped only where the fastest roads around it save at least this, minutes
 DROP_MIN_GAIN_MIN = 1.0
 #: :func:`repair`: stops whose straight-line detour (km) between the stop before and after is smaller are not tried
@@ -419,10 +422,10 @@ def repair(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start
     1. the fastest stops (:func:`best_charging`) on that path, and on it with its loops cut out;
     2. up to ``rounds`` times (default :data:`SHORTCUT_ROUNDS`): the fastest roads between consecutive stops, and
        the fastest stops on those;
-    3. up to ``drops`` tries (default :data:`DROP_TRIES`): the fastest roads from the stop before a stop to the
-       stop after it, where those are at least :data:`DROP_MIN_GAIN_MIN` faster than the way through it (a stop
-       off the best corridor; stops within :data:`DROP_MIN_OFFSET_KM` of the straight line between those two are not
-       tried), and the fastest stops on the new path.
+    3. up to ``drops`` tries (default :data:`DROP_TRIES`): the fastest roads from the stop before a stop (or a run
+       of up to :data:`DROP_SPAN` stops) to the stop after it, where those are at least :data:`DROP_MIN_GAIN_MIN`
+       faster than the way through it (a stop off the best corridor; stops within :data:`DROP_MIN_OFFSET_KM` of the
+       straight line between those two are not tried), and the fastest stops on the new path.
 
     Returns ``(actions, total_min)`` of the fastest schedule found (driving, detours, charging and overheads,
     minutes), None when none keeps the reserve and the arrival minimum."""
@@ -474,26 +477,30 @@ def repair(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start
         stops = stop_positions(graph, start, best)
         way = [(start, 0)] + stops + [(goal, len(best_path))]
         cum = np.concatenate([[0.0], np.cumsum(em.time_h[best_path])])
-        better = False
         ids = np.array([v for v, _ in way], np.int64)
         lat, lon = graph.lat_deg[ids], graph.lon_deg[ids]
-        leg_km = haversine_km(lat[:-1], lon[:-1], lat[1:], lon[1:])
-        skip_km = haversine_km(lat[:-2], lon[:-2], lat[2:], lon[2:])
-        for k in range(1, len(way) - 1):
-            if leg_km[k - 1] + leg_km[k] - skip_km[k - 1] < DROP_MIN_OFFSET_KM:
-                continue  # the stop is on the straight line from the one before to the one after
-            (u, i), (w, j) = way[k - 1], way[k + 1]
-            direct = fastest_path(graph, em.time_h, u, w, work)
-            if direct is None or 60.0 * (cum[j] - cum[i] - float(em.time_h[direct].sum())) < DROP_MIN_GAIN_MIN:
-                continue
-            tries += 1
-            new = best_path[:i] + direct + best_path[j:]
-            r = schedule(new)
-            if r is not None and r[1] < best_min - 1e-6:
-                (best, best_min), best_path = r, new
-                better = True
-                break
-            if tries >= drops:
+        leg_km = np.concatenate([[0.0], np.cumsum(haversine_km(lat[:-1], lon[:-1], lat[1:], lon[1:]))])
+        better = False
+        for span in range(1, DROP_SPAN + 1):  # skip ``span`` consecutive stops k .. k + span - 1
+            for k in range(1, len(way) - span):
+                a, z = k - 1, k + span
+                chord = float(haversine_km(lat[a], lon[a], lat[z], lon[z]))
+                if leg_km[z] - leg_km[a] - chord < DROP_MIN_OFFSET_KM:
+                    continue  # the stops are on the straight line from the one before to the one after
+                (u, i), (w, j) = way[a], way[z]
+                direct = fastest_path(graph, em.time_h, u, w, work)
+                if direct is None or 60.0 * (cum[j] - cum[i] - float(em.time_h[direct].sum())) < DROP_MIN_GAIN_MIN:
+                    continue
+                tries += 1
+                new = best_path[:i] + direct + best_path[j:]
+                r = schedule(new)
+                if r is not None and r[1] < best_min - 1e-6:
+                    (best, best_min), best_path = r, new
+                    better = True
+                    break
+                if tries >= drops:
+                    break
+            if better or tries >= drops:
                 break
         if not better:
             break
