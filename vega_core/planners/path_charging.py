@@ -130,7 +130,7 @@ def best_charging(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions
     targets = np.unique(np.concatenate([np.arange(reserve, cap, TARGET_STEP_PCT), [cap]]))
     floor = max(float(options.arrive_floor_pct), reserve)
     found, stop_min, r_pos, r_opt, r_tgt = _sweep(
-        path, em.dsoc_pct, em.peak_pct, 60.0 * em.time_h, ptr, opt, table.grids, table.curve_of.astype(np.int64),
+        path, em.dsoc_pct, em.peak_pct, em.time_h, ptr, opt, table.grids, table.curve_of,
         targets, float(options.initial_soc_pct), reserve, cap, float(options.stop_overhead_min), floor)
     if not found:
         return None
@@ -163,10 +163,11 @@ def _pareto(t, b, ids, n):
 
 
 @njit(cache=True, nogil=True)
-def _sweep(path, dsoc, peak, time_min, opt_ptr, opt, grids, curve_of, targets, soc0, reserve, cap, ovh, floor):
+def _sweep(path, dsoc, peak, time_h, opt_ptr, opt, grids, curve_of, targets, soc0, reserve, cap, ovh, floor):
     """The label sweep of :func:`best_charging` (see the module docstring).
 
-    Parameters: ``path`` (P,) edge ids; ``dsoc``, ``peak`` (E,) % and ``time_min`` (E,) minutes per edge;
+    Parameters: ``path`` (P,) edge ids; ``dsoc``, ``peak`` (E,) % and ``time_h`` (E,) hours per edge (only the access
+    legs' are read: the road path's driving time is the caller's);
     ``opt_ptr`` (P+1,) / ``opt`` (K, 3) the stop options of each position; ``grids`` (R, G) cumulative charging
     minutes and ``curve_of`` (N,) the row of each node; ``targets`` (T,) departure SoCs, ascending, %; the start
     SoC, reserve, cap (%), the overhead per stop (min) and the SoC floor on arrival (%).
@@ -204,7 +205,7 @@ def _sweep(path, dsoc, peak, time_min, opt_ptr, opt, grids, curve_of, targets, s
                     if lo >= 0:
                         if bk - peak[lo] < reserve - 1e-9:
                             continue
-                        tk += time_min[lo]
+                        tk += 60.0 * time_h[lo]
                         bk = min(100.0, bk - dsoc[lo])
                     if bk >= cap - 1e-9:
                         continue
@@ -236,7 +237,7 @@ def _sweep(path, dsoc, peak, time_min, opt_ptr, opt, grids, curve_of, targets, s
                     if li >= 0:  # and the leg back
                         if nb - peak[li] < reserve - 1e-9:
                             continue
-                        nt += time_min[li]
+                        nt += 60.0 * time_h[li]
                         nb = min(100.0, nb - dsoc[li])
                     rec_prev[nr], rec_pos[nr], rec_opt[nr], rec_tgt[nr] = src[arg], pos, o, tg
                     t[n], b[n], ids[n] = nt, nb, nr

@@ -25,10 +25,12 @@
   over the chargers on it, departure SoCs 0.25 % apart), re-routes the fastest roads between consecutive stops
   and schedules again while that shortens the trip (:data:`~vega_core.planners.path_charging.SHORTCUT_ROUNDS`).
   The schedule is kept when it is faster than the policy's own stops, or when the policy did not arrive (its
-  path is then completed by the fastest roads to the goal: a depletion the schedule can avoid is no failure).
+  path is then cut where it came closest to the goal and completed by the fastest roads from there: a depletion
+  the schedule can avoid is no failure). Later rounds also skip stops off the best corridor (``DROP_TRIES``).
   The trip's ``options["stops_from"]`` says which (``"schedule"`` or ``"policy"``), and
   ``options["policy_outcome"]`` how the policy's own roll-out ended. Tuning set (above): mean trip time 22.04 h
-  without, 21.43 h with the schedule (one round: 21.43 h, none: 21.54 h); all 90 trips arrive either way.
+  without, 21.43 h with the schedule (one round: 21.43 h, none: 21.54 h), 21.37 h with the skipped stops; all 90
+  trips arrive either way.
 - ``vega-norepair``: ``vega`` without the stop schedule (the policy's own stops, the guards only).
 - ``vega-noexit``: ``vega-norepair`` without the session-length guard (the policy decides when to leave).
 - ``vega-noprogress``: ``vega-noexit`` without the two issue-6 macro / top-up guards (for comparison).
@@ -136,6 +138,7 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
                        site_charging=charging_table(fg, vehicle, options), site_legs=legs, **kw)
     obs, _ = env.reset(options={"start": fstart, "goal": fgoal, "soc": options.initial_soc_pct})
     reason = ""
+    outcome = "arrived"  # how the policy's own roll-out ends: "arrived", "depleted" or "stopped" (out of decisions)
     arrived = env.d_t < 5.0
     while not arrived:
         a = actor.act(normalise(obs), env.action_masks())
@@ -143,6 +146,7 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
         if info["arrived"]:
             arrived = True
         elif info["depleted"]:
+            outcome = "depleted"
             floor = (f"reserve {options.reserve_pct:g} %" if env.reserve_pct <= options.reserve_pct + 1e-9 else
                      f"its floor {env.reserve_pct:.1f} %: the {options.reserve_pct:g} % reserve plus the longest station "
                      f"access leg, so that any stop still reaches its station")
@@ -151,12 +155,12 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
                       f"where one exists, or start with more charge")
             break
         elif trunc:
+            outcome = "stopped"
             reason = (f"the learned policy used its {env.n_max} decisions and stopped {env.d_t:.0f} km from the goal "
                       f"({point_text(fg, env.node)}): use 'optimal' or 'astar' for this trip")
             break
     actions = [CHARGE if r.action == "charge" else int(r.edge) for r in env.history]
     policy_h = env.time_h
-    outcome = "arrived" if arrived else ("depleted" if reason.startswith("the learned policy ran") else "stopped")
     if arrived and env.node != fgoal:
         tail = fastest_path(fg, tables.edge_time_h, env.node, fgoal)
         if tail is None:
@@ -202,7 +206,7 @@ def folded_view(graph, vehicle, options: PlanOptions) -> FoldedStations:
     return c[key]
 
 
-#: the guards ``vega`` and ``vega-noexit`` share (``vega`` adds the session-length guard)
+#: the guards ``vega``, ``vega-norepair`` and ``vega-noexit`` share (the first two add the session-length guard)
 _VEGA_GUARDS = {"loop_guard": LOOP_GUARD, "feasibility_mask": True, "topup_guard_pct": TOPUP_GUARD_PCT,
                 "macro_guard": MACRO_GUARD, "topup_need": TOPUP_NEED, "strand_guard": STRAND_GUARD}
 
