@@ -7,17 +7,26 @@ import numpy as np
 import pytest
 
 from vega_core.energy.physics import load_vehicle
+from vega_core.geo import haversine_km
 from vega_core.graph.chains import Chains
 from vega_core.planners.kernels import dijkstra_kernel
 from vega_core.planners.path_charging import (
+    DETOUR_KM,
+    _budget_path,
+    _reach,
+    _Repair,
+    _Workspace,
     best_charging,
+    detour_options,
+    fastest_corridor,
     fastest_path,
     repair,
+    rescue_path,
     road_edges,
     stop_nodes,
 )
 from vega_core.planners.registry import get_planner
-from vega_core.planners.simulate import CHARGE, ChargeTo, build_trip, conditions, reversed_graph
+from vega_core.planners.simulate import CHARGE, ChargeTo, build_trip, conditions, edge_model, reversed_graph
 from vega_core.planners.synthetic import from_edges, random_graph
 from vega_core.planners.trip import PlanOptions
 
@@ -107,8 +116,6 @@ def fr_trips(graph_fr):
     pairs = []
     while len(pairs) < 4:
         s, t = (int(x) for x in rng.choice(road, 2, replace=False))
-        from vega_core.geo import haversine_km
-
         if 500.0 < float(haversine_km(g.lat_deg[s], g.lon_deg[s], g.lat_deg[t], g.lon_deg[t])) < 900.0:
             pairs.append((s, t))
     return g, car, opts, pairs
@@ -188,3 +195,150 @@ def test_chains_on_one_way_roads_loops_and_isolated_cycles():
         assert np.array_equal(np.isfinite(want), np.isfinite(got)), goal
         fin = np.isfinite(want)
         np.testing.assert_allclose(got[fin], want[fin], rtol=1e-12, atol=1e-12)
+
+
+def _simple_paths(g, s, t, limit=20000):
+    """Every simple path ``s -> t`` of a small graph (edge lists), depth first."""
+    out, stack = [], [(s, [], {s})]
+    while stack and len(out) < limit:
+        v, path, seen = stack.pop()
+        if v == t:
+            out.append(path)
+            continue
+        for e in range(int(g.indptr[v]), int(g.indptr[v + 1])):
+            y = int(g.indices[e])
+            if y not in seen:
+                stack.append((y, path + [e], seen | {y}))
+    return out
+
+
+def test_budget_path_is_the_fastest_drivable_path_by_enumeration():
+    """The (hours, SoC) label search of the eco move equals brute force over every simple path, on random graphs
+    where the fastest roads need more charge than the car has (faster roads use more energy)."""
+    car = load_vehicle(None)
+    opts = PlanOptions(terrain=False)
+    checked = 0
+    for seed in range(16):
+        g, car2 = conditions(random_graph(11, seed=seed, span_deg=3.0), car, opts)
+        em = edge_model(g, car2)
+        work = _Workspace.of(g)
+        scale = float(np.min(em.time_h / np.maximum(1e-9, haversine_km(
+            g.lat_deg[g.edge_source], g.lon_deg[g.edge_source], g.lat_deg[g.indices], g.lon_deg[g.indices]))))
+        s, t = 0, g.n_nodes - 1
+        paths = _simple_paths(g, s, t)
+        used = np.array([float(em.dsoc_pct[p].sum()) for p in paths])
+        hours = np.array([float(em.time_h[p].sum()) for p in paths])
+        fastest = int(np.argmin(hours))
+        if used.min() >= used[fastest] - 1e-6:
+            continue  # the fastest path is also the most frugal: no trade-off to test
+        soc0 = 10.0 + 0.5 * (used.min() + used[fastest])  # between the most frugal path's need and the fastest's
+        ok = np.array([_reach(np.asarray(p, np.int64), em.dsoc_pct, em.peak_pct, soc0, 10.0)[0] == len(p)
+                       for p in paths])
+        want = hours[ok].min()
+        got = _budget_path(g.indptr, g.indices, em.time_h, em.dsoc_pct, em.peak_pct, work.lat_rad, work.lon_rad,
+                           scale, s, t, soc0, 10.0, 10.0, 1e9, 0.0, 10**6)
+        assert got[0] >= 0
+        assert np.isclose(float(em.time_h[got].sum()), want, rtol=1e-12)
+        assert _reach(got, em.dsoc_pct, em.peak_pct, soc0, 10.0)[0] == got.size
+        # a budget below the optimum leaves nothing; the label bound gives up cleanly
+        none = _budget_path(g.indptr, g.indices, em.time_h, em.dsoc_pct, em.peak_pct, work.lat_rad, work.lon_rad,
+                            scale, s, t, soc0, 10.0, 10.0, want - 1e-9, 0.0, 10**6)
+        assert none.size == 1 and none[0] == -1
+        checked += 1
+    assert checked >= 3
+
+
+def test_eco_roads_on_a_real_graph_keep_the_charge_and_the_budget(fr_trips):
+    g, car, opts, pairs = fr_trips
+    s, t = pairs[1]
+    rep = _Repair(g, car, opts, s, t)
+    fast = rep.fastest(s, t)
+    assert rep.eco(s, t, 100.0, 10.0, 1e3) == fast or not rep.drivable(fast, 100.0, 10.0)
+    need = float(np.asarray(rep.em.dsoc_pct)[fast].sum())
+    soc = 10.0 + 0.97 * need  # just short of what the fastest roads take
+    seg = rep.eco(s, t, soc, 10.0, 2.0 * rep.driving_h(fast))
+    assert not rep.drivable(fast, soc, 10.0)
+    if seg is not None:
+        assert rep.drivable(seg, soc, 10.0)
+        assert rep.driving_h(seg) >= rep.driving_h(fast) - 1e-12
+        assert int(g.edge_source[seg[0]]) == s and int(g.indices[seg[-1]]) == t
+
+
+def test_detour_options_reach_chargers_off_the_path_and_never_slow_the_schedule(fr_trips):
+    g, car, opts, pairs = fr_trips
+    em = edge_model(g, car)
+    for s, t in pairs[:2]:
+        path = fastest_path(g, em.time_h, s, t)
+        nodes = [s] + [int(g.indices[e]) for e in path]
+        det = detour_options(g, car, s, path)
+        assert det
+        for pos, out, _row, back in det:
+            a, h = nodes[pos], int(g.indices[out[-1]])
+            assert int(g.edge_source[out[0]]) == a and int(g.edge_source[back[0]]) == h
+            assert int(g.indices[back[-1]]) == a and h not in nodes[:-1]
+            assert float(haversine_km(g.lat_deg[a], g.lon_deg[a], g.lat_deg[h], g.lon_deg[h])) <= DETOUR_KM + 1e-9
+        plain = best_charging(g, car, opts, s, path)
+        wide = best_charging(g, car, opts, s, path, detours=det)
+        assert wide is not None
+        if plain is not None:
+            assert wide[1] <= plain[1] + 1e-9  # more options: never slower
+        trip = build_trip(g, "detours", car, opts, s, t, wide[0])
+        assert trip.feasible, trip.reason
+        assert abs(trip.metrics()["total_h"] * 60.0 - (60.0 * float(em.time_h[path].sum()) + wide[1])) < 0.1
+
+
+def test_fastest_corridor_is_a_connected_path_with_a_schedule(fr_trips):
+    g, car, opts, pairs = fr_trips
+    for s, t in pairs[:2]:
+        path = fastest_corridor(g, car, opts, s, t)
+        assert path is not None
+        tails = [int(g.edge_source[e]) for e in path]
+        heads = [s] + [int(g.indices[e]) for e in path[:-1]]
+        assert tails == heads and int(g.indices[path[-1]]) == t
+        assert best_charging(g, car, opts, s, path) is not None
+
+
+def test_rescue_path_exists_exactly_where_the_exact_search_finds_a_plan():
+    """The path of the highest charge has a schedule wherever the exact search finds any plan, and none where it
+    finds none (random graphs, start SoCs from hopeless to ample)."""
+    car = load_vehicle(None)
+    seen = {True: 0, False: 0}
+    for seed in range(8):
+        for soc0 in (12.0, 20.0, 35.0):
+            opts = PlanOptions(initial_soc_pct=soc0, terrain=False)
+            g, car2 = conditions(random_graph(40, seed=seed, n_chargers=4, span_deg=4.0), car, opts)
+            s, t = 0, g.n_nodes - 1
+            exact = get_planner("optimal").fn(g, s, t, car2, opts)
+            path = rescue_path(g, car2, opts, s, t)
+            assert (path is not None) == exact.feasible, (seed, soc0)
+            seen[exact.feasible] += 1
+            if path is not None:
+                plan = best_charging(g, car2, opts, s, path)
+                assert plan is not None
+                assert build_trip(g, "rescue", car2, opts, s, t, plan[0]).feasible
+    assert seen[True] and seen[False]
+
+
+def test_repair_rescues_a_roll_out_with_no_schedule_on_its_path(graph_jp):
+    """A roll-out whose path has no schedule at all (here: a low start SoC on the first kilometres only) is
+    replaced by the path of the highest charge and its fastest stops: the plan arrives wherever one exists."""
+    car = load_vehicle("chevrolet bolt ev 65 kwh 2023")
+    opts = PlanOptions(initial_soc_pct=25.0)
+    g, car = conditions(graph_jp, car, opts)
+    em = edge_model(g, car)
+    rng = np.random.default_rng(11)
+    road = np.flatnonzero(~g.is_site_node)
+    done = 0
+    while done < 2:
+        s, t = (int(x) for x in rng.choice(road, 2, replace=False))
+        if not 300.0 < float(haversine_km(g.lat_deg[s], g.lon_deg[s], g.lat_deg[t], g.lon_deg[t])) < 700.0:
+            continue
+        fast = fastest_path(g, em.time_h, s, t)
+        if fast is None or best_charging(g, car, opts, s, fast) is not None:
+            continue  # (the fastest roads must be hopeless for this test)
+        fixed = repair(g, car, opts, s, t, fast[:3])
+        safe = rescue_path(g, car, opts, s, t)
+        assert (fixed is not None) == (safe is not None)
+        if fixed is not None:
+            assert build_trip(g, "rescued", car, opts, s, t, fixed[0]).feasible
+        done += 1

@@ -47,6 +47,7 @@ with ``feasible=False`` and the reason.
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from pathlib import Path
@@ -178,7 +179,8 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
     if charge_schedule:
         # the fastest stops on the policy's road path, then on the fastest roads between them (path_charging.repair);
         # kept when faster than the policy's own stops, or when the policy itself did not arrive
-        fixed = repair(graph, vehicle, options, int(start), int(goal), actions)
+        fast_h = float(env.t2g[fstart]) if env.t2g is not None and math.isfinite(env.t2g[fstart]) else None
+        fixed = repair(graph, vehicle, options, int(start), int(goal), actions, fastest_h=fast_h)
         if fixed is not None and (not arrived or fixed[1] / 60.0 < policy_h - 1e-9):
             trip = build_trip(graph, name, vehicle, options, int(start), int(goal), fixed[0],
                               extra_options={**extra, "stops_from": "schedule"})
