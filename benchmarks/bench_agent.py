@@ -51,7 +51,40 @@ NAMED = (("sf-ny", "us", (37.7749, -122.4194), (40.7128, -74.0060)),
          ("tokyo-fukuoka", "jp", (35.6812, 139.7671), (33.5902, 130.4017)))
 
 
+#: planners :data:`TIME_LIMIT_S` applies to (the exact searches, whose label count can explode on a few trips)
+LIMITED_PLANNERS = ("optimal", "astar")
+#: ``--time-limit``: seconds an exact search may take before its row records "no result" (None: no limit)
+TIME_LIMIT_S: float | None = None
+
+
 def run_one(graph, planner: str, s: int, g: int, vp, opts) -> dict:
+    """One trip of ``planner`` as a result row; an exact search over :data:`TIME_LIMIT_S` runs in a forked process
+    and is stopped there (its row: not feasible, ``"timed_out": True``, so no gap is taken on that trip)."""
+    if TIME_LIMIT_S is not None and planner in LIMITED_PLANNERS:
+        return _run_limited(graph, planner, s, g, vp, opts, float(TIME_LIMIT_S))
+    return _run_row(graph, planner, s, g, vp, opts)
+
+
+def _run_limited(graph, planner: str, s: int, g: int, vp, opts, limit_s: float) -> dict:
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")  # the child shares the loaded graph
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=lambda: send.send(_run_row(graph, planner, s, g, vp, opts)), daemon=True)
+    t0 = time.perf_counter()
+    proc.start()
+    row = recv.recv() if recv.poll(limit_s) else None
+    proc.join(1.0)
+    if proc.is_alive():
+        proc.kill()
+        proc.join()
+    if row is None:
+        return {"feasible": False, "timed_out": True, "planning_s": time.perf_counter() - t0,
+                "reason": f"{planner} did not finish within the {limit_s:g} s time limit (no result on this trip)"}
+    return row
+
+
+def _run_row(graph, planner: str, s: int, g: int, vp, opts) -> dict:
     t0 = time.perf_counter()
     try:
         trip = get_planner(planner).fn(graph, s, g, vp, opts)
@@ -63,6 +96,14 @@ def run_one(graph, planner: str, s: int, g: int, vp, opts) -> dict:
     return {"feasible": ok, "reason": trip.reason, "total_h": m["total_h"], "driving_h": m["driving_h"],
             "charging_h": m["charging_h"], "stops": m["charging_stops"], "distance_km": m["distance_km"],
             "min_soc_pct": m["min_soc_pct"], "arrival_soc_pct": m["arrival_soc_pct"], "planning_s": m["planning_s"], "decisions": trip.options.get("decisions")}
+
+
+def set_time_limit(seconds: float | None) -> None:
+    """``--time-limit``: the exact searches' limit per trip (None: none)."""
+    global TIME_LIMIT_S
+    if seconds is not None and not seconds > 0:
+        raise SystemExit(f"--time-limit must be > 0 seconds (got {seconds})")
+    TIME_LIMIT_S = None if seconds is None else float(seconds)
 
 
 class Reference:
@@ -180,6 +221,20 @@ def node_latlon(graph, node: int) -> list[float]:
     return [round(float(graph.lat_deg[node]), 5), round(float(graph.lon_deg[node]), 5)]
 
 
+def pair_record(graph, s: int, t: int, d_km: float, row: dict, vp, opts) -> dict:
+    """The ``"pair"`` entry of a result row; where a planner of the row did not arrive, also ``plan_exists``:
+    whether any plan keeps the reserve and the arrival minimum (:func:`~vega_core.planners.path_charging.rescue_path`,
+    exact: the path of the highest charge), so that a failure on a trip with no plan is told apart."""
+    out = {"start": s, "goal": t, "d_km": d_km, "start_latlon": node_latlon(graph, s), "goal_latlon": node_latlon(graph, t)}
+    if any(isinstance(v, dict) and not v.get("feasible") and not v.get("timed_out") for v in row.values()):
+        from vega_core.planners.path_charging import rescue_path
+        from vega_core.planners.simulate import conditions
+
+        g2, vp2 = conditions(graph, vp, opts)
+        out["plan_exists"] = rescue_path(g2, vp2, opts, s, t) is not None
+    return out
+
+
 def failures(rows: list[dict], planner: str) -> list[dict]:
     """The pairs ``planner`` does not arrive on: index, pair and the planner's reason."""
     return [{"i": i, **r["pair"], "reason": r[planner].get("reason")} for i, r in enumerate(rows)
@@ -187,14 +242,16 @@ def failures(rows: list[dict], planner: str) -> list[dict]:
 
 
 def worst_pairs(rows: list[dict], planners: list[str], k: int = 5) -> dict:
-    """Per planner (not ``optimal``): the pairs it does not arrive on, then the ``k`` largest gaps to ``optimal``."""
-    if "optimal" not in planners:
-        return {}
+    """Per planner (not ``optimal``): the pairs it does not arrive on, then the ``k`` largest gaps to ``optimal``
+    (none without it)."""
     out = {}
     for p in planners:
         if p == "optimal":
             continue
         fails = failures(rows, p)
+        if "optimal" not in planners:
+            out[p] = {"failures": fails, "largest_gaps": []}
+            continue
         gaps = sorted(((gap(r[p], r["optimal"]), i) for i, r in enumerate(rows)),
                       key=lambda x: (x[0] is None, -(x[0] or 0.0)))
         top = [{"i": i, **rows[i]["pair"], "gap_optimal": x, "total_h": rows[i][p]["total_h"],
@@ -223,13 +280,17 @@ def summarise(rows: list[dict], planners: list[str]) -> dict:
         gaps_o = [x for x in (gap(r[p], r["optimal"]) for r in rows) if x is not None] \
             if "optimal" in planners else []
         feas = [x for x in res if x.get("feasible")]
+        possible = [r for r in rows if r.get("pair", {}).get("plan_exists", True)]
         out[p] = {"n": len(res), "arrived": len(feas), "success_rate": len(feas) / len(res) if res else float("nan"),
+                  "with_a_plan": len(possible), "arrived_with_a_plan": sum(1 for r in possible if r[p].get("feasible")),
                   "mean_stops": statistics.mean(x["stops"] for x in feas) if feas else None,
                   "gap_astar_mean": statistics.mean(gaps_a) if gaps_a else None,
                   "gap_astar_median": statistics.median(gaps_a) if gaps_a else None,
                   "gap_optimal_mean": statistics.mean(gaps_o) if gaps_o else None,
                   "gap_optimal_median": statistics.median(gaps_o) if gaps_o else None,
                   "gap_optimal_max": max(gaps_o) if gaps_o else None,
+                  "gap_optimal_n": len(gaps_o),
+                  "timed_out": sum(1 for x in res if x.get("timed_out")),
                   "planning_s_median": statistics.median(x["planning_s"] for x in res)}
     return out
 
@@ -253,7 +314,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", help="output JSON (default $VEGA_CACHE/runs/bench_agent/agent-SETTING.json)")
     ap.add_argument("--reference", nargs="+", help="earlier result JSON files whose 'optimal' rows are reused where "
                                                     "vehicle, options and endpoints match (see Reference)")
+    ap.add_argument("--time-limit", type=float, default=None,
+                    help="seconds an exact search (optimal, astar) may take per trip; beyond, the trip has no "
+                         "result for it and no gap (default: no limit)")
     a = ap.parse_args(argv)
+    set_time_limit(a.time_limit)
     a.min_km, a.max_km, a.seed = pair_defaults(a.region, a.min_km, a.max_km, a.seed)
     ref = Reference(a.reference)
     if a.policy:
@@ -297,8 +362,7 @@ def main(argv=None) -> int:
         pairs = benchmark_pairs(g, a.pairs, a.min_km, a.max_km, a.seed, stats=draw)
         for s, t, d in track(pairs, description=f"random {a.region} pairs"):
             row = {p: ref.run(g, p, s, t, vp, opts) for p in a.planners}
-            row["pair"] = {"start": s, "goal": t, "d_km": d, "start_latlon": node_latlon(g, s),
-                           "goal_latlon": node_latlon(g, t)}
+            row["pair"] = pair_record(g, s, t, d, row, vp, opts)
             rows.append(row)
         result["pairs"] = {"region": a.region, "n": a.pairs, "min_km": a.min_km, "max_km": a.max_km, "seed": a.seed,
                            "redraws": draw.get("redraws", 0), "reused_rows": ref.hits, "summary": summarise(rows, a.planners),
@@ -306,6 +370,10 @@ def main(argv=None) -> int:
         print(json.dumps(result["pairs"]["summary"], indent=1))
     write_results(out, result, markdown)
     return 0
+
+
+def _plan_note(x: dict) -> str:
+    return {True: "; a plan exists", False: "; no plan exists"}.get(x.get("plan_exists"), "")
 
 
 def markdown(r: dict) -> str:
@@ -331,14 +399,20 @@ def markdown(r: dict) -> str:
         for p, x in s.items():
             f = lambda v, fmt="{:+.1%}": "-" if v is None else fmt.format(v)  # noqa: E731
             arrived = f" ({x['arrived']}/{x['n']})" if "arrived" in x else ""
+            if x.get("timed_out"):
+                arrived += f", {x['timed_out']} over the time limit"
+            if x.get("with_a_plan", x["n"]) < x["n"]:
+                arrived += f"; {x['arrived_with_a_plan']}/{x['with_a_plan']} of the trips with a plan"
             lines.append(f"| {p} | {x['success_rate']:.0%}{arrived} | {f(x['mean_stops'], '{:.1f}')} | "
                          f"{f(x['gap_astar_mean'])} / {f(x['gap_astar_median'])} | "
                          f"{f(x['gap_optimal_mean'])} / {f(x['gap_optimal_median'])} / {f(x.get('gap_optimal_max'))} | "
                          f"{x['planning_s_median']:.3f} |")
         for p, w in pr.get("worst", {}).items():
             lines.append(f"\n`{p}`: {len(w['failures'])} failure(s)"
-                         + "".join(f"; pair {x['i']} ({x['start']} -> {x['goal']}, {x['d_km']:.0f} km): {x['reason']}"
-                                   for x in w["failures"]))
+                         + "".join(f"; pair {x['i']} ({x['start']} -> {x['goal']}, {x['d_km']:.0f} km"
+                                   f"{_plan_note(x)}): {x['reason']}" for x in w["failures"]))
+            if not w["largest_gaps"]:
+                continue
             lines.append("\n| pair | start -> goal | km | gap | h | optimal h | stops | optimal stops |")
             lines.append("|---|---|---|---|---|---|---|---|")
             for x in w["largest_gaps"]:

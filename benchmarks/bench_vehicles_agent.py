@@ -38,9 +38,10 @@ from bench_agent import (  # noqa: E402
     benchmark_pairs,
     failures,
     machine,
-    node_latlon,
     pair_defaults,
+    pair_record,
     run_one,
+    set_time_limit,
     setting_options,
     summarise,
     write_results,
@@ -69,7 +70,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", help="output JSON (default $VEGA_CACHE/runs/bench_agent/agent-vehicles-SETTING.json)")
     ap.add_argument("--reference", nargs="+", help="earlier result JSON files whose 'optimal' rows are reused where "
                                                     "vehicle, options and endpoints match (bench_agent.Reference)")
+    ap.add_argument("--time-limit", type=float, default=None,
+                    help="seconds an exact search (optimal, astar) may take per trip; beyond, the trip has no "
+                         "result for it and no gap (default: no limit)")
     a = ap.parse_args(argv)
+    set_time_limit(a.time_limit)
     a.min_km, a.max_km, a.seed = pair_defaults(a.region, a.min_km, a.max_km, a.seed)
     ref = Reference(a.reference)
     if a.policy:
@@ -98,8 +103,7 @@ def main(argv=None) -> int:
             rows, named = [], {}
             for s, t, d in pairs:
                 row = {p: ref.run(g, p, s, t, vp, opts) for p in a.planners}
-                row["pair"] = {"start": s, "goal": t, "d_km": d, "start_latlon": node_latlon(g, s),
-                               "goal_latlon": node_latlon(g, t)}
+                row["pair"] = pair_record(g, s, t, d, row, vp, opts)
                 rows.append(row)
                 bar.advance(task)
             if a.named:
@@ -125,20 +129,25 @@ def markdown(r: dict) -> str:
         return "-" if x is None else f"{100 * x:+.1f}%"
 
     def count(x):
-        return f" ({x['arrived']}/{x['n']})" if "arrived" in x else ""
+        if "arrived" not in x:
+            return ""
+        plan = (f"; {x['arrived_with_a_plan']}/{x['with_a_plan']} with a plan"
+                if x.get("with_a_plan", x["n"]) < x["n"] else "")
+        return f" ({x['arrived']}/{x['n']}{plan})"
 
     lines = [f"# The learned policy across vehicles\n\npolicy `{r['policy']}`, setting `{r['setting']}`, "
              f"{r['pairs']['n']} random {r['pairs'].get('region', 'us').upper()} pairs "
              f"({r['pairs']['min_km']:g}-{r['pairs']['max_km']:g} km, seed "
              f"{r['pairs']['seed']}), machine {r['machine']}\n",
-             "| vehicle | battery kWh | DC kW | `vega` success | mean gap to `optimal` | median | worst | `optimal` "
-             "success |", "|---|---|---|---|---|---|---|---|"]
+             "| vehicle | battery kWh | DC kW | `vega` success | mean gap to `optimal` | median | worst | trips with a gap "
+             "| `optimal` success | `optimal` over the time limit |", "|---|---|---|---|---|---|---|---|---|---|"]
     for name, v in r["vehicles"].items():
         sv, so = v["summary"].get("vega", {}), v["summary"].get("optimal", {})
         lines.append(f"| {name} | {v['battery_kwh']:g} | {v['dc_max_kw'] or '-'} | "
                      f"{100 * sv.get('success_rate', float('nan')):.0f}%{count(sv)} | {pct(sv.get('gap_optimal_mean'))} | "
                      f"{pct(sv.get('gap_optimal_median'))} | {pct(sv.get('gap_optimal_max'))} | "
-                     f"{100 * so.get('success_rate', float('nan')):.0f}% |")
+                     f"{sv.get('gap_optimal_n', '-')} | {100 * so.get('success_rate', float('nan')):.0f}% | "
+                     f"{so.get('timed_out', 0)} |")
     return "\n".join(lines) + "\n"
 
 

@@ -15,8 +15,10 @@ from vega_core.planners.path_charging import (
     _budget_path,
     _reach,
     _Repair,
+    _site_options,
     _Workspace,
     best_charging,
+    charger_hops,
     detour_options,
     fastest_corridor,
     fastest_path,
@@ -342,3 +344,26 @@ def test_repair_rescues_a_roll_out_with_no_schedule_on_its_path(graph_jp):
         if fixed is not None:
             assert build_trip(g, "rescued", car, opts, s, t, fixed[0]).feasible
         done += 1
+
+
+def test_charger_hops_chain_chargers_each_within_one_charge(fr_trips):
+    """The charging-station-graph corridor: a connected road path to the goal whose every stretch between chargers
+    is driven on one charge from the cap (the first from the start SoC), and that has a schedule."""
+    g, car, opts, pairs = fr_trips
+    small = load_vehicle("nissan leaf 40 kwh 2022")  # short hops: many chargers on the chain
+    g2, small = conditions(g, small, opts)
+    em = edge_model(g2, small)
+    hub = np.diff(_site_options(g2)[0]) > 0
+    for s, t in pairs[:2]:
+        path = charger_hops(g2, small, opts, s, t)
+        assert path is not None
+        tails = [int(g2.edge_source[e]) for e in path]
+        heads = [s] + [int(g2.indices[e]) for e in path[:-1]]
+        assert tails == heads and int(g2.indices[path[-1]]) == t
+        soc = max(opts.initial_soc_pct, opts.charge_cap_pct) if hub[s] else opts.initial_soc_pct
+        for e in path:  # leave every charger on the path at the cap (at least): the reserve always holds
+            assert soc - em.peak_pct[e] >= opts.reserve_pct - 1e-9
+            soc = min(100.0, soc - em.dsoc_pct[e])
+            if hub[int(g2.indices[e])]:
+                soc = max(soc, opts.charge_cap_pct)
+        assert best_charging(g2, small, opts, s, path) is not None

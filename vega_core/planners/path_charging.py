@@ -87,6 +87,10 @@ INSERT_TRIES = 4
 #: :func:`fastest_corridor`: off the fastest roads, chargers within these fractions of the distance the charge
 #: covers (straight line) are tried, nearest the goal first
 CORRIDOR_REACH_FRACTIONS = (0.8, 0.6, 0.4)
+#: :meth:`_Repair.corridors`: also the corridor of :func:`charger_hops`
+HOPS = True
+#: :func:`charger_hops`: the most chargers its search expands before it gives up
+HOPS_MAX_EXPANSIONS = 400
 #: :func:`fastest_corridor`: the most stops its walk makes before it gives up
 CORRIDOR_MAX_STOPS = 200
 #: minutes: labels whose time differs by less are treated as equal in the dominance test
@@ -715,6 +719,105 @@ def rescue_path(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, 
     return road_edges(graph, edges.tolist())
 
 
+@njit(cache=True, nogil=True)
+def _charge_tree(indptr, indices, time_h, dsoc, peak, src, soc0, reserve, dist, pedge, soc, touched_out):
+    """Dijkstra on driving hours from ``src`` over the nodes the car reaches on one charge from ``soc0`` (%): a node
+    is kept only where the SoC along its fastest path never goes below ``reserve`` (%, edge peaks included).
+    Fills ``dist`` (h), ``pedge`` and ``soc`` (% on arrival) of the nodes it settles (``dist`` inf elsewhere on
+    entry and on return except those listed in ``touched_out``, whose count it returns)."""
+    dist[src] = 0.0
+    soc[src] = soc0
+    pedge[src] = -1
+    heap = [(0.0, np.int64(src))]
+    nt = 0
+    touched_out[nt] = src
+    nt += 1
+    while heap:
+        d, x = heapq.heappop(heap)
+        if d > dist[x]:
+            continue
+        b = soc[x]
+        for e in range(indptr[x], indptr[x + 1]):
+            if b - peak[e] < reserve - 1e-9:
+                continue
+            y = np.int64(indices[e])
+            nd = d + time_h[e]
+            if nd < dist[y]:
+                if dist[y] == np.inf:
+                    touched_out[nt] = y
+                    nt += 1
+                dist[y] = nd
+                pedge[y] = e
+                soc[y] = min(100.0, b - dsoc[e])
+                heapq.heappush(heap, (nd, y))
+    return nt
+
+
+def charger_hops(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start: int, goal: int,
+                 table: SiteCharging | None = None) -> list[int] | None:
+    """A road path to ``goal`` from charger to charger: Dijkstra over the chargers, each hop the fastest roads one
+    charge covers (leaving at the cap; from the start at its SoC), priced as its driving plus the overhead and the
+    minutes back to the cap at the charger it reaches (that charger's own curve); A* with the straight-line driving
+    time as the bound, at most :data:`HOPS_MAX_EXPANSIONS` chargers expanded. The corridor a planner built on a
+    charging-station graph would take; the stops on it are left to :func:`best_charging`. None: no such chain."""
+    em = edge_model(graph, vehicle)
+    table = table or charging_table(graph, vehicle, options)
+    ptr, rows = _site_options(graph)
+    is_hub = np.diff(ptr) > 0
+    reserve, cap = float(options.reserve_pct), float(options.charge_cap_pct)
+    floor = max(float(options.arrive_floor_pct), reserve)
+    ovh = float(options.stop_overhead_min)
+    n = graph.n_nodes
+    c = graph.__dict__.setdefault("_vega_planner_cache", {})
+    if "hop_work" not in c:
+        c["hop_work"] = (np.full(n, np.inf), np.full(n, -1, np.int64), np.zeros(n), np.zeros(n, np.int64))
+    dist, pedge, soc, touched = c["hop_work"]
+    start, goal = int(start), int(goal)
+    scale = _heuristic_scale(graph, em.time_h)  # h per km of straight line: A* over the chargers
+    lat, lon = graph.lat_deg, graph.lon_deg
+    g_cost = {start: 0.0}
+    via: dict[int, tuple[int, list[int]]] = {}
+    heap = [(0.0, start)]
+    done = set()
+    while heap and len(done) < HOPS_MAX_EXPANSIONS:
+        _, u = heapq.heappop(heap)
+        if u in done:
+            continue
+        done.add(u)
+        if u == goal:
+            out, v = [], goal
+            while v != start:
+                v, edges = via[v]
+                out = edges + out
+            return out
+        b0 = float(options.initial_soc_pct) if u == start else cap
+        if is_hub[u]:
+            b0 = max(b0, cap)
+        nt = _charge_tree(graph.indptr, graph.indices, em.time_h, em.dsoc_pct, em.peak_pct, u, b0, reserve, dist,
+                          pedge, soc, touched)
+        reached = touched[:nt]
+        ends = reached[is_hub[reached] | (reached == goal)]
+        for v in ends.tolist():
+            if v == u or v in done or (v == goal and soc[v] < floor - 1e-9):
+                continue
+            charge_min = 0.0
+            if v != goal:
+                grid = table.grids[table.curve_of[int(rows[ptr[v], 0])]]  # the first charging option at v
+                charge_min = ovh + max(0.0, tcum_interp(grid, cap) - tcum_interp(grid, soc[v]))
+            nc = g_cost[u] + 60.0 * dist[v] + charge_min
+            if nc < g_cost.get(v, np.inf) - 1e-9:
+                g_cost[v] = nc
+                edges, w = [], v
+                while w != u:
+                    e = int(pedge[w])
+                    edges.append(e)
+                    w = int(graph.edge_source[e])
+                via[v] = (u, edges[::-1])
+                heapq.heappush(heap, (nc + 60.0 * scale * float(haversine_km(lat[v], lon[v], lat[goal], lon[goal])), v))
+        dist[reached] = np.inf
+    return None
+
+
 def stop_nodes(graph: RoadGraph, start: int, actions) -> list[int]:
     """The road nodes where the stops of ``actions`` leave the road (a site's attach point, or the charger
     node itself), in order."""
@@ -859,14 +962,18 @@ class _Repair:
 
     def corridors(self) -> list[_Plan]:
         """The fastest stops on the fastest roads to the goal, chargers up to :data:`DETOUR_KM` off them included
-        (:func:`detour_options`), and on the walk of :func:`fastest_corridor` (only where the first has none unless
-        :data:`CORRIDOR_BOTH`)."""
+        (:func:`detour_options`), on the walk of :func:`fastest_corridor` (only where the first has none unless
+        :data:`CORRIDOR_BOTH`) and on the chain of :func:`charger_hops` (with :data:`HOPS`)."""
         out = []
-        for path in (self.fastest(self.start, self.goal), "walk"):
-            if isinstance(path, str):
+        for path in (self.fastest(self.start, self.goal), "walk", "hops"):
+            if path == "walk":
                 if out and not CORRIDOR_BOTH:
                     break
                 path = fastest_corridor(self.graph, self.vehicle, self.options, self.start, self.goal, self.work)
+            elif path == "hops":
+                if not HOPS:
+                    break
+                path = charger_hops(self.graph, self.vehicle, self.options, self.start, self.goal, self.table)
             if path is None:
                 continue
             det = detour_options(self.graph, self.vehicle, self.start, path, work=self.work) if DETOUR else None
