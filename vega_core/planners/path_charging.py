@@ -866,8 +866,8 @@ def without_loops(graph: RoadGraph, start: int, path: list[int]) -> list[int]:
 
 
 def repair(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start: int, goal: int, actions,
-           rounds: int | None = None, drops: int | None = None, fastest_h: float | None = None
-           ) -> tuple[list, float] | None:
+           rounds: int | None = None, drops: int | None = None, fastest_h: float | None = None,
+           info: dict | None = None) -> tuple[list, float] | None:
     """A faster plan along the road path of ``actions`` (any planner's; one that stops short of ``goal`` is cut
     where it came closest to the goal and completed by the fastest roads from there). Each step keeps its result
     only when it shortens the trip:
@@ -889,7 +889,9 @@ def repair(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start
        refined by steps 2-4; the fastest of all is kept.
 
     Returns ``(actions, total_min)`` of the fastest schedule found (driving, detours, charging and overheads,
-    minutes), None when none keeps the reserve and the arrival minimum."""
+    minutes), None when none keeps the reserve and the arrival minimum. ``info`` (a dict) receives ``"corridor"``:
+    where the kept plan's road path started: ``"policy"`` (the given path), ``"rescue"`` (:func:`rescue_path`),
+    ``"fastest"``, ``"walk"`` or ``"hops"`` (step 5)."""
     rounds = SHORTCUT_ROUNDS if rounds is None else int(rounds)
     drops = DROP_TRIES if drops is None else int(drops)
     start, goal = int(start), int(goal)
@@ -904,9 +906,11 @@ def repair(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start
         path = path[:k] + rest if rest is not None else []
     flat = without_loops(graph, start, path)
     best = rep.best_of([path] + ([flat] if flat != path else [])) if path else None
+    origin = "policy"
     if best is None and RESCUE:  # no schedule on that path: the path of the highest charge has one if any path has
         safe = rescue_path(graph, vehicle, options, start, goal)
         best = rep.best_of([safe, without_loops(graph, start, safe)]) if safe is not None else None
+        origin = "rescue"
     if best is None:
         return None
     best = rep.refine(best, rounds, drops)
@@ -914,10 +918,12 @@ def repair(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start
         fast = rep.fastest(start, goal)
         fastest_h = rep.driving_h(fast) if fast is not None else 0.0
     if CORRIDOR and rep.driving_h(best[2]) > (1.0 + CORRIDOR_TRIGGER) * fastest_h:
-        for alt in rep.corridors():
+        for name, alt in rep.corridors():
             alt = rep.refine(alt, rounds, drops)
             if alt[1] < best[1] - 1e-6:
-                best = alt
+                best, origin = alt, name
+    if info is not None:
+        info["corridor"] = origin
     return best[0], best[1]
 
 
@@ -960,17 +966,17 @@ class _Repair:
                 out = r
         return out
 
-    def corridors(self) -> list[_Plan]:
+    def corridors(self) -> list[tuple[str, _Plan]]:
         """The fastest stops on the fastest roads to the goal, chargers up to :data:`DETOUR_KM` off them included
         (:func:`detour_options`), on the walk of :func:`fastest_corridor` (only where the first has none unless
         :data:`CORRIDOR_BOTH`) and on the chain of :func:`charger_hops` (with :data:`HOPS`)."""
         out = []
-        for path in (self.fastest(self.start, self.goal), "walk", "hops"):
-            if path == "walk":
+        for name, path in (("fastest", self.fastest(self.start, self.goal)), ("walk", None), ("hops", None)):
+            if name == "walk":
                 if out and not CORRIDOR_BOTH:
                     break
                 path = fastest_corridor(self.graph, self.vehicle, self.options, self.start, self.goal, self.work)
-            elif path == "hops":
+            elif name == "hops":
                 if not HOPS:
                     break
                 path = charger_hops(self.graph, self.vehicle, self.options, self.start, self.goal, self.table)
@@ -981,7 +987,7 @@ class _Repair:
             if res is not None:  # the detours driven become part of the road path
                 plan = self.schedule(road_edges(self.graph, res[0]))
                 if plan is not None:
-                    out.append(plan)
+                    out.append((name, plan))
         return out
 
     def drivable(self, path: list[int], soc: float, floor: float) -> bool:

@@ -174,16 +174,17 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
              "topup_guard_pct": topup_guard_pct, "macro_guard": macro_guard, "topup_need": topup_need,
              "charge_exit_margin_pct": charge_exit_margin_pct, "strand_guard": strand_guard,
              "charge_schedule": charge_schedule, "policy": str(policy or policy_path()), "decisions": env.t,
-             "stations_folded": not fold.identity, "policy_outcome": outcome, "stops_from": "policy"}
+             "stations_folded": not fold.identity, "policy_outcome": outcome, "stops_from": "policy", "corridor": "policy"}
     trip = None
     if charge_schedule:
         # the fastest stops on the policy's road path, then on the fastest roads between them (path_charging.repair);
         # kept when faster than the policy's own stops, or when the policy itself did not arrive
         fast_h = float(env.t2g[fstart]) if env.t2g is not None and math.isfinite(env.t2g[fstart]) else None
-        fixed = repair(graph, vehicle, options, int(start), int(goal), actions, fastest_h=fast_h)
+        info: dict = {}
+        fixed = repair(graph, vehicle, options, int(start), int(goal), actions, fastest_h=fast_h, info=info)
         if fixed is not None and (not arrived or fixed[1] / 60.0 < policy_h - 1e-9):
             trip = build_trip(graph, name, vehicle, options, int(start), int(goal), fixed[0],
-                              extra_options={**extra, "stops_from": "schedule"})
+                              extra_options={**extra, "stops_from": "schedule", "corridor": info["corridor"]})
             if not trip.feasible:
                 trip = None
     if trip is None:
