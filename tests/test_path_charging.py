@@ -290,14 +290,19 @@ def test_detour_options_reach_chargers_off_the_path_and_never_slow_the_schedule(
         assert abs(trip.metrics()["total_h"] * 60.0 - (60.0 * float(em.time_h[path].sum()) + wide[1])) < 0.1
 
 
+def assert_road_path(g, path, s, t):
+    """``path`` is a list of edges, each leaving the previous one's head, from ``s`` to ``t``."""
+    assert path is not None
+    tails = [int(g.edge_source[e]) for e in path]
+    heads = [s] + [int(g.indices[e]) for e in path[:-1]]
+    assert tails == heads and int(g.indices[path[-1]]) == t
+
+
 def test_fastest_corridor_is_a_connected_path_with_a_schedule(fr_trips):
     g, car, opts, pairs = fr_trips
     for s, t in pairs[:2]:
         path = fastest_corridor(g, car, opts, s, t)
-        assert path is not None
-        tails = [int(g.edge_source[e]) for e in path]
-        heads = [s] + [int(g.indices[e]) for e in path[:-1]]
-        assert tails == heads and int(g.indices[path[-1]]) == t
+        assert_road_path(g, path, s, t)
         assert best_charging(g, car, opts, s, path) is not None
 
 
@@ -357,10 +362,7 @@ def test_charger_hops_chain_chargers_each_within_one_charge(fr_trips):
     hub = np.diff(_site_options(g2)[0]) > 0
     for s, t in pairs[:2]:
         path = charger_hops(g2, small, opts, s, t)
-        assert path is not None
-        tails = [int(g2.edge_source[e]) for e in path]
-        heads = [s] + [int(g2.indices[e]) for e in path[:-1]]
-        assert tails == heads and int(g2.indices[path[-1]]) == t
+        assert_road_path(g2, path, s, t)
         soc = max(opts.initial_soc_pct, opts.charge_cap_pct) if hub[s] else opts.initial_soc_pct
         for e in path:  # leave every charger on the path at the cap (at least): the reserve always holds
             assert soc - em.peak_pct[e] >= opts.reserve_pct - 1e-9
