@@ -506,9 +506,10 @@ def fastest_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOpti
                      work: _Workspace | None = None) -> list[int] | None:
     """A road path along the fastest roads to ``goal`` that a schedule can drive: from each point, the fastest roads
     to the goal as far as the charge carries the car (leaving every stop at the cap), broken at the last charger
-    on that stretch; where the stretch passes none, through the :data:`INSERT_TRIES` chargers within the range that
-    are nearest the goal (straight line), the first the car reaches. The stops themselves are left to
-    :func:`best_charging`. None when this walk finds no way (e.g. a charger desert off the fastest roads)."""
+    on that stretch; where the stretch passes none, to a charger off them: within each ring of
+    :data:`CORRIDOR_REACH_FRACTIONS` of the straight-line range, the :data:`INSERT_TRIES` nearest the goal are tried
+    and the first the car reaches is taken. The stops themselves are left to :func:`best_charging`. None when this
+    walk finds no way (e.g. a charger desert off the fastest roads)."""
     em = edge_model(graph, vehicle)
     work = work or _Workspace.of(graph)
     hub = np.diff(_site_options(graph)[0]) > 0  # road nodes with a stop option
