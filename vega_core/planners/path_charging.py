@@ -768,11 +768,8 @@ def charger_hops(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions,
     reserve, cap = float(options.reserve_pct), float(options.charge_cap_pct)
     floor = max(float(options.arrive_floor_pct), reserve)
     ovh = float(options.stop_overhead_min)
-    n = graph.n_nodes
-    c = graph.__dict__.setdefault("_vega_planner_cache", {})
-    if "hop_work" not in c:
-        c["hop_work"] = (np.full(n, np.inf), np.full(n, -1, np.int64), np.zeros(n), np.zeros(n, np.int64))
-    dist, pedge, soc, touched = c["hop_work"]
+    n = graph.n_nodes  # this call's own arrays (planners run in threads on one graph)
+    dist, pedge, soc, touched = np.full(n, np.inf), np.full(n, -1, np.int64), np.zeros(n), np.zeros(n, np.int64)
     start, goal = int(start), int(goal)
     scale = _heuristic_scale(graph, em.time_h)  # h per km of straight line: A* over the chargers
     lat, lon = graph.lat_deg, graph.lon_deg
