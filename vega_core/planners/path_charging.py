@@ -28,7 +28,8 @@ from vega_core.energy.charging import SiteCharging
 from vega_core.energy.physics import VehicleParams
 from vega_core.geo import EARTH_RADIUS_KM, haversine_km
 from vega_core.graph.road_graph import RoadGraph
-from vega_core.planners.kernels import _haversine_rad, tcum_interp
+from vega_core.planners.kernels import _haversine_rad, tcum_interp, trace_states
+from vega_core.planners.label_kernel import _grow
 from vega_core.planners.simulate import (
     CHARGE,
     ChargeTo,
@@ -126,6 +127,21 @@ def _site_options(graph: RoadGraph) -> tuple[np.ndarray, np.ndarray]:
     return c["site_options"]
 
 
+def _hub_mask(graph: RoadGraph) -> np.ndarray:
+    """(N,) bool: the road nodes where a stop can charge (:func:`_site_options` has a row for them); cached."""
+    c = graph.__dict__.setdefault("_vega_planner_cache", {})
+    if "hub_mask" not in c:
+        c["hub_mask"] = np.diff(_site_options(graph)[0]) > 0
+    return c["hub_mask"]
+
+
+def _leaving_nodes(graph: RoadGraph, path: np.ndarray, start: int) -> np.ndarray:
+    """(P,) the node each edge of ``path`` leaves (``start`` first); for a connected path, also its stop positions."""
+    if not path.size:
+        return np.zeros(0, np.int64)
+    return np.concatenate([[int(start)], np.asarray(graph.indices[path[:-1]], np.int64)])
+
+
 def _option_table(graph: RoadGraph, path: np.ndarray, start: int, em, detours=None):
     """The stop options along ``path``.
 
@@ -136,8 +152,7 @@ def _option_table(graph: RoadGraph, path: np.ndarray, start: int, em, detours=No
     roads back)``: the roads from the path node to a road node with stop options, one of those, and the roads back.
     """
     ptr, rows = _site_options(graph)
-    nodes = np.concatenate([[int(start)], np.asarray(graph.indices[path[:-1]], np.int64)]) if path.size \
-        else np.zeros(0, np.int64)
+    nodes = _leaving_nodes(graph, path, start)
     lo, cnt = ptr[nodes], ptr[nodes + 1] - ptr[nodes]
     pos = np.repeat(np.arange(path.size), cnt)
     base = np.zeros(path.size + 1, np.int64)
@@ -198,12 +213,10 @@ def detour_options(graph: RoadGraph, vehicle: VehicleParams, start: int, edges: 
     em = edge_model(graph, vehicle)
     work = work or _Workspace.of(graph)
     ptr, _ = _site_options(graph)
-    path = np.asarray(edges, np.int64)
-    nodes = np.concatenate([[int(start)], np.asarray(graph.indices[path[:-1]], np.int64)]) if path.size \
-        else np.zeros(0, np.int64)
+    nodes = _leaving_nodes(graph, np.asarray(edges, np.int64), start)
     if not nodes.size:
         return []
-    hubs = np.flatnonzero(np.diff(ptr) > 0)
+    hubs = np.flatnonzero(_hub_mask(graph))
     hubs = hubs[~np.isin(hubs, nodes)]
     xyz = _unit_xyz(graph)
     chord = 2.0 * np.sin(max_km / (2.0 * EARTH_RADIUS_KM))
@@ -242,7 +255,7 @@ def best_charging(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions
     path = np.asarray(edges, np.int64)
     if path.size:
         tails = np.asarray(graph.edge_source[path], np.int64)
-        prev = np.concatenate([[int(start)], np.asarray(graph.indices[path[:-1]], np.int64)])
+        prev = _leaving_nodes(graph, path, start)
         broken = np.flatnonzero(tails != prev)
         if broken.size:
             k = int(broken[0])
@@ -250,7 +263,7 @@ def best_charging(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions
     ptr, opt, legs, leg_edges = _option_table(graph, path, int(start), em, detours)
     reserve, cap = float(options.reserve_pct), float(options.charge_cap_pct)
     targets = np.unique(np.concatenate([np.arange(reserve, cap, TARGET_STEP_PCT), [cap]]))
-    floor = max(float(options.arrive_floor_pct), reserve)
+    floor = float(options.arrive_floor_pct)
     found, stop_min, r_pos, r_opt, r_tgt = _sweep(
         path, em.dsoc_pct, em.peak_pct, ptr, opt, legs, table.grids, table.curve_of,
         targets, float(options.initial_soc_pct), reserve, cap, float(options.stop_overhead_min), floor)
@@ -512,11 +525,12 @@ def fastest_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOpti
     walk finds no way (e.g. a charger desert off the fastest roads)."""
     em = edge_model(graph, vehicle)
     work = work or _Workspace.of(graph)
-    hub = np.diff(_site_options(graph)[0]) > 0  # road nodes with a stop option
+    hub = _hub_mask(graph)
     hubs = np.flatnonzero(hub)
     reserve, cap = float(options.reserve_pct), float(options.charge_cap_pct)
-    floor = max(float(options.arrive_floor_pct), reserve)
+    floor = float(options.arrive_floor_pct)
     lat, lon = graph.lat_deg, graph.lon_deg
+    d_goal = haversine_km(lat[hubs], lon[hubs], lat[goal], lon[goal])  # km, straight line, each charger's
     cur, soc, out, seg = int(start), float(options.initial_soc_pct), [], None
     seen = {cur}
     for _ in range(CORRIDOR_MAX_STOPS):
@@ -539,11 +553,10 @@ def fastest_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOpti
         else:  # no charger on the stretch the charge covers: the reachable chargers nearest the goal
             reach_km = float(graph.length_km[arr[:k]].sum()) if k else 0.0
             d_cur = haversine_km(lat[cur], lon[cur], lat[hubs], lon[hubs])
-            d_goal = haversine_km(lat[hubs], lon[hubs], lat[goal], lon[goal])
             step = None
             for f in CORRIDOR_REACH_FRACTIONS:  # the roads run longer than the straight line: ever closer rings
-                near = hubs[d_cur <= f * reach_km]
-                near = near[np.argsort(d_goal[d_cur <= f * reach_km], kind="stable")]
+                ring = d_cur <= f * reach_km
+                near = hubs[ring][np.argsort(d_goal[ring], kind="stable")]
                 for c in [c for c in near if int(c) not in seen][:INSERT_TRIES]:
                     leg = fastest_path(graph, em.time_h, cur, int(c), work)
                     if leg is not None and _reach(np.asarray(leg, np.int64), em.dsoc_pct, em.peak_pct, soc,
@@ -621,38 +634,25 @@ def _budget_path(indptr, indices, time_h, dsoc, peak, lat, lon, scale, u, w, soc
                 return np.full(1, -1, np.int64)
             if n >= cap:
                 cap *= 2
-                l_node = np.concatenate((l_node, np.empty(cap - n, np.int64)))
-                l_t = np.concatenate((l_t, np.empty(cap - n)))
-                l_b = np.concatenate((l_b, np.empty(cap - n)))
-                l_edge = np.concatenate((l_edge, np.empty(cap - n, np.int64)))
-                l_prev = np.concatenate((l_prev, np.empty(cap - n, np.int64)))
-                l_next = np.concatenate((l_next, np.empty(cap - n, np.int64)))
-                l_dead = np.concatenate((l_dead, np.zeros(cap - n, np.bool_)))
+                l_node, l_t, l_b = _grow(l_node, cap), _grow(l_t, cap), _grow(l_b, cap)
+                l_edge, l_prev, l_next, l_dead = _grow(l_edge, cap), _grow(l_prev, cap), _grow(l_next, cap), _grow(l_dead, cap)
             l_node[n], l_t[n], l_b[n], l_edge[n], l_prev[n], l_next[n] = y, nt, nb, e, k, head[y]
+            l_dead[n] = False
             head[y] = n
             heapq.heappush(heap, (f, np.int64(n)))
             n += 1
     if goal < 0:
         return np.full(1, -1, np.int64)
-    cnt = 0
-    k = goal
-    while l_prev[k] >= 0:
-        cnt += 1
-        k = l_prev[k]
-    out = np.empty(cnt, np.int64)
-    k = goal
-    for i in range(cnt - 1, -1, -1):
-        out[i] = l_edge[k]
-        k = l_prev[k]
-    return out
+    return l_edge[trace_states(l_prev, goal)[1:]]  # (the start label has no edge)
 
 
 @njit(cache=True, nogil=True)
 def _max_soc_path(indptr, indices, dsoc, peak, is_charger, start, goal, soc0, reserve, cap):
     """``(soc, edges)``: the highest SoC (%) the car reaches ``goal`` with (``-inf``: never above the reserve) when
     every charger on the way charges to ``cap``, and the edges of that path. A node's value is what it leaves with
-    (a charger's at least ``cap``; the goal's is its arrival SoC); each improvement is a new label that remembers the label it came from, so the
-    path is traced through the states that made it (a node's own later improvements cannot loop it)."""
+    (a charger's at least ``cap``; the goal's is its arrival SoC); each improvement is a new label that remembers
+    the label it came from, so the path is traced through the states that made it (a node's own later improvements
+    cannot loop it)."""
     n = indptr.shape[0] - 1
     best = np.full(n, -np.inf)
     cur = np.full(n, -1, np.int64)
@@ -682,9 +682,7 @@ def _max_soc_path(indptr, indices, dsoc, peak, is_charger, start, goal, soc0, re
             if nb > best[j] + 1e-9:
                 if m >= size:
                     size *= 2
-                    l_edge = np.concatenate((l_edge, np.empty(size - m, np.int64)))
-                    l_prev = np.concatenate((l_prev, np.empty(size - m, np.int64)))
-                    l_node = np.concatenate((l_node, np.empty(size - m, np.int64)))
+                    l_edge, l_prev, l_node = _grow(l_edge, size), _grow(l_prev, size), _grow(l_node, size)
                 l_edge[m], l_prev[m], l_node[m] = e, k, j
                 best[j] = nb
                 cur[j] = m
@@ -692,17 +690,7 @@ def _max_soc_path(indptr, indices, dsoc, peak, is_charger, start, goal, soc0, re
                 m += 1
     if cur[goal] < 0:
         return -np.inf, np.zeros(0, np.int64)
-    cnt = 0
-    k = cur[goal]
-    while l_prev[k] >= 0:
-        cnt += 1
-        k = l_prev[k]
-    out = np.empty(cnt, np.int64)
-    k = cur[goal]
-    for i in range(cnt - 1, -1, -1):
-        out[i] = l_edge[k]
-        k = l_prev[k]
-    return best[goal], out
+    return best[goal], l_edge[trace_states(l_prev, cur[goal])[1:]]  # (the start label has no edge)
 
 
 def rescue_path(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start: int, goal: int
@@ -714,7 +702,7 @@ def rescue_path(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, 
     soc, edges = _max_soc_path(graph.indptr, graph.indices, em.dsoc_pct, em.peak_pct, graph.is_charger, int(start),
                                int(goal), float(options.initial_soc_pct), float(options.reserve_pct),
                                float(options.charge_cap_pct))
-    floor = max(float(options.arrive_floor_pct), float(options.reserve_pct))
+    floor = float(options.arrive_floor_pct)
     if not soc >= floor - 1e-9:
         return None
     return road_edges(graph, edges.tolist())
@@ -764,9 +752,9 @@ def charger_hops(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions,
     em = edge_model(graph, vehicle)
     table = table or charging_table(graph, vehicle, options)
     ptr, rows = _site_options(graph)
-    is_hub = np.diff(ptr) > 0
+    is_hub = _hub_mask(graph)
     reserve, cap = float(options.reserve_pct), float(options.charge_cap_pct)
-    floor = max(float(options.arrive_floor_pct), reserve)
+    floor = float(options.arrive_floor_pct)
     ovh = float(options.stop_overhead_min)
     n = graph.n_nodes  # this call's own arrays (planners run in threads on one graph)
     dist, pedge, soc, touched = np.full(n, np.inf), np.full(n, -1, np.int64), np.zeros(n), np.zeros(n, np.int64)
@@ -883,8 +871,8 @@ def repair(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start
        covers those roads, the fastest roads one charge covers;
     5. where the plan drives more than :data:`CORRIDOR_TRIGGER` longer than the fastest roads to the goal
        (``fastest_h`` hours; default: searched here): the fastest stops on those roads with chargers up to
-       :data:`DETOUR_KM` off them (:func:`detour_options`), and on the walk of :func:`fastest_corridor`, each
-       refined by steps 2-4; the fastest of all is kept.
+       :data:`DETOUR_KM` off them (:func:`detour_options`), on the walk of :func:`fastest_corridor` and on the chain
+       of :func:`charger_hops` (:meth:`_Repair.corridors`), each refined by steps 2-4; the fastest of all is kept.
 
     Returns ``(actions, total_min)`` of the fastest schedule found (driving, detours, charging and overheads,
     minutes), None when none keeps the reserve and the arrival minimum. ``info`` (a dict) receives ``"corridor"``:
@@ -937,12 +925,27 @@ class _Repair:
         self.em = edge_model(graph, vehicle)
         self.table = charging_table(graph, vehicle, options)
         self.work = _Workspace.of(graph)
-        self.is_hub = np.diff(_site_options(graph)[0]) > 0  # road nodes with a stop option
+        self.is_hub = _hub_mask(graph)
         self._fast: dict[tuple[int, int], list[int] | None] = {}
 
     def driving_h(self, path: list[int]) -> float:
         """Driving hours of a road path."""
         return float(self.em.time_h[path].sum())
+
+    def cum_h(self, path: list[int]) -> np.ndarray:
+        """(P+1,) driving hours from the start to each position of a road path."""
+        return np.concatenate([[0.0], np.cumsum(self.em.time_h[path])])
+
+    def leg_limits(self, a: int, z: int, n_way: int) -> tuple[float, float]:
+        """``(departure SoC, arrival floor)``, %, of the drive from way point ``a`` to ``z`` of ``n_way`` (start, stops,
+        goal): the start SoC (at least the cap where the start can charge) or the cap at a stop; the arrival minimum
+        at the goal, the reserve at a stop."""
+        cap = float(self.options.charge_cap_pct)
+        soc = cap if a > 0 else float(self.options.initial_soc_pct)
+        if a == 0 and self.is_hub[self.start]:
+            soc = max(soc, cap)
+        floor = float(self.options.arrive_floor_pct) if z == n_way - 1 else float(self.options.reserve_pct)
+        return soc, floor
 
     def fastest(self, u: int, v: int) -> list[int] | None:
         """:func:`fastest_path` ``u -> v`` on this trip's edge times, remembered (the moves ask for the same pairs)."""
@@ -1012,15 +1015,10 @@ class _Repair:
         """Between consecutive stops, the fastest roads the car drives on one charge (:meth:`eco`, leaving at the
         cap) where the plan drives slower ones; the first faster plan, or None."""
         way, path = self.way(best), best[2]
-        cum = np.concatenate([[0.0], np.cumsum(self.em.time_h[path])])
-        cap, reserve = float(self.options.charge_cap_pct), float(self.options.reserve_pct)
-        floor = max(float(self.options.arrive_floor_pct), reserve)
+        cum = self.cum_h(path)
         for k, ((u, i), (w, j)) in enumerate(zip(way[:-1], way[1:], strict=True)):
-            soc = float(self.options.initial_soc_pct) if k == 0 else cap
-            if k == 0 and self.is_hub[u]:
-                soc = max(soc, cap)
             budget = cum[j] - cum[i] - DROP_MIN_GAIN_MIN / 60.0
-            seg = self.eco(u, w, soc, floor if k == len(way) - 2 else reserve, budget)
+            seg = self.eco(u, w, *self.leg_limits(k, k + 1, len(way)), budget)
             if seg is None or self.driving_h(seg) > budget:
                 continue
             r = self.schedule(path[:i] + seg + path[j:])
@@ -1033,7 +1031,7 @@ class _Repair:
         return [(self.start, 0)] + stop_positions(self.graph, self.start, plan[0]) + [(self.goal, len(plan[2]))]
 
     def refine(self, best: _Plan, rounds: int, drops: int) -> _Plan:
-        """Steps 2 and 3 of :func:`repair`."""
+        """Steps 2 to 4 of :func:`repair`."""
         for _ in range(rounds):
             new: list[int] = []
             way = self.way(best)
@@ -1066,10 +1064,9 @@ class _Repair:
 
     def one_segment(self, best: _Plan) -> _Plan | None:
         """The fastest roads between one pair of consecutive stops (up to :data:`SEGMENT_TRIES`, largest saving
-        first), where those between all of them at once have no faster schedule; a segment whose fastest roads need
-        one more stop goes through a charger (:meth:`via_charger`). The first faster plan, or None."""
+        first), where those between all of them at once have no faster schedule. The first faster plan, or None."""
         way, path = self.way(best), best[2]
-        cum = np.concatenate([[0.0], np.cumsum(self.em.time_h[path])])
+        cum = self.cum_h(path)
         cand = []
         for (u, i), (w, j) in zip(way[:-1], way[1:], strict=True):
             seg = self.fastest(u, w)
@@ -1085,15 +1082,13 @@ class _Repair:
         return None
 
     def skip(self, best: _Plan, budget: int) -> tuple[_Plan | None, int]:
-        """Step 3 of :func:`repair` once: the first faster plan that skips a run of up to :data:`DROP_SPAN` stops
+        """Step 4 of :func:`repair` once: the first faster plan that skips a run of up to :data:`DROP_SPAN` stops
         (at most ``budget`` schedules tried), and the number of schedules tried."""
         way, path = self.way(best), best[2]
-        cum = np.concatenate([[0.0], np.cumsum(self.em.time_h[path])])
+        cum = self.cum_h(path)
         ids = np.array([v for v, _ in way], np.int64)
         lat, lon = self.graph.lat_deg[ids], self.graph.lon_deg[ids]
         leg_km = np.concatenate([[0.0], np.cumsum(haversine_km(lat[:-1], lon[:-1], lat[1:], lon[1:]))])
-        cap, reserve = float(self.options.charge_cap_pct), float(self.options.reserve_pct)
-        floor = max(float(self.options.arrive_floor_pct), reserve)
         stop_h = best[1] / 60.0 - self.driving_h(path)  # at most what skipping stops can save, h
         tries = 0
         for span in range(1, DROP_SPAN + 1):  # skip ``span`` consecutive stops k .. k + span - 1
@@ -1109,10 +1104,7 @@ class _Repair:
                 tries += 1
                 r = self.schedule(path[:i] + direct + path[j:])
                 if r is None and ECO_ROUNDS:  # no charge covers those roads: the fastest ones a charge covers
-                    soc = float(self.options.initial_soc_pct) if a == 0 else cap
-                    if a == 0 and self.is_hub[u]:
-                        soc = max(soc, cap)
-                    seg = self.eco(u, w, soc, floor if z == len(way) - 1 else reserve, cum[j] - cum[i] + stop_h)
+                    seg = self.eco(u, w, *self.leg_limits(a, z, len(way)), cum[j] - cum[i] + stop_h)
                     r = self.schedule(path[:i] + seg + path[j:]) if seg is not None else None
                 if r is not None and r[1] < best[1] - 1e-6:
                     return r, tries

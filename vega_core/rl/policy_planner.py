@@ -27,10 +27,15 @@
   The schedule is kept when it is faster than the policy's own stops, or when the policy did not arrive (its
   path is then cut where it came closest to the goal and completed by the fastest roads from there: a depletion
   the schedule can avoid is no failure). Later rounds also skip stops off the best corridor (``DROP_TRIES``).
-  The trip's ``options["stops_from"]`` says which (``"schedule"`` or ``"policy"``), and
-  ``options["policy_outcome"]`` how the policy's own roll-out ended. Tuning set (above): mean trip time 22.04 h
-  without, 21.43 h with the schedule (one round: 21.43 h, none: 21.54 h), 21.37 h with the skipped stops; all 90
-  trips arrive either way.
+  Third session: the repair also changes the roads (the fastest roads one charge covers between stops), tries
+  other corridors where the policy's drives more than 2 % longer than the fastest roads (the time-to-goal of the
+  roll-out gives that figure), and replaces a path with no schedule by the path of the highest charge, so that
+  ``vega`` arrives wherever a plan exists (the steps: :func:`~vega_core.planners.path_charging.repair`).
+  The trip's ``options["stops_from"]`` says which stops were kept (``"schedule"`` or ``"policy"``),
+  ``options["corridor"]`` where the kept road path came from, and ``options["policy_outcome"]`` how the policy's
+  own roll-out ended. Tuning set (above): mean trip time 22.04 h without, 21.43 h with the schedule (one round:
+  21.43 h, none: 21.54 h), 21.37 h with the skipped stops, 21.30 h with the third session's moves; all 90 trips
+  arrive either way.
 - ``vega-norepair``: ``vega`` without the stop schedule (the policy's own stops, the guards only).
 - ``vega-noexit``: ``vega-norepair`` without the session-length guard (the policy decides when to leave).
 - ``vega-noprogress``: ``vega-noexit`` without the two issue-6 macro / top-up guards (for comparison).
