@@ -203,15 +203,20 @@ def _unit_xyz(graph: RoadGraph) -> np.ndarray:
 
 
 def detour_options(graph: RoadGraph, vehicle: VehicleParams, start: int, edges: list[int],
-                   max_km: float | None = None, work: _Workspace | None = None) -> list:
+                   max_km: float | None = None, work: _Workspace | None = None, fastest=None) -> list:
     """Stops off the road path ``edges`` for :func:`best_charging`: every road node with stop options within
     ``max_km`` (straight line; default :data:`DETOUR_KM`) of the path and not on it, reached from its nearest path
-    node by the fastest roads there and back. Returns ``[(position, roads out, site option row, roads back), ...]``."""
+    node by the fastest roads there and back (``fastest(u, v)``, default :func:`fastest_path` on the car's edge
+    times; a caller with several paths passes a remembering one). Returns ``[(position, roads out, site option row,
+    roads back), ...]``."""
     from scipy.spatial import cKDTree
 
     max_km = DETOUR_KM if max_km is None else float(max_km)
-    em = edge_model(graph, vehicle)
-    work = work or _Workspace.of(graph)
+    if fastest is None:
+        em, work = edge_model(graph, vehicle), work or _Workspace.of(graph)
+
+        def fastest(u, v):
+            return fastest_path(graph, em.time_h, u, v, work)
     ptr, _ = _site_options(graph)
     nodes = _leaving_nodes(graph, np.asarray(edges, np.int64), start)
     if not nodes.size:
@@ -224,8 +229,8 @@ def detour_options(graph: RoadGraph, vehicle: VehicleParams, start: int, edges: 
     out = []
     for h, p in zip(hubs[np.isfinite(d)], k[np.isfinite(d)], strict=True):
         a = int(nodes[p])
-        there = fastest_path(graph, em.time_h, a, int(h), work)
-        back = fastest_path(graph, em.time_h, int(h), a, work) if there is not None else None
+        there = fastest(a, int(h))
+        back = fastest(int(h), a) if there is not None else None
         if back is not None:
             out += [(int(p), there, r, back) for r in range(int(ptr[h]), int(ptr[h + 1]))]
     return out
@@ -983,7 +988,7 @@ class _Repair:
                 path = charger_hops(self.graph, self.vehicle, self.options, self.start, self.goal, self.table)
             if path is None:
                 continue
-            det = detour_options(self.graph, self.vehicle, self.start, path, work=self.work) if DETOUR else None
+            det = detour_options(self.graph, self.vehicle, self.start, path, fastest=self.fastest) if DETOUR else None
             res = best_charging(self.graph, self.vehicle, self.options, self.start, path, self.table, det)
             if res is not None:  # the detours driven become part of the road path
                 plan = self.schedule(road_edges(self.graph, res[0]))
