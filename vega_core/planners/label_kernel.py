@@ -37,6 +37,16 @@ fixes ``x`` at ``c``. For a final departure SoC ``y`` at ``w`` the best ``x`` mi
 every ``cand_step`` % and each local minimum is refined by golden-section search to ``1e-4`` %; with
 smooth (or piecewise-polynomial) curves the refinement error is second order (< 1e-6 h per stop).
 
+The prefix rule: a label that cannot reach the top of another's curve (it used more SoC since the same
+charger, which the charge cap stops it from putting back) never dominates that curve, yet often dominates
+all of it below its own highest SoC ``s_i``. A new label's curve is then cut there: its lowest departure
+rises to ``s_i + C`` (the largest such ``s_i`` over the labels at the node), so it keeps only the SoC range no
+other label reaches as cheaply. That is exact for the same reason as dominance (every SoC it gave up is
+reached at no higher cost, up to ``dom_abs``); it matters because its key rises with the cut. Without it, on
+hilly Japanese trips the slower roads that save a fraction of a % after a stop at the cap formed Pareto fronts
+of thousands of labels per node (a 950 km trip: over 260 k labels and 100 s without finishing; with it,
+32 k labels, 0.35 s).
+
 Pruning: a *new* label is dropped when an existing label dominates it up to a tolerance ``dom_abs``
 (h); an existing label is removed only by exact dominance. Each pruned label on the optimal plan is
 replaced by one at most ``dom_abs`` worse for the same continuation, so the plan found costs at most the
@@ -62,6 +72,8 @@ from vega_core.planners.kernels import SOC_EPS, _haversine_rad, tcum_interp, tra
 GOLDEN_ITERS = 24
 #: cost tolerance of the dominance test, h (absorbs round-off; ties keep the older label)
 COST_EPS = 1e-12
+#: the prefix rule cuts a new label's curve only where that removes more than this much SoC (%)
+PREFIX_MIN_PCT = 1e-6
 
 
 @njit(cache=True, nogil=True)
@@ -120,9 +132,10 @@ def _slope_range(rmax_blk, rmin_blk, k, u0, u1):
 
 @njit(cache=True, nogil=True)
 def _dominates(i, j, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, ovh, cpm, dom_step,
-               rmax_blk, rmin_blk, r2, grid_step, eps):
+               rmax_blk, rmin_blk, r2, grid_step, eps, s_top):
     """True when label ``i`` dominates label ``j`` (same node) up to ``eps`` (h): for every SoC ``s`` on
-    ``j``'s curve, ``i`` reaches SoC >= ``s`` at a cost <= ``cost_j(s) + eps``.
+    ``j``'s curve up to ``s_top`` (``inf``: the whole curve; lower: a prefix of it, see the prefix rule of the
+    module docstring), ``i`` reaches SoC >= ``s`` at a cost <= ``cost_j(s) + eps``.
 
     The test is *sufficient* (it may keep a dominated label, never drops one it cannot prove): the point
     and constant parts are compared exactly; where both labels are on their charging branches, the
@@ -136,6 +149,8 @@ def _dominates(i, j, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, ovh, cpm
     xhi_j = l_xhi[j]
     s_lo = xlj - Cj
     s_hi = xhi_j - Cj
+    if s_top < s_hi:
+        s_hi = s_top
     if xhi_i - Ci < s_hi - SOC_EPS:
         return False
     c_lo = _cost_at(Gj, cj, aj, xlj, grids, curve_of, ovh, cpm)
@@ -160,8 +175,8 @@ def _dominates(i, j, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, ovh, cpm
         return False
     ki = curve_of[ci]
     base = (Gi - cpm * tcum_interp(grids[ki], ai)) - (Gj - cpm * tcum_interp(grids[kj], aj))
-    if ki == kj and abs(Ci - Cj) <= 1e-12:
-        return base <= eps
+    if ki == kj and Ci <= Cj + 1e-12 and base <= eps:
+        return True  # same curve, i used no more SoC: D(s) <= base everywhere (the curve never decreases)
     n = int(np.ceil((s_hi - lo) / dom_step))
     h = (s_hi - lo) / n
     d_prev = base + cpm * (tcum_interp(grids[ki], lo + Ci) - tcum_interp(grids[kj], lo + Cj))
@@ -181,7 +196,17 @@ def _dominates(i, j, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, ovh, cpm
             L2 = r2[ki] * (abs(Ci - Cj) + grid_step)
             if L2 < L:
                 L = L2
-        if 0.5 * (d_prev + d) + 0.5 * cpm * L * h > eps:
+        bound = 0.5 * (d_prev + d) + 0.5 * cpm * L * h
+        if ki == kj and bound > eps:  # same curve: T(s + Ci) - T(s + Cj) is (Ci - Cj) x a slope on the window
+            if Ci >= Cj:
+                hi_w, _ = _slope_range(rmax_blk, rmin_blk, ki, s - h + Cj, s + Ci)
+                b2 = base + cpm * (Ci - Cj) * hi_w
+            else:
+                _, lo_w = _slope_range(rmax_blk, rmin_blk, ki, s - h + Ci, s + Cj)
+                b2 = base - cpm * (Cj - Ci) * lo_w
+            if b2 < bound:
+                bound = b2
+        if bound > eps:
             return False
         d_prev = d
     return True
@@ -594,8 +619,11 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, edge_peak, is_cha
             l_cmin[n] = cmin_n
             l_shi[n] = shi_n
             # dominance against the labels at v (cheap necessary conditions first: i can dominate j only
-            # if it is no dearer at its cheapest and reaches at least j's highest SoC)
+            # if it is no dearer at its cheapest; all of j only if it reaches at least j's highest SoC, else
+            # a prefix of j's curve up to i's highest SoC: the prefix rule)
             dominated = False
+            s_lo_n = l_xlo[n] - l_C[n]
+            s_cut = s_lo_n  # j's curve below s_cut is dominated by a label at v
             prev = -1
             t = head[v]
             while t >= 0:
@@ -606,22 +634,36 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, edge_peak, is_cha
                     else:
                         head[v] = t
                     continue
-                if (l_cmin[t] <= cmin_n + dom_abs and l_shi[t] >= shi_n - SOC_EPS
-                        and _dominates(t, n, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, overhead_cost,
-                                       charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step,
-                                       dom_abs)):
-                    dominated = True
-                    break
+                if l_cmin[t] <= cmin_n + dom_abs:
+                    top = l_shi[t]
+                    if top >= shi_n - SOC_EPS:
+                        if _dominates(t, n, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, overhead_cost,
+                                      charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step,
+                                      dom_abs, np.inf):
+                            dominated = True
+                            break
+                    elif top > s_cut + PREFIX_MIN_PCT and _dominates(
+                            t, n, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, overhead_cost,
+                            charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step, dom_abs, top):
+                        s_cut = top
                 prev = t
                 t = l_next[t]
             if dominated:
                 continue
+            if s_cut > s_lo_n:  # keep only the part of the curve above s_cut (its lowest departure rises)
+                l_xlo[n] = s_cut + l_C[n]
+                cmin_n = _cost_at(l_G[n], l_c[n], l_a[n], l_xlo[n], grids, curve_of, overhead_cost,
+                                  charge_cost_per_min)
+                l_cmin[n] = cmin_n
+                key = _key(l_G[n], l_c[n], l_a[n], l_C[n], l_xlo[n], l_xhi[n], h_node[v], emin_node[v], arrive,
+                           rmin_cost, overhead_cost, window, grids, curve_of, charge_cost_per_min, rstar_cost,
+                           hlam_node[v])
             t = head[v]
             while t >= 0:
                 if (l_alive[t] and cmin_n <= l_cmin[t] and shi_n >= l_shi[t] - SOC_EPS
                         and _dominates(n, t, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, overhead_cost,
                                        charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step,
-                                       0.0)):
+                                       0.0, np.inf)):
                     l_alive[t] = False
                 t = l_next[t]
             l_alive[n] = True
