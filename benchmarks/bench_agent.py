@@ -95,7 +95,8 @@ def _run_row(graph, planner: str, s: int, g: int, vp, opts) -> dict:
     ok = bool(trip.feasible and trip.nodes[-1] == g and min(socs) > 0.0)  # the trip checks reserve and arrival
     return {"feasible": ok, "reason": trip.reason, "total_h": m["total_h"], "driving_h": m["driving_h"],
             "charging_h": m["charging_h"], "stops": m["charging_stops"], "distance_km": m["distance_km"],
-            "min_soc_pct": m["min_soc_pct"], "arrival_soc_pct": m["arrival_soc_pct"], "planning_s": m["planning_s"], "decisions": trip.options.get("decisions")}
+            "min_soc_pct": m["min_soc_pct"], "arrival_soc_pct": m["arrival_soc_pct"], "planning_s": m["planning_s"], "decisions": trip.options.get("decisions"),
+            "corridor": trip.options.get("corridor")}
 
 
 def set_time_limit(seconds: float | None) -> None:

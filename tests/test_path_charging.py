@@ -9,6 +9,7 @@ import pytest
 from vega_core.energy.physics import load_vehicle
 from vega_core.geo import haversine_km
 from vega_core.graph.chains import Chains
+from vega_core.planners import station_graph
 from vega_core.planners.kernels import dijkstra_kernel
 from vega_core.planners.path_charging import (
     DETOUR_KM,
@@ -29,6 +30,7 @@ from vega_core.planners.path_charging import (
 )
 from vega_core.planners.registry import get_planner
 from vega_core.planners.simulate import CHARGE, ChargeTo, build_trip, conditions, edge_model, reversed_graph
+from vega_core.planners.station_graph import station_corridor
 from vega_core.planners.synthetic import from_edges, random_graph
 from vega_core.planners.trip import PlanOptions
 
@@ -370,3 +372,38 @@ def test_charger_hops_chain_chargers_each_within_one_charge(fr_trips):
             if hub[int(g2.indices[e])]:
                 soc = max(soc, opts.charge_cap_pct)
         assert best_charging(g2, small, opts, s, path) is not None
+
+
+def test_station_corridor_on_one_road_is_that_road_with_the_optimal_schedule():
+    g = line_graph()
+    car = load_vehicle(None)
+    opts = PlanOptions(initial_soc_pct=60.0, stop_overhead_min=5.0, terrain=False)
+    g2, car2 = conditions(g, car, opts)
+    path = station_corridor(g2, car2, opts, 0, g2.n_nodes - 1)
+    assert_road_path(g2, path, 0, g2.n_nodes - 1)
+    assert len(path) == g2.n_nodes - 1
+    actions, stop_min = best_charging(g2, car2, opts, 0, path)
+    trip = build_trip(g2, "stations", car2, opts, 0, g2.n_nodes - 1, actions)
+    best = get_planner("optimal").fn(g2, 0, g2.n_nodes - 1, car2, opts)
+    assert trip.feasible
+    assert trip.metrics()["total_h"] == pytest.approx(best.metrics()["total_h"], rel=1e-3)
+
+
+def test_station_corridor_is_a_road_path_never_faster_than_the_optimum(fr_trips, monkeypatch):
+    """The charging-station graph with exact charging (real French sites, a slow-charging car): a connected road
+    path to the goal with no site access legs left in it, whose schedule is a plan of the exact search's problem (so
+    never faster than ``optimal``); no graph where the ellipse holds more chargers than the limit."""
+    g, _, opts, pairs = fr_trips
+    small = load_vehicle("nissan leaf 40 kwh 2022")
+    g2, small = conditions(g, small, opts)
+    for s, t in pairs[:2]:
+        path = station_corridor(g2, small, opts, s, t)
+        assert_road_path(g2, path, s, t)
+        assert not np.any(g2.is_site_node[g2.indices[path[:-1]]])
+        res = best_charging(g2, small, opts, s, path)
+        assert res is not None
+        trip = build_trip(g2, "stations", small, opts, s, t, res[0])
+        best = get_planner("optimal").fn(g2, s, t, small, opts)
+        assert trip.feasible and trip.metrics()["total_h"] >= best.metrics()["total_h"] - 1e-6
+    monkeypatch.setattr(station_graph, "STATIONS_MAX_CHARGERS", 0)
+    assert station_corridor(g2, small, opts, *pairs[0]) is None

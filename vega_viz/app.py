@@ -27,6 +27,7 @@ import os
 import threading
 import time
 from concurrent.futures import as_completed
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -578,6 +579,7 @@ class ExplorerSession:
         self.messages: list[str] = []  #: notifications shown to the user (also kept for tests)
         self.last_download: tuple[str, bytes] | None = None
         self._lock = threading.RLock()
+        self._scene_lock = threading.RLock()  #: one scene update at a time (see _atomic)
         self._generation = 0
         self._job: _PlanJob | None = None
         self._vehicle: dict | None = None
@@ -1252,11 +1254,13 @@ class ExplorerSession:
             hit = self._stops[name] = (geom, stops_with_index(self.trips[name], geom))
         return hit[1]
 
+    @contextmanager
     def _atomic(self):
-        """Group outgoing messages so the tab applies them in one frame (no-op without a client)."""
-        from contextlib import nullcontext
-
-        return self.client.atomic() if self.client is not None else nullcontext()
+        """Group outgoing messages so the tab applies them in one frame (no client: only the lock), and keep the
+        scene updates of the tab's threads (a plan being drawn, camera callbacks) from interleaving: two of them
+        removing the same node at once made viser warn of a node removed twice."""
+        with self._scene_lock, (self.client.atomic() if self.client is not None else nullcontext()):
+            yield
 
     def set_time(self, t_h: float) -> TimelineState | None:
         """Move the timeline: vehicle marker, readout and chart cursor."""
@@ -1431,10 +1435,11 @@ class ExplorerSession:
 
     def _clear_routes(self) -> None:
         self.trips, self.errors, self.geoms = {}, {}, {}
-        self.scene.remove_by_name("/trip/routes")
-        self.scene.remove_by_name("/trip/ribbon")
-        self.scene.remove_by_name("/trip/stops")
-        self._remove_vehicle()
+        with self._atomic():
+            self.scene.remove_by_name("/trip/routes")
+            self.scene.remove_by_name("/trip/ribbon")
+            self.scene.remove_by_name("/trip/stops")
+            self._remove_vehicle()
         self.panels.show_results(self)
         self.panels.show_readout("", None)
 

@@ -90,6 +90,11 @@ INSERT_TRIES = 4
 CORRIDOR_REACH_FRACTIONS = (0.8, 0.6, 0.4)
 #: :meth:`_Repair.corridors`: also the corridor of :func:`charger_hops`
 HOPS = True
+#: :meth:`_Repair.corridors`: also the corridor of the charging-station graph with exact charging
+#: (:func:`vega_core.planners.station_graph.station_corridor`). Tuning sets, mean trip time / mean and worst gap: fr
+#: six cars 11.012 -> 10.985 h, +0.43 / +13.5 % -> +0.25 / +2.6 % (two trips > 5 % -> none); jp 11.371 -> 11.369 h;
+#: US 21.299 h both (its ellipse holds too many chargers on most US trips). Instead of :data:`HOPS`: fr 11.035 h
+STATIONS = True
 #: :func:`charger_hops`: the most chargers its search expands before it gives up
 HOPS_MAX_EXPANSIONS = 400
 #: :func:`fastest_corridor`: the most stops its walk makes before it gives up
@@ -714,14 +719,18 @@ def rescue_path(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, 
 
 
 @njit(cache=True, nogil=True)
-def _charge_tree(indptr, indices, time_h, dsoc, peak, src, soc0, reserve, dist, pedge, soc, touched_out):
+def _charge_tree(indptr, indices, time_h, dsoc, peak, src, soc0, reserve, dist, pedge, soc, touched_out, used,
+                 deep):
     """Dijkstra on driving hours from ``src`` over the nodes the car reaches on one charge from ``soc0`` (%): a node
     is kept only where the SoC along its fastest path never goes below ``reserve`` (%, edge peaks included).
-    Fills ``dist`` (h), ``pedge`` and ``soc`` (% on arrival) of the nodes it settles (``dist`` inf elsewhere on
-    entry and on return except those listed in ``touched_out``, whose count it returns)."""
+    Fills ``dist`` (h), ``pedge`` and ``soc`` (% on arrival, at most 100) of the nodes it settles, and ``used`` / ``deep``
+    (%): the SoC the tree path uses (net, no 100 % limit) and the most it draws before any point of it (``dist`` inf
+    elsewhere on entry and on return except those listed in ``touched_out``, whose count it returns)."""
     dist[src] = 0.0
     soc[src] = soc0
     pedge[src] = -1
+    used[src] = 0.0
+    deep[src] = 0.0
     heap = [(0.0, np.int64(src))]
     nt = 0
     touched_out[nt] = src
@@ -743,8 +752,20 @@ def _charge_tree(indptr, indices, time_h, dsoc, peak, src, soc0, reserve, dist, 
                 dist[y] = nd
                 pedge[y] = e
                 soc[y] = min(100.0, b - dsoc[e])
+                used[y] = used[x] + dsoc[e]
+                deep[y] = max(deep[x], used[x] + peak[e])
                 heapq.heappush(heap, (nd, y))
     return nt
+
+
+def tree_path(graph: RoadGraph, pedge: np.ndarray, u: int, v: int) -> list[int]:
+    """The road edges ``u -> v`` of a search tree rooted at ``u`` (``pedge``: the edge into each node)."""
+    edges, w = [], int(v)
+    while w != u:
+        e = int(pedge[w])
+        edges.append(e)
+        w = int(graph.edge_source[e])
+    return edges[::-1]
 
 
 def charger_hops(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start: int, goal: int,
@@ -763,6 +784,7 @@ def charger_hops(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions,
     ovh = float(options.stop_overhead_min)
     n = graph.n_nodes  # this call's own arrays (planners run in threads on one graph)
     dist, pedge, soc, touched = np.full(n, np.inf), np.full(n, -1, np.int64), np.zeros(n), np.zeros(n, np.int64)
+    used, deep = np.zeros(n), np.zeros(n)
     start, goal = int(start), int(goal)
     scale = _heuristic_scale(graph, em.time_h)  # h per km of straight line: A* over the chargers
     lat, lon = graph.lat_deg, graph.lon_deg
@@ -785,7 +807,7 @@ def charger_hops(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions,
         if is_hub[u]:
             b0 = max(b0, cap)
         nt = _charge_tree(graph.indptr, graph.indices, em.time_h, em.dsoc_pct, em.peak_pct, u, b0, reserve, dist,
-                          pedge, soc, touched)
+                          pedge, soc, touched, used, deep)
         reached = touched[:nt]
         ends = reached[is_hub[reached] | (reached == goal)]
         for v in ends.tolist():
@@ -798,12 +820,7 @@ def charger_hops(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions,
             nc = g_cost[u] + 60.0 * dist[v] + charge_min
             if nc < g_cost.get(v, np.inf) - 1e-9:
                 g_cost[v] = nc
-                edges, w = [], v
-                while w != u:
-                    e = int(pedge[w])
-                    edges.append(e)
-                    w = int(graph.edge_source[e])
-                via[v] = (u, edges[::-1])
+                via[v] = (u, tree_path(graph, pedge, u, v))
                 heapq.heappush(heap, (nc + 60.0 * scale * float(haversine_km(lat[v], lon[v], lat[goal], lon[goal])), v))
         dist[reached] = np.inf
     return None
@@ -876,13 +893,15 @@ def repair(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start
        covers those roads, the fastest roads one charge covers;
     5. where the plan drives more than :data:`CORRIDOR_TRIGGER` longer than the fastest roads to the goal
        (``fastest_h`` hours; default: searched here): the fastest stops on those roads with chargers up to
-       :data:`DETOUR_KM` off them (:func:`detour_options`), on the walk of :func:`fastest_corridor` and on the chain
-       of :func:`charger_hops` (:meth:`_Repair.corridors`), each refined by steps 2-4; the fastest of all is kept.
+       :data:`DETOUR_KM` off them (:func:`detour_options`), on the walk of :func:`fastest_corridor`, on the chain
+       of :func:`charger_hops` and on the road path of the charging-station graph's fastest plan
+       (:func:`~vega_core.planners.station_graph.station_corridor`) (:meth:`_Repair.corridors`), each refined by
+       steps 2-4; the fastest of all is kept.
 
     Returns ``(actions, total_min)`` of the fastest schedule found (driving, detours, charging and overheads,
     minutes), None when none keeps the reserve and the arrival minimum. ``info`` (a dict) receives ``"corridor"``:
     where the kept plan's road path started: ``"policy"`` (the given path), ``"rescue"`` (:func:`rescue_path`),
-    ``"fastest"``, ``"walk"`` or ``"hops"`` (step 5)."""
+    ``"fastest"``, ``"walk"``, ``"hops"`` or ``"stations"`` (step 5)."""
     rounds = SHORTCUT_ROUNDS if rounds is None else int(rounds)
     drops = DROP_TRIES if drops is None else int(drops)
     start, goal = int(start), int(goal)
@@ -975,17 +994,26 @@ class _Repair:
     def corridors(self) -> list[tuple[str, _Plan]]:
         """The fastest stops on the fastest roads to the goal, chargers up to :data:`DETOUR_KM` off them included
         (:func:`detour_options`), on the walk of :func:`fastest_corridor` (only where the first has none unless
-        :data:`CORRIDOR_BOTH`) and on the chain of :func:`charger_hops` (with :data:`HOPS`)."""
+        :data:`CORRIDOR_BOTH`), on the chain of :func:`charger_hops` (with :data:`HOPS`) and on the charging-station
+        graph's plan (with :data:`STATIONS`)."""
+        from vega_core.planners.station_graph import station_corridor
+
         out = []
-        for name, path in (("fastest", self.fastest(self.start, self.goal)), ("walk", None), ("hops", None)):
-            if name == "walk":
+        for name in ("fastest", "walk", "hops", "stations"):
+            if name == "fastest":
+                path = self.fastest(self.start, self.goal)
+            elif name == "walk":
                 if out and not CORRIDOR_BOTH:
-                    break
+                    continue
                 path = fastest_corridor(self.graph, self.vehicle, self.options, self.start, self.goal, self.work)
             elif name == "hops":
                 if not HOPS:
-                    break
+                    continue
                 path = charger_hops(self.graph, self.vehicle, self.options, self.start, self.goal, self.table)
+            else:
+                if not STATIONS:
+                    continue
+                path = station_corridor(self.graph, self.vehicle, self.options, self.start, self.goal, self.table)
             if path is None:
                 continue
             det = detour_options(self.graph, self.vehicle, self.start, path, fastest=self.fastest) if DETOUR else None

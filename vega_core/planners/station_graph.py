@@ -1,0 +1,138 @@
+"""The charging-station graph: the fastest chain of stops when every drive between two stops takes the fastest
+roads one charge covers, with the exact charging of :mod:`vega_core.planners.label_kernel` on it.
+
+Nodes: the start, the goal and the chargers (charging sites with their access legs, or chargers on road nodes;
+each its own curve) inside the ellipse
+``d(start, c) + d(c, goal) <= STATIONS_ELLIPSE x d(start, goal) + STATIONS_ELLIPSE_PAD_KM`` (straight lines).
+Edges: ``u -> v`` for every charger ``v`` (or the goal) that the fastest roads from ``u`` reach on one charge
+(leaving ``u`` at the cap, the start at its SoC; reserve kept along the way), with the driving hours, the SoC those
+roads use and the most they draw before any point (%, terrain included). On that graph the label search finds the
+fastest plan over *continuous* departure SoCs on each charger's own curve (overheads, reserve, cap, arrival
+minimum): unlike a chain priced by "charge back to the cap" (:func:`~vega_core.planners.path_charging.charger_hops`)
+it sees that a route with more chargers lets a slow-charging car charge only in the fast part of its curve.
+
+It is a corridor, not a plan: its road path is scheduled and refined by
+:func:`vega_core.planners.path_charging.repair` like the others (the stops it chose are not kept, and a site's
+access legs are taken out of the road path: the schedule finds the site from its road node).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vega_core.energy.charging import SiteCharging
+from vega_core.energy.physics import VehicleParams
+from vega_core.geo import haversine_km
+from vega_core.graph.road_graph import RoadGraph
+from vega_core.planners import astar, label_kernel
+from vega_core.planners.path_charging import _charge_tree, tree_path
+from vega_core.planners.simulate import charging_table, edge_model
+from vega_core.planners.trip import PlanOptions
+
+#: chargers with ``d(start, c) + d(c, goal)`` up to this multiple of ``d(start, goal)`` (plus the pad) are nodes
+#: (fr and jp tuning sets: 1.15, 1.3 and 1.5 give the same plans)
+STATIONS_ELLIPSE = 1.3
+#: ... plus this, km (short trips)
+STATIONS_ELLIPSE_PAD_KM = 50.0
+#: no station graph (None) where the ellipse holds more chargers than this (one tree search each: ~0.15 s for 200
+#: chargers in France, 2-5 s for 1,000-1,400 on 2,000-2,900 km US trips, where it found the same plans)
+STATIONS_MAX_CHARGERS = 600
+#: the label search gives up (None) beyond this many labels
+STATIONS_MAX_LABELS = 300_000
+
+
+def station_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start: int, goal: int,
+                     table: SiteCharging | None = None) -> list[int] | None:
+    """The road path (edge ids) of the fastest plan on the charging-station graph of the trip (module docstring).
+    None where there is none, where the ellipse holds more than :data:`STATIONS_MAX_CHARGERS` chargers, or where the
+    search passes :data:`STATIONS_MAX_LABELS` labels."""
+    start, goal = int(start), int(goal)
+    em = edge_model(graph, vehicle)
+    table = table or charging_table(graph, vehicle, options)
+    reserve, cap = float(options.reserve_pct), float(options.charge_cap_pct)
+    lat, lon = graph.lat_deg, graph.lon_deg
+    chg = np.flatnonzero(graph.is_charger)
+    d_sg = float(haversine_km(lat[start], lon[start], lat[goal], lon[goal]))
+    ell = (haversine_km(lat[chg], lon[chg], lat[start], lon[start])
+           + haversine_km(lat[chg], lon[chg], lat[goal], lon[goal]))
+    chg = chg[(ell <= STATIONS_ELLIPSE * d_sg + STATIONS_ELLIPSE_PAD_KM) & (chg != start) & (chg != goal)]
+    if chg.size > STATIONS_MAX_CHARGERS:
+        return None
+    nodes = np.concatenate([[start], chg, [goal]]).astype(np.int64)
+    k_n = nodes.size
+    local = np.full(graph.n_nodes, -1, np.int64)
+    local[nodes] = np.arange(k_n)
+    n = graph.n_nodes
+    dist, pedge, soc, touched = np.full(n, np.inf), np.full(n, -1, np.int64), np.zeros(n), np.zeros(n, np.int64)
+    used, deep = np.zeros(n), np.zeros(n)
+
+    def depart(i: int) -> float:
+        b = float(options.initial_soc_pct) if i == 0 else cap
+        return max(b, cap) if i == 0 and graph.is_charger[start] else b  # a charger at the start: a stop first
+
+    def tree(i: int) -> np.ndarray:
+        nt = _charge_tree(graph.indptr, graph.indices, em.time_h, em.dsoc_pct, em.peak_pct, int(nodes[i]), depart(i),
+                          reserve, dist, pedge, soc, touched, used, deep)
+        return touched[:nt].copy()
+
+    src, dst, hours, dsoc, peak = [], [], [], [], []
+    for i in range(k_n - 1):
+        reached = tree(i)
+        j = local[reached]
+        ok = (j > 0) & (j != i)
+        r = reached[ok]
+        src.append(np.full(r.size, i, np.int64))
+        dst.append(j[ok])
+        hours.append(dist[r])
+        dsoc.append(used[r])
+        peak.append(deep[r])
+        dist[reached] = np.inf
+    src, dst = np.concatenate(src), np.concatenate(dst)
+    hours, dsoc, peak = np.concatenate(hours), np.concatenate(dsoc), np.concatenate(peak)
+    if not np.any(dst == k_n - 1):
+        return None
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=k_n))]).astype(np.int64)
+    indices = dst.astype(np.int32)
+
+    curve_of = np.ascontiguousarray(table.curve_of[nodes]).astype(np.int32)
+    is_charger = graph.is_charger[nodes].copy()
+    is_charger[-1] = False
+
+    # the exact remaining driving hours on this graph (a consistent heuristic), and the arrival SoC the goal needs
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    rev = csr_matrix((hours + 1e-12, (dst, src)), shape=(k_n, k_n))
+    h = dijkstra(rev, indices=k_n - 1)
+    order = np.argsort(dst, kind="stable")
+    rev_ptr = np.concatenate([[0], np.cumsum(np.bincount(dst, minlength=k_n))]).astype(np.int64)
+    need = label_kernel.need_soc_kernel(rev_ptr, src[order].astype(np.int32), order.astype(np.int64), dsoc, peak,
+                                        is_charger, k_n - 1, reserve, options.arrive_floor_pct, cap)
+    cfg = astar.OPTIMAL_CONFIG
+    grids = table.grids
+    rmax_blk, rmin_blk, r2, grid_step = astar._from_grids(astar.curve_tables, grids)
+    cpm = cfg.w_t / 60.0
+    ovh = cfg.w_t * float(options.stop_overhead_min) / 60.0
+    rmin_cost = cpm * max(0.0, float(rmin_blk[:, : max(1, int(np.ceil(cap)))].min()))
+    rstar = max(rmin_cost, astar._stop_rate_cached(grids, reserve, cap, ovh, cpm))
+    soc0 = float(options.initial_soc_pct)
+    status, _, _, _, path_nodes, path_edges, _ = label_kernel.label_search_kernel(
+        indptr, indices, hours, dsoc, peak, is_charger, curve_of, grids, h, np.radians(lat[nodes]),
+        np.radians(lon[nodes]), 0, k_n - 1, soc0, reserve, options.arrive_floor_pct, cap, ovh, cpm,
+        float(cfg.cand_step_pct), float(cfg.dom_step_pct), STATIONS_MAX_LABELS, rmax_blk, rmin_blk, r2, grid_step,
+        float(cfg.dom_abs_h), np.zeros(k_n), rmin_cost, need, np.zeros(k_n, np.bool_), rstar, np.full(k_n, -np.inf))
+    if status != 1:
+        return None
+    out: list[int] = []
+    site = graph.is_site_node
+    for e in path_edges.tolist():
+        if e < 0:
+            continue
+        i = int(src[e])
+        reached = tree(i)
+        hop = tree_path(graph, pedge, int(nodes[i]), int(nodes[dst[e]]))
+        dist[reached] = np.inf
+        if out and hop and site[graph.edge_source[hop[0]]] and graph.edge_source[out[-1]] == graph.indices[hop[0]]:
+            out, hop = out[:-1], hop[1:]  # a site's access legs in and out: the road path passes its road node
+        out += hop
+    return out
