@@ -407,3 +407,29 @@ def test_station_corridor_is_a_road_path_never_faster_than_the_optimum(fr_trips,
         assert trip.feasible and trip.metrics()["total_h"] >= best.metrics()["total_h"] - 1e-6
     monkeypatch.setattr(station_graph, "STATIONS_MAX_CHARGERS", 0)
     assert station_corridor(g2, small, opts, *pairs[0]) is None
+
+
+def test_repair_tries_the_other_corridors_on_every_trip_up_to_the_always_distance(fr_trips, monkeypatch):
+    """Step 5 of the repair: on a trip whose plan drives the fastest roads (the driving trigger never fires) the
+    other corridors are tried only when start and goal are at most ``CORRIDOR_ALWAYS_KM`` apart, and the result
+    is never slower for it."""
+    import vega_core.planners.path_charging as pc
+
+    g, car, opts, pairs = fr_trips
+    s, t = pairs[0]
+    fast = fastest_path(g, edge_model(g, car).time_h, s, t)
+    calls = []
+    real = pc._Repair.corridors
+
+    def spy(self):
+        calls.append(1)
+        return real(self)
+
+    monkeypatch.setattr(pc._Repair, "corridors", spy)
+    d_km = float(haversine_km(g.lat_deg[s], g.lon_deg[s], g.lat_deg[t], g.lon_deg[t]))
+    monkeypatch.setattr(pc, "CORRIDOR_ALWAYS_KM", d_km - 1.0)
+    off = repair(g, car, opts, s, t, fast)
+    assert not calls
+    monkeypatch.setattr(pc, "CORRIDOR_ALWAYS_KM", d_km + 1.0)
+    on = repair(g, car, opts, s, t, fast)
+    assert calls and on is not None and on[1] <= off[1] + 1e-9

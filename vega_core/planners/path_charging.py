@@ -75,6 +75,13 @@ CORRIDOR = True
 #: ... only where the plan drives more than this fraction longer than the fastest roads: it costs ~0.1 s on a
 #: coast-to-coast trip. US tuning set: 2 % keeps 63 % of the gain (21.30 h; every gain above 1 h), jp and fr all
 CORRIDOR_TRIGGER = 0.02
+#: ... and always on trips whose start and goal are at most this far apart (straight line, km; 0: never). The
+#: driving trigger misses plans on the right roads with the wrong chargers, and fast roads where a slower one with one
+#: good charger wins. Tuning sets (mean gap, planning median; fr seed 2602: Kona 64, Leaf 62, Soul EV 64, Fiat 500e,
+#: R1S, 30 pairs): 0 km fr +0.25 % / fr-2602 +0.68 % (6 trips > 5 %) / jp +0.195 % / US +0.426 % at 0.09 s (US);
+#: 800 km +0.14 / +0.15 / +0.155 / +0.395 %; 1,500 km +0.12 / +0.10 (none > 5 %) / +0.142 / +0.367 % at 0.16 s;
+#: 3,000 km the same abroad and US +0.209 % at 0.84 s. SF-NY (4,100 km) is never affected
+CORRIDOR_ALWAYS_KM = 1500.0
 #: chargers off the fastest roads up to :data:`DETOUR_KM` are candidates (:func:`detour_options`)
 DETOUR = True
 #: :func:`detour_options`: the farthest a candidate lies off the path (straight line, km; jp tuning set 5 / 15 / 30 km:
@@ -892,7 +899,8 @@ def repair(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start
        straight line between those two are not tried), and the fastest stops on the new path; where no charge
        covers those roads, the fastest roads one charge covers;
     5. where the plan drives more than :data:`CORRIDOR_TRIGGER` longer than the fastest roads to the goal
-       (``fastest_h`` hours; default: searched here): the fastest stops on those roads with chargers up to
+       (``fastest_h`` hours; default: searched here), and on every trip whose start and goal are at most
+       :data:`CORRIDOR_ALWAYS_KM` apart: the fastest stops on those roads with chargers up to
        :data:`DETOUR_KM` off them (:func:`detour_options`), on the walk of :func:`fastest_corridor`, on the chain
        of :func:`charger_hops` and on the road path of the charging-station graph's fastest plan
        (:func:`~vega_core.planners.station_graph.station_corridor`) (:meth:`_Repair.corridors`), each refined by
@@ -927,7 +935,9 @@ def repair(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start
     if CORRIDOR and fastest_h is None:
         fast = rep.fastest(start, goal)
         fastest_h = rep.driving_h(fast) if fast is not None else 0.0
-    if CORRIDOR and rep.driving_h(best[2]) > (1.0 + CORRIDOR_TRIGGER) * fastest_h:
+    near = float(haversine_km(graph.lat_deg[start], graph.lon_deg[start], graph.lat_deg[goal],
+                              graph.lon_deg[goal])) <= CORRIDOR_ALWAYS_KM
+    if CORRIDOR and (near or rep.driving_h(best[2]) > (1.0 + CORRIDOR_TRIGGER) * fastest_h):
         for name, alt in rep.corridors():
             alt = rep.refine(alt, rounds, drops)
             if alt[1] < best[1] - 1e-6:
