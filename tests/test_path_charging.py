@@ -134,7 +134,7 @@ def test_vega_schedule_is_never_slower_than_the_policys_own_stops(fr_trips):
         if own.feasible:
             assert fixed.metrics()["total_h"] <= own.metrics()["total_h"] + 1e-9
         assert fixed.options["stops_from"] in ("schedule", "policy")
-        assert fixed.options["corridor"] in ("policy", "rescue", "fastest", "walk", "hops")
+        assert fixed.options["corridor"] in ("policy", "rescue", "fastest", "walk", "hops", "stations")
         assert fixed.options["policy_outcome"] in ("arrived", "depleted", "stopped")
         if fixed.options["stops_from"] == "schedule":
             m = fixed.metrics()

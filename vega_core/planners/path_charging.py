@@ -102,6 +102,9 @@ HOPS = True
 #: six cars 11.012 -> 10.985 h, +0.43 / +13.5 % -> +0.25 / +2.6 % (two trips > 5 % -> none); jp 11.371 -> 11.369 h;
 #: US 21.299 h both (its ellipse holds too many chargers on most US trips). Instead of :data:`HOPS`: fr 11.035 h
 STATIONS = True
+#: ... the chain only where the station graph gave no plan (tuning sets: the same plans, planning median fr 0.116 ->
+#: 0.073 s, jp 0.247 -> 0.182 s, US 0.149 -> 0.138 s)
+HOPS_ONLY_WITHOUT_STATIONS = True
 #: :func:`charger_hops`: the most chargers its search expands before it gives up
 HOPS_MAX_EXPANSIONS = 400
 #: :func:`fastest_corridor`: the most stops its walk makes before it gives up
@@ -727,10 +730,10 @@ def rescue_path(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, 
 
 @njit(cache=True, nogil=True)
 def _charge_tree(indptr, indices, time_h, dsoc, peak, src, soc0, reserve, dist, pedge, soc, touched_out, used,
-                 deep):
+                 deep, allowed):
     """Dijkstra on driving hours from ``src`` over the nodes the car reaches on one charge from ``soc0`` (%): a node
-    is kept only where the SoC along its fastest path never goes below ``reserve`` (%, edge peaks included).
-    Fills ``dist`` (h), ``pedge`` and ``soc`` (% on arrival, at most 100) of the nodes it settles, and ``used`` / ``deep``
+    is kept only where the SoC along its fastest path never goes below ``reserve`` (%, edge peaks included) and
+    ``allowed`` (N,) bool is true. Fills ``dist`` (h), ``pedge`` and ``soc`` (% on arrival, at most 100) of the nodes it settles, and ``used`` / ``deep``
     (%): the SoC the tree path uses (net, no 100 % limit) and the most it draws before any point of it (``dist`` inf
     elsewhere on entry and on return except those listed in ``touched_out``, whose count it returns)."""
     dist[src] = 0.0
@@ -751,6 +754,8 @@ def _charge_tree(indptr, indices, time_h, dsoc, peak, src, soc0, reserve, dist, 
             if b - peak[e] < reserve - 1e-9:
                 continue
             y = np.int64(indices[e])
+            if not allowed[y]:
+                continue
             nd = d + time_h[e]
             if nd < dist[y]:
                 if dist[y] == np.inf:
@@ -791,7 +796,7 @@ def charger_hops(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions,
     ovh = float(options.stop_overhead_min)
     n = graph.n_nodes  # this call's own arrays (planners run in threads on one graph)
     dist, pedge, soc, touched = np.full(n, np.inf), np.full(n, -1, np.int64), np.zeros(n), np.zeros(n, np.int64)
-    used, deep = np.zeros(n), np.zeros(n)
+    used, deep, everywhere = np.zeros(n), np.zeros(n), np.ones(n, np.bool_)
     start, goal = int(start), int(goal)
     scale = _heuristic_scale(graph, em.time_h)  # h per km of straight line: A* over the chargers
     lat, lon = graph.lat_deg, graph.lon_deg
@@ -814,7 +819,7 @@ def charger_hops(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions,
         if is_hub[u]:
             b0 = max(b0, cap)
         nt = _charge_tree(graph.indptr, graph.indices, em.time_h, em.dsoc_pct, em.peak_pct, u, b0, reserve, dist,
-                          pedge, soc, touched, used, deep)
+                          pedge, soc, touched, used, deep, everywhere)
         reached = touched[:nt]
         ends = reached[is_hub[reached] | (reached == goal)]
         for v in ends.tolist():
@@ -1009,7 +1014,7 @@ class _Repair:
         from vega_core.planners.station_graph import station_corridor
 
         out = []
-        for name in ("fastest", "walk", "hops", "stations"):
+        for name in ("fastest", "walk", "stations", "hops"):
             if name == "fastest":
                 path = self.fastest(self.start, self.goal)
             elif name == "walk":
@@ -1017,7 +1022,7 @@ class _Repair:
                     continue
                 path = fastest_corridor(self.graph, self.vehicle, self.options, self.start, self.goal, self.work)
             elif name == "hops":
-                if not HOPS:
+                if not HOPS or (HOPS_ONLY_WITHOUT_STATIONS and out and out[-1][0] == "stations"):
                     continue
                 path = charger_hops(self.graph, self.vehicle, self.options, self.start, self.goal, self.table)
             else:

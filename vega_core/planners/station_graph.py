@@ -34,9 +34,13 @@ from vega_core.planners.trip import PlanOptions
 STATIONS_ELLIPSE = 1.3
 #: ... plus this, km (short trips)
 STATIONS_ELLIPSE_PAD_KM = 50.0
+#: the hops' roads stay inside the ellipse widened by this much, km (None: anywhere; tuning sets: the same plans,
+#: US planning median 0.164 -> 0.149 s)
+STATIONS_TREE_PAD_KM: float | None = 50.0
 #: no station graph (None) where the ellipse holds more chargers than this (one tree search each: ~0.15 s for 200
-#: chargers in France, 2-5 s for 1,000-1,400 on 2,000-2,900 km US trips, where it found the same plans)
-STATIONS_MAX_CHARGERS = 600
+#: chargers in France, 2-5 s for 1,000-1,400 on 2,000-2,900 km US trips, where it found the same plans; tuning sets:
+#: 300 and 600 give the same plans, US planning p90 0.79 / 0.88 s)
+STATIONS_MAX_CHARGERS = 300
 #: the label search gives up (None) beyond this many labels
 STATIONS_MAX_LABELS = 300_000
 
@@ -53,9 +57,13 @@ def station_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOpti
     lat, lon = graph.lat_deg, graph.lon_deg
     chg = np.flatnonzero(graph.is_charger)
     d_sg = float(haversine_km(lat[start], lon[start], lat[goal], lon[goal]))
-    ell = (haversine_km(lat[chg], lon[chg], lat[start], lon[start])
-           + haversine_km(lat[chg], lon[chg], lat[goal], lon[goal]))
-    chg = chg[(ell <= STATIONS_ELLIPSE * d_sg + STATIONS_ELLIPSE_PAD_KM) & (chg != start) & (chg != goal)]
+    ell = haversine_km(lat, lon, lat[start], lon[start]) + haversine_km(lat, lon, lat[goal], lon[goal])
+    inside = ell <= STATIONS_ELLIPSE * d_sg + STATIONS_ELLIPSE_PAD_KM
+    if STATIONS_TREE_PAD_KM is not None:  # the roads the hops may take
+        allowed = ell <= STATIONS_ELLIPSE * d_sg + STATIONS_ELLIPSE_PAD_KM + STATIONS_TREE_PAD_KM
+    else:
+        allowed = np.ones(graph.n_nodes, np.bool_)
+    chg = chg[inside[chg] & (chg != start) & (chg != goal)]
     if chg.size > STATIONS_MAX_CHARGERS:
         return None
     nodes = np.concatenate([[start], chg, [goal]]).astype(np.int64)
@@ -72,7 +80,7 @@ def station_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOpti
 
     def tree(i: int) -> np.ndarray:
         nt = _charge_tree(graph.indptr, graph.indices, em.time_h, em.dsoc_pct, em.peak_pct, int(nodes[i]), depart(i),
-                          reserve, dist, pedge, soc, touched, used, deep)
+                          reserve, dist, pedge, soc, touched, used, deep, allowed)
         return touched[:nt].copy()
 
     src, dst, hours, dsoc, peak = [], [], [], [], []
