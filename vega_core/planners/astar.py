@@ -55,6 +55,7 @@ from __future__ import annotations
 import threading
 from contextlib import contextmanager
 from dataclasses import asdict, dataclass, replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -376,19 +377,41 @@ def curve_tables(grids: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray,
             np.ascontiguousarray(r2), float(step))
 
 
+class LabelCosts(NamedTuple):
+    """The charging cost terms of the exact label search (:func:`label_kernel.label_search_kernel`), from the curves'
+    tables ``grids`` (K, G), the trip options and a search config; costs in the config's units (``w_t`` per h)."""
+
+    rmax_blk: np.ndarray  #: (K, 100) max slope of each curve per 1 % block, min per % (:func:`curve_tables`)
+    rmin_blk: np.ndarray  #: (K, 100) min slope, min per %
+    r2: np.ndarray  #: (K,) largest slope change per %, min per %^2
+    grid_step: float  #: tabulation step, %
+    overhead_cost: float  #: cost of one stop's overhead
+    cost_per_min: float  #: cost per charging minute (``w_t / 60``)
+    rmin_cost: float  #: fastest charging rate of any curve below the cap, cost per %
+    rstar: float  #: the stop-rate bound (:func:`label_kernel.stop_rate_bound`), never below ``rmin_cost``
+
+
+def label_costs(grids: np.ndarray, options: PlanOptions, cfg: SearchConfig) -> LabelCosts:
+    """:class:`LabelCosts` of ``grids`` under ``options`` and ``cfg`` (cached per curve table)."""
+    rmax_blk, rmin_blk, r2, grid_step = _from_grids(curve_tables, grids)
+    cap = float(options.charge_cap_pct)
+    cpm = cfg.w_t / 60.0
+    ovh = cfg.w_t * options.stop_overhead_min / 60.0
+    rmin_cost = cpm * max(0.0, float(rmin_blk[:, : max(1, int(np.ceil(cap)))].min()))
+    # every stop costs at least the fastest rate, so the stop-rate bound is never below it (the key needs that)
+    rstar = max(rmin_cost, _stop_rate_cached(grids, float(options.reserve_pct), cap, ovh, cpm))
+    return LabelCosts(rmax_blk, rmin_blk, r2, grid_step, ovh, cpm, rmin_cost, rstar)
+
+
 def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) -> SearchResult:
     em = edge_model(graph, vehicle)
     lat_rad, lon_rad = _radians(graph)
     curve_of, grids = charger_curves(graph, vehicle, options, curve)
-    rmax_blk, rmin_blk, r2, grid_step = _from_grids(curve_tables, grids)
+    lc = label_costs(grids, options, cfg)
     cap = float(options.charge_cap_pct)
     soc0 = float(options.initial_soc_pct)
     arrive = options.arrive_floor_pct
-    rmin_cost = cfg.w_t / 60.0 * max(0.0, float(rmin_blk[:, : max(1, int(np.ceil(cap)))].min()))
     emin = _min_soc_to_goal(graph, vehicle, goal, em)
-    # every stop costs at least the fastest rate, so the stop-rate bound is never below it (the key needs that)
-    rstar = max(rmin_cost, _stop_rate_cached(grids, float(options.reserve_pct), cap,
-                                             cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0))
     rev = reversed_graph(graph)
     need = label_kernel.need_soc_kernel(rev.indptr, rev.indices, rev.fwd_edge, em.dsoc_pct, em.peak_pct,
                                         graph.is_charger, int(goal), float(options.reserve_pct), arrive, cap)
@@ -403,11 +426,10 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
     status, cost_, n_lab, n_exp, nodes, edges, depart = label_kernel.label_search_kernel(
         graph.indptr, graph.indices, cost, em.dsoc_pct, em.peak_pct, graph.is_charger, curve_of, grids, h,
         lat_rad, lon_rad,
-        int(start), int(goal), soc0, float(options.reserve_pct), arrive, cap,
-        cfg.w_t * options.stop_overhead_min / 60.0, cfg.w_t / 60.0,
-        float(cfg.cand_step_pct), float(cfg.dom_step_pct), int(cfg.max_labels), rmax_blk, rmin_blk, r2,
-        grid_step, float(cfg.dom_abs_h), emin, rmin_cost, need, _leaf_sites(graph), rstar,
-        _priced_cost_to_goal(graph, vehicle, goal, cost, em, rstar))
+        int(start), int(goal), soc0, float(options.reserve_pct), arrive, cap, lc.overhead_cost, lc.cost_per_min,
+        float(cfg.cand_step_pct), float(cfg.dom_step_pct), int(cfg.max_labels), lc.rmax_blk, lc.rmin_blk, lc.r2,
+        lc.grid_step, float(cfg.dom_abs_h), emin, lc.rmin_cost, need, _leaf_sites(graph), lc.rstar,
+        _priced_cost_to_goal(graph, vehicle, goal, cost, em, lc.rstar))
     if status == 2:  # memory bound hit: fall back to the binned search (a plan, flagged as not exact)
         import warnings
 

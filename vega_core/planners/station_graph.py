@@ -117,18 +117,14 @@ def station_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOpti
     need = label_kernel.need_soc_kernel(rev_ptr, src[order].astype(np.int32), order.astype(np.int64), dsoc, peak,
                                         is_charger, k_n - 1, reserve, options.arrive_floor_pct, cap)
     cfg = astar.OPTIMAL_CONFIG
-    grids = table.grids
-    rmax_blk, rmin_blk, r2, grid_step = astar._from_grids(astar.curve_tables, grids)
-    cpm = cfg.w_t / 60.0
-    ovh = cfg.w_t * float(options.stop_overhead_min) / 60.0
-    rmin_cost = cpm * max(0.0, float(rmin_blk[:, : max(1, int(np.ceil(cap)))].min()))
-    rstar = max(rmin_cost, astar._stop_rate_cached(grids, reserve, cap, ovh, cpm))
+    lc = astar.label_costs(table.grids, options, cfg)
     soc0 = float(options.initial_soc_pct)
-    status, _, _, _, path_nodes, path_edges, _ = label_kernel.label_search_kernel(
-        indptr, indices, hours, dsoc, peak, is_charger, curve_of, grids, h, np.radians(lat[nodes]),
-        np.radians(lon[nodes]), 0, k_n - 1, soc0, reserve, options.arrive_floor_pct, cap, ovh, cpm,
-        float(cfg.cand_step_pct), float(cfg.dom_step_pct), STATIONS_MAX_LABELS, rmax_blk, rmin_blk, r2, grid_step,
-        float(cfg.dom_abs_h), np.zeros(k_n), rmin_cost, need, np.zeros(k_n, np.bool_), rstar, np.full(k_n, -np.inf))
+    status, _, _, _, _, path_edges, _ = label_kernel.label_search_kernel(
+        indptr, indices, hours, dsoc, peak, is_charger, curve_of, table.grids, h, np.radians(lat[nodes]),
+        np.radians(lon[nodes]), 0, k_n - 1, soc0, reserve, options.arrive_floor_pct, cap, lc.overhead_cost,
+        lc.cost_per_min, float(cfg.cand_step_pct), float(cfg.dom_step_pct), STATIONS_MAX_LABELS, lc.rmax_blk,
+        lc.rmin_blk, lc.r2, lc.grid_step, float(cfg.dom_abs_h), np.zeros(k_n), lc.rmin_cost, need,
+        np.zeros(k_n, np.bool_), lc.rstar, np.full(k_n, -np.inf))
     if status != 1:
         return None
     out: list[int] = []
