@@ -177,6 +177,20 @@ def test_concurrent_searches_bounded_by_workers_not_tabs(server):
     assert s.wait(10) and g2.peak == 3
 
 
+def test_sessions_on_one_scene_share_its_lock(server):
+    """Scene updates are serialized per scene, not per session: twelve sessions on one scene (the test above)
+    removed the same node twice now and then (viser: 'Attempted to remove already removed node')."""
+    g = Gauge()
+    app = gauge_app(g, workers=1)
+    s1, s2 = session(app, server), session(app, server, 62)
+    assert s1._scene_lock is s2._scene_lock
+    other = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        assert ExplorerSession(app, other.scene, other.gui)._scene_lock is not s1._scene_lock
+    finally:
+        other.stop()
+
+
 def test_memory_bound_refuses_new_plans(server):
     g = Gauge()
     g.release.set()

@@ -26,6 +26,7 @@ import math
 import os
 import threading
 import time
+import weakref
 from concurrent.futures import as_completed
 from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
@@ -149,6 +150,18 @@ def timeline_state(trip: Trip, geom: RouteGeometry, t_h: float, stops: list[dict
                          charging, arrived, nxt)
 
 
+_SCENE_LOCKS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+_SCENE_LOCKS_GUARD = threading.Lock()
+
+
+def _scene_lock(scene) -> threading.RLock:
+    """The one lock of a scene: every session drawing into ``scene`` updates it under this lock (a tab's own
+    scene in the app; sessions that share one, as in tests, are serialized too)."""
+    with _SCENE_LOCKS_GUARD:
+        lock = _SCENE_LOCKS.get(scene)
+        if lock is None:
+            lock = _SCENE_LOCKS[scene] = threading.RLock()
+        return lock
 
 
 def _ordered(planners: dict) -> dict:
@@ -579,7 +592,7 @@ class ExplorerSession:
         self.messages: list[str] = []  #: notifications shown to the user (also kept for tests)
         self.last_download: tuple[str, bytes] | None = None
         self._lock = threading.RLock()
-        self._scene_lock = threading.RLock()  #: one scene update at a time (see _atomic)
+        self._scene_lock = _scene_lock(scene)  #: one update of the scene at a time (see _atomic)
         self._generation = 0
         self._job: _PlanJob | None = None
         self._vehicle: dict | None = None
@@ -1257,8 +1270,9 @@ class ExplorerSession:
     @contextmanager
     def _atomic(self):
         """Group outgoing messages so the tab applies them in one frame (no client: only the lock), and keep the
-        scene updates of the tab's threads (a plan being drawn, camera callbacks) from interleaving: two of them
-        removing the same node at once made viser warn of a node removed twice."""
+        scene updates of the tab's threads (a plan being drawn, camera callbacks), and of any session drawing into the
+        same scene, from interleaving: two of them removing the same node at once made viser warn of a node removed
+        twice."""
         with self._scene_lock, (self.client.atomic() if self.client is not None else nullcontext()):
             yield
 
