@@ -82,3 +82,33 @@ def server():
     srv = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
     yield srv
     srv.stop()
+
+
+# ---------------------------------------------------------------------------------------------- browser tests
+def in_ci() -> bool:
+    """The ``CI`` environment variable is set to a true value (``1``, ``true``, ``yes``)."""
+    return os.environ.get("CI", "").strip().lower() in ("1", "true", "yes", "on")
+
+
+def require_browser() -> None:
+    """Skip (with the reason) when playwright or Chromium is missing; in CI (``CI=1``/``true``) fail instead, so
+    a broken setup never passes as skipped browser tests."""
+    from vega_viz.browser import browser_missing
+
+    why = browser_missing()
+    if why is None:
+        return
+    if in_ci():
+        pytest.fail(f"CI is set, so the browser tests must run: {why}", pytrace=False)
+    pytest.skip(why)
+
+
+@pytest.fixture(scope="module")
+def chromium():
+    """One headless Chromium per test module (launching it is the slow part); take pages from it with
+    ``vega_viz.browser.new_page(chromium, w, h)`` (a fresh context each: milliseconds) and close them."""
+    require_browser()
+    from vega_viz.browser import chromium_browser
+
+    with chromium_browser() as browser:
+        yield browser

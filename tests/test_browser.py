@@ -1,14 +1,20 @@
 """The explorer in a real headless Chromium (software WebGL), driven as a user drives it, on ``fr`` and ``us``.
 
-One in-process server and one 1280×720 page per region (module fixture ``explorer``, parametrized by
-region; pytest runs all the tests of one region, then the other's). The tests run in file order on that page
-and each brings the page to the state it needs through the UI (search a trip, press Plan), so a failure
-stays local. Every flow checks what a user sees: text on the page, values in the boxes, notifications,
+One headless Chromium for the module (``chromium``, tests/conftest.py: launching it is the slow part), and per
+region one in-process server and one 1280×720 page in a fresh context of that browser (module fixture
+``explorer``, parametrized by region; pytest runs all the tests of one region, then the other's). The tests run
+in file order on that page and each brings the page to the state it needs through the UI (search a trip, press
+Plan), so a failure stays local. Without playwright or Chromium the tests skip with the reason, or fail when
+``CI`` is set (``CI=1``/``true``). Every flow checks what a user sees: text on the page, values in the boxes, notifications,
 the planners' colours on the map (pixels of the canvas), and cross-checks the tab's session
 (``app.sessions``). Screenshots go to ``artifacts/browser/<region>_*.png`` (``VEGA_ARTIFACTS`` overrides).
 
-WebGL is software (SwiftShader): the page "settles" when two screenshots in a row are equal
-(:func:`vega_viz.browser.wait_stable`), never after a fixed sleep. ``VEGA_UPDATE_SCREENSHOTS=1`` also
+The tests wait on what the page and the app expose: text appearing (``see``), a box's value, a notification, the
+tab's session (``app.sessions``) and its state, the canvas box; never a fixed sleep. WebGL is software
+(SwiftShader), and a screenshot costs up to a second under load, so waiting for the picture to "settle" (two
+equal screenshots in a row, :func:`vega_viz.browser.wait_stable`) is kept for the checks whose subject is the
+picture (the network's first paint, the routes' colours, the map moving, the README pictures); artifacts are
+single screenshots. ``VEGA_UPDATE_SCREENSHOTS=1`` also
 rewrites the README pictures ``assets/screenshots/explorer_<region>.png``.
 """
 
@@ -32,12 +38,11 @@ from vega_viz.browser import (
     canvas_box,
     canvas_region,
     choose,
-    chromium_page,
-    chromium_path,
     close_notifications,
     colours_drawn,
     field,
     in_viewport,
+    new_page,
     notification_texts,
     park_mouse,
     poll,
@@ -64,14 +69,6 @@ REGIONS = {
 }
 
 
-def _require_chromium() -> None:
-    if chromium_path() is None:
-        msg = "headless Chromium (/usr/bin/chromium) is required: run scripts/setup --dev (apt-get install chromium)"
-        if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
-            pytest.fail(msg)
-        pytest.skip(msg)
-
-
 @dataclass
 class Explorer:
     """One region's server, app and page (shared by the region's tests)."""
@@ -92,16 +89,20 @@ class Explorer:
         save_png(img, ARTIFACTS / f"{self.region}_{name}.png")
         return img
 
-    def settle(self, predicate=lambda _im: True, timeout_s: float = 60.0, required: bool = True) -> np.ndarray:
-        """Notifications closed, pointer parked, two equal screenshots (the map part) in a row. Not
-        ``required`` (a screenshot only for the artifacts): the last screenshot after ``timeout_s`` will do."""
+    def snap(self, name: str) -> np.ndarray:
+        """An artifact only: notifications closed, pointer parked, one screenshot (no waiting for it to settle)."""
+        close_notifications(self.page)
+        park_mouse(self.page)
+        return self.shot(name)
+
+    def settle(self, predicate=lambda _im: True, timeout_s: float = 60.0) -> np.ndarray:
+        """Notifications closed, pointer parked, two equal screenshots (the map part) in a row (for the checks of
+        the picture itself; an artifact only: :meth:`snap`)."""
         close_notifications(self.page)
         park_mouse(self.page)
         try:
             return wait_stable(self.page, predicate, timeout_s, interval_s=0.3, region=canvas_region(self.page))[0]
         except TimeoutError as exc:
-            if not required:
-                return exc.image
             self.shot("timeout", exc.image)
             raise
 
@@ -163,10 +164,8 @@ class Explorer:
 
 
 @pytest.fixture(scope="module", params=list(REGIONS), ids=list(REGIONS))
-def explorer(request, mirror):
-    _require_chromium()
-    from vega_core.geo import region_projection
-    from vega_core.graph import load_region
+def explorer(request, mirror, chromium):
+    from vega_core.graph import load_region, region_projection
     from vega_viz.app import ExplorerApp
 
     region = request.param
@@ -174,18 +173,22 @@ def explorer(request, mirror):
     app = ExplorerApp(load_region(region, quiet=True), region_projection(region))
     server = app.serve("127.0.0.1", 0, verbose=False)
     t_server = time.perf_counter() - t0
+    page = None
     try:
-        with chromium_page(*README_VIEWPORT) as page:
-            page.goto(f"http://127.0.0.1:{server.get_port()}")
-            img = wait_first_paint(page)
-            x = Explorer(region, app, page, REGIONS[region], img[canvas_region(page)],
-                         {"server_s": round(t_server, 1), "first_paint_s": round(time.perf_counter() - t0, 1)})
-            x.shot("0_network", img)
-            yield x
-            print(f"\n[{region}] timings: {x.timings}")
+        page = new_page(chromium, *README_VIEWPORT)  # a fresh context of the module's browser
+        page.goto(f"http://127.0.0.1:{server.get_port()}")
+        # the tab's session is open and its preset trip set (text on the page) before any screenshot is taken
+        page.get_by_text("Ready: press").wait_for(timeout=180_000)
+        img = wait_first_paint(page)
+        x = Explorer(region, app, page, REGIONS[region], img[canvas_region(page)],
+                     {"server_s": round(t_server, 1), "first_paint_s": round(time.perf_counter() - t0, 1)})
+        x.shot("0_network", img)
+        yield x
+        print(f"\n[{region}] timings: {x.timings}")
     finally:
-        server.stop()
-        app.stop_warm_up()
+        if page is not None:
+            page.context.close()
+        app.shutdown(server, timeout_s=60.0)
 
 
 def _canvas_settled(page):
@@ -267,7 +270,7 @@ def test_search_places_sets_start_and_goal(explorer):
     assert _scene_text(sess, "/trip/start/label") == f"Start: {start}"
     assert _scene_text(sess, "/trip/goal/label") == f"Goal: {goal}"
     assert page.get_by_role("combobox", name="Preset").input_value().startswith("Custom")
-    x.shot("1_search", x.settle(timeout_s=15.0, required=False))
+    x.snap("1_search")
 
 
 # ---------------------------------------------------------------------------------------------- 2. map clicks
@@ -294,7 +297,7 @@ def test_map_clicks_set_start_then_goal(explorer):
     assert goal.node != start.node and start.label and goal.label
     # a click names the nearest place ("near Salina, KS", or the place itself when on it)
     assert all(re.match(r"(near )?[^\d]", ep.label) for ep in (start, goal)), (start, goal)
-    x.shot("2_clicks", x.settle(timeout_s=15.0, required=False))
+    x.snap("2_clicks")
 
 
 # ---------------------------------------------------------------------------------------------- 3. Plan
@@ -354,8 +357,7 @@ def test_itinerary_row_moves_timeline_and_camera(explorer):
     assert abs(ro["elapsed_h"] - stop["t_h"]) < 2 / 60, (ro, stop["t_h"])
     assert ro["km"] == pytest.approx(stop["km"], abs=1.0) and ro["next"] == stop["name"], (ro, stop)
     assert float(field(page, "Trip time (h)").input_value()) == pytest.approx(stop["t_h"], abs=0.01)
-    after = x.map(x.settle())
-    x.shot("4_stop_row", screenshot_rgb(page))
+    after = x.map(x.shot("4_stop_row", x.settle()))
     cam_after = np.asarray(sess.client.camera.position, float)
     assert np.linalg.norm(cam_after - cam_before) > 0.5, (cam_before, cam_after)
     changed = np.mean(np.any(before != after, axis=-1)) if before.shape == after.shape else 1.0
@@ -449,18 +451,17 @@ def test_out_of_range_reserve_is_clamped_visibly(explorer):
              "the clamping notification")
         assert sess.panels.good["reserve_pct"] == 50.0
         park_mouse(page)
-        x.shot("7_clamped", wait_stable(page, timeout_s=10.0, interval_s=0.3)[0])  # (the notice slid in)
+        x.shot("7_clamped")  # (the notice is shown: polled above)
     finally:
         type_into(page, "Reserve (%)", "10")
         x.value_is("Reserve (%)", "10")
         close_notifications(page)
 
 
+@pytest.mark.parametrize("explorer", ["fr"], indirect=True)  # one region is enough (not a skip)
 def test_typing_charge_cap_key_by_key(explorer):
     """Typing 90 key by key is 90: the "9" waits for its second digit instead of being clamped to 50."""
     x, page = explorer, explorer.page
-    if x.region != "fr":
-        pytest.skip("one region is enough")
     x.tab("Settings")
     try:
         type_into(page, "Charge cap (%)", "90")
@@ -514,10 +515,9 @@ def test_readme_screenshot_after_plan(explorer):
 
 
 # ---------------------------------------------------------------------------------------------- tabs
+@pytest.mark.parametrize("explorer", ["fr"], indirect=True)  # one region is enough (not a skip)
 def test_second_tab_has_its_own_session(explorer):
     x = explorer
-    if x.region != "fr":
-        pytest.skip("one region is enough")
     sess = x.session
     tab2 = x.page.context.new_page()
     try:

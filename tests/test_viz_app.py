@@ -24,8 +24,7 @@ from viz_standin import LaeaProjection, grid_graph, toy_planner  # noqa: E402
 
 @pytest.fixture(scope="module")
 def fr_app(mirror, server):
-    from vega_core.geo import region_projection
-    from vega_core.graph import load_region
+    from vega_core.graph import load_region, region_projection
 
     app = ExplorerApp(load_region("fr"), region_projection("fr"))
     app.attach(server)
@@ -340,7 +339,7 @@ def test_map_frame_spans_region():
     assert np.ptp(p[:, :2], axis=0).max() == pytest.approx(100.0)
     assert np.allclose(p[:, :2].min(axis=0), -np.ptp(p[:, :2], axis=0) / 2)
     geom = RouteGeometry.from_trip(toy_planner("x")(g, 0, 24, __import__(
-        "vega_core.energy.physics", fromlist=["load_vehicle"]).load_vehicle(), __import__(
+        "vega_core.vehicles.load", fromlist=["load_vehicle"]).load_vehicle(), __import__(
         "vega_core.planners.trip", fromlist=["PlanOptions"]).PlanOptions.paper()), f)
     assert geom.t_h[0] == 0 and np.all(np.diff(geom.t_h) >= 0)
 

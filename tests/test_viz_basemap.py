@@ -25,7 +25,7 @@ def _near(lines, lon, lat):
 
 
 def _frame(graph, region):
-    from vega_core.geo import region_projection
+    from vega_core.graph import region_projection
 
     return MapFrame.fit(region_projection(region), graph.lat_deg, graph.lon_deg)
 

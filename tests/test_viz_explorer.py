@@ -21,8 +21,7 @@ from viz_standin import LaeaProjection, grid_graph, toy_planner  # noqa: E402
 
 @pytest.fixture(scope="module")
 def fr_app(mirror):
-    from vega_core.geo import region_projection
-    from vega_core.graph import load_region
+    from vega_core.graph import load_region, region_projection
 
     return ExplorerApp(load_region("fr"), region_projection("fr"))
 

@@ -202,8 +202,9 @@ def test_route_lod_on_a_planned_trip():
     """A toy planner's trip on the synthetic grid: its charge stops survive simplification."""
     from viz_standin import LaeaProjection, grid_graph, toy_planner
 
-    from vega_core.energy.physics import list_presets, load_vehicle
+    from vega_core.energy.physics import list_presets
     from vega_core.planners.trip import PlanOptions
+    from vega_core.vehicles.load import load_vehicle
     from vega_viz.scene import MapFrame
 
     graph = grid_graph(n=12)
@@ -243,9 +244,10 @@ def test_explorer_draws_simplified_routes(server):
     from vega_viz.app import ExplorerApp, ExplorerSession
 
     if not hasattr(ExplorerSession, "_drawn_geom"):
-        pytest.skip("the explorer draws full-detail routes (drawing patch not applied to vega_viz/app.py)")
+        pytest.skip("the explorer draws full-detail routes (drawing patch not applied to vega_viz/route_drawing.py)")
     planners = {n: PlannerInfo(n, n, toy_planner(n, w)) for n, w in (("astar", "length"), ("optimal", "time"))}
-    from vega_core.energy.physics import list_presets, load_vehicle
+    from vega_core.energy.physics import list_presets
+    from vega_core.vehicles.load import load_vehicle
 
     app = ExplorerApp(grid_graph(n=10), LaeaProjection(46.5, 2.5), planners=planners,
                       vehicles={"car": load_vehicle(list_presets()[0])})

@@ -138,8 +138,7 @@ def test_bad_click_ray_is_ignored(app, server, origin, direction):
 
 def test_real_app_nan_soc_then_plan(mirror, server):
     """On the real fr graph and planners: a NaN slider value does not reach PlanOptions."""
-    from vega_core.geo import region_projection
-    from vega_core.graph import load_region
+    from vega_core.graph import load_region, region_projection
 
     fr = ExplorerApp(load_region("fr"), region_projection("fr"),
                      planners={k: v for k, v in __import__("vega_core.planners.registry", fromlist=["x"])

@@ -10,7 +10,6 @@ from __future__ import annotations
 import io
 import os
 import shutil
-import tempfile
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -30,28 +29,53 @@ def chromium_path() -> str | None:
     return str(p) if p.is_file() else shutil.which("chromium")
 
 
+def browser_missing() -> str | None:
+    """Why a headless browser cannot be driven here (playwright or Chromium missing), or None when it can."""
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError as exc:
+        return (f"playwright is not installed ({exc}): install the dev extra (scripts/setup --dev, or pip install "
+                f"-e '.[dev]'); never 'playwright install': Chromium is the system one")
+    if chromium_path() is None:
+        return (f"headless Chromium ({CHROMIUM}) is required: run scripts/setup --dev (apt-get install chromium), "
+                f"or point VEGA_CHROMIUM at a Chromium binary")
+    return None
+
+
 @contextmanager
-def chromium_page(width: int = 1400, height: int = 860) -> Iterator:
-    """A fresh headless Chromium page (own user-data dir), closed afterwards."""
+def chromium_browser() -> Iterator:
+    """One headless Chromium (playwright ``Browser``) for many pages: launching it is the expensive part (seconds
+    under load); a context and a page from it (:func:`new_page`) cost milliseconds. Closed afterwards."""
     from playwright.sync_api import sync_playwright
 
     exe = chromium_path()
     if exe is None:
         raise FileNotFoundError(f"Chromium not found at {CHROMIUM}: install it (apt-get install chromium or "
                                 f"scripts/setup --dev)")
-    profile = tempfile.mkdtemp(prefix="vega-chromium-")
-    try:
-        with sync_playwright() as pw:
-            ctx = pw.chromium.launch_persistent_context(profile, executable_path=exe, headless=True,
-                                                        args=CHROMIUM_ARGS,
-                                                        viewport={"width": width, "height": height})
-            try:
-                page = ctx.pages[0] if ctx.pages else ctx.new_page()
-                yield page
-            finally:
-                ctx.close()
-    finally:
-        shutil.rmtree(profile, ignore_errors=True)
+    with sync_playwright() as pw:
+        browser = pw.chromium.launch(executable_path=exe, headless=True, args=CHROMIUM_ARGS)
+        try:
+            yield browser
+        finally:
+            browser.close()
+
+
+def new_page(browser, width: int = 1400, height: int = 860):
+    """A page of ``width`` x ``height`` CSS px in a fresh context (own cookies and storage) of ``browser``; close
+    it with ``page.context.close()``."""
+    ctx = browser.new_context(viewport={"width": width, "height": height}, accept_downloads=True)
+    return ctx.new_page()
+
+
+@contextmanager
+def chromium_page(width: int = 1400, height: int = 860) -> Iterator:
+    """A fresh headless Chromium page (own browser), closed afterwards."""
+    with chromium_browser() as browser:
+        page = new_page(browser, width, height)
+        try:
+            yield page
+        finally:
+            page.context.close()
 
 
 def screenshot_rgb(page, clip: tuple[int, int, int, int] | None = None) -> np.ndarray:
@@ -277,10 +301,13 @@ def wait_first_paint(page, timeout_s: float = 180.0) -> np.ndarray:
             return False
         return drawn_pixels(im[r]) > 8000
 
-    wait_stable(page, drawn, timeout_s)
+    # drawn at all (one screenshot per try), then, notices closed, settled: two equal pictures of the map
+    t0 = time.perf_counter()
+    poll(lambda: drawn(screenshot_rgb(page)), timeout_s, "the network's first paint", interval_s=0.25)
     close_notifications(page)
     park_mouse(page)
-    return wait_stable(page, drawn, 30.0)[0]
+    left = max(30.0, timeout_s - (time.perf_counter() - t0))
+    return wait_stable(page, drawn, left, region=canvas_region(page))[0]
 
 
 def plan_preset(page, preset: str, timeout_s: float = 180.0) -> np.ndarray:
@@ -308,8 +335,7 @@ def explorer_page(region: str, width: int = README_VIEWPORT[0], height: int = RE
                   **app_kwargs) -> Iterator:
     """An in-process explorer server for ``region`` and a Chromium page on it, first paint done:
     yields ``(app, page)``; stops both afterwards."""
-    from vega_core.geo import region_projection
-    from vega_core.graph import load_region
+    from vega_core.graph import load_region, region_projection
     from vega_viz.app import ExplorerApp
 
     app = ExplorerApp(load_region(region, quiet=True), region_projection(region), **app_kwargs)
@@ -320,8 +346,7 @@ def explorer_page(region: str, width: int = README_VIEWPORT[0], height: int = RE
             wait_first_paint(page)
             yield app, page
     finally:
-        server.stop()
-        app.stop_warm_up()
+        app.shutdown(server, timeout_s=60.0)
 
 
 def readme_screenshots(regions, out_dir: str | Path, raw_dir: str | Path | None = None) -> list[Path]:

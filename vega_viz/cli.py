@@ -12,6 +12,11 @@ import time
 
 from vega_core import REGION_NAMES
 
+#: seconds ``vega serve`` waits, once stopped, for the planner warm-up and running plans before it exits anyway
+SHUTDOWN_WAIT_S = 1.0
+#: seconds between the main thread's looks at signals while it serves
+SIGNAL_POLL_S = 0.25
+
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
@@ -24,7 +29,8 @@ def register(subparsers) -> None:
     p.add_argument("--vehicle", action="append", default=[], metavar="FILE",
                    help="extra vehicle preset JSON file for the vehicle dropdown (repeatable)")
     p.add_argument("--chargers", default=None, metavar="YEAR",
-                   help="charger network: 2022 or 2026 (default: the most recent list covering the region)")
+                   help="charger list: 2022, 2026, for fr also irve or all (every DC network; see vega plan --help) "
+                        "(default: the most recent Tesla list covering the region)")
     p.add_argument("--paper", action="store_true",
                    help="serve the paper's 2022 charger list (the 'Paper setting' box then gives the paper's setting "
                         "exactly)")
@@ -97,9 +103,8 @@ def build_app(region: str, vehicle_files: list[str] | None = None, max_segments:
     """An :class:`~vega_viz.app.ExplorerApp` for ``region`` (charger network ``chargers``: ``"2022"``, ``"2026"``
     or None for the region's default) with the presets, the vehicle library and ``vehicle_files`` (``kwargs``: plan queue and
     token options of :class:`~vega_viz.app.ExplorerApp`)."""
-    from vega_core.energy.physics import load_vehicle
-    from vega_core.geo import region_projection
-    from vega_core.graph import load_region
+    from vega_core.graph import load_region, region_projection
+    from vega_core.vehicles.load import load_vehicle
     from vega_viz.app import ExplorerApp, default_vehicles
     from vega_viz.lod import LodConfig
 
@@ -142,28 +147,35 @@ def _serve(args: argparse.Namespace) -> int:
         if notice:
             print(notice, flush=True)
         print(f"Open http://{host}:{server.get_port()}  (Ctrl+C to stop)")
-        while True:
-            time.sleep(3600)
+        while True:  # short sleeps: a signal the kernel hands to another thread only wakes this one when it
+            time.sleep(SIGNAL_POLL_S)  # looks (a sleep of an hour then ignored SIGTERM/SIGINT for that hour)
     except KeyboardInterrupt:
         pass
     finally:
-        server.stop()
-        stop = getattr(app, "stop_warm_up", None)
-        if stop is not None:
-            stop()
+        clean = app.shutdown(server, timeout_s=SHUTDOWN_WAIT_S)
         for sig, handler in prev_handlers.items():
             signal.signal(sig, handler)
+    if not clean:  # a planner kernel still compiling or searching (numba cannot be interrupted): do not wait
+        print("stopped (a planner was still running: not waited for)", file=sys.stderr, flush=True)
+        sys.stdout.flush()
+        os._exit(0)  # the interpreter's exit would join those threads (30-60 s for a first compile)
     return 0
 
 
 def _stop_on_signals() -> dict:
     """SIGINT and SIGTERM stop the server (raise KeyboardInterrupt in the main thread), also when the parent
     process started us with SIGINT ignored (background jobs of a non-interactive shell: Python then leaves
-    Ctrl+C ignored and the server would never stop). Returns the previous handlers."""
+    Ctrl+C ignored and the server would never stop); a second signal during the (bounded) shutdown is
+    ignored rather than breaking it. Returns the previous handlers."""
     if threading.current_thread() is not threading.main_thread():
         return {}
 
+    stopping = []
+
     def _stop(signum, frame):
+        if stopping:  # a second signal while shutting down: the shutdown is bounded already
+            return
+        stopping.append(signum)
         raise KeyboardInterrupt
 
     return {sig: signal.signal(sig, _stop) for sig in (signal.SIGINT, signal.SIGTERM)}

@@ -2,8 +2,9 @@
 (itinerary, timeline, SoC and elevation charts, export).
 
 :func:`build_panels` creates the GUI elements in a viser ``GuiApi`` (one tab's ``client.gui``) and wires them
-to an :class:`~vega_viz.app.ExplorerSession`; the session pushes results back through the
-:class:`Panels` methods. Nothing here plans or draws the 3D scene.
+to a tab's :class:`~vega_viz.session.ExplorerSession` (passed in; never imported: the panels sit below the
+session and the app); the session pushes results back through the :class:`Panels` methods. Nothing here plans
+or draws the 3D scene.
 
 Layout (fits 1280×720): the main panel, docked right, has three tabs (*Trip*, *Settings*, *Compare*); the
 route panel, docked left, appears once a route exists (summary, itinerary rows, timeline, charts, export).
@@ -21,8 +22,12 @@ from vega_viz.settings import AMBIENT_DEFAULT_C, AMBIENT_KNOB, KNOBS, SOC_KNOB
 
 if TYPE_CHECKING:
     from vega_core.planners.trip import Trip
-    from vega_viz.app import ExplorerSession, TimelineState
     from vega_viz.scene import RouteGeometry
+    from vega_viz.trip_state import TimelineState
+
+#: a tab's :class:`~vega_viz.session.ExplorerSession` as the panels see it (duck-typed: its ``app``, trip,
+#: routes and ``on_*`` callbacks); a name for the annotations, not an import of the session
+TabSession = Any
 
 CUSTOM_TRIP = "Custom (search or click the map)"
 PICK_PROMPT = "—"  #: the suggestion list's first entry (choosing a real place then always fires an update)
@@ -221,7 +226,7 @@ class Panels:
         self.progress.value = 0.0
         self.set_status(text)
 
-    def show_results(self, session: ExplorerSession, chart: bool = True) -> None:
+    def show_results(self, session: TabSession, chart: bool = True) -> None:
         """Refresh route choice, timeline range, itinerary, chart (unless ``chart`` is False: the caller moves
         the timeline next, which draws it) and compare table after a plan."""
         names = list(session.geoms)
@@ -254,7 +259,7 @@ class Panels:
         if chart or not names:
             self.set_chart(session)
 
-    def show_itinerary(self, session: ExplorerSession) -> None:
+    def show_itinerary(self, session: TabSession) -> None:
         """One button per itinerary row of the selected route (a click seeks the timeline and the camera)."""
         from vega_viz.itinerary import row_hint, row_label, summary_markdown
 
@@ -274,7 +279,7 @@ class Panels:
                 b.on_click(lambda _e, k=k: session.seek_row(k))
                 self.itinerary_buttons.append(b)
 
-    def set_chart(self, session: ExplorerSession) -> None:
+    def set_chart(self, session: TabSession) -> None:
         """The SoC chart (selected route emphasised, its stops as points, reserve and cap lines, h:mm axis)
         and the elevation chart (when the routes have terrain)."""
         from vega_viz.scene import planner_color
@@ -333,8 +338,7 @@ class Panels:
 def legend_html(app) -> str:
     """Header: the region, a colour legend (default planners, start, goal, chargers, roads, map lines) and the
     page CSS."""
-    from vega_viz.app import GOAL_RGB, START_RGB
-    from vega_viz.scene import CHARGER_RGB, ROAD_SHADES, planner_color
+    from vega_viz.scene import CHARGER_RGB, GOAL_RGB, ROAD_SHADES, START_RGB, planner_color
 
     def sw(rgb, text, round_=False):
         r = "50%" if round_ else "2px"
@@ -370,7 +374,7 @@ def _paper_hint() -> str:
 PAPER_HINT = _paper_hint()
 
 
-def build_panels(gui, session: ExplorerSession) -> Panels:
+def build_panels(gui, session: TabSession) -> Panels:
     """Create one tab's panels in ``gui`` and wire them to ``session``."""
     app = session.app
     gui.add_html(legend_html(app))

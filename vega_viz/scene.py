@@ -48,6 +48,8 @@ ROAD_CLASS_ORDER = ("motorway", "interstate", "expressway", "autoroute", "trunk"
 ROAD_SHADES = ((150, 172, 204), (118, 134, 160), (96, 106, 126), (80, 87, 102))
 ROAD_THICKNESS_PX = (1.8, 1.4, 1.1, 1.0)
 CHARGER_RGB = (232, 72, 85)
+START_RGB = (255, 255, 255)  #: the trip's start marker
+GOAL_RGB = (255, 214, 10)  #: the trip's goal marker
 
 #: planner colours (RGB 0-255); planners without an entry take :data:`EXTRA_COLORS` in order
 PLANNER_COLORS: dict[str, tuple[int, int, int]] = {

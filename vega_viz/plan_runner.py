@@ -1,0 +1,238 @@
+"""A tab's Plan: a job in the app's process-wide :class:`~vega_viz.plan_queue.PlanQueue`, its planners run in
+the queue's shared planner pool, the results drawn and shown when the trip is still the one planned.
+
+:class:`PlanRunner` is the planning part of :class:`~vega_viz.session.ExplorerSession` (a mixin: it uses the
+session's trip, panels and drawing). A tab has at most one waiting job (Plan again replaces it), sees
+"queued: position k of n", and is refused with a message when the queue is full or the server is above its
+memory bound; a second Plan while its job runs is rejected, and a generation counter discards results of a
+trip changed meanwhile.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from concurrent.futures import as_completed
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+from vega_core.planners.trip import PlanOptions, Trip
+from vega_viz.plan_queue import QueueRefused
+from vega_viz.scene import RouteGeometry
+
+if TYPE_CHECKING:
+    from vega_viz.trip_state import Endpoint
+
+
+@dataclass
+class PlanJob:
+    """One Plan of one tab: the trip, vehicle and options it was asked with, and its state."""
+
+    generation: int
+    start: Endpoint
+    goal: Endpoint
+    vehicle: Any
+    options: PlanOptions
+    names: list[str] = field(default_factory=list)
+    state: str = "queued"  #: queued, running, done, cancelled
+    t_request: float = field(default_factory=time.perf_counter)
+    done: threading.Event = field(default_factory=threading.Event)
+
+
+class PlanRunner:
+    """Planning of one tab (mixed into :class:`~vega_viz.session.ExplorerSession`)."""
+
+    @property
+    def planning(self) -> bool:
+        """A plan job of this tab waits in the queue or runs."""
+        return self._job is not None
+
+    @property
+    def queued(self) -> bool:
+        job = self._job
+        return job is not None and job.state == "queued"
+
+    def request_plan(self, blocking: bool = False) -> bool:
+        """Queue a plan job (all ticked planners on the current trip) in the app's plan queue.
+
+        A job of this tab already waiting is replaced (it keeps its place). Returns False (and tells the
+        user) when no trip is set, a plan of this tab is running, no planner is ticked, or the queue refuses
+        the job (full, or the server above its memory bound). ``blocking`` waits until the job finished.
+        """
+        p = self.panels
+        with self._lock:
+            if self.start is None or self.goal is None:
+                self.notify("Plan", "set a start and a goal first (click the map or choose a preset)", error=True)
+                return False
+            if self._job is not None and self._job.state == "running":
+                self.notify("Plan", "a plan is already running for this tab; wait for it to finish", error=True)
+                return False
+            names = [n for n in self.app.planners if p.planner_enabled(n)]
+            if not names:
+                self.notify("Plan", "no planner selected: tick at least one under Planners", error=True)
+                return False
+            vehicle = p.vehicle.value if p.vehicle.value in self.app.vehicles else p.good["vehicle"]
+            for key, (knob, box) in list(self._typing.items()):  # a number left half-typed: clamp it now
+                self._take_number(knob, box.value, box, key, final=True)
+            try:
+                options = self.plan_options()
+            except ValueError as exc:
+                self.notify("Plan", f"{exc}: change it under Settings", error=True)
+                p.set_status(f"**Not planned**: {exc} (Settings).")
+                return False
+            job = PlanJob(self._generation, self.start, self.goal, self.app.vehicles[vehicle], options, names)
+            replacing = self._job
+            self._job = job
+            self.queue_positions = []
+            try:
+                self.app.queue.submit(self, lambda: self._run_job(job),
+                                      on_position=lambda k, n: self._show_queued(job, k, n),
+                                      on_cancel=lambda: self._job_cancelled(job))
+            except QueueRefused as exc:
+                self._job = replacing
+                self.notify("Plan not queued", str(exc), error=True)
+                p.set_status(f"**Not queued**: {exc}.")
+                return False
+        if blocking:
+            job.done.wait()
+        return True
+
+    def plan_options(self) -> PlanOptions:
+        """The :class:`PlanOptions` of this tab's settings (the last accepted value of each box; the paper's
+        lab setting when ticked). Raises ``ValueError`` for an inconsistent combination."""
+        from vega_viz.settings import KNOBS, plan_options
+
+        p = self.panels
+        values = {"initial_soc_pct": p.good["soc"], **{k.key: p.good[k.key] for k in KNOBS}}
+        ambient = p.good["ambient"] if bool(p.ambient_on.value) else None
+        return plan_options(values, paper=bool(p.paper.value), terrain=bool(p.terrain.value) and
+                            bool(self.app.graph.has_terrain), ambient_c=ambient)
+
+    def cancel_plan(self) -> bool:
+        """Drop this tab's waiting plan job (a running one is not interrupted)."""
+        return self.app.queue.cancel(self)
+
+    def _show_queued(self, job: PlanJob, k: int, n: int) -> None:
+        if job is not self._job or job.state != "queued":
+            return
+        self.queue_positions.append((k, n))
+        running = self.app.queue.n_running
+        self.panels.set_queued(f"**Queued**: position {k} of {n}" +
+                               (f" ({running} running)" if running else "") +
+                               " … press **Plan** again to replace the queued request.")
+
+    def _job_cancelled(self, job: PlanJob) -> None:
+        job.state = "cancelled"
+        with self._lock:
+            mine = job is self._job
+            if mine:
+                self._job = None
+        if mine:
+            self.panels.set_planning(False, 0.0, "Queued plan cancelled.")
+        job.done.set()
+
+    def wait(self, timeout: float | None = None) -> bool:
+        """Block until the plan job (if any) finished; True when none is waiting or running."""
+        job = self._job
+        return True if job is None else job.done.wait(timeout)
+
+    def _run_job(self, job: PlanJob) -> None:
+        with self._lock:
+            if job is not self._job or self.closed:  # replaced or the tab closed meanwhile
+                job.state = "cancelled"
+                job.done.set()
+                return
+            job.state = "running"
+        self.panels.set_planning(True, 0.0, "Planning …")
+        trips: dict[str, Trip] = {}
+        errors: dict[str, str] = {}
+        names = job.names
+        t_job = time.perf_counter()
+        self.timings = {"planners_s": {}, "queued_s": t_job - job.t_request}
+        try:
+            done: dict[str, Trip] = {}
+
+            def run(name: str) -> None:
+                t0 = time.perf_counter()
+                try:
+                    if job.generation != self._generation:
+                        return  # trip changed: the results would be discarded anyway
+                    trip = self.app.planners[name].fn(self.app.graph, job.start.node, job.goal.node,
+                                                      job.vehicle, job.options)
+                    if not trip.planning_s:
+                        trip.planning_s = time.perf_counter() - t0
+                    done[name] = trip
+                except Exception as exc:  # a planner failure is shown, never fatal for the app
+                    errors[name] = f"{type(exc).__name__}: {exc}"
+                finally:
+                    self.timings["planners_s"][name] = time.perf_counter() - t0
+
+            # planners run concurrently (nogil numba kernels) in the app's shared planner pool, so at most
+            # plan_workers searches run process-wide; the progress bar counts finished planners
+            pool = self.app.queue.planner_pool
+            futures = {pool.submit(run, n): n for n in names}
+            self.panels.set_planning(True, 0.0, f"Planning with {', '.join(f'**{n}**' for n in names)} …")
+            for k, fut in enumerate(as_completed(futures)):
+                fut.result()
+                left = [n for f, n in futures.items() if not f.done()]
+                if job.generation == self._generation:  # else the user is picking a new trip: keep its prompt
+                    self.panels.set_planning(True, (k + 1) / len(names),
+                                             f"Planned {k + 1}/{len(names)}" +
+                                             (f"; running {', '.join(left)} …" if left else "; drawing …"))
+            trips.update((n, done[n]) for n in names if n in done)  # registry order for the panels
+            with self._lock:
+                current = job.generation == self._generation
+                if current:
+                    self.trips, self.errors = trips, errors
+                    self.geoms = {n: RouteGeometry.from_trip(t, self.app.frame)
+                                  for n, t in trips.items() if t.feasible and len(t.steps)}
+                    if self.selected not in self.geoms:
+                        self.selected = next(iter(self.geoms), None)
+                    self._stale = False
+            if current:
+                t_draw = time.perf_counter()
+                bad = {**errors, **{n: t.reason or "infeasible" for n, t in trips.items() if not t.feasible}}
+                msg = f"Planned {len(self.geoms)}/{len(names)} route(s)."
+                if bad:
+                    msg += f" Failed: {', '.join(bad)} (see the route panel)."
+                if not self.geoms:
+                    msg = ("**No route**: " + "; ".join(f"**{n}**: {r}" for n, r in bad.items())) if bad \
+                        else "**No route.**"
+                self.panels.set_planning(True, 1.0, f"Drawing {len(self.geoms)} route(s) …")
+                with self._atomic():  # the browser applies routes and camera in one go ...
+                    self._remove_vehicle()  # never a pin of the last routes (e.g. when every planner failed)
+                    self._draw_routes(self.camera_pose())
+                    self.frame_routes()
+                if self.client is not None:
+                    self.client.flush()  # ... before the panels (charts, itinerary: heavy DOM work in the tab)
+                with self._atomic():
+                    self.panels.show_results(self, chart=False)  # (the chart once, with the timeline below)
+                    self.panels.good["time"] = 0.0
+                    self._quiet_time = True
+                    try:
+                        self.panels.time.value = 0.0
+                    finally:
+                        self._quiet_time = False
+                    self.set_time(0.0)
+                if self.client is not None:
+                    self.client.flush()  # "Planned" only once the routes have left for the browser
+                self.panels.set_planning(False, 1.0, msg)
+                if bad:
+                    self.notify("Planner failures", f"{', '.join(bad)}: see Compare for the messages", error=True)
+                self.timings["draw_s"] = time.perf_counter() - t_draw
+                self.timings["total_s"] = time.perf_counter() - t_job
+                self.timings["request_to_routes_s"] = time.perf_counter() - job.t_request
+            else:
+                self.panels.set_planning(False, 0.0, "Trip changed while planning: results discarded. " + self.prompt())
+        except Exception as exc:  # keep the tab usable whatever happens
+            self.panels.set_planning(False, 0.0, f"Plan failed: {exc}")
+            self.notify("Plan failed", str(exc), error=True)
+        finally:
+            with self._lock:
+                job.state = "done"
+                if self._job is job:
+                    self._job = None
+            job.done.set()
+
+
+__all__ = ["PlanJob", "PlanRunner"]

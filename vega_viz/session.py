@@ -1,0 +1,204 @@
+"""One browser tab's session: its trip (start, goal, settings), planned routes, timeline and export.
+
+:class:`ExplorerSession` is made of rooms, one per concern, each a mixin in its own module:
+
+- :class:`~vega_viz.trip_inputs.TripInputs`: map clicks, place search, presets and the checked settings;
+- :class:`~vega_viz.plan_runner.PlanRunner`: the Plan job in the app's plan queue;
+- :class:`~vega_viz.camera.CameraView`: the camera, framing and the 3D view;
+- :class:`~vega_viz.route_drawing.RouteDrawing`: the scene nodes under ``/trip``;
+
+and here what ties them together: the session's state, notifications, the timeline and export. Everything a
+tab does is a plain method (``click_ray``, ``apply_preset``, ``request_plan``, ``set_time``, ``export``), so the
+callbacks are testable without a browser. The session knows the app only as ``self.app`` (an
+:class:`~vega_viz.app.ExplorerApp`, not imported: the app sits above the session).
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from vega_viz.camera import CameraView
+from vega_viz.itinerary import itinerary_rows, parse_clock, stops_with_index
+from vega_viz.panels import build_panels
+from vega_viz.plan_runner import PlanRunner
+from vega_viz.route_drawing import RouteDrawing, scene_lock
+from vega_viz.scene import RouteGeometry, RouteLevels
+from vega_viz.trip_inputs import TripInputs
+from vega_viz.trip_state import Endpoint, TimelineState, timeline_state
+
+if TYPE_CHECKING:
+    from vega_core.planners.trip import Trip
+    from vega_viz.plan_runner import PlanJob
+
+
+class ExplorerSession(TripInputs, PlanRunner, CameraView, RouteDrawing):
+    """One browser tab: its trip, planned routes, timeline, scene nodes and panels.
+
+    Parameters
+    ----------
+    app : ExplorerApp
+    scene, gui : viser SceneApi / GuiApi
+        ``client.scene`` / ``client.gui`` for a tab (tests may pass the server's).
+    client : viser ClientHandle, optional
+        For notifications and downloads (None in tests).
+    """
+
+    def __init__(self, app, scene, gui, client=None) -> None:
+        self.app = app
+        self.scene = scene
+        self.client = client
+        self.start: Endpoint | None = None
+        self.goal: Endpoint | None = None
+        self.trips: dict[str, Trip] = {}
+        self.errors: dict[str, str] = {}
+        self.geoms: dict[str, RouteGeometry] = {}
+        self.selected: str | None = None
+        self.messages: list[str] = []  #: notifications shown to the user (also kept for tests)
+        self.last_download: tuple[str, bytes] | None = None
+        self._lock = threading.RLock()
+        self._scene_lock = scene_lock(scene)  #: one update of the scene at a time (see _atomic)
+        self._generation = 0
+        self._job: PlanJob | None = None
+        self._vehicle: dict | None = None
+        self.closed = False  #: the tab disconnected
+        self.timings: dict = {}  #: seconds of the last plan: per planner, drawing, total (server side)
+        self.queue_positions: list[tuple[int, int]] = []  #: positions shown while the last job waited
+        self._queries: dict[str, dict[str, str]] = {}  #: suggestion label -> resolver query, per end
+        self._stale = False  #: settings changed since the shown routes were planned
+        self.view_3d = False  #: the SoC ribbon and a side view (else a north-up map)
+        self._stops: dict[str, tuple] = {}  #: route name -> (its geometry, its stops): see stops()
+        self._quiet_time = False  #: the session sets the timeline slider itself (no callback work)
+        self._typing: dict[str, tuple] = {}  #: number boxes whose value waits for more digits (see _take_number)
+        self._reframe = (0.0, 0.0)  #: (until, canvas aspect) after framing the routes (frame again if it changes)
+        self._marker_scale = 1.0  #: marker size factor: proportional to the camera distance (constant on screen)
+        self._route_tol = 0.0  #: tolerance (scene units) of the simplified route lines drawn (0: full detail)
+        self._route_lods: dict[str, RouteLevels] = {}  #: simplified copies of each route, per tolerance level
+        self._markers: dict[str, Any] = {}  #: start, goal and vehicle balls, rescaled on zoom
+        self.panels = build_panels(gui, self)
+        self.geography = None  #: coastlines, borders, city labels (swapped by zoom, per tab)
+        if app.basemap is not None:
+            from vega_viz.basemap import BasemapView
+
+            self.geography = BasemapView(scene, app.basemap, app.city_labels)
+            self.geography.update(self.camera_distance())
+        if client is not None:  # markers keep their size on screen, stop labels thin out by zoom
+            try:
+                client.camera.on_update(lambda _cam: self.on_camera())
+            except AttributeError:
+                pass
+
+    # ------------------------------------------------------------------ feedback
+    def notify(self, title: str, body: str, error: bool = False) -> None:
+        self.messages.append(f"{title}: {body}")
+        if self.client is not None:
+            try:
+                self.client.add_notification(title, body, auto_close_seconds=6.0 if not error else 12.0,
+                                             color="red" if error else None)
+            except Exception:  # the tab may have closed meanwhile
+                pass
+
+    # ------------------------------------------------------------------ timeline
+    def select_route(self, name: str) -> None:
+        """Show ``name``'s route as the selected one: emphasised on the map and the chart, its itinerary,
+        ribbon (3D) and timeline."""
+        if name not in self.geoms:
+            return
+        changed = name != self.selected
+        self.selected = name
+        if self.panels.route.value != name:
+            self.panels.route.value = name  # (its callback comes back here with nothing changed)
+        if changed:
+            with self._atomic():
+                self._draw_routes()
+                self.panels.show_itinerary(self)
+        self.set_time(self.panels.time_h())
+
+    def itinerary(self) -> list[dict]:
+        """The selected route's itinerary rows (:func:`vega_viz.itinerary.itinerary_rows`); [] without one."""
+        if self.selected not in self.geoms:
+            return []
+        p = self.panels
+        try:
+            depart_h = parse_clock(p.good.get("depart", "08:00"))
+        except ValueError:
+            depart_h = 8.0
+        return itinerary_rows(self.trips[self.selected], self.geoms[self.selected], depart_h,
+                              self.start.label if self.start else "Start", self.goal.label if self.goal else "Goal")
+
+    def seek_row(self, k: int) -> TimelineState | None:
+        """An itinerary row was clicked: the timeline jumps to it and the camera centres on it."""
+        rows = self.itinerary()
+        if not 0 <= int(k) < len(rows):
+            return None
+        row = rows[int(k)]
+        p = self.panels
+        t = float(np.clip(row["t_h"], 0.0, float(p.time.max)))
+        p.good["time"] = t
+        p.time.value = t  # (its callback moves the timeline)
+        self.focus_camera(np.asarray(row["xy"], float))
+        return self.set_time(t)
+
+    def state(self, name: str | None = None, t_h: float | None = None) -> TimelineState | None:
+        """Timeline state of a route (default: the selected one) at ``t_h`` (default: the slider)."""
+        name = name or self.selected
+        if name not in self.geoms:
+            return None
+        t = self.panels.time_h() if t_h is None else float(t_h)
+        return timeline_state(self.trips[name], self.geoms[name], t, self.stops(name))
+
+    def stops(self, name: str) -> list[dict]:
+        """The charging stops of route ``name`` (:func:`~vega_viz.itinerary.stops_with_index`), computed once per
+        plan: the timeline asks for them on every slider move."""
+        geom = self.geoms[name]
+        hit = self._stops.get(name)
+        if hit is None or hit[0] is not geom:
+            hit = self._stops[name] = (geom, stops_with_index(self.trips[name], geom))
+        return hit[1]
+
+    def set_time(self, t_h: float) -> TimelineState | None:
+        """Move the timeline: vehicle marker, readout and chart cursor."""
+        with self._atomic():
+            return self._set_time(t_h)
+
+    def _set_time(self, t_h: float) -> TimelineState | None:
+        st = self.state(t_h=t_h)
+        self.panels.show_readout(self.selected or "", st)
+        if st is not None:
+            z = st.soc_pct * self.app.frame.units_per_pct if self.view_3d else 0.0
+            self._move_vehicle(float(st.xy[0]), float(st.xy[1]), z, f"{st.soc_pct:.0f} %")
+            self.panels.set_chart(self)
+        return st
+
+    # ------------------------------------------------------------------ export
+    def export(self, fmt: str) -> tuple[str, bytes]:
+        """``(filename, content)`` of the selected route as GeoJSON, GPX or JSON."""
+        import json
+
+        if self.selected not in self.trips:
+            raise ValueError("no route to export: plan a trip first")
+        trip = self.trips[self.selected]
+        stem = f"vega_{self.app.region}_{self.selected}"
+        f = fmt.lower()
+        if f == "geojson":
+            return f"{stem}.geojson", json.dumps(trip.to_geojson()).encode()
+        if f == "gpx":
+            return f"{stem}.gpx", trip.to_gpx().encode()
+        if f == "json":
+            return f"{stem}.json", trip.to_json().encode()
+        raise ValueError(f"unknown export format {fmt!r}: use GeoJSON, GPX or JSON")
+
+    def download(self, fmt: str) -> None:
+        try:
+            name, data = self.export(fmt)
+        except ValueError as exc:
+            self.notify("Export", str(exc), error=True)
+            return
+        self.last_download = (name, data)
+        if self.client is not None:
+            self.client.send_file_download(name, data, save_immediately=True)
+
+
+__all__ = ["ExplorerSession"]

@@ -1,0 +1,350 @@
+"""What a tab's inputs do: map clicks (start, goal, a route, a charger's card), place search, preset trips,
+new trip, and every setting a client sends (SoC, reserve, cap, temperature, departure, trip time, vehicle),
+each checked (finite, in range, a known choice) before use; a bad one is reported in that tab and reverted,
+leaving its trip and its next plan intact.
+
+:class:`TripInputs` is that part of :class:`~vega_viz.session.ExplorerSession` (a mixin; the panels wire the
+GUI callbacks to these methods, :meth:`vega_viz.app.ExplorerApp.attach` the map clicks).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vega_viz.checks import check_vector, without_title
+from vega_viz.choices import TRIP_PRESETS
+from vega_viz.itinerary import parse_clock
+from vega_viz.lod import point_segment_distance
+from vega_viz.panels import CUSTOM_TRIP, PICK_PROMPT
+from vega_viz.scene import offset_polyline, ray_plane_hit
+from vega_viz.trip_state import Endpoint
+
+#: a map click farther than this from every road node is refused (not snapped to a far road), km
+MAX_CLICK_KM = 25.0
+
+
+class TripInputs:
+    """The inputs of one tab (mixed into :class:`~vega_viz.session.ExplorerSession`)."""
+
+    def click_ray(self, origin, direction) -> int | None:
+        """A map click. Without routes: the first sets the start, the next the goal (a click near a charger also
+        shows its card). With routes shown: a click on a route selects it; elsewhere it only says how to
+        start a new trip (a stray click never drops the routes).
+
+        A ray with non-finite (or huge) components is reported and ignored. Returns the picked node, if any."""
+        try:
+            origin = check_vector(origin, "click ray origin")
+            direction = check_vector(direction, "click ray direction")
+            if np.linalg.norm(direction) < 1e-12:
+                raise ValueError("click ray direction: zero vector")
+        except ValueError as exc:
+            self.notify("Click ignored", str(exc), error=True)
+            return None
+        hit = ray_plane_hit(origin, direction, 0.0)
+        if hit is None:
+            return None
+        xy = np.asarray(hit[:2], float)
+        tol = self.pick_tolerance_units()
+        if self.geoms:
+            self._charger_card(xy, tol)
+            name = self.route_at(xy, tol)
+            if name is not None:
+                self.select_route(name)
+                return None
+            self.panels.set_status("Routes shown: click a route to select it, or press **New trip** (or search a "
+                                   "place) to plan another trip.")
+            return None
+        node, km = self.app.snap_xy_km(float(xy[0]), float(xy[1]))
+        if km > MAX_CLICK_KM:  # empty space (sea, another country): never a silent snap to a far road
+            self.notify("Click ignored", f"no road of this map within {MAX_CLICK_KM:g} km of that point (nearest "
+                                         f"{km:.0f} km away): click nearer a road", error=True)
+            return None
+        if self.start is not None and self.goal is None and node == self.start.node:
+            self.notify("Click ignored", "that is the start: click somewhere else for the goal", error=True)
+            return None
+        ep = self.app.endpoint(node)
+        if self.start is None or self.goal is not None:
+            self.set_trip(ep, None)
+        else:
+            self.set_trip(self.start, ep)
+        if self.panels.preset.value != CUSTOM_TRIP:
+            self.panels.preset.value = CUSTOM_TRIP
+        return node
+
+    def route_at(self, xy: np.ndarray, tol: float) -> str | None:
+        """The drawn route passing within ``tol`` scene units of ``xy`` (the nearest one), else None."""
+        best, best_d = None, tol
+        for name, geom in self.geoms.items():
+            off = offset_polyline(geom.xy, self.route_offset(name))
+            d = float(point_segment_distance(xy, off[:-1], off[1:]).min()) if len(off) > 1 \
+                else float(np.hypot(*(off[0] - xy)))
+            if d <= best_d:
+                best, best_d = name, d
+        return best
+
+    def _charger_card(self, xy: np.ndarray, tol: float) -> dict | None:
+        """A click within ``tol`` of a charger: show its card (name, stalls, kW) on the map and in a
+        notification. Returns the card (None when no charger is that close)."""
+        pts = self.app.drawing.chargers
+        if not pts.shape[0]:
+            return None
+        d = np.hypot(pts[:, 0] - xy[0], pts[:, 1] - xy[1])
+        k = int(np.argmin(d))
+        if d[k] > tol:
+            self.scene.remove_by_name("/trip/charger_card")
+            return None
+        card = self.app.charger_card(k)
+        self.scene.add_label("/trip/charger_card", card["text"], position=(float(pts[k, 0]), float(pts[k, 1]), 0.3),
+                             anchor="bottom-left", font_screen_scale=0.85)
+        self.notify("Charger", card["text"].replace("\n", " · "))
+        return card
+
+    def apply_preset(self, label: str) -> None:
+        """Set start and goal from a preset trip of this region."""
+        if label not in TRIP_PRESETS:
+            raise ValueError(f"unknown preset {label!r}: choose from {', '.join(TRIP_PRESETS)}")
+        a, b, region = TRIP_PRESETS[label]
+        if region != self.app.region:
+            self.notify("Preset", f"{label} is in region {region!r}; this server shows {self.app.region!r}",
+                        error=True)
+            return
+        self.set_trip(self.app.resolve_place(a), self.app.resolve_place(b))
+        if self.panels.preset.value != label:
+            self.panels.preset.value = label
+
+    def new_trip(self) -> None:
+        """Forget start, goal and routes (the next map click sets a new start)."""
+        self.set_trip(None, None)
+        if self.panels.preset.value != CUSTOM_TRIP:
+            self.panels.preset.value = CUSTOM_TRIP
+
+    def set_trip(self, start: Endpoint | None, goal: Endpoint | None) -> None:
+        """New start/goal: clears planned routes (and supersedes a plan under way)."""
+        with self._lock:
+            self._generation += 1
+            self.start, self.goal = start, goal
+            self._clear_routes()
+            if self.queued:  # its results would be discarded: give its place in the queue back
+                self.app.queue.cancel(self)
+        p = self.panels
+        for ep, text, pick in ((start, p.start_text, p.start_pick), (goal, p.goal_text, p.goal_pick)):
+            label = ep.label if ep else ""
+            if text.value != label:
+                text.value = label
+            if pick is not None:
+                pick.visible = False
+        self._draw_endpoints()
+        p.set_status(self.prompt())
+
+    def prompt(self) -> str:
+        """What the user should do next, for the status line."""
+        if self.start is None:
+            return "Search a place or click the map for the **start**."
+        if self.goal is None:
+            return "Now click the goal (or search it)."
+        job = self._job
+        if job is not None and job.generation == self._generation:
+            return "Planning …"
+        if self.trips:
+            return "Settings changed: press **Plan** to re-plan." if self._stale else "Planned."
+        return "Ready: press **Plan**."
+
+    def on_place_text(self, which: str, text) -> list[str]:
+        """The start or goal box changed: list the region's places starting with ``text`` under it (biggest
+        first), or set the end at once for ``"lat, lon"``. Returns the labels listed."""
+        p = self.panels
+        pick = p.start_pick if which == "start" else p.goal_pick
+        t = str(text or "").strip()
+        current = self.start if which == "start" else self.goal
+        if current is not None and t == current.label:
+            pick.visible = False
+            return []
+        if "," in t and all(part.strip().lstrip("+-").replace(".", "", 1).isdigit() for part in t.split(",")):
+            self.on_place_pick(which, t)
+            return []
+        found = self.app.suggest(t)
+        labels = [lab for lab, _ in found]
+        if not labels:
+            pick.visible = False
+            if len(t) >= 2:
+                p.set_status(f"No place of this map starts with *{t}*: check the spelling, or click the map.")
+            return []
+        self._queries[which] = dict(found)
+        pick.options = (PICK_PROMPT, *labels)
+        pick.value = PICK_PROMPT
+        pick.visible = True
+        p.set_status(f"Pick the {which} from the list ({len(labels)} match{'es' if len(labels) != 1 else ''}).")
+        return labels
+
+    def on_place_pick(self, which: str, value) -> bool:
+        """A place was chosen (or typed as coordinates) for the start or goal: resolve it, snap it to the road
+        network and set it. An unknown or ambiguous name is reported with what to try."""
+        if not isinstance(value, str) or value == PICK_PROMPT or not value.strip():
+            return False
+        query = self._queries.get(which, {}).get(value, value)
+        try:
+            ep = self.app.resolve_place(query)
+        except ValueError as exc:
+            self.notify("Place", str(exc), error=True)
+            return False
+        other = self.goal if which == "start" else self.start
+        if other is not None and other.node == ep.node:
+            self.notify("Place", f"{ep.label} is the {('goal' if which == 'start' else 'start')} already: pick "
+                                 "another place", error=True)
+            return False
+        if which == "start":
+            self.set_trip(ep, self.goal)
+        else:
+            self.set_trip(self.start, ep)
+        if self.panels.preset.value != CUSTOM_TRIP:
+            self.panels.preset.value = CUSTOM_TRIP
+        return True
+
+    def settings_changed(self) -> None:
+        """A trip setting changed: shown routes are for the old settings until re-planned."""
+        if self.trips:
+            self._stale = True
+            if not self.planning:
+                self.panels.set_status(self.prompt())
+
+    # ------------------------------------------------------------------ client values (validated)
+    def on_soc(self, value) -> bool:
+        """The SoC slider moved: clamped visibly to its range (a non-number is reported and reverted)."""
+        from vega_viz.settings import SOC_KNOB
+
+        return self._take_number(SOC_KNOB, value, self.panels.soc, "soc")
+
+    def on_knob(self, key: str, value) -> bool:
+        """A numeric trip setting (reserve, arrival, cap, overhead, temperature) changed: clamped visibly to
+        its range; a non-number is reported and reverted."""
+        from vega_viz.settings import AMBIENT_KNOB, KNOBS
+
+        knobs = {k.key: k for k in KNOBS}
+        if key == "ambient_c":
+            return self._take_number(AMBIENT_KNOB, value, self.panels.ambient, "ambient")
+        if key not in knobs:
+            raise KeyError(f"unknown setting {key!r}")
+        return self._take_number(knobs[key], value, self.panels.knobs[key], key)
+
+    def _take_number(self, knob, value, box, good_key: str, final: bool = False) -> bool:
+        """Take a number box's value: in range, it is the setting; non-finite, reported and reverted; outside,
+        clamped and the user told. A value below the minimum that more digits can still bring in range (the
+        "9" of "90" typed key by key) waits until Plan (``final``) before it is clamped."""
+        from vega_viz.settings import clamp
+
+        p = self.panels
+        v, msg = clamp(knob, value)
+        if v is None:
+            self.notify(knob.label, f"{without_title(msg, knob.label)}; kept {p.good[good_key]:g}", error=True)
+            box.value = p.good[good_key]
+            return False
+        try:
+            raw = float(value)
+        except (TypeError, ValueError):
+            raw = v
+        if not final and 0 < raw < knob.lo and raw * 10 <= knob.hi:
+            self._typing[good_key] = (knob, box)
+            return False
+        self._typing.pop(good_key, None)
+        p.good[good_key] = v
+        if msg:
+            self.notify(knob.label, without_title(msg, knob.label), error=True)
+            if box.value != v:
+                box.value = v
+        self.settings_changed()
+        return msg is None
+
+    def on_ambient_toggle(self, on: bool) -> None:
+        """"Outside temperature" ticked: its box appears and the HVAC model applies."""
+        self.panels.ambient.visible = bool(on)
+        self.settings_changed()
+
+    def on_paper(self, on: bool) -> None:
+        """"Paper setting" ticked: the knobs it overrides are disabled (their values are kept)."""
+        p = self.panels
+        for box in (*p.knobs.values(), p.terrain, p.ambient_on, p.ambient):
+            box.disabled = bool(on) or (box is p.terrain and not self.app.graph.has_terrain)
+        self.settings_changed()
+
+    def on_depart(self, text) -> bool:
+        """The departure time changed: ``hh:mm``, else reported and reverted."""
+        p = self.panels
+        try:
+            parse_clock(text)
+        except ValueError as exc:
+            self.notify("Departure", f"{exc}; kept {p.good['depart']}", error=True)
+            p.depart.value = p.good["depart"]
+            return False
+        p.good["depart"] = str(text).strip()
+        if self.geoms:
+            p.show_itinerary(self)
+        return True
+
+    def on_time(self, value) -> bool:
+        """The timeline slider moved: clamped visibly to the trip (a non-number is reported and reverted)."""
+        p = self.panels
+        if self._quiet_time:  # the session itself reset the slider (it moves the timeline next)
+            return True
+        try:
+            v = float(value)
+            if not math.isfinite(v):
+                raise ValueError
+        except (TypeError, ValueError):
+            self.notify("Trip time", f"{value!r} is not a number; kept {p.good['time']:g} h", error=True)
+            p.time.value = p.good["time"]
+            return False
+        # the range from the routes, not from the slider's max (a client can send that too)
+        t_max = max(round(max((g.total_h for g in self.geoms.values()), default=0.0), 2), 0.01)
+        t = float(np.clip(v, 0.0, t_max))
+        if t != v:
+            self.notify("Trip time", f"{v:g} h is outside the trip (0 to {t_max:g} h): set to {t:g} h", error=True)
+            p.time.value = t
+        p.good["time"] = t
+        self.set_time(t)
+        return t == v
+
+    def on_vehicle_search(self, text) -> list[str]:
+        """The vehicle search box changed: the dropdown lists the vehicles whose label has every word of ``text``
+        (case-insensitive; empty: all). The current choice stays when it matches, else the first match is
+        chosen; no match keeps the list and says so. Returns the labels listed."""
+        p = self.panels
+        words = str(text or "").lower().split()
+        labels = [k for k in self.app.vehicles if all(w in k.lower() for w in words)]
+        if not labels:
+            some = ", ".join(list(self.app.vehicles)[:3])
+            self.notify("Vehicle", f"no vehicle matches {text!r}: try a make or a model name ({len(self.app.vehicles)} "
+                                   f"vehicles, e.g. {some})", error=True)
+            return list(p.vehicle.options)
+        p.vehicle.options = tuple(labels)
+        if p.vehicle.value not in labels:
+            p.vehicle.value = labels[0]
+            self.on_vehicle(labels[0])
+        return labels
+
+    def on_vehicle(self, value) -> bool:
+        """The vehicle dropdown changed: one of the app's vehicles, else reported and reverted."""
+        p = self.panels
+        if not isinstance(value, str) or value not in self.app.vehicles:
+            self.notify("Vehicle", f"unknown vehicle {value!r}: kept {p.good['vehicle']!r}", error=True)
+            p.vehicle.value = p.good["vehicle"]
+            return False
+        p.good["vehicle"] = value
+        self.settings_changed()
+        return True
+
+    def on_preset(self, value) -> bool:
+        """The preset dropdown changed: apply a preset of this region (unknown ones are reported)."""
+        if value == CUSTOM_TRIP:
+            return True
+        try:
+            self.apply_preset(value if isinstance(value, str) else repr(value))
+        except ValueError as exc:
+            self.notify("Preset", str(exc), error=True)
+            self.panels.preset.value = CUSTOM_TRIP
+            return False
+        return True
+
+
+__all__ = ["MAX_CLICK_KM", "TripInputs"]
