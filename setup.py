@@ -9,6 +9,7 @@ are left out of the wheel.
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 from setuptools import setup
@@ -18,6 +19,7 @@ ROOT = Path(__file__).resolve().parent
 ASSETS = ROOT / "assets"
 PACKAGED = Path("vega_core") / "assets"  #: inside the build (must match vega_core.paths.PACKAGED_ASSETS)
 EXCLUDE = {"screenshots"}  #: top-level asset folders that stay in the repository only
+PACKAGES = ("vega_core", "vega_viz")  #: the build tree's copies of these are made anew by every build
 
 
 def asset_files() -> list[Path]:
@@ -27,9 +29,15 @@ def asset_files() -> list[Path]:
 
 
 class BuildPyWithAssets(build_py):
-    """``build_py`` plus a copy of ``assets/`` into ``vega_core/assets`` of the build tree."""
+    """``build_py`` plus a copy of ``assets/`` into ``vega_core/assets`` of the build tree.
+
+    The build tree's package folders are emptied first: a ``build/lib`` left by an earlier build would
+    otherwise put modules or assets deleted since into the new wheel."""
 
     def run(self) -> None:
+        if not getattr(self, "editable_mode", False):
+            for pkg in PACKAGES:
+                shutil.rmtree(Path(self.build_lib) / pkg, ignore_errors=True)
         super().run()
         if getattr(self, "editable_mode", False):  # editable: the checkout's assets/ are read in place
             return

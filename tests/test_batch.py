@@ -86,6 +86,15 @@ def test_resume_skips_rows_already_in_the_output(reference, tmp_path):
     assert more.planned == 0 and more.skipped == 9
 
 
+def test_a_resume_with_nothing_left_reports_no_worker(reference, tmp_path):
+    """Issue 29: a resumed batch with every row done said "1 worker"; it ran none."""
+    out = tmp_path / "results.jsonl"
+    run_batch(write_csv(tmp_path / "two.csv", PAIRS[:2]), region="fr", planners=PLANNERS, workers=1, out=out)
+    again = run_batch(write_csv(tmp_path / "two.csv", PAIRS[:2]), region="fr", planners=PLANNERS, workers=3, out=out)
+    assert again.planned == 0 and again.workers == 0
+    assert "nothing left to plan" in again.summary() and "worker" not in again.summary()
+
+
 def test_parquet_resume_and_journal_of_a_killed_batch(reference, tmp_path):
     out = tmp_path / "results.parquet"
     run_batch(write_csv(tmp_path / "two.csv", PAIRS[:2]), region="fr", planners=PLANNERS, workers=1, out=out)

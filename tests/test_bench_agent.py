@@ -12,8 +12,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 
 import bench_agent  # noqa: E402
 
-from vega_core.energy.physics import load_vehicle  # noqa: E402
 from vega_core.planners.trip import PlanOptions  # noqa: E402
+from vega_core.vehicles.load import load_vehicle  # noqa: E402
 
 
 @pytest.fixture

@@ -331,11 +331,14 @@ def test_non_checkpoint_pino_operator_exit_2(capsys, tmp_path, mirror):
 
 
 def test_help_does_not_import_torch():
-    """``vega --help``, ``vega plan --help`` and ``vega train --help`` stay light (issue 14: no torch, no numba)."""
+    """``vega --help``, ``vega plan --help`` and ``vega train --help`` stay light (issue 14: no torch, no numba;
+    issue 29: no numpy either)."""
     import subprocess
     import sys
 
     for argv in (["--help"], ["plan", "--help"], ["train", "--help"]):
         code = (f"import sys; from vega_core.cli import main\ntry:\n    main({argv!r})\nexcept SystemExit:\n    pass\n"
-                "assert 'torch' not in sys.modules and 'numba' not in sys.modules")
-        subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
+                "heavy = [m for m in ('numpy', 'torch', 'numba', 'scipy') if m in sys.modules]\n"
+                "assert not heavy, heavy")
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        assert r.returncode == 0, (argv, r.stderr[-500:])

@@ -154,9 +154,32 @@ def test_bench_writes_to_the_user_cache_by_default(monkeypatch, tmp_path):
 @pytest.mark.skipif(shutil.which("git") is None or not (REPO / ".git").exists(), reason="needs the git checkout")
 def test_tour_outputs_are_ignored_by_git():
     names = ["trip.geojson", "trip.gpx", "my_car.json", "pino.rrd", "pino.svg", "my_policy.pt", "quick.pt",
-             "results.parquet", "results.csv", "pairs.jsonl"]
+             "results.parquet", "results.csv", "pairs.jsonl", "curve.png", "my_table.md"]
     r = subprocess.run(["git", "check-ignore", *names], cwd=REPO, capture_output=True, text=True)
     assert sorted(r.stdout.split()) == sorted(names)
-    r = subprocess.run(["git", "check-ignore", "assets/vehicles.json", "benchmarks/results/planners.json"],
+    r = subprocess.run(["git", "check-ignore", "assets/vehicles.json", "benchmarks/results/planners.json", "README.md",
+                        "DEVELOPERS.md"],
                        cwd=REPO, capture_output=True, text=True)
     assert r.stdout == ""
+
+
+def test_a_stale_build_tree_does_not_leak_into_the_wheel(tmp_path):
+    """Issue 29: a ``build/lib`` left by an earlier build put files deleted since into the next wheel."""
+    import zipfile
+
+    src = tmp_path / "src"
+    for name in ("vega_core", "vega_viz", "assets"):
+        shutil.copytree(REPO / name, src / name, ignore=shutil.ignore_patterns("__pycache__", "*.nb[ic]", "screenshots"))
+    for name in ("setup.py", "pyproject.toml", "README.md", "LICENSE", "MANIFEST.in"):
+        shutil.copy(REPO / name, src / name)
+    stale = src / "build" / "lib" / "vega_core"
+    (stale / "assets").mkdir(parents=True)
+    (stale / "deleted_module.py").write_text("raise RuntimeError('stale')\n")
+    (stale / "assets" / "deleted_asset.json").write_text("{}")
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation", "-w",
+                        str(tmp_path / "dist"), str(src)], capture_output=True, text=True, cwd=src)
+    assert r.returncode == 0, r.stderr[-2000:]
+    (wheel,) = (tmp_path / "dist").glob("vega-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    assert "vega_core/cli.py" in names and "vega_core/assets/road_speeds.json" in names
+    assert not any("deleted_" in n for n in names)

@@ -121,5 +121,6 @@ def test_fit_cli_writes_only_out(mirror, points, tmp_path, monkeypatch, capsys):
     assert shipped.read_bytes() == before
     assert C.main(["fit", "--out", str(tmp_path)]) == 2  # a folder: refused before any work
     assert "--out" in capsys.readouterr().err
-    monkeypatch.delenv("VEGA_MIRROR")
+    monkeypatch.delenv("VEGA_MIRROR")  # no mirror, nothing fetched yet, no network here: a clear error
+    monkeypatch.setenv("VEGA_DATA", str(tmp_path / "empty-data"))
     assert C.main(["fit"]) == 2 and "VEGA_MIRROR" in capsys.readouterr().err

@@ -183,3 +183,50 @@ def test_drive_logs_are_sources_with_public_origins(tmp_path, monkeypatch, mirro
     with pytest.raises(SourceError, match="content checksum"):
         fetch_file(bad)
     assert not (tmp_path / "data" / "drive-bmw-bad" / sf.name).exists()
+
+
+def test_sources_say_where_they_come_from_and_what_needs_them(capsys):
+    """Issue 29: each source says whether it has a pinned public origin (URL or package) or is mirror-only, and
+    what stops working without it; the vehicle sources are needed by nothing at run time (the library ships)."""
+    import json
+
+    from vega_core.cli import main
+
+    assert {k for k, s in SOURCES.items() if s.availability == "mirror-only"} == {
+        "osm-fixtures", "vehicles-epa", "vehicles-open-ev-data", "cycles-epa"}
+    assert {k for k, s in SOURCES.items() if s.availability == "package"} == {"dem-itu-5min", "dem-globe-30s"}
+    assert all(s.availability in ("public", "public-daily", "package", "mirror-only") and s.without
+               for s in SOURCES.values())
+    # issue 26: the IRVE file's public origin is a new snapshot every day, so it is not pinned
+    assert {k for k, s in SOURCES.items() if s.availability == "public-daily"} == {"irve-fr"}
+    for k in ("vehicles-epa", "vehicles-open-ev-data", "charging-chargeprice"):
+        assert SOURCES[k].without.startswith("nothing: the vehicle library ships with VEGA")
+    for k in ("dem-globe-30s", "dem-srtm3-n44w072"):
+        assert "falls back to the 5' grid" in SOURCES[k].without
+    assert "vega pino estimate" in SOURCES["drive-tesla-model3"].without
+    assert main(["data", "sources", "--json"]) == 0
+    listed = json.loads(capsys.readouterr().out)
+    assert list(listed) == list(SOURCES)
+    for k, s in SOURCES.items():
+        assert listed[k]["availability"] == s.availability and listed[k]["without"] == s.without
+        assert listed[k]["pinned_origin"] is s.pinned is (s.availability not in ("mirror-only", "public-daily"))
+        assert listed[k]["public_origin"] is (s.availability != "mirror-only")
+
+
+def test_piped_sources_listing_is_one_whole_row_a_line(tmp_path):
+    """Piped (not a terminal): one line per source, whole keys and texts, nothing wrapped (COLUMNS=40)."""
+    import os
+    import subprocess
+    import sys
+
+    env = {**os.environ, "COLUMNS": "40", "VEGA_CACHE": str(tmp_path / "cache")}
+    env.pop("VEGA_MIRROR", None)  # the listing needs no data
+    r = subprocess.run([sys.executable, "-m", "vega_core.cli", "data", "sources"], capture_output=True, text=True,
+                       env=env, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert lines[0].split()[:2] == ["key", "availability"] and len(lines) == len(SOURCES) + 1
+    for line, s in zip(lines[1:], SOURCES.values(), strict=True):
+        assert line.split()[:2] == [s.key, s.availability]
+        assert " ".join(s.without.split()) in line and " ".join(s.origin.split()) in line
+        assert not line.endswith(" ")

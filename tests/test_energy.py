@@ -16,13 +16,13 @@ from vega_core.energy.physics import (
     VehicleParams,
     battery_power_w,
     charge_step,
-    load_vehicle,
     mechanical_power_w,
     segment_energy_kwh,
     segment_power_w,
     soc_after_move_pct,
     vehicle_battery_power_w,
 )
+from vega_core.vehicles.load import load_vehicle
 
 PINO = dict(Cd=0.235, Crr=0.00946, m_kg=1977.0, A_m2=2.22, P_aux_w=1046.0, eta=0.830, mu=0.741, battery_kwh=75.0)
 

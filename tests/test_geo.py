@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vega_core.geo import PLACES, haversine_km, local_projection, parse_place, region_projection
+from vega_core.geo import PLACES, haversine_km, local_projection
+from vega_core.graph import region_projection
+from vega_core.places import parse_place
 
 
 def test_haversine_known_distances():

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import connected_components, dijkstra
 
-from vega_core.graph import REGIONS, GraphCacheError, RoadGraph, build_region, load_region, resolve_place
+from vega_core.graph import REGIONS, GraphCacheError, RoadGraph, build_region, load_region
 from vega_core.graph import build as gb
+from vega_core.places import resolve_place
 
 
 def _shortest_km(g: RoadGraph, a: str, b: str) -> float:

@@ -1,4 +1,5 @@
-"""The fastest stops on a fixed road path (``vega_core.planners.path_charging``), the stop repair of ``vega``, and
+"""The fastest stops on a fixed road path (``vega_core.planners.fastest_stops``), the road-path searches
+(``road_paths``), the corridors (``corridors``, ``station_graph``), the stop repair of ``vega`` (``repair``), and
 the chain-contracted time-to-goal search (``vega_core.graph.chains``), on synthetic and real graphs."""
 
 from __future__ import annotations
@@ -6,33 +7,20 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vega_core.energy.physics import load_vehicle
 from vega_core.geo import haversine_km
 from vega_core.graph.chains import Chains
 from vega_core.planners import station_graph
+from vega_core.planners.corridors import DETOUR_KM, charger_hops, detour_options, fastest_corridor
+from vega_core.planners.fastest_stops import _site_options, best_charging, road_edges
 from vega_core.planners.kernels import dijkstra_kernel
-from vega_core.planners.path_charging import (
-    DETOUR_KM,
-    _budget_path,
-    _reach,
-    _Repair,
-    _site_options,
-    _Workspace,
-    best_charging,
-    charger_hops,
-    detour_options,
-    fastest_corridor,
-    fastest_path,
-    repair,
-    rescue_path,
-    road_edges,
-    stop_nodes,
-)
 from vega_core.planners.registry import get_planner
+from vega_core.planners.repair import _Repair, repair, stop_nodes
+from vega_core.planners.road_paths import _budget_path, _reach, _Workspace, fastest_path, rescue_path
 from vega_core.planners.simulate import CHARGE, ChargeTo, build_trip, conditions, edge_model, reversed_graph
 from vega_core.planners.station_graph import station_corridor
 from vega_core.planners.synthetic import from_edges, random_graph
 from vega_core.planners.trip import PlanOptions
+from vega_core.vehicles.load import load_vehicle
 
 
 def line_graph(n: int = 12, km: float = 80.0, charger_kw=(250.0, 50.0, 150.0, 120.0, 250.0)):
@@ -413,7 +401,7 @@ def test_repair_tries_the_other_corridors_on_every_trip_up_to_the_always_distanc
     """Step 5 of the repair: on a trip whose plan drives the fastest roads (the driving trigger never fires) the
     other corridors are tried only when start and goal are at most ``CORRIDOR_ALWAYS_KM`` apart, and the result
     is never slower for it."""
-    import vega_core.planners.path_charging as pc
+    import vega_core.planners.repair as pc
 
     g, car, opts, pairs = fr_trips
     s, t = pairs[0]

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from vega_core.cli import main
-from vega_core.energy.physics import load_vehicle
 from vega_core.pino.space import PARAM_NAMES
+from vega_core.vehicles.load import load_vehicle
 
 TESLA = "driving/tesla_model3/Tesla3_full.csv"
 

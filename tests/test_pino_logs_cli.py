@@ -8,7 +8,7 @@ import json
 import pytest
 
 from vega_core.cli import main
-from vega_core.energy.physics import load_vehicle
+from vega_core.vehicles.load import load_vehicle
 
 TESLA = "driving/tesla_model3/Tesla3_full.csv"
 BMW = "driving/bmw_i3/TripB02.csv.gz"

@@ -7,13 +7,14 @@ from pathlib import Path
 
 import pytest
 
-from vega_core.geo import PLACES, haversine_km, parse_place
+from vega_core.geo import PLACES, haversine_km
 from vega_core.places import (
     AmbiguousPlaceError,
     Place,
     PlaceNotFoundError,
     describe_point,
     nearest_place,
+    parse_place,
     region_places,
     resolve,
     suggest,
@@ -215,7 +216,7 @@ def test_cache_in_cache_dir_and_reloaded(tmp_path, monkeypatch):
 
 # ---------------------------------------------------------------------------------------------- graph + CLI
 def test_resolve_place_on_graph(graph_fr):
-    from vega_core.graph import resolve_place, snap_place
+    from vega_core.places import resolve_place, snap_place
 
     node, label = resolve_place(graph_fr, "saint etienne")
     assert label == "Saint-Étienne" and 0 <= node < graph_fr.n_nodes

@@ -16,8 +16,9 @@ from vega_core.planners.registry import available_planners
 from vega_core.planners.simulate import CHARGE, build_trip, edge_chord_km, edge_model
 from vega_core.planners.synthetic import from_edges, random_graph
 from vega_core.planners.trip import PlanOptions
+from vega_core.vehicles.load import load_vehicle
 
-VEHICLE = physics.load_vehicle()
+VEHICLE = load_vehicle()
 PROPS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 

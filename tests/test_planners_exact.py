@@ -26,6 +26,7 @@ from vega_core.planners.astar import SearchConfig, edge_costs, search
 from vega_core.planners.simulate import build_trip, edge_model
 from vega_core.planners.synthetic import cutout
 from vega_core.planners.trip import PlanOptions
+from vega_core.vehicles.load import load_vehicle
 
 EPS = 1e-9
 
@@ -34,7 +35,7 @@ def BinnedConfig(**kw) -> SearchConfig:
     return SearchConfig(method="binned", **kw)
 
 CURVE = physics.DEFAULT_CHARGING_CURVE
-CAR = physics.load_vehicle().with_(battery_kwh=20.0, name="small test battery")  # ~75 km per 80 %
+CAR = load_vehicle().with_(battery_kwh=20.0, name="small test battery")  # ~75 km per 80 %
 
 
 @pytest.fixture(scope="module")
@@ -261,7 +262,7 @@ def test_bins_vs_true_optimum_on_tiny_graphs():
         rng = np.random.default_rng(seed)
         d = (g.lat_deg - g.lat_deg[0]) ** 2 + (g.lon_deg - g.lon_deg[0]) ** 2
         goal = int(np.argmax(d))
-        car = physics.load_vehicle().with_(battery_kwh=float(rng.uniform(15, 40)))
+        car = load_vehicle().with_(battery_kwh=float(rng.uniform(15, 40)))
         options = PlanOptions.paper(initial_soc_pct=float(rng.uniform(20, 80)))
         cfg = BinnedConfig(w_e=0.0)
         res = search(g, 0, goal, car, options, cfg)

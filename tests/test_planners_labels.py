@@ -27,6 +27,7 @@ from vega_core.planners.astar import SearchConfig, edge_costs, search
 from vega_core.planners.simulate import ChargeTo, build_trip, edge_model
 from vega_core.planners.synthetic import cutout, from_edges, random_graph
 from vega_core.planners.trip import PlanOptions
+from vega_core.vehicles.load import load_vehicle
 
 CURVE = physics.DEFAULT_CHARGING_CURVE
 OPT = SearchConfig(w_e=0.0)
@@ -95,7 +96,7 @@ def test_label_search_matches_reference_on_tiny_graphs():
         rng = np.random.default_rng(seed)
         d = (g.lat_deg - g.lat_deg[0]) ** 2 + (g.lon_deg - g.lon_deg[0]) ** 2
         goal = int(np.argmax(d))
-        car = physics.load_vehicle().with_(battery_kwh=float(rng.uniform(12, 40)))
+        car = load_vehicle().with_(battery_kwh=float(rng.uniform(12, 40)))
         reserve = float(rng.choice([0.0, 7.5]))
         options = PlanOptions.paper(initial_soc_pct=float(rng.uniform(reserve + 5, 80)), reserve_pct=reserve,
                               charge_cap_pct=float(rng.uniform(reserve + 20, 95)),
@@ -117,7 +118,7 @@ def lyon(graph_fr):
 def test_label_search_never_worse_than_binned_on_real_cutout(lyon):
     from test_planners_exact import exhaustive_optimum, pairs
 
-    car = physics.load_vehicle().with_(battery_kwh=20.0)
+    car = load_vehicle().with_(battery_kwh=20.0)
     n_better = 0
     for options in (PlanOptions.paper(), PlanOptions.paper(reserve_pct=10.0, stop_overhead_min=5.0, charge_cap_pct=60.0)):
         for w_e in (0.0, 0.012):
@@ -173,7 +174,7 @@ def _two_sites(slow_first: bool, kw_fast: float = 250.0, kw_slow: float = 72.0):
 def test_stop_goes_to_the_faster_site():
     """Two sites on the way, 72 kW and 250 kW, 10 km apart: with site power the exact search charges at the
     fast one whichever comes first, the trip records its power, and the cost depends on the site."""
-    car = physics.load_vehicle()
+    car = load_vehicle()
     options = PlanOptions(initial_soc_pct=80.0, reserve_pct=5.0, arrive_pct=5.0, stop_overhead_min=2.0)
     for slow_first in (True, False):
         g = _two_sites(slow_first)
@@ -226,7 +227,7 @@ def _brute_one_stop(g, car, options) -> float:
 def test_charges_just_enough_for_the_goal():
     """One charger, then the goal: the stop departs with exactly what the rest needs (no 5 % rounding)."""
     g = _line(1)  # 0 - 1(charger) - 2
-    car = physics.load_vehicle().with_(battery_kwh=20.0)
+    car = load_vehicle().with_(battery_kwh=20.0)
     em = edge_model(g, car)
     e01 = int(np.flatnonzero((g.edge_source == 0) & (g.indices == 1))[0])
     e12 = int(np.flatnonzero((g.edge_source == 1) & (g.indices == 2))[0])
@@ -244,7 +245,7 @@ def test_charges_just_enough_for_the_goal():
 
 def test_infeasible_and_label_limit_explain_themselves(graph_fr):
     g = _line(1)
-    car = physics.load_vehicle().with_(battery_kwh=5.0)  # 40 km legs need more than a full battery
+    car = load_vehicle().with_(battery_kwh=5.0)  # 40 km legs need more than a full battery
     res = search(g, 0, 2, car, PlanOptions.paper(), OPT)
     assert not res.found and "no charge-feasible plan" in res.reason
     from vega_core.planners.api import resolve

@@ -26,8 +26,9 @@ from vega_core.planners.registry import get_planner
 from vega_core.planners.simulate import ChargeTo, build_trip, edge_model, reversed_graph
 from vega_core.planners.synthetic import from_edges, random_graph, with_profile
 from vega_core.planners.trip import PlanOptions
+from vega_core.vehicles.load import load_vehicle
 
-CAR = physics.load_vehicle()
+CAR = load_vehicle()
 
 
 def _hand_energy_kwh(length_m: float, rise_m: float, v_ms: float) -> float:

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from vega_core.energy.physics import load_vehicle, segment_energy_kwh
+from vega_core.energy.physics import segment_energy_kwh
 from vega_core.planners.simulate import charging_table
 from vega_core.planners.trip import PlanOptions
 from vega_core.rl.conditions import HELD_OUT, Conditions, VehicleContext, training_vehicles
@@ -27,6 +27,7 @@ from vega_core.rl.features import (
 )
 from vega_core.rl.policy import MaskedPolicy, NumpyActor
 from vega_core.rl.vector import VecEnv
+from vega_core.vehicles.load import load_vehicle
 
 VP = load_vehicle("model3-pino")
 EXT = env_kwargs("extended-need")

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from vega_core.energy.physics import DEFAULT_CHARGING_CURVE, load_vehicle, segment_energy_kwh
+from vega_core.energy.physics import DEFAULT_CHARGING_CURVE, segment_energy_kwh
 from vega_core.geo import haversine_km
 from vega_core.graph.road_graph import RoadGraph
 from vega_core.planners.simulate import edge_model
@@ -16,6 +16,7 @@ from vega_core.planners.trip import PlanOptions
 from vega_core.rl.env import EVRoutingEnv
 from vega_core.rl.features import CHARGE_ACTION, IDX, NBR_SLICE, OBS_DIM, OBS_NAMES, GraphTables, normalise
 from vega_core.rl.reward import RewardConfig
+from vega_core.vehicles.load import load_vehicle
 
 VP = load_vehicle("model3-pino")
 

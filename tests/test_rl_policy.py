@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from vega_core.energy.physics import load_vehicle
 from vega_core.planners.trip import PlanOptions
 from vega_core.rl import DEFAULT_POLICY
+from vega_core.vehicles.load import load_vehicle
 
 VP = load_vehicle("model3-pino")
 pytestmark = pytest.mark.skipif(not DEFAULT_POLICY.is_file(), reason="no shipped policy in assets/policy")

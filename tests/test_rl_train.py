@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import torch
 
-from vega_core.energy.physics import load_vehicle
 from vega_core.planners.trip import PlanOptions
 from vega_core.rl.features import N_ACTIONS, OBS_DIM, GraphTables, normalise
 from vega_core.rl.policy import MaskedPolicy, NumpyActor
+from vega_core.vehicles.load import load_vehicle
 
 VP = load_vehicle("model3-pino")
 

@@ -72,9 +72,9 @@ def test_crafted_policy_is_refused_and_runs_nothing(tmp_path, kind):
 def test_crafted_vega_policy_env_refused_by_planner_and_cli(tmp_path, monkeypatch, graph_fr, capsys):
     """``VEGA_POLICY=evil.pt vega plan ... --planner vega``: exit code 2, one clear line, nothing executed."""
     from vega_core.cli import main
-    from vega_core.energy.physics import load_vehicle
     from vega_core.planners.registry import get_planner
     from vega_core.planners.trip import PlanOptions
+    from vega_core.vehicles.load import load_vehicle
 
     marker = tmp_path / "pwned"
     for kind in ("legacy", "zip"):

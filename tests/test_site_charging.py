@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from vega_core.energy import charging
-from vega_core.energy.physics import load_vehicle
 from vega_core.planners import astar
 from vega_core.planners.api import plan, resolve
 from vega_core.planners.trip import PlanOptions
+from vega_core.vehicles.load import load_vehicle
 
 VP = load_vehicle()
 

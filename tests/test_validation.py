@@ -10,7 +10,7 @@ from dataclasses import fields
 import numpy as np
 import pytest
 
-from vega_core.energy.physics import VehicleParams, load_vehicle
+from vega_core.energy.physics import VehicleParams
 from vega_core.io import (
     atomic_write_text,
     check_not_input,
@@ -21,6 +21,7 @@ from vega_core.io import (
     strict_json,
 )
 from vega_core.planners.trip import PlanOptions, Step, Trip
+from vega_core.vehicles.load import load_vehicle
 
 GOOD = {"Cd": 0.23, "Crr": 0.01, "m_kg": 1850.0, "A_m2": 2.22, "P_aux_w": 300.0, "eta": 0.9, "mu": 0.6,
         "battery_kwh": 75.0}

@@ -1,6 +1,8 @@
 """The vehicle library: A, B, C -> SI, the reviewed joins, name resolution, the vehicle's own charging curve.
 
-Real data: the EPA, open-ev-data and chargeprice files of the mirror (``VEGA_MIRROR``).
+Real data: the EPA, open-ev-data and chargeprice files of the mirror (``VEGA_MIRROR``) for the joins; the
+library itself is the shipped one (``assets/vehicles/library.json``; ``tests/test_vehicles_shipped.py`` checks
+it against a rebuild from the mirror).
 """
 
 from __future__ import annotations
@@ -11,7 +13,7 @@ import numpy as np
 import pytest
 
 from vega_core.energy import charging
-from vega_core.energy.physics import G_M_S2, RHO_AIR_KG_M3, VehicleParams, load_vehicle
+from vega_core.energy.physics import G_M_S2, RHO_AIR_KG_M3, VehicleParams
 from vega_core.vehicles import roadload
 from vega_core.vehicles.join import (
     CpQuery,
@@ -22,6 +24,7 @@ from vega_core.vehicles.join import (
     join_all,
     resolve_decision,
 )
+from vega_core.vehicles.load import load_vehicle
 
 
 @pytest.fixture(scope="module")
@@ -32,10 +35,10 @@ def src(mirror):
 
 
 @pytest.fixture(scope="module")
-def lib(mirror):
-    from vega_core.vehicles.build import load_or_build
+def lib():
+    from vega_core.vehicles.library import load_library
 
-    return load_or_build()[0]
+    return load_library()
 
 
 # ---------------------------------------------------------------------------------------------- A, B, C -> SI
@@ -146,6 +149,7 @@ def test_names_resolve_uniquely_or_refuse(lib, tmp_path):
         load_vehicle("ioniq")
     with pytest.raises(ValueError, match="unknown vehicle"):
         load_vehicle("flux capacitor")
+    assert load_vehicle("model 3").name == "Tesla Model 3 Long Range AWD (2024)"  # the model's default
     # a JSON path still works, and a preset with PINO parameters replacing the rule's
     f = tmp_path / "car.json"
     f.write_text(json.dumps(load_vehicle("model3-factory").to_dict()))
@@ -155,6 +159,35 @@ def test_names_resolve_uniquely_or_refuse(lib, tmp_path):
     mine, base = load_vehicle(str(g)), load_vehicle("ioniq 5")
     assert (mine.eta, mine.mu, mine.P_aux_w, mine.name) == (0.8, 0.65, 700.0, "my ioniq")
     assert (mine.Crr, mine.Cd, mine.charge_curve) == (base.Crr, base.Cd, base.charge_curve)
+
+
+def test_word_prefixes_find_a_vehicle(lib):
+    """Issue 29: every query word starts a word of the make, model, variant or key ("BMW i3" finds the i3s);
+    exact keys, model names and whole words still come first; ambiguous and unknown names fail clearly."""
+    from vega_core.vehicles.library import catalog, resolve, search
+
+    assert resolve("BMW i3").key == resolve("i3").key == resolve("bmw i3s").key == "bmw-i3s-120-ah-2020"
+    assert resolve("bmw i3s 120 ah").key == "bmw-i3s-120-ah-2020"
+    assert resolve("ioniq 5").key == "hyundai-ioniq-5-long-range-rwd-2022"  # the model's default, as before
+    assert resolve("model 3").key == "tesla-model-3-long-range-awd-2024"
+    assert resolve("i4 m50 20").name == 'BMW i4 M50 20" (2024)'  # whole words before prefixes: not "2024"
+    assert resolve("hyund ioni 5 long range rwd 2022").key == "hyundai-ioniq-5-long-range-rwd-2022"
+    assert resolve("kia-ev6-gt-awd-2023").key == "kia-ev6-gt-awd-2023"  # an exact key
+    assert [e.key for e in search("BMW i3")] == ["bmw-i3s-120-ah-2020"]
+    assert {e.key for e in search("ioniq 5")} == {e.key for e in catalog() if e.model == "Ioniq 5"}
+    assert {e.key for e in search("model 3")} >= {e.key for e in catalog() if e.model == "Model 3"}
+    assert all(e.make == "Tesla" for e in search("tesla mod"))
+    with pytest.raises(ValueError, match=r"ambiguous: \d+ matches: .*hyundai-ioniq-5.*hyundai-ioniq-6"):
+        resolve("hyundai ioniq")  # words of several models: the candidates, no guess
+    with pytest.raises(ValueError, match=r"'tesla mod' is ambiguous: \d+ matches: model3-pino.*tesla-model-y"):
+        resolve("tesla mod")
+    with pytest.raises(ValueError, match=r"unknown vehicle 'BMW i9'.*close: .*bmw-i"):
+        resolve("BMW i9")  # no BMW i9: the closest names
+    with pytest.raises(ValueError, match=r"unknown vehicle 'ionik 5'.*close: hyundai-ioniq-5"):
+        resolve("ionik 5")
+    with pytest.raises(ValueError, match=r"unknown vehicle 'zz top'") as exc:
+        resolve("zz top")
+    assert "close:" not in str(exc.value)
 
 
 def test_vehicle_params_curve_fields_roundtrip():

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from vega_core.cli import main
-from vega_core.energy.physics import load_vehicle
 from vega_core.vehicles.cycles import M_PER_MILE, load_cycle, make_cycle, simulate_cycle
+from vega_core.vehicles.load import load_vehicle
 
 CAR = load_vehicle("model3-factory").with_(charger_efficiency=0.9)
 

@@ -1,6 +1,9 @@
-"""Geography helpers: haversine distance, named places, per-region metric projections.
+"""Geometry at the bottom of the house: haversine distance, unit vectors on the sphere, the benchmark endpoints,
+metric projections.
 
-All angles are degrees at the API edge; distances are km at the API edge.
+All angles are degrees at the API edge; distances are km at the API edge. This module imports nothing of
+``vega_core``: what needs a whole region lives above the graph (:func:`vega_core.graph.region_projection` loads an
+``osm:`` region to project it; :func:`vega_core.places.parse_place` resolves a name in a region's gazetteer).
 """
 
 from __future__ import annotations
@@ -30,6 +33,16 @@ def haversine_km(lat1, lon1, lat2, lon2):
     return 2.0 * EARTH_RADIUS_KM * np.arcsin(np.sqrt(np.clip(a, 0.0, 1.0)))
 
 
+def unit_xyz(lat_deg, lon_deg) -> np.ndarray:
+    """Unit vectors ``(..., 3)`` of points given in degrees (float64): chord distances between them order like
+    great-circle ones (``2 R asin(chord / 2)`` is the great-circle distance), so a k-d tree of these answers
+    nearest-point queries on the sphere."""
+    lat = np.radians(np.asarray(lat_deg, dtype=np.float64))
+    lon = np.radians(np.asarray(lon_deg, dtype=np.float64))
+    c = np.cos(lat)
+    return np.stack([c * np.cos(lon), c * np.sin(lon), np.sin(lat)], axis=-1)
+
+
 @dataclass(frozen=True)
 class Place:
     """A benchmark endpoint (:data:`PLACES`). The gazetteer's richer record is :class:`vega_core.places.Place`."""
@@ -52,26 +65,6 @@ PLACES: dict[str, Place] = {
     "fukuoka": Place("Fukuoka", 33.5902, 130.4017, "jp"),
 }
 PLACE_ALIASES = {"sf": "san francisco", "nyc": "new york", "ny": "new york"}
-
-
-def parse_place(text: str, region: str | None = None, bbox=None) -> tuple[float, float, str]:
-    """Resolve ``text`` (a place name or ``"lat,lon"``) to ``(lat_deg, lon_deg, label)``.
-
-    Names come from the gazetteer (:func:`vega_core.places.resolve`): every populated place of ``region``
-    (``"us"``, ``"fr"``, ``"jp"``, ``"osm:PATH"`` with its graph's ``bbox``), or of us, fr and jp together when
-    ``region`` is None (the ambiguity rule then applies across the three). ``"Salina, KS"`` picks one of
-    several; ``"SF"``, ``"NYC"``, ``"NY"`` are the benchmark aliases.
-
-    Raises
-    ------
-    ValueError
-        for an unknown or ambiguous name (the message lists candidates), or malformed / out-of-range
-        coordinates.
-    """
-    from vega_core.places import resolve
-
-    p = resolve(text, region, bbox=bbox)
-    return p.lat, p.lon, p.label
 
 
 # ---------------------------------------------------------------------------------------------- projections
@@ -124,29 +117,3 @@ def local_projection(lat0_deg: float, lon0_deg: float, name: str = "local") -> P
     """Azimuthal equidistant projection centred at ``(lat0_deg, lon0_deg)``."""
     return Projection(f"+proj=aeqd +lat_0={lat0_deg:.6f} +lon_0={lon0_deg:.6f} +x_0=0 +y_0=0 +ellps=WGS84 "
                       f"+units=m +no_defs", name)
-
-
-def region_projection(region_or_graph) -> Projection:
-    """The metric projection of a region key (``"us"``, ``"fr"``, ``"jp"``, ``"osm:PATH"``) or a RoadGraph.
-
-    Raises
-    ------
-    ValueError
-        for an unknown region key.
-    """
-    if isinstance(region_or_graph, str):
-        region = region_or_graph.strip().lower()
-        if region in REGION_CRS:
-            return Projection(REGION_CRS[region], region)
-        if region.startswith("osm:"):
-            from vega_core.graph import load_region
-
-            return region_projection(load_region(region_or_graph.strip()))
-        raise ValueError(f"no projection for region {region_or_graph!r}; use one of "
-                         f"{', '.join(REGION_CRS)} or osm:PATH")
-    g = region_or_graph
-    region = str(getattr(g, "region", ""))
-    if region in REGION_CRS:
-        return Projection(REGION_CRS[region], region)
-    bb = g.bbox
-    return local_projection(0.5 * (bb[0] + bb[2]), 0.5 * (bb[1] + bb[3]), region or "local")

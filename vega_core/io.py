@@ -14,11 +14,10 @@ import argparse
 import json
 import math
 import os
+import sys
 import tempfile
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-
-import numpy as np
 
 __all__ = ["atomic_write_text", "atomic_write_texts", "check_not_input", "check_output_path", "finite_float",
            "non_finite_fields", "sanitize_json", "strict_json"]
@@ -51,18 +50,25 @@ def _non_finite_label(x: float) -> str:
     return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
 
 
+_NO_NUMPY = type("_NoNumpy", (), {})  # stands in for numpy's scalar types while numpy is not imported
+
+
 def _sanitize(obj, path: str, found: dict):
-    if isinstance(obj, (bool, np.bool_)):
+    # numpy only where it is already loaded: no numpy object can exist before, and `vega --help` stays light
+    np = sys.modules.get("numpy")
+    np_bool, np_int, np_float, np_array = ((np.bool_, np.integer, np.floating, np.ndarray) if np is not None
+                                           else (_NO_NUMPY,) * 4)
+    if isinstance(obj, (bool, np_bool)):
         return bool(obj)
-    if isinstance(obj, (int, np.integer)):
+    if isinstance(obj, (int, np_int)):
         return int(obj)
-    if isinstance(obj, (float, np.floating)):
+    if isinstance(obj, (float, np_float)):
         x = float(obj)
         if math.isfinite(x):
             return x
         found[path or "."] = _non_finite_label(x)
         return None
-    if isinstance(obj, np.ndarray):
+    if isinstance(obj, np_array):
         obj = obj.tolist()
     if isinstance(obj, Mapping):
         return {k: _sanitize(v, f"{path}.{k}" if path else str(k), found) for k, v in obj.items()}

@@ -297,7 +297,7 @@ class BatchResult:
     skipped : int            (pair, planner) rows taken from the output instead (resumed)
     wall_s : float           wall time of the call, s
     backend : str            ``local`` or ``ray``
-    workers : int            worker processes / actors used (1: in this process)
+    workers : int            worker processes / actors used (1: in this process; 0: nothing was left to plan)
     out : Path or None       the output file
     """
 
@@ -331,6 +331,10 @@ class BatchResult:
 
     def summary(self) -> str:
         c = self.counts
+        if self.planned == 0:  # a resume with nothing left: no worker ran, no rate to report
+            return (f"{len(self.rows)} rows ({c['feasible']} feasible, {c['infeasible']} infeasible, {c['error']} "
+                    f"error); nothing left to plan: all {self.skipped} rows were already in the output "
+                    f"({self.wall_s:.1f} s)")
         return (f"{len(self.rows)} rows ({c['feasible']} feasible, {c['infeasible']} infeasible, {c['error']} "
                 f"error); {self.planned} pairs planned in {self.wall_s:.1f} s "
                 f"({self.pairs_per_min:.1f} pairs/min, {self.backend}, {self.workers} worker"
@@ -339,14 +343,14 @@ class BatchResult:
 
 def _queries(pairs: Sequence[Pair], options: PlanOptions, vehicle, vehicle_name: str) -> list[Query]:
     """Each pair with its effective options and vehicle; a bad row becomes an error query (never raises)."""
-    from vega_core.energy import physics
+    from vega_core.vehicles.load import load_vehicle
 
     vehicles: dict[str, VehicleParams | str] = {}
 
     def load(name: str) -> VehicleParams | str:
         if name not in vehicles:
             try:
-                vehicles[name] = physics.load_vehicle(name)
+                vehicles[name] = load_vehicle(name)
             except Exception as exc:  # noqa: BLE001 - reported in the rows
                 vehicles[name] = f"vehicle {name!r}: {_error_text(exc)}"
         return vehicles[name]
@@ -469,6 +473,7 @@ def run_batch(pairs: Iterable[Pair | Mapping | tuple] | str | Path, *, region: s
     """
     from vega_core.energy import physics
     from vega_core.planners.trip import PlanOptions
+    from vega_core.vehicles.load import load_vehicle
 
     t0 = time.perf_counter()
     if backend not in BACKENDS:
@@ -482,7 +487,7 @@ def run_batch(pairs: Iterable[Pair | Mapping | tuple] | str | Path, *, region: s
     else:
         pair_list = pairs_from_records(pairs)
     vehicle_name = vehicle if isinstance(vehicle, str) else (vehicle.name if vehicle is not None else "model3-pino")
-    vp = physics.load_vehicle(vehicle) if not isinstance(vehicle, physics.VehicleParams) else vehicle
+    vp = load_vehicle(vehicle) if not isinstance(vehicle, physics.VehicleParams) else vehicle
     queries = _queries(pair_list, options, vp, vehicle_name)
     spec = WorkerSpec(region, options.chargers, names)
 
@@ -531,7 +536,7 @@ def run_batch(pairs: Iterable[Pair | Mapping | tuple] | str | Path, *, region: s
             if r is not None:
                 rows.append(normalise_row(r))
     return BatchResult(rows, planned=len(pending), skipped=skipped, wall_s=time.perf_counter() - t0,
-                       backend=backend, workers=n_workers, out=None if out is None else Path(out))
+                       backend=backend, workers=n_workers if pending else 0, out=None if out is None else Path(out))
 
 
 __all__ = ["BACKENDS", "COLUMNS", "BatchResult", "PlannerActor", "Query", "WorkerSpec", "plan_query", "ray_session",

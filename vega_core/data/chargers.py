@@ -10,6 +10,21 @@ Readers return a :class:`ChargerSites` of *open* sites:
 
 Country names are normalised to ISO-3166 alpha-2 codes (``US``, ``FR``, ``JP``, ...).
 
+Besides the Tesla lists, France has every public DC charger of the national IRVE file (``irve-fr``,
+:mod:`vega_core.data.irve`): ``--chargers irve`` (every IRVE DC site) and ``--chargers all`` (the IRVE sites and
+the 2026 EU Supercharger list, each Supercharger once: :func:`merge_irve_tesla`). The default of ``fr`` stays the
+Tesla list.
+
+Every site has a ``network`` (normalised operator name: ``"Tesla"`` for the Tesla lists, :func:`~vega_core.data.
+irve.network_name` for IRVE sites), a ``connectors`` bitmask (the constants of :mod:`vega_core.data.irve`) and a
+``station_id``. The Tesla lists name no plug, so their connectors follow one rule by country
+(:data:`TESLA_CONNECTORS`, :func:`tesla_connectors`): NACS (Tesla's connector, SAE J3400) in the US, Canada,
+Mexico, Puerto Rico and Japan; GB/T (the ``OTHER`` bit) in China; unknown (0) in South Korea and Taiwan (both
+plugs in use) and where the country is missing; CCS2 everywhere else (Europe, Middle East, Oceania). The 2026 EU
+list is filtered upstream to sites with CCS2 stalls (``ccs2>0``), so there the list itself says CCS2. Japanese
+Superchargers have no CHAdeMO plug of their own (Tesla's cars there use an adapter): the rule never sets
+``CHADEMO``. US sites with a CCS1 "Magic Dock" are not named by the lists (no CCS1 bit).
+
 The 2022 CSV lost its non-ASCII characters upstream (``Choteauroux`` for ``Châteauroux``, ``Hamamatsu ??``
 for ``Hamamatsu 浜松``). :func:`load_chargers` repairs such a name from the nearest site of the lists in
 :data:`NAME_REFERENCES` within :data:`NAME_REPAIR_KM` whose proper name explains the damage (see
@@ -23,10 +38,12 @@ import csv
 import json
 import re
 import unicodedata
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
+from vega_core.data.irve import CCS2, NACS, OTHER, TESLA, TESLA_DEDUPE_RADIUS_M
 
 #: the per-region default charger set: the most recent list covering the region (the choice made explicit).
 #: us/us-core: the 2026-07-24 US list (3,167 sites); fr: the 2026-08-03 EU list filtered to FR (263 open
@@ -48,6 +65,19 @@ YEAR_CHARGERS: dict[str, dict[str, str]] = {
     "2022": {"*": "sc-csv-2022"},
     "2026": {"us": "sc-us-2026", "us-core": "sc-us-2026", "fr": "sc-eu-2026"},
 }
+
+#: per-region choices besides years and source keys: ``irve`` (every IRVE DC site) and ``all`` (IRVE + the 2026
+#: Tesla list, deduplicated, :func:`merge_irve_tesla`); France only (the IRVE file is France's)
+REGION_CHOICES: dict[str, dict[str, str]] = {
+    "fr": {"irve": "irve-fr", "all": "irve-fr+sc-eu-2026"},
+}
+
+#: merged charger sets: key -> (IRVE source, Tesla list source), see :func:`merge_irve_tesla`
+MERGED_CHARGERS: dict[str, tuple[str, str]] = {"irve-fr+sc-eu-2026": ("irve-fr", "sc-eu-2026")}
+
+#: connectors of a Tesla list site by country (module doc); countries not listed: CCS2
+TESLA_CONNECTORS: dict[str, int] = {"US": NACS, "CA": NACS, "MX": NACS, "PR": NACS, "JP": NACS, "CN": OTHER,
+                                    "KR": 0, "TW": 0, "": 0}
 
 #: why each default was chosen (stored in graph meta as ``charger_choice``)
 CHOICE_NOTE = ("most recent list covering the region: us/us-core sc-us-2026 (3,167 sites, 2026-07-24), "
@@ -88,6 +118,17 @@ class ChargerSites:
     name_fix : (C,) int8, optional
         What :func:`repair_names` did to each name: 0 kept, 1 repaired from a reference site,
         2 ``?`` words dropped (None: names not checked).
+    network : list[str], optional
+        Normalised network (operator) of each site: ``"Tesla"`` for the Tesla lists, the IRVE network
+        (:func:`vega_core.data.irve.network_name`) otherwise (None: unknown; ``''`` for one unknown site).
+    connectors : (C,) int32, optional
+        Connector bitmask per site (:data:`vega_core.data.irve.CCS2`, ``CHADEMO``, ``TYPE2``, ``TYPE_EF``,
+        ``OTHER``, ``NACS``; 0: unknown). Tesla lists: :func:`tesla_connectors`.
+    station_id : list[str], optional
+        Site identifier: the IRVE ``id_station_itinerance``, the list's own id (``supercharge.info:<id>``) or
+        ``''``.
+    info : dict
+        What the reader did (IRVE: ``counts`` and ``snapshot``; :func:`merge_irve_tesla`: ``merge``).
     """
 
     name: list[str]
@@ -97,15 +138,30 @@ class ChargerSites:
     kw: np.ndarray
     country: list[str]
     name_fix: np.ndarray | None = None
+    network: list[str] | None = None
+    connectors: np.ndarray | None = None
+    station_id: list[str] | None = None
+    info: dict = field(default_factory=dict)
 
     def __len__(self) -> int:
         return len(self.name)
 
     def select(self, mask: np.ndarray) -> ChargerSites:
-        idx = np.flatnonzero(mask)
+        idx = np.flatnonzero(mask) if np.asarray(mask).dtype == bool else np.asarray(mask, dtype=np.int64)
         return ChargerSites([self.name[i] for i in idx], self.lat_deg[idx], self.lon_deg[idx], self.stalls[idx],
                             self.kw[idx], [self.country[i] for i in idx],
-                            None if self.name_fix is None else self.name_fix[idx])
+                            None if self.name_fix is None else self.name_fix[idx],
+                            None if self.network is None else [self.network[i] for i in idx],
+                            None if self.connectors is None else self.connectors[idx],
+                            None if self.station_id is None else [self.station_id[i] for i in idx],
+                            dict(self.info))
+
+    def per_network(self) -> dict[str, int]:
+        """Network -> number of sites, largest first (ties by name; ``''`` for unknown)."""
+        out: dict[str, int] = {}
+        for n in (self.network if self.network is not None else [""] * len(self)):
+            out[n] = out.get(n, 0) + 1
+        return dict(sorted(out.items(), key=lambda kv: (-kv[1], kv[0])))
 
     def in_country(self, *codes: str) -> ChargerSites:
         return self.select(np.array([c in codes for c in self.country], dtype=bool))
@@ -118,15 +174,26 @@ def _num(x, default=0.0) -> float:
         return default
 
 
-def _make(rows: list[tuple[str, float, float, float, float, str]]) -> ChargerSites:
+def tesla_connectors(country: str) -> int:
+    """Connector bitmask of a Tesla list site in ``country`` (ISO alpha-2): :data:`TESLA_CONNECTORS`, CCS2
+    for a country not in it (module doc)."""
+    return TESLA_CONNECTORS.get(country, CCS2)
+
+
+def _make(rows: list[tuple], ids: bool = False) -> ChargerSites:
+    """Tesla list rows ``(name, lat, lon, stalls, kw, country[, id])`` -> sites of network Tesla."""
     rows = [r for r in rows if np.isfinite(r[1]) and np.isfinite(r[2]) and abs(r[1]) <= 90 and abs(r[2]) <= 180]
+    country = [r[5] for r in rows]
     return ChargerSites(
         name=[r[0] for r in rows],
         lat_deg=np.array([r[1] for r in rows], dtype=np.float64),
         lon_deg=np.array([r[2] for r in rows], dtype=np.float64),
         stalls=np.array([int(r[3]) for r in rows], dtype=np.int32),
         kw=np.array([r[4] for r in rows], dtype=np.float32),
-        country=[r[5] for r in rows],
+        country=country,
+        network=[TESLA] * len(rows),
+        connectors=np.array([tesla_connectors(c) for c in country], dtype=np.int32),
+        station_id=[f"supercharge.info:{r[6]}" if ids and r[6] not in (None, "") else "" for r in rows],
     )
 
 
@@ -145,8 +212,9 @@ def read_allsites_json(path: str | Path, open_only: bool = True) -> ChargerSites
         gps = s.get("gps") or {}
         country = (s.get("address") or {}).get("country", "")
         rows.append((str(s.get("name", "")), _num(gps.get("latitude"), np.nan), _num(gps.get("longitude"), np.nan),
-                     _num(s.get("stallCount")), _num(s.get("powerKilowatt")), _COUNTRY.get(country, country)))
-    return _make(rows)
+                     _num(s.get("stallCount")), _num(s.get("powerKilowatt")), _COUNTRY.get(country, country),
+                     s.get("id")))
+    return _make(rows, ids=True)
 
 
 def read_csv_2022(path: str | Path) -> ChargerSites:
@@ -181,8 +249,8 @@ def read_sites_json(path: str | Path) -> ChargerSites:
     for s in data["sites"]:
         cc = s.get("cc") or ("US" if "state" in s else "")
         rows.append((str(s.get("name", "")), _num(s.get("lat"), np.nan), _num(s.get("lon"), np.nan),
-                     _num(s.get("stalls")), _num(s.get("kw")), cc))
-    return _make(rows)
+                     _num(s.get("stalls")), _num(s.get("kw")), cc, s.get("id")))
+    return _make(rows, ids=True)
 
 
 def _load_json(path: str | Path):
@@ -193,13 +261,85 @@ def _load_json(path: str | Path):
         raise ValueError(f"charger file {path} is not valid JSON ({exc}); delete it and fetch it again") from exc
 
 
+def irve_to_sites(irve) -> ChargerSites:
+    """:class:`~vega_core.data.irve.IrveSites` -> :class:`ChargerSites` (country FR; ``info``: the reader's
+    ``counts`` and ``snapshot``)."""
+    n = len(irve)
+    return ChargerSites(list(irve.name), irve.lat_deg.astype(np.float64), irve.lon_deg.astype(np.float64),
+                        irve.stalls.astype(np.int32), irve.kw.astype(np.float32), ["FR"] * n, None,
+                        list(irve.network), irve.connectors.astype(np.int32), list(irve.station_id),
+                        {"counts": dict(irve.counts), "snapshot": {k: v for k, v in irve.snapshot.items()
+                                                                   if k != "path"}})
+
+
+def read_irve_sites(path: str | Path) -> ChargerSites:
+    """Every DC site of an IRVE static file (:func:`vega_core.data.irve.read_irve`) as :class:`ChargerSites`."""
+    from vega_core.data.irve import read_irve
+
+    return irve_to_sites(read_irve(path))
+
+
 #: charger source key -> reader
 READERS = {
     "sc-allsites-2021": read_allsites_json,
     "sc-csv-2022": read_csv_2022,
     "sc-us-2026": read_sites_json,
     "sc-eu-2026": read_sites_json,
+    "irve-fr": read_irve_sites,
 }
+
+
+def merge_irve_tesla(irve, tesla: ChargerSites, radius_m: float = TESLA_DEDUPE_RADIUS_M) -> ChargerSites:
+    """The IRVE DC sites and a Tesla list, each Supercharger once (``--chargers all``).
+
+    An IRVE site of network Tesla within ``radius_m`` of a Tesla list site
+    (:func:`vega_core.data.irve.dedupe_against`, ``candidates=is_tesla``: another network's charger next to a
+    Supercharger is never dropped) is the same Supercharger: it is dropped and the list's record is kept, with
+    from the nearest such IRVE site its stall count and power where the list has none (0), its connectors
+    added (bitwise or) and its IRVE ``id_station_itinerance`` as ``station_id``. IRVE Tesla sites farther from
+    every list site stay (sites the list lacks). Order: the Tesla list, then the remaining IRVE sites (file
+    order). ``info["merge"]`` counts what was done; ``info["counts"]`` / ``["snapshot"]`` are the IRVE
+    reader's.
+    """
+    from scipy.spatial import cKDTree
+
+    from vega_core.data.irve import dedupe_against
+    from vega_core.geo import unit_xyz
+
+    dup = dedupe_against(irve, tesla.lat_deg, tesla.lon_deg, radius_m, candidates=irve.is_tesla)
+    t = tesla.select(np.ones(len(tesla), bool))
+    stalls, kw = t.stalls.copy(), t.kw.copy()
+    conn = (t.connectors if t.connectors is not None else np.zeros(len(t), np.int32)).copy()
+    sid = list(t.station_id) if t.station_id is not None else [""] * len(t)
+    filled_stalls = filled_kw = 0
+    matched = np.zeros(len(t), bool)
+    d_idx = np.flatnonzero(dup)
+    if d_idx.size:
+        dist, j = cKDTree(unit_xyz(t.lat_deg, t.lon_deg)).query(unit_xyz(irve.lat_deg[d_idx], irve.lon_deg[d_idx]))
+        for k in np.argsort(-dist, kind="stable"):  # nearest last: it wins where several match one list site
+            i, jj = int(d_idx[k]), int(j[k])
+            matched[jj] = True
+            conn[jj] |= int(irve.connectors[i])
+            sid[jj] = irve.station_id[i]
+            if tesla.stalls[jj] <= 0 and irve.stalls[i] > 0:
+                stalls[jj] = irve.stalls[i]
+            if not tesla.kw[jj] > 0 and irve.kw[i] > 0:
+                kw[jj] = irve.kw[i]
+        filled_stalls = int(((tesla.stalls <= 0) & (stalls > 0)).sum())
+        filled_kw = int((~(tesla.kw > 0) & (kw > 0)).sum())
+    rest = irve_to_sites(irve.select(~dup))
+    out = ChargerSites(
+        t.name + rest.name, np.concatenate([t.lat_deg, rest.lat_deg]), np.concatenate([t.lon_deg, rest.lon_deg]),
+        np.concatenate([stalls, rest.stalls]).astype(np.int32), np.concatenate([kw, rest.kw]).astype(np.float32),
+        t.country + rest.country, None,
+        (t.network if t.network is not None else [TESLA] * len(t)) + rest.network,
+        np.concatenate([conn, rest.connectors]).astype(np.int32), sid + rest.station_id, dict(rest.info))
+    out.info["merge"] = {"radius_m": float(radius_m), "tesla_list_sites": len(t), "irve_sites": len(irve),
+                         "irve_tesla_sites": int(irve.is_tesla.sum()), "irve_tesla_deduped": int(dup.sum()),
+                         "tesla_list_sites_matched": int(matched.sum()),
+                         "irve_tesla_kept": int((irve.is_tesla & ~dup).sum()),
+                         "tesla_stalls_filled": filled_stalls, "tesla_kw_filled": filled_kw, "sites": len(out)}
+    return out
 
 
 def resolve_chargers(region: str, year_or_key: str | int | None = None) -> str | None:
@@ -228,8 +368,10 @@ def resolve_chargers(region: str, year_or_key: str | int | None = None) -> str |
     x = str(year_or_key).strip().lower()
     if x == "none":
         return None
-    if x in READERS:
+    if x in READERS or x in MERGED_CHARGERS:
         return x
+    if x in REGION_CHOICES.get(reg, {}):
+        return REGION_CHOICES[reg][x]
     if x in YEAR_CHARGERS:
         by = YEAR_CHARGERS[x]
         key = by.get(reg, by.get("*"))
@@ -237,8 +379,19 @@ def resolve_chargers(region: str, year_or_key: str | int | None = None) -> str |
             latest = max(y for y, t in YEAR_CHARGERS.items() if reg in t or "*" in t)
             raise ValueError(f"no {x} charger list covers {reg}; use {latest}")
         return key
-    raise ValueError(f"unknown charger source {year_or_key!r}; use a year ({', '.join(YEAR_CHARGERS)}), "
-                     f"a source key ({', '.join(READERS)}) or 'none'")
+    if any(x in c for c in REGION_CHOICES.values()):
+        where = ", ".join(r for r, c in REGION_CHOICES.items() if x in c)
+        raise ValueError(f"charger choice {x!r} covers {where} only (the IRVE file is France's); choices for "
+                         f"{reg}: {', '.join(charger_choices(reg))}")
+    raise ValueError(f"unknown charger source {year_or_key!r}; choices for {reg}: {', '.join(charger_choices(reg))}")
+
+
+def charger_choices(region: str) -> list[str]:
+    """Every ``--chargers`` value of ``region``: the years covering it, its own choices (``irve``, ``all``),
+    the source keys and ``none``."""
+    reg = "osm" if str(region).lower().startswith("osm") else str(region).strip().lower()
+    years = [y for y, t in YEAR_CHARGERS.items() if reg in t or "*" in t]
+    return [*years, *REGION_CHOICES.get(reg, {}), *READERS, *MERGED_CHARGERS, "none"]
 
 
 _DAMAGE = ("?", "\ufffd")
@@ -277,8 +430,7 @@ def repair_names(sites: ChargerSites, refs: list[ChargerSites], max_km: float = 
     """
     from scipy.spatial import cKDTree
 
-    from vega_core.geo import EARTH_RADIUS_KM
-    from vega_core.graph.road_graph import _unit_xyz
+    from vega_core.geo import EARTH_RADIUS_KM, unit_xyz
 
     fix = np.zeros(len(sites), np.int8)
     names = list(sites.name)
@@ -290,8 +442,8 @@ def repair_names(sites: ChargerSites, refs: list[ChargerSites], max_km: float = 
         r_lat.append(r.lat_deg[keep])
         r_lon.append(r.lon_deg[keep])
     if r_name and len(sites):
-        rxyz = _unit_xyz(np.concatenate(r_lat), np.concatenate(r_lon))
-        sxyz = _unit_xyz(sites.lat_deg, sites.lon_deg)
+        rxyz = unit_xyz(np.concatenate(r_lat), np.concatenate(r_lon))
+        sxyz = unit_xyz(sites.lat_deg, sites.lon_deg)
         chord = 2.0 * np.sin(max_km / EARTH_RADIUS_KM / 2.0)
         hits = cKDTree(rxyz).query_ball_point(sxyz, chord)
         for i in np.flatnonzero([len(h) > 0 for h in hits]):
@@ -307,7 +459,8 @@ def repair_names(sites: ChargerSites, refs: list[ChargerSites], max_km: float = 
             if t != n and t:
                 names[i] = t
                 fix[i] = 2
-    return ChargerSites(names, sites.lat_deg, sites.lon_deg, sites.stalls, sites.kw, list(sites.country), fix)
+    return ChargerSites(names, sites.lat_deg, sites.lon_deg, sites.stalls, sites.kw, list(sites.country), fix,
+                        sites.network, sites.connectors, sites.station_id, dict(sites.info))
 
 
 def load_name_references() -> list[ChargerSites]:
@@ -330,8 +483,15 @@ def load_chargers(source_key: str, countries: tuple[str, ...] | None = None,
     """
     from vega_core.data.sources import fetch_file
 
+    if source_key in MERGED_CHARGERS:
+        from vega_core.data.irve import read_irve
+
+        irve_key, tesla_key = MERGED_CHARGERS[source_key]
+        irve = read_irve(fetch_file(irve_key, verify_existing=True))
+        tesla = load_chargers(tesla_key, countries, repair)
+        return merge_irve_tesla(irve, tesla)
     if source_key not in READERS:
-        raise ValueError(f"unknown charger source {source_key!r}; use one of {', '.join(READERS)}")
+        raise ValueError(f"unknown charger source {source_key!r}; use one of {', '.join([*READERS, *MERGED_CHARGERS])}")
     sites = READERS[source_key](fetch_file(source_key, verify_existing=True))
     if countries:
         sites = sites.in_country(*countries)
@@ -371,13 +531,12 @@ def snap_to_graph(sites: ChargerSites, lat_deg: np.ndarray, lon_deg: np.ndarray,
     """
     from scipy.spatial import cKDTree
 
-    from vega_core.geo import EARTH_RADIUS_KM
-    from vega_core.graph.road_graph import _unit_xyz
+    from vega_core.geo import EARTH_RADIUS_KM, unit_xyz
 
     if len(sites) == 0:
         return SnapResult(sites, np.zeros(0, np.int32), np.zeros(0), 0)
-    tree = cKDTree(_unit_xyz(lat_deg, lon_deg))
-    chord, idx = tree.query(_unit_xyz(sites.lat_deg, sites.lon_deg))
+    tree = cKDTree(unit_xyz(lat_deg, lon_deg))
+    chord, idx = tree.query(unit_xyz(sites.lat_deg, sites.lon_deg))
     d = 2.0 * EARTH_RADIUS_KM * np.arcsin(np.clip(chord / 2.0, 0.0, 1.0))
     ok = d <= max_km
     return SnapResult(sites.select(ok), idx[ok].astype(np.int32), d[ok], int((~ok).sum()))

@@ -72,7 +72,7 @@ class PackageData:
         """
         from importlib import metadata
 
-        from vega_core.data.sources import SourceError, sha256_file
+        from vega_core.data.files import SourceError, sha256_file
 
         try:
             dist = metadata.distribution(self.distribution)
@@ -99,7 +99,7 @@ class PackageData:
         vega_core.data.sources.SourceError
             see :meth:`locate`.
         """
-        from vega_core.data.sources import SourceError
+        from vega_core.data.files import SourceError
 
         src = self.locate()
         try:

@@ -214,7 +214,7 @@ def _load(path: str) -> dict:
         d = json.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise FileNotFoundError(f"no HVAC fit at {p}; run 'python -m vega_core.energy.climate fit --out {p}' "
-                                "with VEGA_MIRROR set") from None
+                                "(it reads the BMW i3 logs: VEGA_MIRROR, or downloads them)") from None
     except (OSError, json.JSONDecodeError) as exc:
         raise ValueError(f"HVAC fit {p} is not readable JSON ({exc}); refit it") from exc
     for part in _PARTS:
@@ -234,13 +234,16 @@ def load_fit(path: str | Path | None = None) -> dict:
 
 # ---------------------------------------------------------------------------- the fit
 def bmw_trip_files(mirror: Path | None = None) -> list[Path]:
-    """The BMW i3 trips of the mirror (``driving/bmw_i3/Trip*.csv*``), sorted; FileNotFoundError if none."""
-    from vega_core.paths import mirror_dir
+    """The BMW i3 trips, sorted: those of the folder ``mirror`` (``driving/bmw_i3/Trip*.csv*``) when given, else
+    the source ``drive-bmw-i3`` (from ``VEGA_MIRROR``, or downloaded once). FileNotFoundError if none."""
+    if mirror is None:
+        from vega_core.data.sources import fetch
 
-    root = Path(mirror) if mirror is not None else mirror_dir()
-    if root is None:
-        raise FileNotFoundError("set VEGA_MIRROR to the data folder (shared/data) or pass --mirror to fit the "
-                                "HVAC curve from the BMW i3 logs")
+        files = sorted(p for p in fetch("drive-bmw-i3") if p.name.startswith("Trip"))
+        if not files:
+            raise FileNotFoundError("the source drive-bmw-i3 has no trips (see 'vega data sources')")
+        return files
+    root = Path(mirror)
     files = sorted((root / "driving" / "bmw_i3").glob("Trip*.csv*"))
     if not files:
         raise FileNotFoundError(f"no BMW i3 trips (Trip*.csv*) under {root / 'driving' / 'bmw_i3'}")
@@ -426,7 +429,7 @@ def main(argv: list[str] | None = None) -> int:
                                  description="Fit the HVAC power curve from the BMW i3 logs of the mirror.")
     sub = ap.add_subparsers(dest="cmd", required=True)
     f = sub.add_parser("fit", help="fit and print the JSON (written only where --out says)")
-    f.add_argument("--mirror", default=None, help="data folder (default: $VEGA_MIRROR)")
+    f.add_argument("--mirror", default=None, help="data folder laid out like shared/data (default: the source drive-bmw-i3, from $VEGA_MIRROR or downloaded)")
     f.add_argument("--out", default=None, help="write the fit JSON here (the shipped one is "
                                                f"assets/{HVAC_FIT_FILE}; it is replaced only when named)")
     f.add_argument("--plot", default=None, help="also save a PNG of the points and the curves (matplotlib)")

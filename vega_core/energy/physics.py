@@ -25,7 +25,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import asdict, dataclass, fields, replace
-from pathlib import Path
+from typing import ClassVar
 
 import numpy as np
 
@@ -58,7 +58,16 @@ class VehicleParams:
                      (:func:`vega_core.energy.charging.vehicle_curve`)
     charger_efficiency : float or None  wall-to-battery efficiency of AC charging, (0, 1] (optional; reports
                      the energy bought at the wall, never the planning)
+    connectors : tuple of str  the DC and AC plugs the car accepts, names of :attr:`CONNECTORS` in that order
+                     (optional; empty = unknown = any plug, and nothing else changes: the physics and the planners
+                     never read it; :func:`vega_core.vehicles.connectors.accepted_connectors` applies the market and
+                     adapter rules). Left out of :meth:`to_dict` when empty, so older vehicle files round-trip as
+                     they were
     """
+
+    #: the plug names a vehicle's ``connectors`` may hold (DC: CCS1, CCS2, CHAdeMO, NACS = SAE J3400 / Tesla,
+    #: which is AC too; AC: Type 1 = SAE J1772, Type 2 = IEC 62196-2)
+    CONNECTORS: ClassVar[tuple[str, ...]] = ("CCS1", "CCS2", "CHAdeMO", "NACS", "Type 1 (AC)", "Type 2 (AC)")
 
     Cd: float
     Crr: float
@@ -72,10 +81,12 @@ class VehicleParams:
     dc_max_kw: float | None = None
     charge_curve: tuple[tuple[float, float], ...] | None = None
     charger_efficiency: float | None = None
+    connectors: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if self.charge_curve is not None:  # lists from JSON -> a hashable tuple of (soc_pct, kW) pairs
             object.__setattr__(self, "charge_curve", _charge_curve_points(self.charge_curve))
+        object.__setattr__(self, "connectors", _connector_names(self.connectors))
         checks = {
             "Cd": 0.0 < self.Cd < 2.0,
             "Crr": 0.0 < self.Crr < 0.1,
@@ -93,7 +104,12 @@ class VehicleParams:
             raise ValueError(f"implausible vehicle parameters: {', '.join(bad)}")
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The fields as a dict (``connectors`` only when known: a vehicle without plugs gives the dict it gave
+        before the field existed)."""
+        d = asdict(self)
+        if not d["connectors"]:
+            del d["connectors"]
+        return d
 
     @classmethod
     def from_dict(cls, d: dict) -> VehicleParams:
@@ -120,20 +136,40 @@ class VehicleParams:
                     _charge_curve_points(v)
                 except ValueError as exc:
                     bad.append(f"charge_curve: {exc}")
+            elif k == "connectors":
+                try:
+                    _connector_names(v)
+                except ValueError as exc:
+                    bad.append(f"connectors: {exc}")
             elif isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
                 bad.append(f"{k}={v!r} (expected a number)")
             elif not math.isfinite(v):
                 bad.append(f"{k}={v!r} (expected a finite number)")
         if bad:
             raise ValueError(f"bad vehicle parameter value(s): {', '.join(bad)}; fix the vehicle file")
-        return cls(**{k: (v if k in ("name", "charge_curve") or v is None else float(v)) for k, v in d.items()})
+        return cls(**{k: (v if k in ("name", "charge_curve", "connectors") or v is None else float(v))
+                      for k, v in d.items()})
 
     def with_(self, **changes) -> VehicleParams:
         return replace(self, **changes)
 
 
 #: fields a vehicle file may leave out (or set to null)
-_OPTIONAL_FIELDS = frozenset({"name", "dc_max_kw", "charge_curve", "charger_efficiency"})
+_OPTIONAL_FIELDS = frozenset({"name", "dc_max_kw", "charge_curve", "charger_efficiency", "connectors"})
+
+
+def _connector_names(names) -> tuple[str, ...]:
+    """``names`` (None, or a list/tuple of plug names) as a tuple in :attr:`VehicleParams.CONNECTORS` order, each
+    once; ValueError for a string, a non-list or a name that is not one of them."""
+    if names is None:
+        return ()
+    valid = VehicleParams.CONNECTORS
+    if isinstance(names, str) or not isinstance(names, (list, tuple)):
+        raise ValueError(f"expected a list of plug names from {list(valid)}, got {str(names)[:60]!r}")
+    bad = [n for n in names if n not in valid]
+    if bad:
+        raise ValueError(f"unknown plug name(s) {bad}; valid: {', '.join(valid)}")
+    return tuple(n for n in valid if n in names)
 
 
 def _charge_curve_points(points) -> tuple[tuple[float, float], ...]:
@@ -171,58 +207,6 @@ def _json_kind(x) -> str:
         if isinstance(x, t):
             return name
     return type(x).__name__
-
-
-def load_vehicle(spec: str | Path | None = None) -> VehicleParams:
-    """A vehicle by name or file: a preset of ``assets/vehicles.json``, a JSON file, or a car of the vehicle
-    library (:mod:`vega_core.vehicles`).
-
-    Resolution order: an exact preset name; an existing JSON file; then the library by name (its exact key,
-    else a unique case-insensitive match, see :func:`vega_core.vehicles.library.resolve`; an ambiguous name
-    raises ``ValueError`` listing the candidates). The JSON file may be a flat parameter dict,
-    ``{"vehicle": {...}}`` or ``{"params": {...}}`` (the output of ``vega pino estimate --save-vehicle``), or
-    ``{"preset": NAME, ...}``: that preset with the file's parameters replacing its own (e.g. a PINO estimate
-    of ``eta``, ``mu`` and ``P_aux_w``). Default: the paper's PINO estimate.
-    """
-    presets = json.loads(PRESETS_FILE.read_text())["presets"]
-    spec = spec or "model3-pino"
-    if str(spec) in presets:
-        d = dict(presets[str(spec)])
-        d.pop("notes", None)
-        d.pop("source", None)
-        return VehicleParams.from_dict(d)
-    p = Path(spec)
-    if not p.is_file():
-        if p.is_dir():
-            raise ValueError(f"vehicle {str(spec)!r} is a folder: give a vehicle JSON file or a vehicle name")
-        if p.suffix.lower() == ".json" or (p.parent != Path(".") and p.parent.is_dir()):  # a path, not a name
-            raise ValueError(f"unknown vehicle {str(spec)!r}: no such JSON file (check the path), and not a "
-                             f"vehicle name")
-        from vega_core.vehicles.library import resolve  # lazy: the library is read only when a name needs it
-
-        return resolve(str(spec)).vehicle
-    try:
-        d = json.loads(p.read_text(encoding="utf-8-sig"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"vehicle file {p} is not valid JSON ({exc}): give a JSON object of vehicle "
-                         "parameters (see assets/vehicles.json)") from exc
-    except OSError as exc:
-        raise ValueError(f"cannot read vehicle file {p}: {exc.strerror or exc}") from exc
-    if not isinstance(d, dict):
-        raise ValueError(f"vehicle file {p} holds a JSON {_json_kind(d)}, not an object of vehicle parameters "
-                         "like {\"Cd\": 0.23, \"Crr\": 0.01, ...} (see assets/vehicles.json)")
-    for key in ("vehicle", "params"):
-        if isinstance(d.get(key), dict) and "Cd" in d[key]:
-            d = d[key]
-            break
-    d = {k: v for k, v in d.items() if k not in ("notes", "source")}
-    if "preset" in d:  # a preset with some parameters replaced
-        base = d.pop("preset")
-        if not isinstance(base, str) or Path(base).is_file():
-            raise ValueError(f"vehicle file {p}: \"preset\" must name a preset or library vehicle, got {base!r}")
-        d = {**load_vehicle(base).to_dict(), **d}
-    d.setdefault("name", p.stem)
-    return VehicleParams.from_dict(d)
 
 
 # ---------------------------------------------------------------------------- power equations

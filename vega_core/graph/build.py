@@ -29,8 +29,12 @@ names the grids, their sha256 and how many nodes each served) -> saved atomicall
 profile parameters, and :data:`BUILD_VERSION` (stale caches rebuild automatically).
 
 Charger lists: ``chargers=None`` takes the region's most recent list
-(:data:`~vega_core.data.chargers.DEFAULT_CHARGERS`); a year (``"2022"``, ``"2026"``), a source key or
-``"none"`` pick another (:func:`~vega_core.data.chargers.resolve_chargers`). Every spelling is resolved to the
+(:data:`~vega_core.data.chargers.DEFAULT_CHARGERS`); a year (``"2022"``, ``"2026"``), for ``fr`` ``"irve"``
+(every DC site of the national IRVE file) or ``"all"`` (IRVE + the 2026 Tesla list, each Supercharger once), a
+source key or ``"none"`` pick another (:func:`~vega_core.data.chargers.resolve_chargers`). The graph meta then
+holds ``charger_networks`` (attached sites per network), ``charger_connectors`` (sites per connector) and, for
+IRVE, ``charger_irve`` (the reader's counts and the file's snapshot date and sha256, plus the download record
+when the file came from data.gouv.fr rather than the mirror) and for ``all`` ``charger_merge``. Every spelling is resolved to the
 source key first, so ``"2022"`` and ``"sc-csv-2022"`` share one cache entry and one in-process memo.
 
 Cache integrity: the arrays are covered by ``meta["content_hash"]`` (checked by :meth:`RoadGraph.load`) and the
@@ -57,14 +61,15 @@ from pathlib import Path
 
 import numpy as np
 
+from vega_core.graph.finish import SPEED_MAX_KMH, SPEED_MIN_KMH, finish_graph  # noqa: F401 (re-exported)
 from vega_core.graph.road_graph import GraphCacheError, RoadGraph
 
 #: bump when the build pipeline changes: every cached graph is rebuilt
 #: 4: names of the 2022 charger CSV repaired from reference lists; 5: meta under meta_sha256;
 #: 6: charger sites are their own nodes joined by access legs (edges split), not snapped to road nodes;
-#: 7: terrain (node elevations, per-edge sub-segment profiles, climb/descent) from the DEM grids
-BUILD_VERSION = 7
-SPEED_MIN_KMH, SPEED_MAX_KMH = 5.0, 140.0
+#: 7: terrain (node elevations, per-edge sub-segment profiles, climb/descent) from the DEM grids;
+#: 8: charger sites carry their network, connectors and station id (``--chargers irve`` / ``all`` for fr)
+BUILD_VERSION = 8
 
 
 @dataclass(frozen=True)
@@ -171,6 +176,23 @@ def _memo_key(region: str, chargers: str | None) -> tuple[str, str]:
     return region, _charger_key(region, chargers) or "none"
 
 
+def _charger_identity(ck: str):
+    """Cache-key part of charger source ``ck``: the source identity; for IRVE-based sets (``irve-fr``, the
+    merged ``all``) the identities of every source read and the reader's rules."""
+    from vega_core.data import irve
+    from vega_core.data.chargers import MERGED_CHARGERS, TESLA_CONNECTORS
+    from vega_core.data.sources import source_identity
+
+    keys = MERGED_CHARGERS.get(ck, (ck,))
+    ident = [source_identity(k) for k in keys]
+    if ck in MERGED_CHARGERS or ck == "irve-fr":
+        ident.append({"merge_m": irve.MERGE_RADIUS_M, "dc_kw": irve.DC_MIN_KW, "kw": [irve.MIN_KW, irve.MAX_KW],
+                      "bbox": irve.METRO_BBOX, "aliases": irve.NETWORK_ALIASES,
+                      "tesla_dedupe_m": irve.TESLA_DEDUPE_RADIUS_M, "tesla_connectors": TESLA_CONNECTORS})
+        return ident
+    return ident[0]
+
+
 def cache_key(region: str, chargers: str | None = None) -> str:
     """Hash of everything a region's graph depends on (inputs, speed table, DEM grids, build version)."""
     from vega_core.data.chargers import NAME_REFERENCES, NAME_REPAIR_KM
@@ -182,7 +204,7 @@ def cache_key(region: str, chargers: str | None = None) -> str:
     region = normalize_region(region)
     ck = _charger_key(region, chargers)
     parts: dict = {"v": BUILD_VERSION, "region": region, "speeds": _assets_sha(),
-                   "attach": ATTACH_PARAMS if ck else None, "chargers": source_identity(ck) if ck else None,
+                   "attach": ATTACH_PARAMS if ck else None, "chargers": _charger_identity(ck) if ck else None,
                    "terrain": {"dem": dem_identity(), "profile": PROFILE_PARAMS}}
     if ck == "sc-csv-2022":  # its names are repaired from the reference lists
         parts["charger_name_refs"] = [source_identity(k) for k in NAME_REFERENCES] + [NAME_REPAIR_KM]
@@ -288,76 +310,6 @@ def check_cached_meta(g: RoadGraph, region: str, out: Path) -> None:
                               f"{meta.get('cache_key')!r}, not {region!r} / {out.name!r}; rebuild it")
 
 
-# ---------------------------------------------------------------------------------------------- graph core
-def finish_graph(region: str, lat: np.ndarray, lon: np.ndarray, u: np.ndarray, v: np.ndarray,
-                 length_km: np.ndarray, speed_kmh: np.ndarray, road_class: np.ndarray) -> tuple[RoadGraph, dict]:
-    """Clean directed edges into a :class:`RoadGraph` (largest SCC, CSR, no self-loops or parallel edges).
-
-    Parameters
-    ----------
-    lat, lon : (N,) float64
-        Node coordinates, degrees.
-    u, v : (E,) int
-        Directed edge tails/heads.
-    length_km : (E,) float64
-        Edge lengths, km.
-    speed_kmh : (E,) float
-        Speeds, km/h (clipped to [5, 140]).
-    road_class : (E,) int8
-
-    Returns
-    -------
-    graph, stats : RoadGraph without chargers, and counts of what was dropped.
-    """
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import connected_components
-
-    n = lat.shape[0]
-    u = np.asarray(u, np.int64)
-    v = np.asarray(v, np.int64)
-    keep = (u != v) & (length_km > 0)
-    stats = {"self_loops_dropped": int((u == v).sum()), "zero_length_dropped": int(((u != v) & ~(length_km > 0)).sum())}
-    u, v, length_km, speed_kmh, road_class = u[keep], v[keep], length_km[keep], speed_kmh[keep], road_class[keep]
-    speed_kmh = np.clip(speed_kmh, SPEED_MIN_KMH, SPEED_MAX_KMH)
-    # dedupe parallel edges: shortest first, then fastest
-    order = np.lexsort((-speed_kmh, length_km, v, u))
-    u, v, length_km, speed_kmh, road_class = u[order], v[order], length_km[order], speed_kmh[order], road_class[order]
-    first = np.ones(u.size, bool)
-    first[1:] = (u[1:] != u[:-1]) | (v[1:] != v[:-1])
-    stats["parallel_dropped"] = int((~first).sum())
-    u, v, length_km, speed_kmh, road_class = u[first], v[first], length_km[first], speed_kmh[first], road_class[first]
-    # largest strongly connected component
-    a = csr_matrix((np.ones(u.size, np.int8), (u, v)), shape=(n, n))
-    ncomp, labels = connected_components(a, directed=True, connection="strong")
-    sizes = np.bincount(labels)
-    big = int(np.argmax(sizes))
-    in_big = labels == big
-    stats.update(components=int(ncomp), components_dropped=int(ncomp - 1), nodes_dropped=int((~in_big).sum()))
-    ek = in_big[u] & in_big[v]
-    stats["edges_dropped"] = int((~ek).sum())
-    new_id = np.full(n, -1, np.int64)
-    new_id[in_big] = np.arange(int(in_big.sum()))
-    u, v = new_id[u[ek]], new_id[v[ek]]
-    length_km, speed_kmh, road_class = length_km[ek], speed_kmh[ek], road_class[ek]
-    # CSR (sorted by tail, then head)
-    order = np.lexsort((v, u))
-    u, v, length_km, speed_kmh, road_class = u[order], v[order], length_km[order], speed_kmh[order], road_class[order]
-    nn = int(in_big.sum())
-    indptr = np.zeros(nn + 1, np.int64)
-    np.cumsum(np.bincount(u, minlength=nn), out=indptr[1:])
-    g = RoadGraph(region=region, lat_deg=np.ascontiguousarray(lat[in_big], np.float64),
-                  lon_deg=np.ascontiguousarray(lon[in_big], np.float64), indptr=indptr,
-                  indices=v.astype(np.int32), length_km=length_km.astype(np.float64),
-                  speed_kmh=speed_kmh.astype(np.float32), road_class=road_class.astype(np.int8))
-    # undirected road length: each two-way pair counted once
-    key = u * nn + v
-    rkey = v * nn + u
-    twoway = np.isin(rkey, key, assume_unique=True)
-    stats["road_km"] = float(length_km[~twoway].sum() + 0.5 * length_km[twoway].sum())
-    stats["oneway_edges"] = int((~twoway).sum())
-    return g, stats
-
-
 def _tm_edges(spec: RegionSpec, progress) -> tuple[tuple, dict]:
     from vega_core.data.osm import speed_table
     from vega_core.data.sources import fetch_file
@@ -459,6 +411,28 @@ def _fixes(sites, code: int) -> int:
     return int((fix == code).sum()) if fix is not None else 0
 
 
+def _site_meta(ck: str, sites, g: RoadGraph) -> dict:
+    """Meta of what the attached sites say of themselves: sites per network and per connector; for IRVE-based
+    sets the reader's counts, the file's snapshot (date, sha256) and its download record; the merge counts."""
+    from vega_core.data.chargers import MERGED_CHARGERS
+    from vega_core.data.irve import CONNECTOR_NAMES
+    from vega_core.data.sources import download_record
+
+    out: dict = {"charger_networks": g.networks() or None}
+    if g.charger_connectors.size:
+        out["charger_connectors"] = {name: int(((g.charger_connectors & bit) != 0).sum())
+                                     for bit, name in CONNECTOR_NAMES.items()}
+        out["charger_connectors"]["unknown"] = int((g.charger_connectors == 0).sum())
+    info = getattr(sites, "info", None) or {}
+    if "counts" in info:
+        irve_key = MERGED_CHARGERS.get(ck, (ck,))[0]
+        out["charger_irve"] = {"source": irve_key, "counts": info["counts"], "snapshot": info.get("snapshot"),
+                               "downloaded": download_record(irve_key)}
+    if "merge" in info:
+        out["charger_merge"] = info["merge"]
+    return out
+
+
 def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) -> RoadGraph:
     from rich.progress import BarColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
@@ -508,7 +482,7 @@ def _build(region: str, chargers: str | None, out: Path, quiet: bool = False) ->
                                      & (sites.lon_deg >= bb[1] - m) & (sites.lon_deg <= bb[3] + m))
             att = attach_stations(g, sites, info["road_classes"], info.get("class_speed_kmh"))
             g, attached = att.graph, att.sites
-            charger_meta = att.meta
+            charger_meta = {**att.meta, **_site_meta(ck, sites, g)}
             info["road_classes"] = att.road_classes
             if "class_speed_kmh" in info:  # OSM has per-way speeds, no class table: leave it out there too
                 info["class_speed_kmh"] = att.class_speed_kmh
@@ -617,57 +591,3 @@ def load_region(region: str, chargers: str | None = None, quiet: bool = False) -
 def clear_memo() -> None:
     """Forget graphs memoised in this process (tests)."""
     _MEMO.clear()
-
-
-def snap_place(graph: RoadGraph, text: str, max_km: float = 50.0):
-    """Resolve a place name or ``"lat,lon"`` in the graph's region and snap it to the nearest road node.
-
-    The name is looked up in the gazetteer of ``graph.region`` (:func:`vega_core.places.resolve`; ``osm:`` and
-    other regions by the graph's bbox). A name of another region (``"Tokyo"`` on the fr graph) is still found
-    when it lies within ``max_km`` of a road of the graph, else refused.
-
-    Returns
-    -------
-    (node, place) : (int, vega_core.places.Place)
-        ``place.label`` is the display label, ``place.note`` says which other places share the name.
-
-    Raises
-    ------
-    ValueError
-        for an unknown or ambiguous place, malformed coordinates, or a point farther than ``max_km`` from
-        every node.
-    """
-    from vega_core.places import PlaceNotFoundError, resolve
-    from vega_core.places.gazetteer import FIXED_REGIONS, REGION_ALIASES
-
-    region = str(getattr(graph, "region", "") or "")
-    r = region.strip().lower()
-    fixed = REGION_ALIASES.get(r, r) in FIXED_REGIONS
-    try:
-        place = resolve(text, region, bbox=None) if fixed else resolve(text, None, bbox=graph.bbox)
-    except PlaceNotFoundError as exc:
-        try:
-            place = resolve(text, None)
-        except ValueError:
-            raise exc from None
-        node, km = graph.nearest_node(place.lat, place.lon)
-        if km > max_km:
-            raise ValueError(f"unknown place {text!r} in region {region!r}: {place.label} ({place.country}, "
-                             f"{place.lat:.4f},{place.lon:.4f}) is {km:,.0f} km from the nearest road of the "
-                             f"region (limit {max_km:g} km): is it inside the region?") from None
-        return int(node), place
-    node, _ = graph.nearest_node(place.lat, place.lon, max_km=max_km)
-    return int(node), place
-
-
-def resolve_place(graph: RoadGraph, text: str, max_km: float = 50.0) -> tuple[int, str]:
-    """Graph node nearest a named place or ``"lat,lon"``, and the place's label (see :func:`snap_place`).
-
-    Raises
-    ------
-    ValueError
-        for an unknown or ambiguous place, malformed coordinates, or a point farther than ``max_km`` from
-        every node.
-    """
-    node, place = snap_place(graph, text, max_km)
-    return node, place.label

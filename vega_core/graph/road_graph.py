@@ -10,7 +10,10 @@ Conventions
   region graphs give every site its own node at the site's raw coordinate, joined to the road network by
   two access legs (road class ``"access"``, see :mod:`vega_core.graph.stations`); ``charger_attach_km`` is
   the straight-line distance from the site to its road attach point. :attr:`is_charger` is the per-node
-  boolean view.
+  boolean view. ``charger_network`` (operator, ``"Tesla"`` for the Tesla lists), ``charger_connectors``
+  (bitmask of :mod:`vega_core.data.irve`'s ``CCS2``, ``CHADEMO``, ``TYPE2``, ``TYPE_EF``, ``OTHER``, ``NACS``)
+  and ``charger_station_id`` describe each site; they are empty on graphs built by hand (synthetic graphs,
+  subgraphs), and :meth:`RoadGraph.site_network` / :meth:`RoadGraph.site_connectors` read them safely.
 - SI conversion happens in :mod:`vega_core.energy`; this container stores km and km/h as sources do.
 """
 
@@ -23,6 +26,8 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
+
+from vega_core.geo import EARTH_RADIUS_KM, unit_xyz
 
 #: arrays saved with a graph, with their dtypes
 ARRAY_FIELDS: dict[str, str] = {
@@ -39,6 +44,7 @@ ARRAY_FIELDS: dict[str, str] = {
     "charger_stalls": "int32",
     "charger_kw": "float32",
     "charger_attach_km": "float64",
+    "charger_connectors": "int32",
     "elev_m": "float32",
     "seg_ptr": "int64",
     "seg_len_km": "float32",
@@ -53,7 +59,11 @@ TERRAIN_FIELDS: tuple[str, ...] = ("elev_m", "seg_ptr", "seg_len_km", "seg_rise_
 
 #: arrays that older files may lack: loaded as empty arrays, and left out of the content hash while empty
 #: (so graphs without them hash, save and load exactly as before the field existed)
-OPTIONAL_ARRAY_FIELDS: frozenset[str] = frozenset({"charger_attach_km", *TERRAIN_FIELDS})
+OPTIONAL_ARRAY_FIELDS: frozenset[str] = frozenset({"charger_attach_km", "charger_connectors", *TERRAIN_FIELDS})
+
+#: per-site string lists saved with a graph beside ``charger_name``; optional like the arrays above (empty:
+#: not saved in the content hash, missing in older files)
+OPTIONAL_STR_FIELDS: tuple[str, ...] = ("charger_network", "charger_station_id")
 
 
 class GraphCacheError(RuntimeError):
@@ -93,6 +103,13 @@ class RoadGraph:
     charger_attach_km : (C,) float64
         Straight-line (haversine) distance from each site to the road point its access legs join, km
         (empty when unknown, e.g. graphs built by hand or before sites had their own nodes).
+    charger_network : list[str]
+        Network (normalised operator) of each site, length C (``""`` unknown); empty on graphs built by hand.
+    charger_connectors : (C,) int32
+        Connector bitmask of each site (:mod:`vega_core.data.irve` constants; 0 unknown); empty when unknown.
+    charger_station_id : list[str]
+        Station id of each site (IRVE ``id_station_itinerance``, ``supercharge.info:<id>`` or ``""``); empty
+        when unknown.
     elev_m : (N,) float32
         Node elevation above sea level, m (empty on a graph without terrain; see :attr:`has_terrain`).
     seg_ptr : (E+1,) int64
@@ -123,6 +140,9 @@ class RoadGraph:
     charger_kw: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
     charger_name: list[str] = field(default_factory=list)
     charger_attach_km: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    charger_network: list[str] = field(default_factory=list)
+    charger_connectors: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
+    charger_station_id: list[str] = field(default_factory=list)
     elev_m: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
     seg_ptr: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     seg_len_km: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
@@ -185,6 +205,21 @@ class RoadGraph:
             out.setdefault(int(self.charger_node[s]), int(s))
         return out
 
+    def site_network(self, s: int) -> str:
+        """Network of charger site ``s`` (``""`` when the graph carries none)."""
+        return self.charger_network[s] if s < len(self.charger_network) else ""
+
+    def site_connectors(self, s: int) -> int:
+        """Connector bitmask of charger site ``s`` (0 when the graph carries none)."""
+        return int(self.charger_connectors[s]) if s < self.charger_connectors.size else 0
+
+    def networks(self) -> dict[str, int]:
+        """Network -> number of charger sites, largest first (ties by name; ``{}`` when none is known)."""
+        out: dict[str, int] = {}
+        for n in self.charger_network:
+            out[n] = out.get(n, 0) + 1
+        return dict(sorted(out.items(), key=lambda kv: (-kv[1], kv[0])))
+
     def charger_label(self, node: int) -> str:
         """Name of the charger site at ``node`` ('' when none)."""
         s = self.charger_site_of_node.get(int(node))
@@ -230,7 +265,7 @@ class RoadGraph:
         from scipy.spatial import cKDTree
 
         r = self._road_nodes
-        return cKDTree(_unit_xyz(self.lat_deg[r], self.lon_deg[r]))
+        return cKDTree(unit_xyz(self.lat_deg[r], self.lon_deg[r]))
 
     def nearest_node(self, lat_deg, lon_deg, max_km: float | None = None):
         """Nearest road node(s) to the given coordinates (charging-site nodes are never returned: a place is
@@ -247,10 +282,8 @@ class RoadGraph:
         -------
         (node, distance_km) : ints/floats or arrays matching the input shape.
         """
-        from vega_core.geo import EARTH_RADIUS_KM
-
         scalar = np.ndim(lat_deg) == 0
-        q = _unit_xyz(np.atleast_1d(lat_deg), np.atleast_1d(lon_deg))
+        q = unit_xyz(np.atleast_1d(lat_deg), np.atleast_1d(lon_deg))
         chord, idx = self._kdtree.query(q)
         idx = self._road_nodes[idx]
         dist_km = 2.0 * EARTH_RADIUS_KM * np.arcsin(np.clip(chord / 2.0, 0.0, 1.0))
@@ -278,6 +311,11 @@ class RoadGraph:
             h.update(k.encode())
             h.update(a.tobytes())
         h.update("\x00".join(self.charger_name).encode())
+        for k in OPTIONAL_STR_FIELDS:
+            v = getattr(self, k)
+            if v:
+                h.update(k.encode())
+                h.update("\x00".join(v).encode())
         return h.hexdigest()
 
     def save(self, path: str | Path) -> Path:
@@ -298,6 +336,8 @@ class RoadGraph:
             np.savez(f, **self.arrays(),
                      charger_name=np.array(self.charger_name, dtype=object).astype(str) if self.charger_name
                      else np.zeros(0, dtype="<U1"),
+                     **{k: np.array(getattr(self, k), dtype=object).astype(str) for k in OPTIONAL_STR_FIELDS
+                        if getattr(self, k)},
                      meta_json=np.frombuffer(json.dumps(meta).encode(), dtype=np.uint8))
         tmp.replace(path)
         return path
@@ -312,11 +352,12 @@ class RoadGraph:
             with np.load(path, allow_pickle=False) as z:
                 arrays = {k: z[k] for k in ARRAY_FIELDS if k not in OPTIONAL_ARRAY_FIELDS or k in z.files}
                 names = [str(s) for s in z["charger_name"]]
+                lists = {k: [str(s) for s in z[k]] for k in OPTIONAL_STR_FIELDS if k in z.files}
                 meta = json.loads(bytes(z["meta_json"]).decode())
         except Exception as exc:  # zip/np errors: corrupt or truncated file
             raise GraphCacheError(f"cached graph {path} is unreadable ({exc}); rebuild it with "
                                   f"'vega data build'") from exc
-        g = cls(region=meta.get("region", "?"), charger_name=names, meta=meta, **arrays)
+        g = cls(region=meta.get("region", "?"), charger_name=names, meta=meta, **arrays, **lists)
         if verify:
             h = g.content_hash()
             if h != meta.get("content_hash"):
@@ -324,9 +365,3 @@ class RoadGraph:
                                       f"({h[:12]} != {str(meta.get('content_hash'))[:12]}); rebuild it")
         return g
 
-
-def _unit_xyz(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
-    lat = np.radians(np.asarray(lat_deg, dtype=np.float64))
-    lon = np.radians(np.asarray(lon_deg, dtype=np.float64))
-    c = np.cos(lat)
-    return np.stack([c * np.cos(lon), c * np.sin(lon), np.sin(lat)], axis=-1)

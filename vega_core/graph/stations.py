@@ -27,7 +27,7 @@ site), connected in both directions to the nearest point of the road network:
    :data:`LEG_SPEED_KMH`, road class :data:`ACCESS_CLASS` (appended to ``meta["road_classes"]``). A site
    exactly on a node still gets its own node and a :data:`LEG_MIN_KM` leg. Two sites at one coordinate get
    two site nodes.
-5. **CSR.** The augmented edge list goes through :func:`vega_core.graph.build.finish_graph` again. No edge
+5. **CSR.** The augmented edge list goes through :func:`vega_core.graph.finish.finish_graph` again. No edge
    can be dropped there: every new edge touches a new node (so no parallel edge), has a positive length and
    each new node lies on a two-way leg or on the split chain of an edge whose ends are in the strongly
    connected graph; :func:`attach_stations` checks it and raises ``RuntimeError`` otherwise. Node ids of the
@@ -63,8 +63,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from vega_core.data.chargers import ChargerSites
-from vega_core.geo import EARTH_RADIUS_KM, haversine_km
-from vega_core.graph.road_graph import RoadGraph, _unit_xyz
+from vega_core.geo import EARTH_RADIUS_KM, haversine_km, unit_xyz
+from vega_core.graph.finish import finish_graph
+from vega_core.graph.road_graph import RoadGraph
 
 #: a site whose nearest road point is farther than this is not attached (km)
 ATTACH_MAX_KM = 5.0
@@ -172,9 +173,9 @@ def nearest_edges(lat_deg: np.ndarray, lon_deg: np.ndarray, ea: np.ndarray, eb: 
     s_lat = la + f * (lat_deg[eb[edge_of]] - la)
     s_lon = lo + f * _wrap_deg(lon_deg[eb[edge_of]] - lo)
     # built once for few queries: the unbalanced, non-compact tree builds about twice as fast
-    tree = cKDTree(_unit_xyz(s_lat, s_lon), balanced_tree=False, compact_nodes=False)
+    tree = cKDTree(unit_xyz(s_lat, s_lon), balanced_tree=False, compact_nodes=False)
     kk = int(min(k, edge_of.size))
-    _, idx = tree.query(_unit_xyz(site_lat, site_lon), k=kk)
+    _, idx = tree.query(unit_xyz(site_lat, site_lon), k=kk)
     idx = np.asarray(idx).reshape(site_lat.size, kk)
     cand = edge_of[idx]  # (C, k) candidate edges
     # projection in the tangent plane at each site (km, site at the origin)
@@ -212,7 +213,7 @@ def attach_stations(graph: RoadGraph, sites: ChargerSites, road_classes: list[st
     Parameters
     ----------
     graph : RoadGraph
-        A cleaned graph (output of :func:`~vega_core.graph.build.finish_graph`: CSR, one SCC, no parallel
+        A cleaned graph (output of :func:`~vega_core.graph.finish.finish_graph`: CSR, one SCC, no parallel
         edges), without chargers.
     sites : ChargerSites
     road_classes : list[str]
@@ -226,8 +227,6 @@ def attach_stations(graph: RoadGraph, sites: ChargerSites, road_classes: list[st
         The augmented graph (charger arrays set, ``charger_attach_km`` included), the attached sites and the
         meta fields.
     """
-    from vega_core.graph.build import finish_graph
-
     classes = list(road_classes)
     if ACCESS_CLASS in classes:
         raise ValueError(f"graph already has a road class {ACCESS_CLASS!r}")
@@ -355,6 +354,13 @@ def attach_stations(graph: RoadGraph, sites: ChargerSites, road_classes: list[st
     g.charger_kw = att.kw
     g.charger_name = list(att.name)
     g.charger_attach_km = attach_km.astype(np.float64)
+    # what the sites say of themselves (network, connectors, id): carried when the reader gives them
+    if att.network is not None:
+        g.charger_network = list(att.network)
+    if att.connectors is not None:
+        g.charger_connectors = np.asarray(att.connectors, np.int32)
+    if att.station_id is not None:
+        g.charger_station_id = list(att.station_id)
     meta = {
         "chargers": c, "chargers_unattached": considered - c, "charger_sites_considered": considered,
         "charger_attach_mode": ATTACH_MODE, "charger_attach_max_km": max_km,

@@ -7,7 +7,6 @@ import warnings
 from pathlib import Path
 
 from vega_core.io import atomic_write_text, check_not_input, check_output_path, finite_float, strict_json
-from vega_core.pino.space import PARAM_NAMES, as_dict
 
 _UNITS = {"Cd": "", "Crr": "", "m_kg": "kg", "P_aux_w": "W", "eta": "", "mu": ""}
 #: usable battery capacities ``vega plan`` accepts, kWh (exclusive; as VehicleParams checks them)
@@ -114,6 +113,8 @@ def _model(args):
 
 
 def _print_params(title: str, params: dict, fit: dict | None = None) -> None:
+    from vega_core.pino.space import PARAM_NAMES
+
     print(title)
     for k in PARAM_NAMES:
         print(f"  {k:8s} {params[k]:12.5g} {_UNITS[k]}")
@@ -215,6 +216,8 @@ def _estimate(args) -> int:
         _print_params(f"{log.name}: {log.duration_s:.0f} s, A = {est.area_m2} m^2 (fixed)"
                       + (f", m anchored at {args.mass_kg} kg" if args.mass_kg else "")
                       + (", road grade from elevation" if est.grade else ", flat road"), est.params, est.fit)
+        from vega_core.pino.space import as_dict
+
         _print_params("raw operator (before refinement):", as_dict(est.theta_raw), est.fit_raw)
         if args.save_vehicle:
             print(f"wrote {args.save_vehicle} (use: vega plan --vehicle {args.save_vehicle})")

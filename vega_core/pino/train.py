@@ -97,7 +97,8 @@ def bmw_split(files: list[Path]) -> tuple[list[Path], list[Path]]:
 
 
 def data_root() -> Path:
-    """The real-data mirror (``VEGA_MIRROR``); FileNotFoundError when unset."""
+    """The real-data mirror (``VEGA_MIRROR``); FileNotFoundError when unset. (The drive logs themselves come
+    through :func:`tesla_log` / :func:`bmw_files`, which also download them without a mirror.)"""
     from vega_core.paths import mirror_dir
 
     m = mirror_dir()
@@ -107,11 +108,17 @@ def data_root() -> Path:
 
 
 def tesla_log() -> DriveLog:
-    return load_log(data_root() / "driving" / "tesla_model3" / "Tesla3_full.csv")
+    """The Tesla Model 3 drive (source ``drive-tesla-model3``: from the mirror, or downloaded once)."""
+    from vega_core.data.sources import fetch_file
+
+    return load_log(fetch_file("drive-tesla-model3", "Tesla3_full.csv"))
 
 
 def bmw_files() -> list[Path]:
-    return sorted((data_root() / "driving" / "bmw_i3").glob("Trip*.csv*"))
+    """The BMW i3 trips (source ``drive-bmw-i3``: from the mirror, or downloaded once), sorted."""
+    from vega_core.data.sources import fetch
+
+    return sorted(p for p in fetch("drive-bmw-i3") if p.name.startswith("Trip"))
 
 
 @dataclass

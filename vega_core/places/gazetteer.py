@@ -399,13 +399,18 @@ def load_table(region: str | None, bbox=None) -> PlaceTable:
         return t
 
 
-def clear_memo() -> None:
-    """Forget the tables loaded in this process (tests; the cache files stay)."""
-    from vega_core.places import resolver as _r
+#: what :func:`clear_memo` also forgets: the resolver's name indexes (built from these tables) register their
+#: ``clear`` here, so this module does not import the resolver (the resolver imports it)
+_CLEAR_HOOKS: list = []
 
+
+def clear_memo() -> None:
+    """Forget the tables loaded in this process, and the name indexes built from them (tests; the cache files
+    stay)."""
     with _LOCK:
         _TABLES.clear()
-    _r._INDEXES.clear()
+    for hook in _CLEAR_HOOKS:
+        hook()
 
 
 def region_places(region: str | None, min_population: int = 0, bbox=None) -> PlaceTable:

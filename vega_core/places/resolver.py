@@ -44,7 +44,15 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from vega_core.places.gazetteer import FIXED_REGIONS, PlaceTable, load_table, name_key, normalize, region_key
+from vega_core.places.gazetteer import (
+    _CLEAR_HOOKS,
+    FIXED_REGIONS,
+    PlaceTable,
+    load_table,
+    name_key,
+    normalize,
+    region_key,
+)
 
 #: the most populous candidate is taken when it has at least this many times every other's population
 AMBIGUITY_RATIO = 5.0
@@ -67,6 +75,7 @@ LIST_CANDIDATES = 6
 NOTE_CANDIDATES = 3
 
 _INDEXES: dict[str, _Index] = {}
+_CLEAR_HOOKS.append(_INDEXES.clear)  # gazetteer.clear_memo forgets the indexes with the tables
 _NUM = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)"
 _COORDS = re.compile(rf"^\s*({_NUM})\s*[,;]\s*({_NUM})\s*$")
 _GEONAMES_ID = re.compile(r"^geonames:(\d+)$", re.IGNORECASE)

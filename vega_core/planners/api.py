@@ -9,12 +9,12 @@ from __future__ import annotations
 
 from os import PathLike
 
-from vega_core.energy import physics
 from vega_core.energy.physics import VehicleParams
 from vega_core.graph.road_graph import RoadGraph
 from vega_core.planners.registry import get_planner
 from vega_core.planners.simulate import check_endpoints
 from vega_core.planners.trip import PlanOptions, Trip
+from vega_core.vehicles.load import load_vehicle
 
 #: a place farther than this from the nearest graph node is rejected, km
 MAX_SNAP_KM = 50.0
@@ -28,7 +28,7 @@ def _vehicle(vehicle: VehicleParams | dict | str | None) -> VehicleParams:
     if vehicle is not None and not isinstance(vehicle, (str, PathLike)):
         raise ValueError(f"vehicle must be a VehicleParams, a parameter dict, a preset name or a JSON file path, "
                          f"got {type(vehicle).__name__}")
-    return physics.load_vehicle(vehicle)
+    return load_vehicle(vehicle)
 
 
 def _options(options) -> PlanOptions:
@@ -89,7 +89,7 @@ def resolve(graph: RoadGraph, text: str) -> tuple[int, str]:
 def resolve_endpoint(graph: RoadGraph, text: str):
     """A place name or ``"lat,lon"`` -> (nearest graph node, :class:`vega_core.places.Place`), the place from
     the gazetteer of the graph's region (``place.note``: other places of that name). Raises ``ValueError``."""
-    from vega_core.graph import snap_place
+    from vega_core.places import snap_place
 
     node, place = snap_place(graph, text, max_km=MAX_SNAP_KM)
     return int(node), place

@@ -78,6 +78,7 @@ from vega_core.planners.simulate import (
     unreachable_reason,
 )
 from vega_core.planners.trip import PlanOptions, Trip
+from vega_core.vehicles.load import load_vehicle
 
 #: default energy weight, hours per kWh: T_chg(20->80) / (0.6 * 75 kWh) with the paper's curve
 DEFAULT_W_E_H_PER_KWH = 0.012
@@ -281,7 +282,7 @@ def _workspace(graph: RoadGraph, n_states: int):
 def search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | None = None,
            options: PlanOptions = PlanOptions(), cfg: SearchConfig = ASTAR_CONFIG, curve=None) -> SearchResult:
     """Run the search of ``cfg.method`` from ``start`` to ``goal`` (see module docstring)."""
-    vehicle = vehicle or physics.load_vehicle()
+    vehicle = vehicle or load_vehicle()
     curve = curve or physics.DEFAULT_CHARGING_CURVE
     check_endpoints(graph, start, goal)
     cost = _edge_costs_cached(graph, vehicle, cfg)
@@ -540,7 +541,7 @@ def plan_search(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams 
                 curve=None) -> Trip:
     """:func:`search` + :func:`build_trip`: the Trip of the search (``search_cost`` is ``None`` when
     no plan was found, so the Trip's JSON stays strict)."""
-    vehicle = vehicle or physics.load_vehicle()
+    vehicle = vehicle or load_vehicle()
     with Timer() as t:
         res = search(graph, start, goal, vehicle, options, cfg, curve)
     extra = {"search": asdict(cfg), "search_cost": res.cost if np.isfinite(res.cost) else None,
@@ -576,7 +577,7 @@ def teacher_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePar
     list of ``(node, action, next_node, soc_pct)``: at ``node`` with SoC ``soc_pct`` (%), take ``action``
     (``"move"`` to ``next_node`` or ``"charge"``, then ``next_node == node``). Empty when infeasible.
     """
-    vehicle = vehicle or physics.load_vehicle()
+    vehicle = vehicle or load_vehicle()
     if cfg.method != "binned":
         raise ValueError("teacher_actions needs the binned search (5 % charge actions)")
     res = search(graph, start, goal, vehicle, options, cfg)

@@ -15,11 +15,11 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
-from vega_core.energy import physics
 from vega_core.paths import asset, runs_dir
 from vega_core.planners.api import plan, resolve
 from vega_core.planners.simulate import Timer
 from vega_core.planners.trip import PlanOptions
+from vega_core.vehicles.load import load_vehicle
 
 PAPER_RESULTS_FILE = asset("paper_results.json")
 
@@ -114,7 +114,7 @@ def run_bench(cfg: BenchConfig, progress: bool = True) -> dict:
 
     from vega_core.graph import load_region
 
-    vehicle = physics.load_vehicle(cfg.vehicle)
+    vehicle = load_vehicle(cfg.vehicle)
     paper = paper_results()
     results: dict = {"machine": machine_info(), "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
                      "vehicle": vehicle.to_dict(), "runs": cfg.runs, "settings": {}}
@@ -252,7 +252,7 @@ def run_sweep(routes=ROUTES[:2], w_es=SWEEP_W_E, overheads=SWEEP_OVERHEAD_MIN, v
     from vega_core.graph import load_region
     from vega_core.planners.astar import SearchConfig, plan_search
 
-    vp = physics.load_vehicle(vehicle)
+    vp = load_vehicle(vehicle)
     out: dict = {"machine": machine_info(), "date_utc": datetime.now(UTC).isoformat(timespec="seconds"),
                  "vehicle": vp.to_dict(), "w_e": {}, "overhead": {}, "bins": {}}
     for route in routes:

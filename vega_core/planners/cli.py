@@ -12,7 +12,7 @@ from vega_core import REGION_NAMES
 def _add_options(p: argparse.ArgumentParser) -> None:
     """Trip options; every default is :class:`~vega_core.planners.trip.PlanOptions`' (shown in ``--help``)."""
     from vega_core.io import finite_float
-    from vega_core.planners.trip import PlanOptions
+    from vega_core.planners.options import PlanOptions
 
     d, pp = PlanOptions(), PlanOptions.paper()
     p.add_argument("--soc", type=finite_float, default=None,
@@ -27,9 +27,11 @@ def _add_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--overhead", type=finite_float, default=None,
                    help=f"minutes added per charging stop: park, plug, pay (default {d.stop_overhead_min:g}; "
                         f"paper {pp.stop_overhead_min:g})")
-    p.add_argument("--chargers", default=None, metavar="YEAR",
-                   help="charger network: 2022 or 2026 (or a source key; default: the most recent list that "
-                        "covers the region: us 2026, fr 2026, jp 2022; paper 2022)")
+    p.add_argument("--chargers", default=None, metavar="LIST",
+                   help="charger list: a Tesla year (2022, 2026), for fr also 'irve' (every DC site of the national "
+                        "IRVE file) or 'all' (IRVE + the 2026 Tesla list, each Supercharger once), or a source key "
+                        "(default: the most recent Tesla list that covers the region: us 2026, fr 2026, jp 2022; "
+                        "paper 2022)")
     p.add_argument("--uniform-power", action="store_true",
                    help="one charging curve for every site (ignore each site's power; the paper's setting)")
     p.add_argument("--flat", action="store_true",
@@ -48,7 +50,7 @@ def _add_options(p: argparse.ArgumentParser) -> None:
 
 def _options(args):
     """PlanOptions from the CLI flags: the defaults (or ``--paper``), then every flag given explicitly."""
-    from vega_core.planners.trip import PlanOptions
+    from vega_core.planners.options import PlanOptions
 
     base = PlanOptions.paper() if getattr(args, "paper", False) else PlanOptions()
     changes = {f: getattr(args, a) for a, f in (("soc", "initial_soc_pct"), ("reserve", "reserve_pct"),
@@ -136,7 +138,7 @@ def cmd_plan(args) -> int:
     import sys
 
     from vega_core.graph import load_region
-    from vega_core.planners.api import label_endpoints, plan, resolve_endpoint
+    from vega_core.planners.api import label_endpoints, resolve_endpoint
 
     _check_exports(args)
     custom_search = args.w_e is not None or args.soc_bin is not None
@@ -151,38 +153,68 @@ def cmd_plan(args) -> int:
             print(f"note: {p.note}", file=sys.stderr)
     if a == b:
         raise ValueError(f"{args.from_!r} and {args.to!r} snap to the same graph node {a}: pick places farther apart")
-    if custom_search:
-        from vega_core.energy.physics import load_vehicle
-        from vega_core.planners.astar import ASTAR_CONFIG, OPTIMAL_CONFIG, SearchConfig, plan_search
-        from vega_core.planners.simulate import conditions
+    from vega_core.planners.warmup import COLD_NOTE, CompileTimer
 
-        base = ASTAR_CONFIG if args.planner == "astar" else OPTIMAL_CONFIG
-        cfg = SearchConfig(w_e=base.w_e if args.w_e is None else args.w_e,
-                           soc_bin_pct=base.soc_bin_pct if args.soc_bin is None else args.soc_bin,
-                           method="labels" if args.soc_bin is None else "binned")
-        graph, vp = conditions(graph, load_vehicle(args.vehicle), opts)
-        trip = plan_search(graph, a, b, vp, opts, cfg, planner=args.planner)
-    else:
-        trip = plan(graph, a, b, args.planner, args.vehicle, opts)
+    with CompileTimer(note=COLD_NOTE) as compiling:  # a first run compiles for 20-60 s: it says so, not silent
+        trip = _plan_trip(args, graph, a, b, opts, custom_search)
     label_endpoints(trip, pa, pb)
     _write_exports(args, trip)
     if args.json:
         print(trip.to_json())
     else:
         m = trip.metrics()
-        status = "feasible" if trip.feasible else f"INFEASIBLE: {trip.reason}"
-        print(f"{trip.planner} {trip.start.get('label', '')} -> {trip.goal.get('label', '')} ({trip.region}): {status}")
-        print(f"  {m['distance_km']:,.1f} km, driving {m['driving_h']:.2f} h + charging {m['charging_h']:.2f} h "
-              f"= {m['total_h']:.2f} h; {m['charging_stops']} stops (avg {m['avg_dwell_min']:.1f} min); "
-              f"{m['energy_kwh']:.1f} kWh ({m['intensity_wh_per_km']:.1f} Wh/km); min SoC {m['min_soc_pct']:.1f}%, "
-              f"arrival {m['arrival_soc_pct']:.1f}%; planned in {m['planning_s']:.3f} s")
-        for c in trip.charges():
+        took = f"planned in {m['planning_s']:.3f} s"
+        if compiling.seconds >= 0.5:
+            took += f" (of which {compiling.seconds:.1f} s compiling kernels, first run only)"
+        head = f"{trip.planner} {trip.start.get('label', '')} -> {trip.goal.get('label', '')} ({trip.region})"
+        if trip.feasible:
+            print(f"{head}: feasible")
+            print(f"  {m['distance_km']:,.1f} km, driving {m['driving_h']:.2f} h + charging {m['charging_h']:.2f} h "
+                  f"= {m['total_h']:.2f} h; {m['charging_stops']} stops (avg {m['avg_dwell_min']:.1f} min); "
+                  f"{m['energy_kwh']:.1f} kWh ({m['intensity_wh_per_km']:.1f} Wh/km); min SoC "
+                  f"{m['min_soc_pct']:.1f}%, arrival {m['arrival_soc_pct']:.1f}%; {took}")
+        else:  # no plan: the reason, and no metrics that would read like a trip
+            print(f"{head}: INFEASIBLE: {trip.reason}")
+            print(f"  no plan reaches the goal with these options; {took}")
+        for c in trip.charges() if trip.feasible else ():
             where = c["name"] or f"a site {_describe(graph, c['lat'], c['lon'])}"
             kw = f", {c['site_kw']:g} kW" if c.get("site_kw") else ""
             stalls = f", {c['stalls']} stalls" if c.get("stalls") else ""
             print(f"  charge at {where}{kw}{stalls}: {c['soc_in_pct']:.1f}% -> "
                   f"{c['soc_out_pct']:.1f}% ({c['dwell_min']:.1f} min)")
     return 0 if trip.feasible else 1
+
+
+def _plan_trip(args, graph, a: int, b: int, opts, custom_search: bool):
+    """The trip of ``vega plan``: the registry's planner, or the searches with ``--w-e`` / ``--soc-bin``."""
+    from vega_core.planners.api import plan
+
+    if custom_search:
+        from vega_core.planners.astar import ASTAR_CONFIG, OPTIMAL_CONFIG, SearchConfig, plan_search
+        from vega_core.planners.simulate import conditions
+        from vega_core.vehicles.load import load_vehicle
+
+        base = ASTAR_CONFIG if args.planner == "astar" else OPTIMAL_CONFIG
+        cfg = SearchConfig(w_e=base.w_e if args.w_e is None else args.w_e,
+                           soc_bin_pct=base.soc_bin_pct if args.soc_bin is None else args.soc_bin,
+                           method="labels" if args.soc_bin is None else "binned")
+        graph, vp = conditions(graph, load_vehicle(args.vehicle), opts)
+        return plan_search(graph, a, b, vp, opts, cfg, planner=args.planner)
+    return plan(graph, a, b, args.planner, args.vehicle, opts)
+
+
+def cmd_warmup(args) -> int:
+    import sys
+
+    from vega_core.planners.warmup import WARM_PLANNERS, warm_up
+
+    planners = tuple(args.planners) if args.planners else WARM_PLANNERS
+    print(f"compiling the kernels of {', '.join(planners)} into numba's cache (once per install) ...",
+          file=sys.stderr, flush=True)
+    r = warm_up(planners, progress=not args.quiet)
+    print(f"{r['kernels']} kernels cached in {r['seconds']:.1f} s ({r['compile_s']:.1f} s compiling)"
+          + (f"; not cached: {', '.join(r['cold_after'])}" if r["cold_after"] else ""))
+    return 0
 
 
 def cmd_bench(args) -> int:
@@ -241,6 +273,14 @@ def register(sub) -> None:
     p.add_argument("--geojson", metavar="FILE", help="write the route (per-vertex SoC) and chargers as GeoJSON")
     p.add_argument("--gpx", metavar="FILE", help="write the route and charging stops as GPX")
     p.set_defaults(func=cmd_plan)
+
+    w = sub.add_parser("warmup", help="compile the planners' kernels ahead of the first trip (scripts/setup runs it)",
+                       description="Plan small synthetic trips with every planner so that numba compiles and "
+                                   "caches each kernel now (20-60 s once per install) instead of on the first "
+                                   "'vega plan' or explorer plan.")
+    w.add_argument("--planners", nargs="+", help="only these planners (default: astar optimal dijkstra vega)")
+    w.add_argument("--quiet", action="store_true", help="no per-planner progress lines")
+    w.set_defaults(func=cmd_warmup)
 
     b = sub.add_parser("bench", help="benchmark the planners on the paper's routes (JSON + Markdown)",
                        description="Run every planner on SF->NY, Paris->Toulouse and Tokyo->Fukuoka and "

@@ -55,6 +55,7 @@ from vega_core.planners.simulate import (
     unreachable_reason,
 )
 from vega_core.planners.trip import PlanOptions, Trip
+from vega_core.vehicles.load import load_vehicle
 
 
 @dataclass(frozen=True)
@@ -169,7 +170,7 @@ def greedy_actions(graph: RoadGraph, start: int, goal: int, vehicle: VehiclePara
 @register_planner("dijkstra", "shortest-time Dijkstra + greedy charging (detour below reserve + 20 %, charge to cap)")
 def plan_dijkstra_greedy(graph: RoadGraph, start: int, goal: int, vehicle: VehicleParams | None = None,
                          options: PlanOptions = PlanOptions(), cfg: GreedyConfig = GREEDY_CONFIG) -> Trip:
-    vehicle = vehicle or physics.load_vehicle()
+    vehicle = vehicle or load_vehicle()
     with Timer() as t:
         actions, ok, reason = greedy_actions(graph, start, goal, vehicle, options, cfg)
     return build_trip(graph, "dijkstra", vehicle, options, start, goal, actions, feasible=ok, reason=reason,

@@ -65,8 +65,8 @@ class FuzzRow:
 
 def run_case(graph, case: FuzzCase, planners, vehicle=None, tol_rel: float = DEFAULT_TOL_REL) -> FuzzRow:
     """Run every planner on one case and list the violations of ``optimal`` (needs ``"optimal"``)."""
-    from vega_core.energy.physics import load_vehicle
     from vega_core.planners.registry import get_planner
+    from vega_core.vehicles.load import load_vehicle
 
     vehicle = vehicle or load_vehicle()
     row = FuzzRow(case)

@@ -49,7 +49,7 @@ def register_planner(name: str, description: str):
 
 
 def _default_vehicle():
-    from vega_core.energy.physics import load_vehicle
+    from vega_core.vehicles.load import load_vehicle
 
     return load_vehicle()
 

@@ -8,11 +8,11 @@ Edges: ``u -> v`` for every charger ``v`` (or the goal) that the fastest roads f
 (leaving ``u`` at the cap, the start at its SoC; reserve kept along the way), with the driving hours, the SoC those
 roads use and the most they draw before any point (%, terrain included). On that graph the label search finds the
 fastest plan over *continuous* departure SoCs on each charger's own curve (overheads, reserve, cap, arrival
-minimum): unlike a chain priced by "charge back to the cap" (:func:`~vega_core.planners.path_charging.charger_hops`)
+minimum): unlike a chain priced by "charge back to the cap" (:func:`~vega_core.planners.corridors.charger_hops`)
 it sees that a route with more chargers lets a slow-charging car charge only in the fast part of its curve.
 
 It is a corridor, not a plan: its road path is scheduled and refined by
-:func:`vega_core.planners.path_charging.repair` like the others (the stops it chose are not kept, and a site's
+:func:`vega_core.planners.repair.repair` like the others (the stops it chose are not kept, and a site's
 access legs are taken out of the road path: the schedule finds the site from its road node).
 """
 
@@ -25,7 +25,7 @@ from vega_core.energy.physics import VehicleParams
 from vega_core.geo import haversine_km
 from vega_core.graph.road_graph import RoadGraph
 from vega_core.planners import astar, label_kernel
-from vega_core.planners.path_charging import _charge_tree, tree_path
+from vega_core.planners.road_paths import _charge_tree, tree_path
 from vega_core.planners.simulate import charging_table, edge_model
 from vega_core.planners.trip import PlanOptions
 

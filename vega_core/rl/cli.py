@@ -50,9 +50,12 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "train", help="train the VEGA policy (behaviour cloning from the A* teacher, then masked PPO)",
         description="Phase A: behaviour cloning on teacher routes; Phase B: PPO with the 10-300 km curriculum "
-                    "then long routes. Configs: default (full run: 8 M PPO steps, capped at 110 min; 79 min measured on "
-                    "one thread of a 2-core CPU; the shipped assets/policy/vega_policy.pt), quick (13 min PPO time "
-                    "box; assets/policy/vega_policy_quick.pt), tiny (seconds, for tests). Options override the config.")
+                    "then long routes. Configs: realistic (the shipped assets/policy/vega_policy.pt: 24 library cars, "
+                    "terrain, site power, drawn reserves on the US under the realistic defaults, fine-tuned from the "
+                    "table2 policy; 45 min PPO time box), default (the paper's setting and Table II observation, one "
+                    "car: 8 M PPO steps capped at 110 min, 79 min measured on one thread of a 2-core CPU; "
+                    "assets/policy/vega_policy_table2.pt), quick (the same with a 13 min PPO time box; "
+                    "assets/policy/vega_policy_quick.pt), tiny (seconds, for tests). Options override the config.")
     p.add_argument("--config", default="default", choices=list(CONFIGS), help="named preset (default: default)")
     docs = _field_docs()
     for f in fields(Args):

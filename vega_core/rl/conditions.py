@@ -84,7 +84,7 @@ def training_vehicles(spec: str) -> list[VehicleParams]:
     100 km/h, the :data:`HELD_OUT` cars and their variants excluded; the shipped presets are not library cars),
     or a comma-separated list of vehicle names / preset keys / JSON files (:func:`load_vehicle`).
     """
-    from vega_core.energy.physics import load_vehicle
+    from vega_core.vehicles.load import load_vehicle
 
     spec = spec.strip()
     if not spec:

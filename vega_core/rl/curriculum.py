@@ -11,8 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vega_core.geo import EARTH_RADIUS_KM
-from vega_core.rl.features import GraphTables, _unit_xyz
+from vega_core.geo import EARTH_RADIUS_KM, unit_xyz
+from vega_core.rl.features import GraphTables
 
 STAGES_KM: tuple[float, ...] = (10.0, 25.0, 50.0, 100.0, 200.0, 300.0)  #: paper's six stages, km
 
@@ -25,7 +25,7 @@ class PairSampler:
 
         self.tables = tables
         self.nodes = tables.giant
-        self.xyz = _unit_xyz(tables.lat_deg[self.nodes], tables.lon_deg[self.nodes])
+        self.xyz = unit_xyz(tables.lat_deg[self.nodes], tables.lon_deg[self.nodes])
         self.tree = cKDTree(self.xyz)
 
     def sample(self, rng: np.random.Generator, d_km: float, tol: float = 0.2, tries: int = 64) -> tuple[int, int]:

@@ -77,8 +77,20 @@ def main(argv=None) -> int:
     ap.add_argument("--out", required=True, help="PNG file to write")
     ap.add_argument("--title", default="")
     a = ap.parse_args(argv)
-    doc = json.loads(Path(a.history).read_text())
-    hist = doc["history"] if isinstance(doc, dict) else doc
+    src = Path(a.history)
+    try:
+        doc = json.loads(src.read_text())
+    except FileNotFoundError:
+        ap.exit(2, f"curves: error: {src} does not exist; give the .history.json written beside a trained policy "
+                   "(e.g. assets/policy/vega_policy.history.json)\n")
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        ap.exit(2, f"curves: error: {src} is not a readable training history ({exc})\n")
+    hist = doc.get("history") if isinstance(doc, dict) else doc
+    if not isinstance(hist, list) or not hist:
+        ap.exit(2, f"curves: error: {src} holds no training history (expected a list of update records under "
+                   "'history')\n")
+    if Path(a.out).resolve() == src.resolve():
+        ap.exit(2, "curves: error: --out is the history file itself; give a .png path\n")
     print(plot_history(hist, Path(a.out), a.title))
     return 0
 

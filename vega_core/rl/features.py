@@ -24,7 +24,7 @@ import numpy as np
 from numba import njit
 
 from vega_core.energy.physics import CHARGE_CAP_PCT, CHARGE_STEP_PCT, VehicleParams
-from vega_core.geo import EARTH_RADIUS_KM, haversine_km
+from vega_core.geo import EARTH_RADIUS_KM, haversine_km, unit_xyz
 
 K_NEIGHBOURS = 8  #: candidate moves per node (paper K)
 N_ACTIONS = K_NEIGHBOURS + 1  #: 8 moves + charge
@@ -234,7 +234,7 @@ class GraphTables:
         is_chg = np.zeros(n, dtype=bool)
         is_chg[np.asarray(graph.charger_node, dtype=np.int64)] = True
         if is_chg.any():
-            xyz = _unit_xyz(lat, lon)
+            xyz = unit_xyz(lat, lon)
             chord, _ = cKDTree(xyz[is_chg]).query(xyz)
             d_chg = 2.0 * EARTH_RADIUS_KM * np.arcsin(np.clip(chord / 2.0, 0.0, 1.0))
             d_chg[is_chg] = 0.0
@@ -542,10 +542,3 @@ def normalise(x: np.ndarray) -> np.ndarray:
     if w > OBS_DIM:
         y[..., 30] = np.minimum(x[..., 30] / 10.0, 3.0)
     return y.astype(np.float32)
-
-
-def _unit_xyz(lat_deg: np.ndarray, lon_deg: np.ndarray) -> np.ndarray:
-    lat = np.radians(lat_deg)
-    lon = np.radians(lon_deg)
-    c = np.cos(lat)
-    return np.stack([c * np.cos(lon), c * np.sin(lon), np.sin(lat)], axis=-1)

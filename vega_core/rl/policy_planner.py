@@ -21,16 +21,16 @@
   Fourth round: ``strand_guard`` (:data:`STRAND_GUARD`; while the SoC does not reach the nearest charger ahead,
   away from a charger only the drive-to-charger macro is allowed).
   Issue 15, the stop schedule (:data:`CHARGE_SCHEDULE`): the policy chooses the road path and where about to
-  charge; :func:`vega_core.planners.path_charging.repair` then gives that path the fastest stops (an exact sweep
+  charge; :func:`vega_core.planners.repair.repair` then gives that path the fastest stops (an exact sweep
   over the chargers on it, departure SoCs 0.25 % apart), re-routes the fastest roads between consecutive stops
-  and schedules again while that shortens the trip (:data:`~vega_core.planners.path_charging.SHORTCUT_ROUNDS`).
+  and schedules again while that shortens the trip (:data:`~vega_core.planners.repair.SHORTCUT_ROUNDS`).
   The schedule is kept when it is faster than the policy's own stops, or when the policy did not arrive (its
   path is then cut where it came closest to the goal and completed by the fastest roads from there: a depletion
   the schedule can avoid is no failure). Later rounds also skip stops off the best corridor (``DROP_TRIES``).
   Third session: the repair also changes the roads (the fastest roads one charge covers between stops), tries
   other corridors where the policy's drives more than 2 % longer than the fastest roads (the time-to-goal of the
   roll-out gives that figure), and replaces a path with no schedule by the path of the highest charge, so that
-  ``vega`` arrives wherever a plan exists (the steps: :func:`~vega_core.planners.path_charging.repair`).
+  ``vega`` arrives wherever a plan exists (the steps: :func:`~vega_core.planners.repair.repair`).
   The trip's ``options["stops_from"]`` says which stops were kept (``"schedule"`` or ``"policy"``),
   ``options["corridor"]`` where the kept road path came from, and ``options["policy_outcome"]`` how the policy's
   own roll-out ended. Tuning set (above): mean trip time 22.04 h without, 21.43 h with the schedule (one round:
@@ -57,8 +57,9 @@ import os
 import time
 from pathlib import Path
 
-from vega_core.planners.path_charging import fastest_path, repair
 from vega_core.planners.registry import register_planner
+from vega_core.planners.repair import repair
+from vega_core.planners.road_paths import fastest_path
 from vega_core.planners.simulate import CHARGE, build_trip, charging_table, edge_model, point_text
 from vega_core.planners.trip import PlanOptions, Trip
 from vega_core.rl import DEFAULT_POLICY, PAPER_POLICY
@@ -75,7 +76,7 @@ STRAND_GUARD = True  #: ``vega``: go to a charger when the SoC does not reach th
 #: until N_max on one tuning pair, seed 7 pair 25, for all three tuning cars)
 LOOP_GUARD = "repeat"
 #: ``vega``: the policy's road path gets the fastest stops on it, then the fastest roads between those stops
-#: (:func:`vega_core.planners.path_charging.repair`; issue 15 tuning set: 22.04 -> 21.43 h mean trip time)
+#: (:func:`vega_core.planners.repair.repair`; issue 15 tuning set: 22.04 -> 21.43 h mean trip time)
 CHARGE_SCHEDULE = True
 _TABLES: dict[tuple, GraphTables] = {}
 _ACTORS: dict[str, tuple] = {}
@@ -182,7 +183,7 @@ def rollout(graph, start: int, goal: int, vehicle, options: PlanOptions, *, loop
              "stations_folded": not fold.identity, "policy_outcome": outcome, "stops_from": "policy", "corridor": "policy"}
     trip = None
     if charge_schedule:
-        # the fastest stops on the policy's road path, then on the fastest roads between them (path_charging.repair);
+        # the fastest stops on the policy's road path, then on the fastest roads between them (repair.repair);
         # kept when faster than the policy's own stops, or when the policy itself did not arrive
         fast_h = float(env.t2g[fstart]) if env.t2g is not None and math.isfinite(env.t2g[fstart]) else None
         info: dict = {}

@@ -139,13 +139,13 @@ class TrainingSetup:
 
     @classmethod
     def build(cls, args: Args, graph=None) -> TrainingSetup:
-        from vega_core.energy.physics import load_vehicle
         from vega_core.planners.simulate import charging_table
         from vega_core.planners.trip import PlanOptions
         from vega_core.rl.curriculum import Curriculum, PairSampler
         from vega_core.rl.features import GraphTables, obs_dim, vehicle_features
         from vega_core.rl.policy_planner import folded_view
         from vega_core.rl.reward import RewardConfig
+        from vega_core.vehicles.load import load_vehicle
 
         if args.setting not in ("paper", "default"):
             raise ValueError(f"setting must be 'paper' or 'default', got {args.setting!r}")

@@ -1,4 +1,9 @@
-"""``vega vehicles build``: the library of presets, built from the joined sources into the user cache.
+"""``vega vehicles build``: the library of presets, built from the joined sources.
+
+The built library ships with VEGA (``assets/vehicles/library.json``, read by :mod:`vega_core.vehicles.library`
+through :func:`vega_core.paths.asset`): nothing here runs when a vehicle is listed, shown or resolved. This
+module rebuilds it from the sources (``VEGA_MIRROR`` or their public origins) for ``vega vehicles build --out
+FILE``; ``tests/test_vehicles_shipped.py`` checks that a rebuild from the mirror is byte for byte the shipped file.
 
 For every resolved :class:`vega_core.vehicles.join.Decision`:
 
@@ -17,16 +22,17 @@ For every resolved :class:`vega_core.vehicles.join.Decision`:
    coast-down's. With no dimensions, ``A = (Cd A) / Cd`` when open-ev-data publishes Cd, else the median ``A``
    of the library's presets of the same EPA vehicle type (car / truck).
 4. ``eta``, ``mu``, ``P_aux_w``, ``charger_efficiency``: the drivetrain rule (:mod:`vega_core.vehicles.rules`).
+5. ``connectors``: the North American plugs (:func:`vega_core.vehicles.connectors.library_connectors`): the DC
+   plug family of the joined chargeprice record (``dc_charger.ports``), else the rule; Tesla NACS; AC Type 1.
 
-Every preset lists its sources row by row (file, row id, fields taken). The library is written atomically to
-``$VEGA_CACHE/vehicles/library-<key>.json``; the key hashes :data:`BUILD_VERSION`, the inputs' sha256, the
-decisions, the rules and the builder's code, so a change to any of them rebuilds on next use.
+Every preset lists its sources row by row (file, row id, fields taken); ``inputs`` records the size and sha256
+of each source file. :func:`library_text` is the shipped file's one serialisation (the build's time and
+duration left out, one record a line), so a rebuild of unchanged inputs gives the same bytes.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import statistics
 import time
@@ -36,9 +42,9 @@ import numpy as np
 
 from vega_core.energy.physics import VehicleParams
 from vega_core.io import atomic_write_text, strict_json
-from vega_core.paths import cache_dir
 from vega_core.vehicles import rules
-from vega_core.vehicles.join import DECISIONS, JoinReport, Resolved, join_all
+from vega_core.vehicles.connectors import library_connectors
+from vega_core.vehicles.join import JoinReport, Resolved, join_all
 from vega_core.vehicles.roadload import LB_KG, V_FIT_HI_MS, V_FIT_LO_MS, fit_roadload
 from vega_core.vehicles.sources import (
     CP_FILE,
@@ -53,43 +59,12 @@ from vega_core.vehicles.sources import (
     load_sources,
 )
 
-#: bump when the built presets change for the same inputs (stale libraries rebuild automatically)
-BUILD_VERSION = 1
-
-
-def library_dir() -> Path:
-    """Folder of built libraries (created on demand)."""
-    p = cache_dir() / "vehicles"
-    p.mkdir(parents=True, exist_ok=True)
-    return p
-
-
-def _rules_digest() -> dict:
-    return {"drivetrain": {k: dataclasses.asdict(v) for k, v in rules.DRIVETRAIN_RULES.items()},
-            "frontal_area_factor": rules.FRONTAL_AREA_FACTOR, "generic_soc": rules.GENERIC_CURVE_SOC,
-            "generic_min_kw": rules.GENERIC_CURVE_MIN_KW, "fit_kmh": (V_FIT_LO_MS * 3.6, V_FIT_HI_MS * 3.6)}
-
-
-def _code_digest() -> str:
-    """sha256 of the modules that make the presets (a code change rebuilds the library; it takes ~1 s)."""
-    from vega_core.vehicles import join, roadload, sources
-
-    h = hashlib.sha256()
-    for mod in (join, roadload, rules, sources):
-        h.update(Path(mod.__file__).read_bytes())
-    h.update(Path(__file__).read_bytes())
-    return h.hexdigest()
-
-
-def library_key(identity: dict) -> str:
-    """Cache key of the library for these inputs (see the module docstring)."""
-    parts = {"v": BUILD_VERSION, "inputs": identity, "decisions": [repr(d) for d in DECISIONS],
-             "rules": _rules_digest(), "code": _code_digest()}
-    return hashlib.sha256(json.dumps(parts, sort_keys=True, default=str).encode()).hexdigest()[:16]
-
-
-def library_path(identity: dict) -> Path:
-    return library_dir() / f"library-{library_key(identity)}.json"
+#: bump when the built presets change for the same inputs (then rebuild the shipped library with --out)
+BUILD_VERSION = 2
+#: keys of :func:`build_library`'s result that describe the run, not the vehicles (not in the shipped file)
+RUN_KEYS = ("built_at", "build_s")
+#: top-level lists of the library written one record a line (:func:`library_text`)
+_LINE_LISTS = ("presets", "refused", "left_out")
 
 
 # ---------------------------------------------------------------------------- curves
@@ -211,10 +186,12 @@ def build_preset(res: Resolved, generic: dict) -> dict:
         sources.append(_src(OED_SOURCE, OED_FILE, cd_row.src_file, _oed_key(cd_row), ["cd_published (check only)"]))
     sources.append({"rule": f"drivetrain {drivetrain}", "fields": ["eta", "mu", "P_aux_w", "charger_efficiency"],
                     "key": rule.basis})
+    plugs, plug_sources = library_connectors(d.make, d.model, cp.id if cp else None, cp.dc_ports if cp else ())
+    sources += plug_sources
     params = {"eta": rule.eta, "mu": rule.mu, "P_aux_w": rule.P_aux_w, "battery_kwh": float(battery),
               "dc_max_kw": float(dc_max), "charge_curve": [list(p) for p in curve],
               "charger_efficiency": rule.charger_efficiency, "Crr": fit.Crr, "m_kg": round(m_kg, 1),
-              "name": d.name}
+              "name": d.name, "connectors": list(plugs)}
     return {
         "key": d.key, "name": d.name, "make": d.make, "model": d.model, "variant": d.variant, "model_year": d.year,
         "drivetrain": drivetrain, "vehicle_type": rows[0].vehicle_type, "default": d.default, "note": d.note,
@@ -240,7 +217,14 @@ def _finish(entry: dict) -> dict:
 
 
 def build_library(src: Sources | None = None) -> dict:
-    """Join, fit and assemble every preset; returns the library dict (not written; see :func:`load_or_build`)."""
+    """Join, fit and assemble every preset from the sources (:func:`~vega_core.vehicles.sources.load_sources`:
+    ``VEGA_MIRROR`` or download); returns the library dict (nothing written; see :func:`write_library`).
+
+    Raises
+    ------
+    vega_core.data.sources.SourceError
+        when an input is not in ``VEGA_MIRROR`` and cannot be fetched.
+    """
     t0 = time.perf_counter()
     src = src or load_sources()
     rep: JoinReport = join_all(src)
@@ -278,25 +262,33 @@ def build_library(src: Sources | None = None) -> dict:
     }
 
 
-def load_or_build(force: bool = False) -> tuple[dict, Path]:
-    """The cached library for the current inputs, built (and cached atomically) when missing or ``force``.
+def shipped_form(lib: dict) -> dict:
+    """``lib`` as the shipped file holds it: without :data:`RUN_KEYS`, JSON types only (lists, not tuples)."""
+    return json.loads(library_text(lib))
 
-    Raises
-    ------
-    vega_core.data.sources.SourceError
-        when an input is not in ``VEGA_MIRROR`` and cannot be fetched.
-    """
-    from vega_core.data.sources import source_identity
 
-    identity = {k: source_identity(k) for k in (EPA_SOURCE, OED_SOURCE, CP_SOURCE)}
-    path = library_path(identity)
-    if path.is_file() and not force:
-        try:
-            lib = json.loads(path.read_text(encoding="utf-8"))
-            if lib.get("build_version") == BUILD_VERSION and lib.get("inputs") == identity:
-                return lib, path
-        except (OSError, ValueError):
-            pass  # corrupt or half-written by an old version: rebuild
-    lib = build_library()
-    atomic_write_text(path, strict_json(lib, indent=1))
-    return lib, path
+def library_text(lib: dict) -> str:
+    """The shipped serialisation of a library: compact strict JSON (ASCII), :data:`RUN_KEYS` left out, one
+    top-level key a line and one record of ``presets`` / ``refused`` / ``left_out`` a line (readable diffs)."""
+    def one(x) -> str:
+        return strict_json(x, indent=None, separators=(",", ":"))
+
+    lines = []
+    items = [(k, v) for k, v in lib.items() if k not in RUN_KEYS]
+    for i, (k, v) in enumerate(items):
+        end = "," if i < len(items) - 1 else ""
+        if k in _LINE_LISTS and isinstance(v, list) and v:
+            lines.append(f"{one(k)}:[")
+            lines += [one(x) + ("," if j < len(v) - 1 else "") for j, x in enumerate(v)]
+            lines.append("]" + end)
+        else:
+            lines.append(f"{one(k)}:{one(v)}{end}")
+    return "{\n" + "\n".join(lines) + "\n}\n"
+
+
+def write_library(lib: dict, out: str | Path) -> Path:
+    """Write :func:`library_text` of ``lib`` to ``out`` atomically (folders created); returns the path."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out, library_text(lib))
+    return out

@@ -1,16 +1,22 @@
-"""``vega vehicles``: build, list, show and validate the vehicle library.
+"""``vega vehicles``: list, show, validate and rebuild the vehicle library.
 
 Subcommands
 -----------
-``vega vehicles build [--force]``              join the sources into presets (cached in ``$VEGA_CACHE/vehicles``)
-``vega vehicles list [--search TEXT] [--json]`` the shipped presets and the library (every key with ``--json``)
-``vega vehicles show NAME [--json]``            one vehicle with its sources, row by row
-``vega vehicles validate [--out PATH]``         EPA UDDS / HWFET energy of every preset, kWh/100 mi (battery,
-                                               wall); default ``$VEGA_CACHE/runs/vehicles.md`` (``--json-out``)
+``vega vehicles list [--search TEXT] [--json]``
+    the shipped presets and the library (every key with ``--json``)
+``vega vehicles show NAME [--json]``
+    one vehicle with its plugs (``connectors``, and per market by the rule) and its sources, row by row
+``vega vehicles validate [--out PATH]``
+    EPA UDDS / HWFET energy of every preset, kWh/100 mi (battery, wall); default
+    ``$VEGA_CACHE/runs/vehicles.md`` (``--json-out``)
+``vega vehicles build [--out FILE]``
+    rebuild the library from its sources and compare it with the shipped one; written only to ``--out FILE``
 
-``NAME`` is anything ``--vehicle`` takes: a preset key, a model name (``"ioniq 5"``), words (``"i4 m50 20"``), or a
-JSON file. The library needs its sources (``VEGA_MIRROR``, see ``vega data sources``); ``docs/vehicles.md`` says
-how the presets are made.
+``NAME`` is anything ``--vehicle`` takes: a preset key, a model name (``"ioniq 5"``), words or word starts
+(``"i4 m50 20"``, ``"BMW i3"``), or a JSON file. The library ships with VEGA (``assets/vehicles/library.json``):
+list, show and ``--vehicle`` need no data; ``build`` needs the sources (``VEGA_MIRROR``, see ``vega data
+sources``) and ``validate`` the EPA cycles (``cycles-epa``). ``docs/vehicles.md`` says how the presets are made.
+Piped or redirected, ``list`` prints one vehicle a line (header first), nothing wrapped.
 """
 
 from __future__ import annotations
@@ -21,17 +27,51 @@ from pathlib import Path
 from vega_core.io import finite_float, strict_json
 
 
-def _cmd_build(args) -> int:
-    from vega_core.vehicles.build import load_or_build
+def _diff(old: list[dict], new: list[dict]) -> dict[str, list[str]]:
+    """Preset keys added, removed and changed from ``old`` to ``new``."""
+    a, b = {p["key"]: p for p in old}, {p["key"]: p for p in new}
+    return {"added": [k for k in b if k not in a], "removed": [k for k in a if k not in b],
+            "changed": [k for k in b if k in a and a[k] != b[k]]}
 
-    lib, path = load_or_build(force=args.force)
+
+def _cmd_build(args) -> int:
+    from vega_core.data.sources import SourceError
+    from vega_core.vehicles.build import build_library, library_text, shipped_form, write_library
+    from vega_core.vehicles.library import library_file
+
+    try:
+        lib = build_library()
+    except SourceError as exc:
+        raise SourceError(f"vega vehicles build rebuilds the library from its sources and cannot read them ({exc}); "
+                          f"the shipped library ({library_file()}) needs none: vega vehicles list / show and "
+                          f"--vehicle work without them") from exc
     presets = lib["presets"]
     models = {(p["make"], p["model"]) for p in presets}
     measured = sum(p["charge_curve_kind"] == "measured" for p in presets)
     print(f"{len(presets)} presets ({len(models)} models, {measured} with a measured charging curve), "
-          f"{len(lib['refused'])} refused, {len(lib['left_out'])} EPA models left out -> {path}")
+          f"{len(lib['refused'])} refused, {len(lib['left_out'])} EPA models left out ({lib['build_s']:.1f} s)")
     for r in lib["refused"]:
         print(f"  refused {r['key']}: {r['reason']}")
+    shipped = library_file()
+    try:
+        same = shipped.read_text(encoding="utf-8") == library_text(lib)
+    except OSError:
+        same = None
+    if same:
+        print(f"identical to the shipped library ({shipped})")
+    elif same is None:
+        print(f"no shipped library to compare with ({shipped} is missing)")
+    else:
+        from vega_core.vehicles.library import load_library
+
+        d = _diff(load_library()["presets"], shipped_form(lib)["presets"])
+        parts = [f"{len(v)} {k} ({', '.join(v[:5])}{', ...' if len(v) > 5 else ''})" for k, v in d.items() if v]
+        print(f"differs from the shipped library ({shipped}): "
+              + ("; ".join(parts) if parts else "the same presets, other fields differ (inputs, rules, refusals)"))
+    if args.out:
+        print(f"-> {write_library(lib, args.out)}")
+    elif not same:
+        print("nothing written: pass --out FILE (--out " + str(shipped) + " replaces the shipped library)")
     return 0
 
 
@@ -41,23 +81,58 @@ def _entries(args):
     return search(args.search, catalog()) if args.search else catalog()
 
 
+_SHORT_PLUG = {"Type 1 (AC)": "T1", "Type 2 (AC)": "T2"}
+
+
+def _plugs(v) -> str:
+    """The vehicle's plugs in one word (``CCS1+T1``; ``any`` when unknown): one row per line when piped."""
+    return "+".join(_SHORT_PLUG.get(c, c) for c in v.connectors) or "any"
+
+
+def _by_market(e) -> str:
+    """The plugs of the car in each market (the market rule), with the North American NACS adapter rule."""
+    from vega_core.vehicles.connectors import MARKETS, NACS, NORTH_AMERICA, accepted_connectors
+
+    parts = []
+    for m in MARKETS:
+        plain = accepted_connectors(e, m)
+        extra = [c for c in accepted_connectors(e, m, adapters=True) if c not in plain] if m == NORTH_AMERICA else []
+        parts.append(f"{m}: {', '.join(plain)}" + (f" (+ {', '.join(extra)} with the maker's adapter)" if extra
+                                                   and extra == [NACS] else ""))
+    return "; ".join(parts)
+
+
+def _row(e) -> list[str]:
+    v = e.vehicle
+    return [e.key, str(e.model_year or "-"), e.drivetrain or "-", f"{v.battery_kwh:g}",
+            f"{v.dc_max_kw:g}" if v.dc_max_kw else "-", f"{v.m_kg:.0f}", f"{v.Cd * v.A_m2:.3f}", f"{v.Crr:.4f}",
+            e.info.get("charge_curve_kind", "paper"), _plugs(v)]
+
+
 def _cmd_list(args) -> int:
     entries = _entries(args)
     if args.json:
         print(strict_json([e.summary() for e in entries], indent=1))
         return 0
+    from vega_core.data.cli import is_terminal, plain_rows
+
+    if not is_terminal():  # a pipe or a file: one vehicle a line, whole keys, never wrapped
+        import sys
+
+        sys.stdout.write(plain_rows(
+            ["key", "year", "drive", "B_kWh", "DC_kW", "m_kg", "CdA_m2", "Crr", "curve", "plugs", "default", "name"],
+            [[*_row(e), "yes" if e.default else "-", e.name] for e in entries]))
+        return 0
     from rich.console import Console
     from rich.table import Table
 
     t = Table(title=f"VEGA vehicles ({len(entries)})" + (f" matching {args.search!r}" if args.search else ""))
-    for c in ("key", "year", "drive", "B kWh", "DC kW", "m kg", "Cd·A m²", "Crr", "curve"):
+    t.add_column("key", no_wrap=True)  # a key is never split (the other columns give way)
+    for c in ("year", "drive", "B kWh", "DC kW", "m kg", "Cd·A m²", "Crr", "curve", "plugs"):
         t.add_column(c, overflow="fold")
     for e in entries:
-        v = e.vehicle
-        kind = e.info.get("charge_curve_kind", "paper")
-        t.add_row(e.key + (" *" if e.default else ""), str(e.model_year or "-"), e.drivetrain or "-",
-                  f"{v.battery_kwh:g}", f"{v.dc_max_kw:g}" if v.dc_max_kw else "-", f"{v.m_kg:.0f}",
-                  f"{v.Cd * v.A_m2:.3f}", f"{v.Crr:.4f}", kind)
+        r = _row(e)
+        t.add_row(r[0] + (" *" if e.default else ""), *r[1:])
     Console().print(t)
     print("* the preset a bare model name resolves to; 'vega vehicles show KEY' gives the sources")
     return 0
@@ -69,7 +144,7 @@ def _cmd_show(args) -> int:
     from vega_core.vehicles.library import Entry, resolve
 
     if _P(args.name).is_file() or _P(args.name).is_dir() or _P(args.name).suffix.lower() == ".json":
-        from vega_core.energy.physics import load_vehicle  # a file (its errors are load_vehicle's)
+        from vega_core.vehicles.load import load_vehicle  # a file (its errors are load_vehicle's)
 
         vp = load_vehicle(args.name)
         e = Entry(key=_P(args.name).stem, name=vp.name, vehicle=vp,
@@ -91,6 +166,9 @@ def _cmd_show(args) -> int:
         if v is None:
             continue
         t.add_row(k, f"{v:.4g}" if isinstance(v, float) else str(v))
+    t.add_row("connectors", ", ".join(e.vehicle.connectors) or "unknown (any plug)")
+    if e.vehicle.connectors:
+        t.add_row("plugs by market", _by_market(e))
     if "fit" in s:
         f = s["fit"]
         t.add_row("coast-down fit", f"A, B, C = {', '.join(f'{x:.4g}' for x in f['epa_abc'])} (lbf, mph); residual "
@@ -118,12 +196,11 @@ def _out_path(out: str | None) -> Path:
 
 def _cmd_validate(args) -> int:
     from vega_core.io import atomic_write_texts
-    from vega_core.vehicles.build import load_or_build
     from vega_core.vehicles.cycles import validate, validation_markdown
-    from vega_core.vehicles.library import catalog
+    from vega_core.vehicles.library import catalog, load_library
 
     md_path = _out_path(args.out)  # tracked results are only replaced with an explicit --out
-    lib, _ = load_or_build()
+    lib = {**load_library(), "built_at": "shipped assets/vehicles/library.json"}
     rows = validate(catalog(), aux_w=args.aux_w)
     files = [(md_path, validation_markdown(rows, lib))]
     if args.json_out:
@@ -142,17 +219,24 @@ def _cmd_validate(args) -> int:
 
 def register(subparsers) -> None:
     """Add the ``vehicles`` command group."""
-    p = subparsers.add_parser("vehicles", help="the vehicle library: build, list, show, validate",
-                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = subparsers.add_parser("vehicles", help="the vehicle library: list, show, validate, rebuild",
+                              description=__doc__.replace("``", ""),  # plain text, not RST
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="vehicles_command", metavar="SUBCOMMAND")
     p.set_defaults(func=lambda a: (p.print_help(), 0)[1])
 
-    b = sub.add_parser("build", help="build the library from the EPA, open-ev-data and chargeprice sources")
-    b.add_argument("--force", action="store_true", help="rebuild even when cached")
+    b = sub.add_parser("build", help="rebuild the library from the EPA, open-ev-data and chargeprice sources",
+                       description="Rebuild the vehicle library from its sources (VEGA_MIRROR or their public "
+                                   "origins) and compare it with the shipped one. Nothing is written without "
+                                   "--out; --out assets/vehicles/library.json replaces the shipped library.")
+    b.add_argument("--out", default=None, metavar="FILE", help="write the rebuilt library (JSON) to FILE")
+    b.add_argument("--force", action="store_true", help=argparse.SUPPRESS)  # old scripts: every build rebuilds
     b.set_defaults(func=_cmd_build)
 
     s = sub.add_parser("list", help="list the vehicles (shipped presets and library)")
-    s.add_argument("--search", default=None, metavar="TEXT", help="only vehicles whose name holds every word")
+    s.add_argument("--search", default=None, metavar="TEXT",
+                   help="only vehicles where every word of TEXT starts a word of the key, make, model, variant "
+                        "or year ('BMW i3', 'ioniq 5')")
     s.add_argument("--json", action="store_true", help="print JSON, every key of 'show --json' per vehicle")
     s.set_defaults(func=_cmd_list)
 
@@ -160,7 +244,7 @@ def register(subparsers) -> None:
     h.add_argument("name", help="preset key, model name (e.g. 'ioniq 5'), words, or a JSON file")
     h.add_argument("--json", action="store_true",
                    help="print JSON (name, model_year, Cd, A_m2, Crr, m_kg, eta, mu, P_aux_w, B_kwh, dc_max_kw, "
-                        "charge_curve, charger_efficiency, sources, ...)")
+                        "charge_curve, charger_efficiency, connectors, sources, ...)")
     h.set_defaults(func=_cmd_show)
 
     v = sub.add_parser("validate", help="EPA UDDS/HWFET energy of every preset (battery and wall, kWh/100 mi)")

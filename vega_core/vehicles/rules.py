@@ -20,7 +20,7 @@ Model 3 in the mirror, ``vehicles/fastsim_2022_Tesla_Model_3_RWD.csv``):
   ``auxKw = 0.25`` kW of the 2022 Model 3, is what ``vega vehicles validate`` uses.
 
 A PINO estimate from the user's own logs replaces ``eta``, ``mu`` and ``P_aux_w`` (a vehicle file
-``{"preset": NAME, "eta": ..., "mu": ..., "P_aux_w": ...}``, see :func:`vega_core.energy.physics.load_vehicle`).
+``{"preset": NAME, "eta": ..., "mu": ..., "P_aux_w": ...}``, see :func:`vega_core.vehicles.load.load_vehicle`).
 """
 
 from __future__ import annotations

@@ -107,6 +107,10 @@ class CpRow:
     """DC charging curve, (SoC %, kW) points"""
     default_curve: bool
     """True when chargeprice marks the curve as its generic default (not measured for this car)"""
+    dc_ports: tuple[str, ...] = ()
+    """chargeprice's ``dc_charger.ports`` (plug families: ``ccs``, ``chademo``, ``tesla_suc``, ``tesla_ccs``)"""
+    ac_ports: tuple[str, ...] = ()
+    """chargeprice's ``ac_charger.ports`` (``type1``, ``type2``: mostly the European version)"""
 
     @property
     def measured_curve(self) -> bool:
@@ -179,7 +183,9 @@ def read_cp(path: str | Path) -> list[CpRow]:
             variant=str(x.get("variant") or "").strip(), release_year=int(year) if year is not None else None,
             kind=str(x.get("type") or ""), usable_kwh=_num(x.get("usable_battery_size")),
             dc_max_kw=_num(dc.get("max_power")), curve=curve,
-            default_curve=bool(dc.get("is_default_charging_curve"))))
+            default_curve=bool(dc.get("is_default_charging_curve")),
+            dc_ports=tuple(str(p) for p in dc.get("ports") or ()),
+            ac_ports=tuple(str(p) for p in (x.get("ac_charger") or {}).get("ports") or ())))
     return out
 
 
