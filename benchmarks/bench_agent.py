@@ -11,16 +11,18 @@ planning time; gaps are ``total_h / total_h(reference) - 1`` on trips where both
 Usage::
 
     VEGA_MIRROR=../shared/data .venv/bin/python benchmarks/bench_agent.py [--pairs 50] [--policy FILE] \
-        [--region us|fr|jp] [--setting default|flat|paper] [--out benchmarks/results/agent.json]
+        [--region us|fr|jp] [--setting default|flat|paper] [--out benchmarks/results/agent_us.json]
 
     # zero-shot sets (30 pairs each, 300-1200 km, seeds ZERO_SHOT_SEEDS)
     .venv/bin/python benchmarks/bench_agent.py --region fr --pairs 30 --no-named \
-        --planners vega vega-raw optimal --out benchmarks/results/agent_zeroshot_fr.json
+        --planners vega vega-norepair vega-raw optimal --out benchmarks/results/agent_fr.json
 
 ``--setting default`` (the default) runs every planner under the realistic defaults (``PlanOptions()``: 10 %
 reserve and arrival, 5 min per stop, site power, the most recent charger list, grade-aware energy);
 ``--setting flat`` the same on flat roads; ``--setting paper`` under ``PlanOptions.paper()``. Writes ``$VEGA_CACHE/runs/bench_agent/agent-<setting>.json`` and ``.md`` unless
-``--out`` names the file (pass ``benchmarks/results/agent.json`` to replace the tracked results).
+``--out`` names the file (pass ``benchmarks/results/agent_us.json``, ``agent_fr.json``, ``agent_jp.json``,
+``agent_us_paper.json`` or ``agent_us_failure_finders.json`` to replace the tracked results: see
+``benchmarks/results/README.md``).
 """
 
 from __future__ import annotations
@@ -41,10 +43,10 @@ sys.path.insert(0, str(ROOT))
 
 from _results import write_json_md  # noqa: E402  (benchmarks/, beside this script)
 
-from vega_core.energy.physics import load_vehicle  # noqa: E402
 from vega_core.graph import load_region  # noqa: E402
 from vega_core.planners.registry import get_planner  # noqa: E402
 from vega_core.planners.trip import PlanOptions  # noqa: E402
+from vega_core.vehicles.load import load_vehicle  # noqa: E402
 
 NAMED = (("sf-ny", "us", (37.7749, -122.4194), (40.7128, -74.0060)),
          ("paris-toulouse", "fr", (48.8566, 2.3522), (43.6047, 1.4442)),
@@ -224,11 +226,11 @@ def node_latlon(graph, node: int) -> list[float]:
 
 def pair_record(graph, s: int, t: int, d_km: float, row: dict, vp, opts) -> dict:
     """The ``"pair"`` entry of a result row; where a planner of the row did not arrive, also ``plan_exists``:
-    whether any plan keeps the reserve and the arrival minimum (:func:`~vega_core.planners.path_charging.rescue_path`,
+    whether any plan keeps the reserve and the arrival minimum (:func:`~vega_core.planners.road_paths.rescue_path`,
     exact: the path of the highest charge), so that a failure on a trip with no plan is told apart."""
     out = {"start": s, "goal": t, "d_km": d_km, "start_latlon": node_latlon(graph, s), "goal_latlon": node_latlon(graph, t)}
     if any(isinstance(v, dict) and not v.get("feasible") and not v.get("timed_out") for v in row.values()):
-        from vega_core.planners.path_charging import rescue_path
+        from vega_core.planners.road_paths import rescue_path
         from vega_core.planners.simulate import conditions
 
         g2, vp2 = conditions(graph, vp, opts)

@@ -2,11 +2,12 @@
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_cli_startup.py [--runs 9] [--out benchmarks/results/cli_startup.json]
+    .venv/bin/python benchmarks/bench_cli_startup.py [--runs 9] [--busy 4] [--out benchmarks/results/cli_startup.json]
 
 Medians of ``--runs`` fresh processes (the machine is shared: the load average is recorded). Writes
 ``$VEGA_CACHE/runs/bench_cli_startup/cli_startup.json`` unless ``--out`` names the file. Target (issue 14):
-``vega --help`` < 0.3 s, and neither command imports torch.
+``vega --help`` < 0.3 s, and neither command imports torch; issue 29: nor numpy, and measured under load too
+(``--busy N`` runs N busy-looping processes during the measurement, so the load is ~N on top of the machine's).
 """
 
 from __future__ import annotations
@@ -24,19 +25,32 @@ COMMANDS = {"vega --help": ["--help"], "vega plan --help": ["plan", "--help"], "
             "vega batch --help": ["batch", "--help"]}
 PROBE = ("import sys; from vega_core.cli import main\n"
          "try:\n    main({argv!r})\nexcept SystemExit:\n    pass\n"
-         "print('HEAVY', sorted(m for m in ('torch', 'numba', 'scipy', 'viser') if m in sys.modules))")
+         "print('HEAVY', sorted(m for m in ('numpy', 'torch', 'numba', 'scipy', 'viser') if m in sys.modules))")
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=9)
+    ap.add_argument("--busy", type=int, default=0, help="busy-looping processes during the measurement (load)")
     ap.add_argument("--out", help="output JSON (default $VEGA_CACHE/runs/bench_cli_startup/cli_startup.json)")
     a = ap.parse_args(argv)
+    busy = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(a.busy)]
+    try:
+        return _measure(a, busy)
+    finally:
+        for p in busy:
+            p.kill()
+
+
+def _measure(a, busy) -> int:
     from vega_core.paths import runs_dir
 
     out = Path(a.out) if a.out else runs_dir() / "bench_cli_startup" / "cli_startup.json"
     vega = Path(sys.executable).with_name("vega")
-    res = {"loadavg_before": [round(x, 2) for x in os.getloadavg()], "cores": os.cpu_count(), "commands": {}}
+    if busy:
+        time.sleep(20)  # let the load average rise to the busy loops
+    res = {"loadavg_before": [round(x, 2) for x in os.getloadavg()], "cores": os.cpu_count(), "busy": len(busy),
+           "commands": {}}
     for name, args in COMMANDS.items():
         times = []
         for _ in range(a.runs):

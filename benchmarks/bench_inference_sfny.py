@@ -35,12 +35,12 @@ def main(argv=None) -> int:
         raise SystemExit("--runs must be >= 1")
 
     import vega_core
-    from vega_core.energy.physics import load_vehicle
     from vega_core.graph import load_region
     from vega_core.planners.api import resolve
     from vega_core.planners.bench import ROUTES
     from vega_core.planners.registry import get_planner
     from vega_core.planners.trip import PlanOptions
+    from vega_core.vehicles.load import load_vehicle
 
     root = Path(vega_core.__file__).resolve().parents[1]
     try:

@@ -5,7 +5,8 @@ Usage::
 
     VEGA_MIRROR=../shared/data .venv/bin/python benchmarks/bench_plan_threads.py [--region us] [--reps 4]
 
-Writes ``benchmarks/results/plan_threads_<region>.json`` (per-run totals and per-planner seconds, medians).
+Writes ``$VEGA_CACHE/runs/bench_plan_threads/plan_threads_<region>.json`` (per-run totals and per-planner seconds,
+medians) unless ``--out`` names the file (pass ``benchmarks/results/plan_threads_us.json`` to replace the tracked one).
 """
 
 from __future__ import annotations
@@ -30,8 +31,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     import viser
 
-    from vega_core.geo import region_projection
-    from vega_core.graph import load_region
+    from vega_core.graph import load_region, region_projection
     from vega_viz.app import ExplorerApp, ExplorerSession
 
     app = ExplorerApp(load_region(a.region, quiet=True), region_projection(a.region))
@@ -55,7 +55,10 @@ def main(argv=None) -> int:
            "machine": {"cpu": platform.processor() or platform.machine(), "cores": os.cpu_count()},
            "median_total_s": {str(w): statistics.median(r["total_s"] for r in v) for w, v in runs.items()},
            "runs": {str(w): v for w, v in runs.items()}}
-    out = Path(a.out or ROOT / "benchmarks" / "results" / f"plan_threads_{a.region}.json")
+    from vega_core.paths import runs_dir
+
+    out = Path(a.out) if a.out else runs_dir() / "bench_plan_threads" / f"plan_threads_{a.region}.json"
+    out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(res, indent=1))
     print(json.dumps(res["median_total_s"]), f"wrote {out}")
     return 0

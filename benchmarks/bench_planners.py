@@ -2,7 +2,8 @@
 sensitivity, and random US routes (feasibility, time gap of the 5 % bins vs 1 % bins).
 
 Usage: ``VEGA_MIRROR=../shared/data .venv/bin/python benchmarks/bench_planners.py``
-Writes ``benchmarks/results/planners_jit.json``, ``planners_sweep.{json,md}`` and ``planners_random.json``.
+Writes ``planners_jit.json``, ``planners_sweep.{json,md}`` and ``planners_random.json`` to
+``$VEGA_CACHE/runs/bench_planners/`` (copy them to ``benchmarks/results/`` to replace the tracked results).
 """
 
 from __future__ import annotations
@@ -86,7 +87,9 @@ def random_routes(n: int = 15, seed: int = 1, region: str = "us") -> dict:
 
 
 if __name__ == "__main__":
-    out = Path(__file__).resolve().parents[1] / "benchmarks" / "results"  # the tracked results
+    from vega_core.paths import runs_dir
+
+    out = Path(runs_dir(), "bench_planners")  # never the tracked results (benchmarks/results) by default
     out.mkdir(parents=True, exist_ok=True)
     jit = jit_timings()
     (out / "planners_jit.json").write_text(json.dumps(jit, indent=2))

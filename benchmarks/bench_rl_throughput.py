@@ -24,8 +24,9 @@ Usage::
     VEGA_MIRROR=../shared/data .venv/bin/python benchmarks/bench_rl_throughput.py [--envs 1 4 16] [--workers 0 2] \
         [--seconds 25] [--stages 7] [--region us] [--config default] [--out benchmarks/results/rl_throughput.json]
 
-Prints the table; writes JSON (and ``.md`` beside it) only to ``--out``. The tracked "before" file
-(``rl_throughput_before``) was written by the previous version of this script, which re-typed the trainer's loop.
+Prints the table; writes JSON (and ``.md`` beside it) only to ``--out``. The tracked ``rl_throughput`` is a side by
+side of two code versions; the older "before" file (``rl_throughput_before``, in git at e97417f) was written by the
+previous version of this script, which re-typed the trainer's loop.
 """
 
 from __future__ import annotations

@@ -64,8 +64,7 @@ def run_server(a: argparse.Namespace) -> dict:
 
     import viser
 
-    from vega_core.geo import region_projection
-    from vega_core.graph import load_region
+    from vega_core.graph import load_region, region_projection
     from vega_viz.app import ExplorerApp, ExplorerSession
 
     t0 = time.perf_counter()

@@ -60,11 +60,11 @@ def main(argv=None) -> int:
     ap.add_argument("--planners", nargs="+", default=list(PLANNERS))
     ap.add_argument("--out", help="output JSON (default $VEGA_CACHE/runs/bench_stations/stations.json)")
     a = ap.parse_args(argv)
-    from vega_core.energy.physics import load_vehicle
     from vega_core.graph import load_region
     from vega_core.paths import runs_dir
     from vega_core.planners.api import plan, resolve
     from vega_core.planners.trip import PlanOptions
+    from vega_core.vehicles.load import load_vehicle
 
     out = Path(a.out) if a.out else runs_dir() / "bench_stations" / "stations.json"
     slat, slon = raw_sites()

@@ -12,9 +12,11 @@ Usage::
 
     VEGA_MIRROR=../shared/data .venv/bin/python benchmarks/bench_vehicles_agent.py [--pairs 50] \
         [--vehicles "model 3" "ioniq 5" "f-150 lightning" "bolt ev" "lucid air"] [--setting default|paper] \
-        [--region us|fr|jp] [--out benchmarks/results/agent_vehicles.json]
+        [--region us|fr|jp] [--out benchmarks/results/agent_vehicles_us.json]
 
-Writes ``$VEGA_CACHE/runs/bench_agent/agent-vehicles-<setting>.json`` and ``.md`` unless ``--out`` names the file.
+Writes ``$VEGA_CACHE/runs/bench_agent/agent-vehicles-<setting>.json`` and ``.md`` unless ``--out`` names the file
+(the tracked ones: ``benchmarks/results/agent_vehicles_{us,fr,jp}``, ``agent_vehicles_us_failure_finders``,
+``agent_vehicles_jp_optimal``; see ``benchmarks/results/README.md``).
 The full run (5 vehicles x 50 pairs x 2 planners) takes tens of minutes on a 2-core machine; ``--pairs 2`` is a
 smoke test.
 """
@@ -47,8 +49,8 @@ from bench_agent import (  # noqa: E402
     write_results,
 )
 
-from vega_core.energy.physics import load_vehicle  # noqa: E402
 from vega_core.graph import load_region  # noqa: E402
+from vega_core.vehicles.load import load_vehicle  # noqa: E402
 
 #: five very different presets (issue 12): a sedan, a crossover, a pickup, a small hatch, a long-range sedan
 DEFAULT_VEHICLES = ("model 3", "ioniq 5", "f-150 lightning", "bolt ev", "lucid air")
