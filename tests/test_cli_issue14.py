@@ -101,16 +101,18 @@ def test_data_sources_table_shows_size_and_checksum(capsys):
 # ---------------------------------------------------------------------------------------------- defects
 def test_pino_train_without_the_real_logs_fails_loudly(monkeypatch, capsys, tmp_path):
     monkeypatch.delenv("VEGA_MIRROR", raising=False)
+    monkeypatch.setenv("VEGA_DATA", str(tmp_path / "data"))  # nothing fetched before, and no network here
     assert main(["pino", "train", "--tiny", "--out", str(tmp_path / "op.pt")]) == 2
     err = capsys.readouterr().err
     assert "VEGA_MIRROR" in err and "--synthetic-only" in err and not (tmp_path / "op.pt").exists()
 
 
-def test_pino_train_api_warns_when_synthetic_only(monkeypatch):
+def test_pino_train_api_warns_when_synthetic_only(monkeypatch, tmp_path):
     pytest.importorskip("torch")
     from vega_core.pino.train import TrainConfig, train
 
     monkeypatch.delenv("VEGA_MIRROR", raising=False)
+    monkeypatch.setenv("VEGA_DATA", str(tmp_path / "data"))  # nothing fetched before, and no network here
     with pytest.warns(UserWarning, match="SYNTHETIC drives only"):
         train(TrainConfig.tiny(steps=2, n_synthetic=8, n_val=4), progress=False)
 

@@ -147,13 +147,14 @@ def _train(args) -> int:
 
 def _check_real_logs() -> None:
     """Before training: the real drive logs must be there (it used to train on synthetic drives alone, silently)."""
+    from vega_core.data.files import SourceError
     from vega_core.pino.train import bmw_files, tesla_log
 
     try:
         tesla_log()
         if not bmw_files():
             raise FileNotFoundError("no BMW i3 trips (driving/bmw_i3/Trip*.csv.gz)")
-    except FileNotFoundError as exc:
+    except (FileNotFoundError, SourceError) as exc:  # not in the mirror, and no download possible
         raise ValueError(f"vega pino train needs the real drive logs (Tesla Model 3, BMW i3) and cannot read them "
                          f"({exc}): set VEGA_MIRROR to the data folder (see 'vega data sources': drive-tesla-model3, "
                          f"drive-bmw-i3), or pass --synthetic-only to train on synthetic drives alone") from None

@@ -191,11 +191,13 @@ def synthetic_windows(n: int, seed: int, window_s: float, decim: int) -> Windows
 
 
 def real_windows(cfg: TrainConfig) -> Windows | None:
-    """Tesla train part + BMW training trips (empty when the mirror is unavailable)."""
+    """Tesla train part + BMW training trips (None when the logs are neither in the mirror nor downloadable)."""
+    from vega_core.data.files import SourceError
+
     try:
         tesla = tesla_log().slice_time(0.0, TESLA_SPLIT_S)
         files = bmw_split(bmw_files())[0][: cfg.bmw_max_trips]
-    except FileNotFoundError:
+    except (FileNotFoundError, SourceError):
         return None
     ws = [cut_windows(tesla, TESLA_AREA_M2, min(cfg.window_s, tesla.duration_s - 1), cfg.real_stride_s, cfg.decim)]
     ws += [cut_windows(load_log(f), BMW_I3_AREA_M2, cfg.window_s, cfg.real_stride_s, cfg.decim) for f in files]
