@@ -27,6 +27,8 @@ PAPER = {"initial_soc_pct": 80.0, "reserve_pct": 0.0, "charge_cap_pct": 80.0, "s
          "arrive_pct": 0.0, "site_power": False, "chargers": "2022", "terrain": False, "ambient_c": None}
 DEFAULTS = {"initial_soc_pct": 80.0, "reserve_pct": 10.0, "charge_cap_pct": 80.0, "stop_overhead_min": 5.0,
             "arrive_pct": 10.0, "site_power": True, "chargers": None, "terrain": True, "ambient_c": None}
+#: the charger filters (issue 26): off in both (every network, every site, the vehicle's own plugs)
+FILTERS = {"networks": None, "exclude_networks": (), "min_kw": 0.0, "min_stalls": 0, "connectors": None}
 
 
 @pytest.fixture(scope="module")
@@ -135,8 +137,8 @@ def test_every_planner_under_the_defaults_and_the_paper(planner, raw_sites):
 
 # ------------------------------------------------------------------------------------------------ PlanOptions
 def test_plan_options_defaults_paper_and_validation(graph_fr):
-    assert asdict(PlanOptions()) == DEFAULTS
-    assert asdict(PlanOptions.paper()) == PAPER
+    assert asdict(PlanOptions()) == {**DEFAULTS, **FILTERS}
+    assert asdict(PlanOptions.paper()) == {**PAPER, **FILTERS}
     assert PlanOptions.paper().is_paper() and PlanOptions.paper(initial_soc_pct=50.0).is_paper()
     assert not PlanOptions().is_paper() and not PlanOptions.paper(reserve_pct=5.0).is_paper()
     assert PlanOptions.paper(stop_overhead_min=3.0).stop_overhead_min == 3.0

@@ -346,7 +346,8 @@ def test_charger_hops_chain_chargers_each_within_one_charge(fr_trips):
     """The charging-station-graph corridor: a connected road path to the goal whose every stretch between chargers
     is driven on one charge from the cap (the first from the start SoC), and that has a schedule."""
     g, car, opts, pairs = fr_trips
-    small = load_vehicle("nissan leaf 40 kwh 2022")  # short hops: many chargers on the chain
+    # short hops: many chargers on the chain (plugs unknown: every site, the CHAdeMO Leaf fits no Tesla site)
+    small = load_vehicle("nissan leaf 40 kwh 2022").with_(connectors=())
     g2, small = conditions(g, small, opts)
     em = edge_model(g2, small)
     hub = np.diff(_site_options(g2)[0]) > 0
@@ -382,7 +383,7 @@ def test_station_corridor_is_a_road_path_never_faster_than_the_optimum(fr_trips,
     path to the goal with no site access legs left in it, whose schedule is a plan of the exact search's problem (so
     never faster than ``optimal``); no graph where the ellipse holds more chargers than the limit."""
     g, _, opts, pairs = fr_trips
-    small = load_vehicle("nissan leaf 40 kwh 2022")
+    small = load_vehicle("nissan leaf 40 kwh 2022").with_(connectors=())  # plugs unknown: every site
     g2, small = conditions(g, small, opts)
     for s, t in pairs[:2]:
         path = station_corridor(g2, small, opts, s, t)

@@ -112,7 +112,8 @@ def test_cli_plan_json_geojson_gpx(tmp_path, capsys, graph_fr):
                                   "soc_pct", "leg", "elevation_m", "grade_pct", "climb_m", "descent_m"}
     assert d["start"]["elevation_m"] > 0 and d["steps"][0]["elevation_m"] is not None
     assert set(d["charges"][0]) == {"node", "lat", "lon", "name", "soc_in_pct", "soc_out_pct", "dwell_min",
-                                    "site_kw", "stalls", "power_cap_kw"}
+                                    "site_kw", "stalls", "power_cap_kw", "network", "connectors"}
+    assert d["charges"][0]["network"] == "Tesla" and d["charges"][0]["connectors"] == ["CCS2"]
     # the defaults: stations reached over access legs, 10 % reserve and arrival
     assert d["options"]["reserve_pct"] == 10.0 and d["options"]["arrive_pct"] == 10.0
     assert d["metrics"]["arrival_soc_pct"] == d["steps"][-1]["soc_pct"] >= 10.0
@@ -153,7 +154,7 @@ def test_cli_bench_quick_and_sweep(tmp_path, capsys, graph_fr):
                                    ("flat", PlanOptions(terrain=False), "sc-eu-2026"),
                                    ("default", PlanOptions(), "sc-eu-2026")):
         st = res["settings"][sname]
-        assert st["options"] == asdict(options)
+        assert st["options"] == json.loads(json.dumps(asdict(options)))
         rr = st["routes"]["paris-toulouse"]
         assert rr["charger_source"] == source
         assert set(rr["planners"]) == set(PLANNERS) and len(rr["planners"]["astar"]["planning_runs_s"]) == 2
@@ -171,7 +172,7 @@ def test_cli_bench_quick_and_sweep(tmp_path, capsys, graph_fr):
         rc = main(["bench", "--quick", "--runs", "1", "--out", str(tmp_path), "--planners", "optimal", *flags])
         assert rc == 0
         res = json.loads((tmp_path / "planners_quick.json").read_text())
-        assert list(res["settings"]) == [name] and res["settings"][name]["options"] == asdict(options)
+        assert list(res["settings"]) == [name] and res["settings"][name]["options"] == json.loads(json.dumps(asdict(options)))
         assert res["settings"][name]["routes"]["paris-toulouse"]["planners"]["optimal"]["feasible"]
     rc = main(["bench", "--sweep", "--region", "fr", "--out", str(tmp_path)])
     assert rc == 0

@@ -63,14 +63,21 @@ def cmd_batch(args) -> int:
     vehicle_file = args.vehicle if args.vehicle and Path(args.vehicle).is_file() else None
     check_not_input(args.out, args.pairs, vehicle_file)
     opts = _options(args)
+    graph = None
     if args.pairs is not None:
         pairs = args.pairs
         if not Path(pairs).is_file():
             raise FileNotFoundError(2, "no such pairs file", pairs)
-    else:
+    if args.pairs is None or opts.networks is not None or opts.exclude_networks:
         from vega_core.graph import load_region
 
         graph = load_region(args.region, chargers=opts.chargers)
+    if opts.networks is not None or opts.exclude_networks:  # a misspelt network: exit 2 before any row
+        from vega_core.planners.charger_filter import match_networks
+
+        match_networks(graph, opts.networks or (), "networks")
+        match_networks(graph, opts.exclude_networks, "exclude_networks")
+    if args.pairs is None:
         pairs = random_pairs(graph, args.random, seed=args.seed, min_km=args.min_km, max_km=args.max_km)
     with _stop_on_sigterm():  # kill PID: the rows so far are kept (Parquet written) and the workers stopped
         res = run_batch(pairs, region=args.region, planners=args.planner, options=opts, vehicle=args.vehicle,

@@ -40,6 +40,18 @@ def _add_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--ambient-c", type=finite_float, default=None, metavar="T",
                    help="ambient temperature, deg C: auxiliary power from the fitted HVAC curve (default: the "
                         "vehicle's constant P_aux)")
+    p.add_argument("--networks", default=None, metavar="A,B",
+                   help="charge only at sites of these networks (case-insensitive; 'vega data info REGION --chargers "
+                        "all' lists them; default: every network)")
+    p.add_argument("--exclude-networks", default=None, metavar="A,B",
+                   help="never charge at sites of these networks")
+    p.add_argument("--min-kw", type=finite_float, default=None, metavar="K",
+                   help=f"charge only at sites rated at least K kW (default {d.min_kw:g}: every site)")
+    p.add_argument("--min-stalls", type=int, default=None, metavar="N",
+                   help=f"charge only at sites with at least N stalls (default {d.min_stalls}: every site)")
+    p.add_argument("--connectors", default=None, metavar="PLUGS",
+                   help="the plugs the car can use, e.g. CCS2,CHAdeMO (default: the vehicle's own plugs for the "
+                        "region, with the NACS adapter rule in North America)")
     p.add_argument("--paper", action="store_true",
                    help="the paper's setting: reserve 0, arrival 0, overhead 0, the 2022 chargers, one curve for "
                         "all sites, flat roads (flags given with it still apply)")
@@ -63,6 +75,9 @@ def _options(args):
         changes["terrain"] = False
     if getattr(args, "ambient_c", None) is not None:
         changes["ambient_c"] = args.ambient_c
+    for a in ("networks", "exclude_networks", "min_kw", "min_stalls", "connectors"):
+        if getattr(args, a, None) is not None:
+            changes[a] = getattr(args, a)
     from dataclasses import replace
 
     return replace(base, **changes)
@@ -71,7 +86,9 @@ def _options(args):
 def custom_flags(args) -> bool:
     """Whether any trip option flag other than ``--paper`` was given."""
     return args.uniform_power or args.flat or any(
-        getattr(args, a) is not None for a in ("soc", "reserve", "arrive", "cap", "overhead", "chargers", "ambient_c"))
+        getattr(args, a, None) is not None for a in ("soc", "reserve", "arrive", "cap", "overhead", "chargers", "ambient_c",
+                                                     "networks", "exclude_networks", "min_kw", "min_stalls",
+                                                     "connectors"))
 
 
 def _check_exports(args) -> None:

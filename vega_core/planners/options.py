@@ -17,6 +17,26 @@ def _np_types(*names: str) -> tuple[type, ...]:
     return tuple(getattr(np, n) for n in names) if np is not None else ()
 
 
+def _names(field_name: str, value) -> tuple[str, ...]:
+    """A list of names (``"A,B"`` or a sequence of strings) as a tuple of stripped, non-empty names."""
+    if isinstance(value, str):
+        parts = value.split(",")
+    elif isinstance(value, (list, tuple)) and all(isinstance(p, str) for p in value):
+        parts = list(value)
+    else:
+        raise ValueError(f"PlanOptions.{field_name} must be a comma-separated string or a list of names, "
+                         f"got {value!r}")
+    out = tuple(dict.fromkeys(p.strip() for p in parts if p.strip()))
+    if not out and (field_name != "exclude_networks" or parts):
+        raise ValueError(f"PlanOptions.{field_name} is empty ({value!r}): give at least one name"
+                         + (" or leave it out (None: every network)" if field_name == "networks" else
+                            " or leave it out (None: the vehicle's own plugs)" if field_name == "connectors" else ""))
+    return out
+
+
+#: the fields checked apart from the numeric ones
+_NON_NUMERIC = frozenset({"networks", "exclude_networks", "connectors", "min_stalls"})
+
 #: ambient temperatures :class:`PlanOptions` accepts, deg C (outside: a unit mistake, e.g. Fahrenheit or K)
 AMBIENT_RANGE_C = (-40.0, 55.0)
 
@@ -46,6 +66,21 @@ class PlanOptions:
                               ``--flat``: False, flat roads)
     ambient_c : float or None ambient temperature, deg C: the auxiliary power then follows the fitted HVAC curve
                               (:mod:`vega_core.energy.climate`); None keeps the vehicle's constant ``P_aux``
+    networks : tuple of str or None  charge only at sites of these networks (case-insensitive, the graph's
+                              names: :meth:`~vega_core.graph.road_graph.RoadGraph.networks`); None: every network
+    exclude_networks : tuple of str  never charge at sites of these networks (default none)
+    min_kw : float            charge only at sites rated at least this power, kW (default 0: every site; > 0
+                              leaves out the sites of unknown power)
+    min_stalls : int          charge only at sites with at least this many stalls (default 0: every site; > 0
+                              leaves out the sites of unknown stall count)
+    connectors : tuple of str or None  the plugs the car can use (names of
+                              :data:`vega_core.vehicles.connectors.CONNECTORS`; a string ``"CCS2,CHAdeMO"`` and
+                              the aliases of :func:`~vega_core.vehicles.connectors.parse_connectors` work too).
+                              None: the vehicle's own plugs for the graph's region
+                              (:func:`~vega_core.vehicles.connectors.accepted_connectors`, with the NACS adapter
+                              rule in North America; no plug check for a vehicle of unknown plugs or a region of
+                              no known market). The filters are applied in one place:
+                              :mod:`vega_core.planners.charger_filter`.
     """
 
     initial_soc_pct: float = 80.0
@@ -57,10 +92,33 @@ class PlanOptions:
     chargers: str | None = None
     terrain: bool = True
     ambient_c: float | None = None
+    networks: tuple[str, ...] | None = None
+    exclude_networks: tuple[str, ...] = ()
+    min_kw: float = 0.0
+    min_stalls: int = 0
+    connectors: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
+        for name in ("networks", "exclude_networks"):
+            v = getattr(self, name)
+            if v is None and name == "networks":
+                continue
+            object.__setattr__(self, name, _names(name, v))
+        if self.connectors is not None:
+            from vega_core.vehicles.connectors import parse_connectors  # numpy: only when plugs are given
+
+            object.__setattr__(self, "connectors", parse_connectors(_names("connectors", self.connectors)))
+        v = self.min_stalls
+        if isinstance(v, bool) or not isinstance(v, (int, float, *_np_types('integer', 'floating'))) \
+                or not math.isfinite(v) or v != int(v):
+            raise ValueError(f"PlanOptions.min_stalls must be a whole number of stalls, got {v!r}")
+        object.__setattr__(self, "min_stalls", int(v))
+        if self.min_stalls < 0:
+            raise ValueError(f"PlanOptions.min_stalls must be >= 0, got {self.min_stalls}")
         for f in fields(self):
             v = getattr(self, f.name)
+            if f.name in _NON_NUMERIC:
+                continue
             if f.name in ("site_power", "terrain"):
                 if not isinstance(v, (bool, *_np_types('bool_'))):
                     raise ValueError(f"PlanOptions.{f.name} must be true or false, got {v!r}")
@@ -88,6 +146,8 @@ class PlanOptions:
             raise ValueError(f"initial SoC {self.initial_soc_pct}% is below the reserve {self.reserve_pct}%")
         if self.stop_overhead_min < 0:
             raise ValueError("stop overhead must be >= 0 minutes")
+        if self.min_kw < 0:
+            raise ValueError(f"PlanOptions.min_kw must be >= 0 kW, got {self.min_kw!r}")
         if not 0.0 <= self.arrive_pct <= 100.0:
             raise ValueError(f"arrival minimum {self.arrive_pct}% is outside 0-100 %")
         if self.ambient_c is not None and not AMBIENT_RANGE_C[0] <= self.ambient_c <= AMBIENT_RANGE_C[1]:

@@ -33,14 +33,21 @@ _REGISTRY: dict[str, PlannerInfo] = {}
 def register_planner(name: str, description: str):
     """Register ``fn``; the registry calls it on the graph and vehicle the options ask for
     (:func:`vega_core.planners.simulate.conditions`: the flat view when ``options.terrain`` is off, the
-    auxiliary power at ``options.ambient_c``), so every planner honours terrain and temperature alike."""
+    auxiliary power at ``options.ambient_c``, only the charging sites passing the charger filters), so every
+    planner honours terrain, temperature and the charger filters alike; an infeasible trip on a filtered graph
+    says what the filters left (:func:`vega_core.planners.charger_filter.infeasible_note`)."""
     def deco(fn):
         @functools.wraps(fn)
         def run(graph, start, goal, vehicle, options, **kw):
             from vega_core.planners.simulate import conditions
 
             graph, vehicle = conditions(graph, vehicle or _default_vehicle(), options)
-            return fn(graph, start, goal, vehicle, options, **kw)
+            trip = fn(graph, start, goal, vehicle, options, **kw)
+            if not getattr(trip, "feasible", True) and "charger_filter" in graph.meta:
+                from vega_core.planners.charger_filter import infeasible_note
+
+                trip.reason = infeasible_note(graph, trip.reason)
+            return trip
 
         _REGISTRY[name] = PlannerInfo(name, description, run)
         return fn

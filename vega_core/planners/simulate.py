@@ -129,13 +129,19 @@ def flat_view(graph: RoadGraph) -> RoadGraph:
 def conditions(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions) -> tuple[RoadGraph, VehicleParams]:
     """The graph and vehicle a plan runs on under ``options``: the flat view when ``options.terrain`` is off,
     and the vehicle's auxiliary power at ``options.ambient_c`` (:func:`vega_core.energy.climate.aux_power_w`)
-    when a temperature is given. Every registered planner applies this (see ``registry.register_planner``)."""
+    when a temperature is given, and only the charging sites that pass the charger filters (``networks``,
+    ``exclude_networks``, ``min_kw``, ``min_stalls``, the car's plugs:
+    :func:`vega_core.planners.charger_filter.charger_view`, the graph itself when every site passes). Every
+    registered planner applies this (see ``registry.register_planner``)."""
+    from vega_core.planners.charger_filter import charger_view
+
     if not options.terrain:
         graph = flat_view(graph)
     elif not graph.has_terrain and "error" in (graph.meta.get("terrain") or {}):
         raise ValueError(f"the {graph.region} graph was built without terrain ({graph.meta['terrain']['error']}): "
                          "plan with --flat (PlanOptions(terrain=False)), or make the elevation grids available "
                          "and the graph rebuilds")
+    graph = charger_view(graph, vehicle, options)
     if options.ambient_c is not None:
         from vega_core.energy import climate
 
@@ -215,7 +221,8 @@ def access_edges(graph: RoadGraph) -> np.ndarray:
 
 def site_info(graph: RoadGraph, node: int, table: charging.SiteCharging | None = None) -> dict:
     """``{name, site_kw, stalls, site_lat, site_lon}`` of the charger site at ``node`` (the list's values;
-    ``site_kw`` null when the list gives none, ``power_cap_kw`` the cap the plan used, null when uncapped)."""
+    ``site_kw`` null when the list gives none, ``power_cap_kw`` the cap the plan used, null when uncapped), with
+    its ``network`` and ``connectors`` (socket names) where the graph carries them."""
     s = graph.charger_site_of_node.get(int(node))
     if s is None:
         return {"name": "", "site_kw": None, "stalls": None}
@@ -223,6 +230,12 @@ def site_info(graph: RoadGraph, node: int, table: charging.SiteCharging | None =
     out = {"name": graph.charger_name[s], "site_kw": kw if kw > 0 else None,
            "stalls": int(graph.charger_stalls[s]) if graph.charger_stalls[s] > 0 else None,
            "site_lat": float(graph.charger_lat_deg[s]), "site_lon": float(graph.charger_lon_deg[s])}
+    if graph.site_network(s):
+        out["network"] = graph.site_network(s)
+    if graph.site_connectors(s):
+        from vega_core.data.irve import CONNECTOR_NAMES
+
+        out["connectors"] = [n for b, n in CONNECTOR_NAMES.items() if graph.site_connectors(s) & b]
     if table is not None:
         cap = float(table.cap_kw[table.curve_of[node]])
         out["power_cap_kw"] = cap if np.isfinite(cap) else None

@@ -81,6 +81,7 @@ class Trip:
                                   "name": self.charger_names.get(s.node, "") or site.get("name", ""),
                                   "site_kw": site.get("site_kw"), "stalls": site.get("stalls"),
                                   "power_cap_kw": site.get("power_cap_kw"),
+                                  **{k: site[k] for k in ("network", "connectors") if k in site},
                                   "soc_in_pct": prev_soc, "soc_out_pct": s.soc_pct,
                                   "dwell_min": s.dt_h * 60.0})
             prev_soc = s.soc_pct

@@ -143,7 +143,8 @@ def fold_stations(graph: RoadGraph, site_kw_cap: np.ndarray | None = None) -> Fo
     leg_out_of_site[s_in] = into
     leg_in_of_site = np.full(n, -1, np.int64)
     leg_in_of_site[src[outof]] = outof
-    sites = np.flatnonzero(site & (p_of_site >= 0) & (leg_in_of_site >= 0))
+    # a station node that is no charger (left out by the charger filters) folds away with its legs
+    sites = np.flatnonzero(site & graph.is_charger & (p_of_site >= 0) & (leg_in_of_site >= 0))
     kw = np.ones(n) if site_kw_cap is None else np.asarray(site_kw_cap, np.float64)
     leg_km = graph.length_km[leg_out_of_site[sites]]
     # best site per attach point: highest power, then shortest leg

@@ -16,7 +16,8 @@ empty means unknown, i.e. any plug. :func:`accepted_connectors` gives the plugs 
    Superchargers in North America through a NACS (SAE J3400) DC adapter, as announced by each maker. Conservative
    on purpose: a make not in the list keeps CCS1 only. Tesla's own CCS1 adapter for Teslas is not modelled.
 
-Nothing here reaches the planners yet (the graph does not carry site plugs); nothing in the physics reads it.
+The planners apply :func:`accepted_connectors` (adapters on) against each site's sockets in one place,
+:mod:`vega_core.planners.charger_filter` (``PlanOptions.connectors`` overrides it); nothing in the physics reads it.
 """
 
 from __future__ import annotations
