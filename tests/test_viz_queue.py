@@ -17,7 +17,7 @@ from vega_viz.app import ExplorerApp, ExplorerSession, TokenGate
 from vega_viz.plan_queue import PlanQueue, QueueRefused, rss_mb
 
 viser = pytest.importorskip("viser")
-from viz_standin import LaeaProjection, grid_graph, toy_planner  # noqa: E402
+from viz_standin import LaeaProjection, grid_graph, toy_planner, ws_tab  # noqa: E402
 
 
 def until(cond, timeout=10.0) -> bool:
@@ -315,21 +315,6 @@ def test_serve_prints_host_warning_and_passes_options(monkeypatch, capsys, host,
         build_parser().parse_args(["serve", "--max-rss-mb", "nan"])
 
 
-def _ws_tab(port: int, path: str):
-    """A minimal viser tab over a real websocket on 127.0.0.1: connects and sends its first camera pose (viser
-    counts a client as connected after it)."""
-    import msgspec
-    from viser import _messages
-    from websockets.sync.client import connect
-
-    ws = connect(f"ws://127.0.0.1:{port}{path}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None,
-                 open_timeout=10)
-    cam = _messages.ViewerCameraMessage((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 10.0), 1.0, 0.01, 1000.0, 480, 640,
-                                        (0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
-    ws.send(msgspec.msgpack.encode({"type": "ViewerCameraMessage", **cam.as_serializable_dict()}))
-    return ws
-
-
 def test_token_over_a_real_websocket():
     """Through viser on 127.0.0.1: the token in the websocket URL opens the panels at once; without it (or
     with a wrong one) the tab gets only the token gate."""
@@ -341,10 +326,10 @@ def test_token_over_a_real_websocket():
         port = srv.get_port()
         tabs = []
         try:
-            tabs.append(_ws_tab(port, "/?token=tok-123"))
+            tabs.append(ws_tab(port, "/?token=tok-123"))
             assert until(lambda: len(app.sessions) == 1), "the right token opens a session"
-            tabs.append(_ws_tab(port, "/?token=nope"))
-            tabs.append(_ws_tab(port, "/"))
+            tabs.append(ws_tab(port, "/?token=nope"))
+            tabs.append(ws_tab(port, "/"))
             assert until(lambda: len(app.gates) == 2)
             assert len(app.sessions) == 1
             gated = next(iter(app.gates.values()))

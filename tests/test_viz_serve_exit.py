@@ -15,6 +15,7 @@ import urllib.request
 from pathlib import Path
 
 import pytest
+from viz_standin import ws_tab
 
 REPO = Path(__file__).resolve().parent.parent
 EXIT_WITHIN_S = 5.0  #: the target is ~2 s; the rest is headroom for a loaded 2-core machine
@@ -24,22 +25,6 @@ def _free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
-
-
-def _ws_tab(port: int):
-    """A minimal viser tab over a real websocket: connects and sends a first camera pose (viser then counts it
-    as a connected client and the explorer opens its session)."""
-    import msgspec
-    import viser
-    from viser import _messages
-    from websockets.sync.client import connect
-
-    ws = connect(f"ws://127.0.0.1:{port}/", subprotocols=[f"viser-v{viser.__version__}"], max_size=None,
-                 open_timeout=10)
-    cam = _messages.ViewerCameraMessage((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 10.0), 1.0, 0.01, 1000.0, 480, 640,
-                                        (0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
-    ws.send(msgspec.msgpack.encode({"type": "ViewerCameraMessage", **cam.as_serializable_dict()}))
-    return ws
 
 
 def _signal_state(pid: int) -> str:
@@ -75,7 +60,7 @@ def test_vega_serve_exits_within_seconds_of_a_signal(graph_fr, tmp_path, sig):
         assert re.search(rf"http://localhost:{port}\b", lines[-1]), lines[-1]
         with urllib.request.urlopen(f"http://127.0.0.1:{port}", timeout=20) as r:
             assert r.status == 200
-        ws = _ws_tab(port)
+        ws = ws_tab(port)
         ws.recv(timeout=20)  # the server talks to the tab: it is connected
         t0 = time.monotonic()
         proc.send_signal(sig)

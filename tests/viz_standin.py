@@ -88,3 +88,19 @@ def toy_planner(name: str, weight: str = "length", kwh_per_km: float = 0.16):
                     options.initial_soc_pct, steps, 0.0, charger_names=names)
 
     return plan
+
+
+def ws_tab(port: int, path: str = "/"):
+    """A minimal viser tab over a real websocket on 127.0.0.1: connects to ``path`` and sends a first camera pose
+    (viser then counts it as a connected client and the explorer opens its session)."""
+    import msgspec
+    import viser
+    from viser import _messages
+    from websockets.sync.client import connect
+
+    ws = connect(f"ws://127.0.0.1:{port}{path}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None,
+                 open_timeout=10)
+    cam = _messages.ViewerCameraMessage((1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 10.0), 1.0, 0.01, 1000.0, 480, 640,
+                                        (0.0, 0.0, 0.0), (0.0, 0.0, 1.0))
+    ws.send(msgspec.msgpack.encode({"type": "ViewerCameraMessage", **cam.as_serializable_dict()}))
+    return ws
