@@ -255,8 +255,6 @@ def test_the_named_rules():
              ("vega_core.energy", "vega_core.vehicles", "energy never imports vehicles"),
              ("vega_core.planners.station_graph", "vega_core.planners.repair",
               "the station graph never imports the repair"),
-             ("vega_core.planners.station_graph", "vega_core.planners.path_charging",
-              "the station graph never imports the repair (path_charging held it before issue 29)"),
              ("vega_core.planners.fastest_stops", "vega_core.planners.repair",
               "the fastest stops never import the repair"),
              ("vega_core.planners.road_paths", "vega_core.planners.corridors",

@@ -50,30 +50,34 @@ def _non_finite_label(x: float) -> str:
     return "nan" if math.isnan(x) else ("inf" if x > 0 else "-inf")
 
 
-_NO_NUMPY = type("_NoNumpy", (), {})  # stands in for numpy's scalar types while numpy is not imported
-
-
-def _sanitize(obj, path: str, found: dict):
-    # numpy only where it is already loaded: no numpy object can exist before, and `vega --help` stays light
+def loaded_numpy_types(*names: str) -> tuple[type, ...]:
+    """numpy's types of these names (``"integer"``, ``"bool_"``, ...) where numpy is already loaded, else ``()``:
+    no numpy value can exist before numpy is imported, so a check need not import it (``vega --help`` stays
+    light)."""
     np = sys.modules.get("numpy")
-    np_bool, np_int, np_float, np_array = ((np.bool_, np.integer, np.floating, np.ndarray) if np is not None
-                                           else (_NO_NUMPY,) * 4)
-    if isinstance(obj, (bool, np_bool)):
+    return tuple(getattr(np, n) for n in names) if np is not None else ()
+
+
+def _sanitize(obj, path: str, found: dict, np_types: tuple | None = None):
+    # np_types: numpy's (bool, integer, floating, ndarray) types, looked up once per call from the top
+    nb, ni, nf, na = np_types or [loaded_numpy_types(n) for n in ("bool_", "integer", "floating", "ndarray")]
+    np_types = (nb, ni, nf, na)
+    if isinstance(obj, (bool, *nb)):
         return bool(obj)
-    if isinstance(obj, (int, np_int)):
+    if isinstance(obj, (int, *ni)):
         return int(obj)
-    if isinstance(obj, (float, np_float)):
+    if isinstance(obj, (float, *nf)):
         x = float(obj)
         if math.isfinite(x):
             return x
         found[path or "."] = _non_finite_label(x)
         return None
-    if isinstance(obj, np_array):
+    if na and isinstance(obj, na):
         obj = obj.tolist()
     if isinstance(obj, Mapping):
-        return {k: _sanitize(v, f"{path}.{k}" if path else str(k), found) for k, v in obj.items()}
+        return {k: _sanitize(v, f"{path}.{k}" if path else str(k), found, np_types) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_sanitize(v, f"{path}[{i}]", found) for i, v in enumerate(obj)]
+        return [_sanitize(v, f"{path}[{i}]", found, np_types) for i, v in enumerate(obj)]
     if isinstance(obj, Path):
         return str(obj)
     return obj

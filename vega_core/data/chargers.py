@@ -38,7 +38,7 @@ import csv
 import json
 import re
 import unicodedata
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -459,8 +459,7 @@ def repair_names(sites: ChargerSites, refs: list[ChargerSites], max_km: float = 
             if t != n and t:
                 names[i] = t
                 fix[i] = 2
-    return ChargerSites(names, sites.lat_deg, sites.lon_deg, sites.stalls, sites.kw, list(sites.country), fix,
-                        sites.network, sites.connectors, sites.station_id, dict(sites.info))
+    return replace(sites, name=names, country=list(sites.country), name_fix=fix, info=dict(sites.info))
 
 
 def load_name_references() -> list[ChargerSites]:

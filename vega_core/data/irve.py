@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import csv
 import gzip
-import hashlib
 import math
 import re
 import unicodedata
@@ -49,6 +48,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vega_core.data.files import sha256_file
 from vega_core.geo import EARTH_RADIUS_KM, unit_xyz
 
 # --- connectors (bitmask) ---------------------------------------------------------------------------------
@@ -312,14 +312,6 @@ def _open_text(path: Path):
     return open(path, encoding="utf-8-sig", newline="")
 
 
-def _sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        while b := f.read(1 << 20):
-            h.update(b)
-    return h.hexdigest()
-
-
 def _parse_xy(s: str) -> tuple[float, float]:
     """``"[lon, lat]"`` -> (lon, lat); NaN pair when it does not parse."""
     s = s.strip().lstrip("[").rstrip("]")
@@ -517,7 +509,7 @@ def read_irve(path: str | Path, *, merge_radius_m: float = MERGE_RADIUS_M) -> Ir
     _, first_d = np.unique(site_of_d, return_index=True)  # first DC station (file order) of each site
     rows_s = first_row[first_d]
     network = [net_d[d] for d in first_d]
-    snapshot = {"date": date or None, "sha256": _sha256(path), "rows": n_rows, "source": path.name,
+    snapshot = {"date": date or None, "sha256": sha256_file(path), "rows": n_rows, "source": path.name,
                 "path": str(path)}
     return IrveSites(
         lat_deg=lat_s, lon_deg=lon_s, kw=kw_s, stalls=stalls, connectors=conn_s, n_stations=n_st_s,

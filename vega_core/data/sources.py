@@ -459,6 +459,12 @@ def fetch(key: str, force: bool = False) -> list[Path]:
     return [fetch_file(src, f.name, force=force) for f in src.files]
 
 
+def bmw_trips() -> list[Path]:
+    """The BMW i3 trips of source ``drive-bmw-i3`` (from the mirror, or downloaded once), sorted; its licence
+    file left out. Used by PINO training and the HVAC fit."""
+    return sorted(p for p in fetch("drive-bmw-i3") if p.name.startswith("Trip"))
+
+
 def source_identity(key: str, name: str | None = None) -> str:
     """A stable string identifying a source file's content (for graph cache keys).
 

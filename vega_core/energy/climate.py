@@ -237,9 +237,9 @@ def bmw_trip_files(mirror: Path | None = None) -> list[Path]:
     """The BMW i3 trips, sorted: those of the folder ``mirror`` (``driving/bmw_i3/Trip*.csv*``) when given, else
     the source ``drive-bmw-i3`` (from ``VEGA_MIRROR``, or downloaded once). FileNotFoundError if none."""
     if mirror is None:
-        from vega_core.data.sources import fetch
+        from vega_core.data.sources import bmw_trips
 
-        files = sorted(p for p in fetch("drive-bmw-i3") if p.name.startswith("Trip"))
+        files = bmw_trips()
         if not files:
             raise FileNotFoundError("the source drive-bmw-i3 has no trips (see 'vega data sources')")
         return files

@@ -116,9 +116,9 @@ def tesla_log() -> DriveLog:
 
 def bmw_files() -> list[Path]:
     """The BMW i3 trips (source ``drive-bmw-i3``: from the mirror, or downloaded once), sorted."""
-    from vega_core.data.sources import fetch
+    from vega_core.data.sources import bmw_trips
 
-    return sorted(p for p in fetch("drive-bmw-i3") if p.name.startswith("Trip"))
+    return bmw_trips()
 
 
 @dataclass

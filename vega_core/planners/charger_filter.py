@@ -115,20 +115,32 @@ def plug_mask(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions) ->
     return mask, names
 
 
+def _in_networks(graph: RoadGraph, names: frozenset[str]) -> np.ndarray:
+    """(C,) bool: the sites whose network is one of ``names``."""
+    c = int(graph.charger_node.size)
+    nets = graph.charger_network if len(graph.charger_network) == c else [""] * c
+    return np.fromiter((n in names for n in nets), bool, count=c)
+
+
+def _site_filters_set(options: PlanOptions) -> bool:
+    """Whether any network / power / stall filter is asked for (the plug rule aside)."""
+    return (options.networks is not None or bool(options.exclude_networks) or options.min_kw > 0
+            or options.min_stalls > 0)
+
+
 def site_mask(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions) -> tuple[np.ndarray, dict]:
     """``(keep, filters)``: (C,) bool, the sites that pass, and the active filters (for messages and the view's
     meta; ``{}`` when none is active)."""
     c = int(graph.charger_node.size)
     keep = np.ones(c, bool)
     filters: dict = {}
-    nets = list(graph.charger_network) if len(graph.charger_network) == c else [""] * c
     if options.networks is not None:
         want = match_networks(graph, options.networks, "networks")
-        keep &= np.array([n in want for n in nets], bool).reshape(c)
+        keep &= _in_networks(graph, want)
         filters["networks"] = sorted(want)
     if options.exclude_networks:
         drop = match_networks(graph, options.exclude_networks, "exclude_networks")
-        keep &= ~np.array([n in drop for n in nets], bool).reshape(c)
+        keep &= ~_in_networks(graph, drop)
         filters["exclude_networks"] = sorted(drop)
     if options.min_kw > 0:
         keep &= np.asarray(graph.charger_kw, np.float64) >= float(options.min_kw)
@@ -166,6 +178,8 @@ def charger_view(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions)
     itself when every site passes, else a view memoised on ``graph`` per filter (the same object every time)."""
     if graph.charger_node.size == 0:
         return graph
+    if not _site_filters_set(options) and plug_mask(graph, vehicle, options)[0] is None:
+        return graph  # the common case, on every plan: nothing to filter, no per-site work
     keep, filters = site_mask(graph, vehicle, options)
     if keep.all():
         return graph

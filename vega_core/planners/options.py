@@ -7,14 +7,9 @@ This module imports nothing heavy (no numpy), so the CLI can show every default 
 from __future__ import annotations
 
 import math
-import sys
 from dataclasses import dataclass, fields
 
-
-def _np_types(*names: str) -> tuple[type, ...]:
-    """numpy's scalar types of these names where numpy is loaded (no numpy value can exist before)."""
-    np = sys.modules.get("numpy")
-    return tuple(getattr(np, n) for n in names) if np is not None else ()
+from vega_core.io import loaded_numpy_types as _np_types
 
 
 def _names(field_name: str, value) -> tuple[str, ...]:

@@ -230,12 +230,13 @@ def site_info(graph: RoadGraph, node: int, table: charging.SiteCharging | None =
     out = {"name": graph.charger_name[s], "site_kw": kw if kw > 0 else None,
            "stalls": int(graph.charger_stalls[s]) if graph.charger_stalls[s] > 0 else None,
            "site_lat": float(graph.charger_lat_deg[s]), "site_lon": float(graph.charger_lon_deg[s])}
-    if graph.site_network(s):
-        out["network"] = graph.site_network(s)
-    if graph.site_connectors(s):
-        from vega_core.data.irve import CONNECTOR_NAMES
+    network, sockets = graph.site_network(s), graph.site_connectors(s)
+    if network:
+        out["network"] = network
+    if sockets:
+        from vega_core.data.irve import connector_names
 
-        out["connectors"] = [n for b, n in CONNECTOR_NAMES.items() if graph.site_connectors(s) & b]
+        out["connectors"] = connector_names(sockets)
     if table is not None:
         cap = float(table.cap_kw[table.curve_of[node]])
         out["power_cap_kw"] = cap if np.isfinite(cap) else None
