@@ -12,7 +12,7 @@ import importlib.util
 from pathlib import Path
 
 import pytest
-from test_layers import strongly_connected  # the one cycle finder of the layer tests
+from test_layers import find_cycles as import_cycles  # the one cycle finder of the layer tests
 
 PKG = "vega_viz"
 
@@ -64,33 +64,6 @@ def viz_imports(root: Path | None = None) -> dict[str, set[str]]:
                     deps.add(name)
         graph[mod] = deps
     return graph
-
-
-def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
-    """The strongly connected components with more than one module (Tarjan, shared with ``test_layers``), each
-    as a closed path."""
-    return [_closed_path(graph, comp) for comp in strongly_connected(graph)]
-
-
-def _closed_path(graph: dict[str, set[str]], comp: list[str]) -> list[str]:
-    """One cycle through the component's first module, for the message (``a -> b -> a``)."""
-    members, start = set(comp), comp[0]
-    prev: dict[str, str] = {}
-    frontier = [start]
-    while frontier:
-        nxt = []
-        for v in frontier:
-            for w in sorted(graph[v] & members):
-                if w == start:
-                    path = [v]
-                    while path[-1] != start:
-                        path.append(prev[path[-1]])
-                    return [start, *reversed(path[:-1]), start] if len(path) > 1 else [start, v, start]
-                if w not in prev:
-                    prev[w] = v
-                    nxt.append(w)
-        frontier = nxt
-    return comp
 
 
 def _below(graph: dict[str, set[str]], mod: str) -> set[str]:

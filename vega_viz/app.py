@@ -72,7 +72,7 @@ class ExplorerApp:
     graph : RoadGraph
         The region graph.
     projection : Projection
-        The region's metric projection (``vega_core.geo.region_projection(region)``).
+        The region's metric projection (``vega_core.graph.region_projection(graph)``).
     vehicles : dict[str, VehicleParams], optional
         Vehicle choices by label (default: every preset in ``assets/vehicles.json``).
     planners : dict[str, PlannerInfo], optional
@@ -327,14 +327,6 @@ class ExplorerApp:
             self._warm_thread = threading.Thread(target=self.warm_up, name="vega-warm-up", daemon=True)
             self._warm_thread.start()
         return server
-
-    def stop_warm_up(self, timeout_s: float = 60.0) -> None:
-        """Stop the warm-up between planners and wait for it: a daemon thread left inside an import (torch,
-        numba compilation) when the interpreter shuts down can deadlock the exit."""
-        self._warm_stop.set()
-        t = getattr(self, "_warm_thread", None)
-        if t is not None and t.is_alive():
-            t.join(timeout_s)
 
     def shutdown(self, server=None, timeout_s: float = 1.0) -> bool:
         """Stop everything the app started: the viser server (``server``, default the one attached), the

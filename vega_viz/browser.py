@@ -338,7 +338,8 @@ def explorer_page(region: str, width: int = README_VIEWPORT[0], height: int = RE
     from vega_core.graph import load_region, region_projection
     from vega_viz.app import ExplorerApp
 
-    app = ExplorerApp(load_region(region, quiet=True), region_projection(region), **app_kwargs)
+    graph = load_region(region, quiet=True)
+    app = ExplorerApp(graph, region_projection(graph), **app_kwargs)
     server = app.serve("127.0.0.1", 0, verbose=False)
     try:
         with chromium_page(width, height) as page:

@@ -29,8 +29,8 @@ def ordered_planners(planners: dict) -> dict:
 
 def default_vehicles() -> dict[str, VehicleParams]:
     """The explorer's vehicle choices by label: the shipped presets (the paper's two Model 3 estimates) then the
-    vehicle library (:mod:`vega_core.vehicles`, built from the data on first use; left out, with a warning,
-    when its sources are not available)."""
+    vehicle library (:mod:`vega_core.vehicles`, shipped with VEGA; left out, with a warning, where it cannot be
+    read)."""
     from vega_core.energy.physics import list_presets
     from vega_core.vehicles.load import load_vehicle
 
@@ -41,7 +41,7 @@ def default_vehicles() -> dict[str, VehicleParams]:
     try:
         from vega_core.vehicles.library import catalog
 
-        for e in catalog(build=True):
+        for e in catalog():
             if not e.shipped:
                 out.setdefault(f"{e.name} ({e.model_year})" if e.model_year else e.name, e.vehicle)
     except Exception as exc:  # noqa: BLE001 - the explorer still works with the shipped presets

@@ -114,7 +114,7 @@ def build_app(region: str, vehicle_files: list[str] | None = None, max_segments:
         vp = load_vehicle(spec)
         vehicles[vp.name if vp.name not in vehicles else f"{vp.name} ({spec})"] = vp
     lod = LodConfig(max_segments=max_segments) if max_segments else None
-    return ExplorerApp(graph, region_projection(region), vehicles=vehicles, lod=lod, **kwargs)
+    return ExplorerApp(graph, region_projection(graph), vehicles=vehicles, lod=lod, **kwargs)
 
 
 def _serve(args: argparse.Namespace) -> int:

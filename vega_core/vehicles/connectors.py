@@ -96,7 +96,7 @@ def parse_connectors(text: str | list | tuple | None) -> tuple[str, ...]:
     got: set[str] = set()
     bad = []
     for w in words:
-        hit = ALIASES.get(_word(w)) or next(((n,) for n in CONNECTORS if _word(n) == _word(w)), None)
+        hit = ALIASES.get(_word(w))  # every canonical name is an alias of itself
         if hit is None:
             bad.append(w)
         else:

@@ -164,12 +164,9 @@ def load_library() -> dict:
     return lib
 
 
-def catalog(build: bool = True) -> list[Entry]:
-    """Shipped presets then the shipped library's presets (built once per process from :func:`load_library`).
-
-    ``build`` is kept for callers of the time the library was built on first use; the library now ships with
-    VEGA, so nothing is built and no source is read."""
-    del build
+def catalog() -> list[Entry]:
+    """Shipped presets then the shipped library's presets (built once per process from :func:`load_library`;
+    the library ships with VEGA, so nothing is built and no source is read)."""
     path = str(library_file())
     hit = _CACHE.get(path)
     if hit is not None:
