@@ -43,9 +43,19 @@ def mirror() -> Path:
 # Session-scoped real graphs (built from the mirror once per session, memoised by load_region).
 @pytest.fixture(scope="session")
 def graph_fr(mirror):
+    """France's default graph: every DC site of the IRVE file and the 2026 Superchargers (``--chargers all``)."""
     from vega_core.graph import load_region
 
     return load_region("fr", quiet=True)
+
+
+@pytest.fixture(scope="session")
+def graph_fr_tesla(mirror):
+    """France on the 2026 Superchargers alone (``--chargers tesla``, the default before issue 26): the graph the
+    measurements of earlier issues were made on."""
+    from vega_core.graph import load_region
+
+    return load_region("fr", chargers="tesla", quiet=True)
 
 
 @pytest.fixture(scope="session")

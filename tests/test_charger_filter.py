@@ -62,12 +62,12 @@ def test_options_defaults_and_validation():
 
 
 # ------------------------------------------------------------------------------------------------ the view
-def test_defaults_same_graph_and_memoised(graph_fr, graph_all):
+def test_defaults_same_graph_and_memoised(graph_fr_tesla, graph_all):
     m3 = load_vehicle()
-    assert conditions(graph_fr, m3, PlanOptions())[0] is graph_fr  # every Tesla site fits a Model 3
+    assert conditions(graph_fr_tesla, m3, PlanOptions())[0] is graph_fr_tesla  # every Tesla site fits a Model 3
     unknown = replace(m3, connectors=())
     assert conditions(graph_all, unknown, PlanOptions())[0] is graph_all  # unknown plugs: every site
-    assert charger_view(graph_fr, m3, PlanOptions(min_kw=0, exclude_networks=())) is graph_fr
+    assert charger_view(graph_fr_tesla, m3, PlanOptions(min_kw=0, exclude_networks=())) is graph_fr_tesla
     v1 = conditions(graph_all, m3, PlanOptions(networks=("ionity",)))[0]
     v2 = conditions(graph_all, m3, PlanOptions(networks=("IONITY",)))[0]
     assert v1 is v2 and v1 is not graph_all  # memoised per filter
@@ -79,19 +79,19 @@ def test_defaults_same_graph_and_memoised(graph_fr, graph_all):
     assert not flat.has_terrain and set(flat.charger_network) == {"Ionity"}
 
 
-def test_defaults_identical_plans(graph_fr):
-    base = plan_places(graph_fr, *TRIP, "optimal", None, PlanOptions())
-    again = plan_places(graph_fr, *TRIP, "optimal", None, PlanOptions(min_kw=0.0, min_stalls=0, exclude_networks=()))
+def test_defaults_identical_plans(graph_fr_tesla):
+    base = plan_places(graph_fr_tesla, *TRIP, "optimal", None, PlanOptions())
+    again = plan_places(graph_fr_tesla, *TRIP, "optimal", None, PlanOptions(min_kw=0.0, min_stalls=0, exclude_networks=()))
     assert base.metrics()["total_h"] == again.metrics()["total_h"] and base.nodes == again.nodes
     assert all(c["network"] == "Tesla" and "CCS2" in c["connectors"] for c in base.charges())
 
 
-def test_unknown_network_names_close_matches(graph_all, graph_fr):
+def test_unknown_network_names_close_matches(graph_all, graph_fr_tesla):
     with pytest.raises(ValueError, match="did you mean Ionity") as e:
         plan_places(graph_all, *TRIP, "optimal", None, PlanOptions(networks=("Ionty",)))
     assert "Fastned" in str(e.value)  # the graph's networks are listed
     with pytest.raises(ValueError, match="unknown charging network 'Teslaa'"):
-        plan_places(graph_fr, *TRIP, "astar", None, PlanOptions(exclude_networks=("Teslaa",)))
+        plan_places(graph_fr_tesla, *TRIP, "astar", None, PlanOptions(exclude_networks=("Teslaa",)))
     assert match_networks(graph_all, ["power dot", "IONITY"]) == {"Power Dot", "Ionity"}
 
 
@@ -108,13 +108,13 @@ def test_leaf_on_all_only_at_chademo_sites(graph_all, leaf):
         assert all("CHAdeMO" in c.get("connectors", ["CHAdeMO"]) for c in t.charges())
 
 
-def test_leaf_on_tesla_graph_infeasible_with_plug_reason(graph_fr, leaf):
+def test_leaf_on_tesla_graph_infeasible_with_plug_reason(graph_fr_tesla, leaf):
     for pl in PLANNERS:
-        t = plan_places(graph_fr, *TRIP, pl, leaf, PlanOptions())
+        t = plan_places(graph_fr_tesla, *TRIP, pl, leaf, PlanOptions())
         assert not t.feasible and not t.charges(), pl
         assert "no charging site the car can plug into" in t.reason and "CHAdeMO" in t.reason, (pl, t.reason)
     # the same car told it has CCS2 (an adapter): the Tesla sites again
-    t = plan_places(graph_fr, *TRIP, "optimal", leaf, PlanOptions(connectors=("CCS2",)))
+    t = plan_places(graph_fr_tesla, *TRIP, "optimal", leaf, PlanOptions(connectors=("CCS2",)))
     assert t.feasible and t.charges()
 
 
@@ -156,7 +156,8 @@ def test_cli_flags(capsys):
     rc = cli.main(["plan", "--region", "fr", "--from", "Paris", "--to", "Toulouse", "--connectors", "usb-c"])
     _, err = capsys.readouterr()
     assert rc == 2 and "unknown plug" in err
-    rc = cli.main(["plan", "--region", "fr", "--from", "Paris", "--to", "Toulouse", "--vehicle", LEAF])
+    rc = cli.main(["plan", "--region", "fr", "--chargers", "tesla", "--from", "Paris", "--to", "Toulouse",
+                   "--vehicle", LEAF])
     out, err = capsys.readouterr()
     assert rc == 1 and "plug into" in out + err
 

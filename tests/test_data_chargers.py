@@ -39,7 +39,9 @@ def test_readers_keep_open_sites(mirror):
 
 def test_default_is_the_most_recent_list_and_years_resolve():
     assert DEFAULT_CHARGERS["us"] == DEFAULT_CHARGERS["us-core"] == "sc-us-2026"
-    assert DEFAULT_CHARGERS["fr"] == "sc-eu-2026"
+    assert DEFAULT_CHARGERS["fr"] == "irve-fr+sc-eu-2026"  # every DC network (issue 26)
+    assert resolve_chargers("fr", "tesla") == "sc-eu-2026" and resolve_chargers("us", "TESLA") == "sc-us-2026"
+    assert resolve_chargers("jp", "tesla") == "sc-csv-2022"
     assert DEFAULT_CHARGERS["jp"] == DEFAULT_CHARGERS["jp-mlit"] == DEFAULT_CHARGERS["osm"] == "sc-csv-2022"
     for region in ("us", "us-core", "fr", "jp", "jp-mlit", "osm", "osm:/x/y.osm.pbf"):
         assert resolve_chargers(region, None) == DEFAULT_CHARGERS["osm" if region.startswith("osm") else region]
@@ -57,11 +59,12 @@ def test_default_is_the_most_recent_list_and_years_resolve():
     assert abs(1791 - 2011) < min(abs(1223 - 2011), abs(3167 - 2011))
 
 
-def test_charger_year_spellings_share_one_graph(graph_fr):
+def test_charger_year_spellings_share_one_graph(graph_fr, graph_fr_tesla):
     from vega_core.graph import build as gb
     from vega_core.graph import load_region
 
-    assert load_region("fr", chargers="2026") is graph_fr is load_region("fr", chargers="sc-eu-2026")
+    assert load_region("fr", chargers="2026") is graph_fr_tesla is load_region("fr", chargers="sc-eu-2026")
+    assert load_region("fr", chargers="all") is graph_fr is load_region("fr")
     assert gb.cache_path("fr", "2022") == gb.cache_path("fr", "sc-csv-2022") != gb.cache_path("fr")
     g22 = load_region("fr", chargers="2022", quiet=True)
     assert g22 is load_region("fr", chargers="sc-csv-2022")
@@ -140,7 +143,8 @@ def test_repair_rules_never_invent_names():
     assert r.select(np.array([0, 0, 0, 0, 0, 1, 0, 0], bool)).name_fix.tolist() == [2]
 
 
-def test_graph_meta_reports_repaired_names(graph_fr, graph_jp, graph_us):
+def test_graph_meta_reports_repaired_names(graph_fr_tesla, graph_jp, graph_us):
+    graph_fr = graph_fr_tesla
     from vega_core.graph import load_region
 
     fr22 = load_region("fr", chargers="2022", quiet=True)  # only the 2022 CSV lost its non-ASCII characters

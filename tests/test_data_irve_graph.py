@@ -26,7 +26,7 @@ from vega_core.graph import load_region
 from vega_core.graph.road_graph import RoadGraph
 
 #: the default fr graph before issue 26 part 2 (2026-08-03 EU list, FR 263 sites: 247 attached, 16 > 5 km)
-DEFAULT_FR_CHARGERS = 247
+TESLA_FR_CHARGERS = 247
 
 
 @pytest.fixture(scope="module")
@@ -51,13 +51,14 @@ def test_source_is_registered_public_daily(mirror):
 
 
 def test_choices_resolve_and_bad_ones_list_the_choices():
-    assert resolve_chargers("fr", None) == "sc-eu-2026"  # the default is untouched
+    assert resolve_chargers("fr", None) == "irve-fr+sc-eu-2026"  # the default: every DC network
     assert resolve_chargers("fr", "irve") == "irve-fr"
     assert resolve_chargers("fr", "ALL") == "irve-fr+sc-eu-2026"
     assert resolve_chargers("fr", "2022") == "sc-csv-2022" and resolve_chargers("fr", "2026") == "sc-eu-2026"
-    assert {"irve", "all", "2022", "2026", "none"} <= set(charger_choices("fr"))
-    with pytest.raises(ValueError, match=r"unknown charger source 'tesla'.*irve, all.*none"):
-        resolve_chargers("fr", "tesla")
+    assert resolve_chargers("fr", "tesla") == "sc-eu-2026"  # the Superchargers alone
+    assert {"irve", "all", "tesla", "2022", "2026", "none"} <= set(charger_choices("fr"))
+    with pytest.raises(ValueError, match=r"unknown charger source 'teslas'.*tesla, irve, all.*none"):
+        resolve_chargers("fr", "teslas")
     with pytest.raises(ValueError, match="covers fr only.*choices for us"):
         resolve_chargers("us", "all")
     with pytest.raises(ValueError, match="unknown charger source"):
@@ -115,10 +116,11 @@ def test_irve_alone(mirror):
     assert set(connector_names(int(np.bitwise_or.reduce(g.charger_connectors)))) >= {"CCS2", "CHAdeMO", "Type 2"}
 
 
-def test_default_fr_graph_unchanged(graph_fr):
-    g = graph_fr
-    assert g.meta["charger_source"] == "sc-eu-2026" and g.charger_node.size == DEFAULT_FR_CHARGERS
-    assert g.meta["chargers_unattached"] == 16 and g.networks() == {"Tesla": DEFAULT_FR_CHARGERS}
+def test_default_fr_graph_is_every_network_and_tesla_alone_unchanged(graph_fr, graph_fr_tesla, graph_all):
+    assert graph_fr is graph_all and graph_fr.meta["charger_source"] == "irve-fr+sc-eu-2026"
+    g = graph_fr_tesla
+    assert g.meta["charger_source"] == "sc-eu-2026" and g.charger_node.size == TESLA_FR_CHARGERS
+    assert g.meta["chargers_unattached"] == 16 and g.networks() == {"Tesla": TESLA_FR_CHARGERS}
     assert set(g.charger_connectors.tolist()) == {CCS2} and "charger_irve" not in g.meta
 
 

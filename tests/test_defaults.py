@@ -1,7 +1,8 @@
 """The realistic defaults (``PlanOptions()``, ``vega plan`` without option flags) and the paper's preset
 (``PlanOptions.paper()``, ``--paper``) on the real fr graphs: options, floors, stations reached over access legs.
 
-Real data: the fr graphs (sc-eu-2026 default, sc-csv-2022 for the paper) built from the mirror.
+Real data: the fr graphs (every DC network by default: the IRVE file and the 2026 Superchargers; sc-csv-2022 for
+the paper) built from the mirror.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ FILTERS = {"networks": None, "exclude_networks": (), "min_kw": 0.0, "min_stalls"
 def raw_sites():
     """Raw site coordinates per list: (lat, lon) arrays."""
     out = {}
-    for key in ("sc-eu-2026", "sc-csv-2022"):
+    for key in ("irve-fr+sc-eu-2026", "sc-csv-2022"):
         s = load_chargers(key)
         out[key] = (np.asarray(s.lat_deg), np.asarray(s.lon_deg))
     return out
@@ -84,8 +85,9 @@ def test_cli_plan_defaults(capsys, raw_sites):
     assert d["charges"], "Paris -> Toulouse needs a stop"
     for c in d["charges"]:
         assert "site_kw" in c and "stalls" in c
-        assert c["site_kw"] and c["site_kw"] > 0 and c["stalls"] and c["stalls"] > 0  # 2026 list: both given
-        assert nearest_site_km(c["lat"], c["lon"], raw_sites["sc-eu-2026"]) <= NEAR_KM
+        assert c["site_kw"] and c["site_kw"] > 0 and c["stalls"] and c["stalls"] > 0  # the IRVE file: both given
+        assert c["network"] and c["connectors"]
+        assert nearest_site_km(c["lat"], c["lon"], raw_sites["irve-fr+sc-eu-2026"]) <= NEAR_KM
         assert c["soc_in_pct"] >= 10.0 - EPS  # the reserve holds on arrival at every charger
     assert min(s["soc_pct"] for s in d["steps"]) >= 10.0 - EPS
     assert d["metrics"]["arrival_soc_pct"] >= 10.0 - EPS
@@ -119,7 +121,7 @@ def test_every_planner_under_the_defaults_and_the_paper(planner, raw_sites):
     assert m["arrival_soc_pct"] >= 10.0 - EPS
     charges = [s for s in trip.steps if s.action == "charge"]
     for s in charges:
-        assert nearest_site_km(s.lat, s.lon, raw_sites["sc-eu-2026"]) <= NEAR_KM
+        assert nearest_site_km(s.lat, s.lon, raw_sites["irve-fr+sc-eu-2026"]) <= NEAR_KM
     if m["charging_stops"]:
         assert m["access_km"] > 0
         assert m["charging_h"] * 60.0 >= m["charging_stops"] * PlanOptions().stop_overhead_min - EPS
@@ -148,6 +150,6 @@ def test_plan_options_defaults_paper_and_validation(graph_fr):
         PlanOptions(arrive_pct=120)
     a = int(graph_fr.nearest_node(48.8566, 2.3522)[0])
     b = int(graph_fr.nearest_node(43.6047, 1.4442)[0])
-    with pytest.raises(ValueError, match=r"2022.*sc-csv-2022.*sc-eu-2026"):
+    with pytest.raises(ValueError, match=r"2022.*sc-csv-2022.*irve-fr\+sc-eu-2026"):
         plan(graph_fr, a, b, "astar", options=PlanOptions(chargers="2022"))
-    assert plan(graph_fr, a, b, "astar", options=PlanOptions(chargers="2026")).feasible  # the graph's own list
+    assert plan(graph_fr, a, b, "astar", options=PlanOptions(chargers="all")).feasible  # the graph's own list

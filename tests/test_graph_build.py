@@ -163,7 +163,7 @@ def test_cli_info_json(graph_fr, capsys):
         assert k in info
         assert info[k] == graph_fr.meta[k]
     assert not [k for k in info if "snap" in k]
-    assert info["charger_attach_mode"] == "edge-split" and info["charger_source"] == "sc-eu-2026"
+    assert info["charger_attach_mode"] == "edge-split" and info["charger_source"] == "irve-fr+sc-eu-2026"
     assert info["nodes"] == graph_fr.n_nodes and len(info["bbox"]) == 4
     assert info["bbox"][0] < info["bbox"][2] and info["bbox"][1] < info["bbox"][3]
     assert main(["data", "info", "nowhere"]) == 2

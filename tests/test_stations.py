@@ -188,10 +188,10 @@ def test_nearest_edge_is_the_true_minimum_over_all_edges():
 
 
 # ---------------------------------------------------------------------------------------------- real graph
-def test_fr_sites_are_nodes_at_their_raw_coordinates(graph_fr, mirror):
+def test_fr_sites_are_nodes_at_their_raw_coordinates(graph_fr_tesla, mirror):
     from vega_core.data.chargers import load_chargers
 
-    g = graph_fr
+    g = graph_fr_tesla
     m = g.meta
     assert m["charger_source"] == "sc-eu-2026" and m["charger_attach_mode"] == "edge-split"
     assert m["chargers"] + m["chargers_unattached"] == m["charger_sites_considered"] == 263
@@ -234,7 +234,7 @@ def test_fr_sites_are_nodes_at_their_raw_coordinates(graph_fr, mirror):
     assert np.all(g.length_km > 0) and not np.any(src == g.indices)
 
 
-def test_fr_attach_keeps_the_road_network(graph_fr, mirror):
+def test_fr_attach_keeps_the_road_network(graph_fr_tesla, mirror):
     from vega_core.data.chargers import load_chargers
     from vega_core.graph.build import REGIONS, _tm_edges
 
@@ -250,5 +250,5 @@ def test_fr_attach_keeps_the_road_network(graph_fr, mirror):
     from vega_core.terrain import add_terrain
 
     add_terrain(r.graph)
-    assert r.graph.content_hash() == graph_fr.content_hash()
+    assert r.graph.content_hash() == graph_fr_tesla.content_hash()
     assert undirected_edges(r.graph)[0].size > undirected_edges(g0)[0].size

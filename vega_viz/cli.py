@@ -28,9 +28,10 @@ def register(subparsers) -> None:
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; when it is busy the next free one is used and printed)")
     p.add_argument("--vehicle", action="append", default=[], metavar="FILE",
                    help="extra vehicle preset JSON file for the vehicle dropdown (repeatable)")
-    p.add_argument("--chargers", default=None, metavar="YEAR",
-                   help="charger list: 2022, 2026, for fr also irve or all (every DC network; see vega plan --help) "
-                        "(default: the most recent Tesla list covering the region)")
+    p.add_argument("--chargers", default=None, metavar="LIST|FILE",
+                   help="charger list: tesla, 2022, 2026, for fr also irve or all, or a charger FILE (see vega plan "
+                        "--help) (default: every fast charger mirrored for the region: fr all, elsewhere the most "
+                        "recent Tesla list)")
     p.add_argument("--paper", action="store_true",
                    help="serve the paper's 2022 charger list (the 'Paper setting' box then gives the paper's setting "
                         "exactly)")

@@ -12,8 +12,12 @@ Country names are normalised to ISO-3166 alpha-2 codes (``US``, ``FR``, ``JP``, 
 
 Besides the Tesla lists, France has every public DC charger of the national IRVE file (``irve-fr``,
 :mod:`vega_core.data.irve`): ``--chargers irve`` (every IRVE DC site) and ``--chargers all`` (the IRVE sites and
-the 2026 EU Supercharger list, each Supercharger once: :func:`merge_irve_tesla`). The default of ``fr`` stays the
-Tesla list.
+the 2026 EU Supercharger list, each Supercharger once: :func:`merge_irve_tesla`). ``all`` is the default of ``fr``;
+``--chargers tesla`` (or ``2026``) plans on the Superchargers alone.
+
+Any region also takes a charger file the user brings (``--chargers FILE``: VEGA's own CSV/JSON schema, the US DOE
+AFDC station export or Open Charge Map's POI JSON; :mod:`vega_core.data.charger_files`), resolved to the source
+key ``file:/abs/path``.
 
 Every site has a ``network`` (normalised operator name: ``"Tesla"`` for the Tesla lists, :func:`~vega_core.data.
 irve.network_name` for IRVE sites), a ``connectors`` bitmask (the constants of :mod:`vega_core.data.irve`) and a
@@ -45,11 +49,10 @@ import numpy as np
 
 from vega_core.data.irve import CCS2, NACS, OTHER, TESLA, TESLA_DEDUPE_RADIUS_M
 
-#: the per-region default charger set: the most recent list covering the region (the choice made explicit).
-#: us/us-core: the 2026-07-24 US list (3,167 sites); fr: the 2026-08-03 EU list filtered to FR (263 open
-#: sites); jp (and osm extracts, anywhere): the 2022-09 CSV, the most recent list that covers Japan and
-#: the world. Older vintages stay available by year (:func:`resolve_chargers`, ``--chargers 2022``).
-DEFAULT_CHARGERS: dict[str, str] = {
+#: the most recent Tesla Supercharger list covering each region (``--chargers tesla``): us/us-core the 2026-07-24 US
+#: list (3,167 sites); fr the 2026-08-03 EU list filtered to FR (263 open sites); jp (and osm extracts, anywhere) the
+#: 2022-09 CSV, the most recent list that covers Japan and the world
+TESLA_CHARGERS: dict[str, str] = {
     "us": "sc-us-2026",
     "us-core": "sc-us-2026",
     "fr": "sc-eu-2026",
@@ -57,6 +60,12 @@ DEFAULT_CHARGERS: dict[str, str] = {
     "jp-mlit": "sc-csv-2022",
     "osm": "sc-csv-2022",  # all countries, sites inside the extract's bbox
 }
+
+#: the per-region default charger set (the choice made explicit): every fast charger the project has for the region.
+#: fr: every DC site of the national IRVE file and the 2026 Superchargers, each once (``all``); elsewhere the Tesla
+#: list of :data:`TESLA_CHARGERS` (no all-network source is mirrored for the US or Japan: bring one with
+#: ``--chargers FILE``). Older vintages stay available by year (:func:`resolve_chargers`, ``--chargers 2022``).
+DEFAULT_CHARGERS: dict[str, str] = {**TESLA_CHARGERS, "fr": "irve-fr+sc-eu-2026"}
 
 #: charger list per network year and region (``"*"``: every region); a region missing from a year has no
 #: list of that year (:func:`resolve_chargers` raises)
@@ -80,8 +89,9 @@ TESLA_CONNECTORS: dict[str, int] = {"US": NACS, "CA": NACS, "MX": NACS, "PR": NA
                                     "KR": 0, "TW": 0, "": 0}
 
 #: why each default was chosen (stored in graph meta as ``charger_choice``)
-CHOICE_NOTE = ("most recent list covering the region: us/us-core sc-us-2026 (3,167 sites, 2026-07-24), "
-               "fr sc-eu-2026 (FR 263 open, 2026-08-03), jp/osm sc-csv-2022 (2022-09, JP 71 open; no later "
+CHOICE_NOTE = ("every fast charger mirrored for the region: fr irve-fr+sc-eu-2026 (every DC site of the IRVE file, "
+               "2026-04-09, and the 2026-08-03 Superchargers, each once); elsewhere the most recent Tesla list "
+               "covering the region: us/us-core sc-us-2026 (3,167 sites, 2026-07-24), jp/osm sc-csv-2022 (2022-09, JP 71 open; no later "
                "list covers Japan); the paper's 2,011 US sites are closest to sc-csv-2022 (1,791 open US): "
                "use --chargers 2022 for that vintage")
 
@@ -279,6 +289,15 @@ def read_irve_sites(path: str | Path) -> ChargerSites:
     return irve_to_sites(read_irve(path))
 
 
+def read_charger_file(path: str | Path) -> ChargerSites:
+    """A charger file the user brings (VEGA's CSV/JSON schema, an AFDC station CSV or Open Charge Map POI JSON,
+    detected by itself) as :class:`ChargerSites`; ``info["file"]``: the format, sha256 and the reader's counts
+    (:func:`vega_core.data.charger_files.read_columns`, every rule). Raises ``ValueError`` for bad input."""
+    from vega_core.data.charger_files import read_columns
+
+    return ChargerSites(**read_columns(path))
+
+
 #: charger source key -> reader
 READERS = {
     "sc-allsites-2021": read_allsites_json,
@@ -351,27 +370,37 @@ def resolve_chargers(region: str, year_or_key: str | int | None = None) -> str |
         Region key (``us``, ``us-core``, ``fr``, ``jp``, ``jp-mlit``, ``osm`` or ``osm:PATH``).
     year_or_key : str, int or None
         ``None``: the region's default (:data:`DEFAULT_CHARGERS`); a network year (``"2021"``, ``"2022"``,
-        ``"2026"``, see :data:`YEAR_CHARGERS`); a source key of :data:`READERS`; ``"none"``: no chargers.
+        ``"2026"``, see :data:`YEAR_CHARGERS`); ``"tesla"``: the Tesla list of :data:`TESLA_CHARGERS`; a source key
+        of :data:`READERS`; ``"none"``: no chargers; or
+        the path of a charger file (:mod:`vega_core.data.charger_files`: a value with a ``/``, ending with
+        ``.csv``, ``.json`` or ``.gz``, or naming an existing file), for any region.
 
     Returns
     -------
-    The source key, or None for no chargers.
+    The source key (``file:/abs/path`` for a charger file), or None for no chargers.
 
     Raises
     ------
     ValueError
-        for an unknown source or year, or a year with no list covering the region.
+        for an unknown source or year, a year with no list covering the region, or a charger file that does
+        not exist.
     """
+    from vega_core.data import charger_files
+
     reg = "osm" if str(region).lower().startswith("osm") else str(region).strip().lower()
     if year_or_key is None:
         return DEFAULT_CHARGERS.get(reg)
     x = str(year_or_key).strip().lower()
     if x == "none":
         return None
+    if x == "tesla" and reg in TESLA_CHARGERS:
+        return TESLA_CHARGERS[reg]
     if x in READERS or x in MERGED_CHARGERS:
         return x
     if x in REGION_CHOICES.get(reg, {}):
         return REGION_CHOICES[reg][x]
+    if x not in YEAR_CHARGERS and charger_files.looks_like_path(year_or_key):
+        return charger_files.file_key(year_or_key)
     if x in YEAR_CHARGERS:
         by = YEAR_CHARGERS[x]
         key = by.get(reg, by.get("*"))
@@ -382,8 +411,9 @@ def resolve_chargers(region: str, year_or_key: str | int | None = None) -> str |
     if any(x in c for c in REGION_CHOICES.values()):
         where = ", ".join(r for r, c in REGION_CHOICES.items() if x in c)
         raise ValueError(f"charger choice {x!r} covers {where} only (the IRVE file is France's); choices for "
-                         f"{reg}: {', '.join(charger_choices(reg))}")
-    raise ValueError(f"unknown charger source {year_or_key!r}; choices for {reg}: {', '.join(charger_choices(reg))}")
+                         f"{reg}: {', '.join(charger_choices(reg))}, or a charger file (CSV or JSON)")
+    raise ValueError(f"unknown charger source {year_or_key!r}; choices for {reg}: {', '.join(charger_choices(reg))}, "
+                     f"or the path of a charger file (CSV or JSON: {charger_files.SCHEMA_HELP})")
 
 
 def charger_choices(region: str) -> list[str]:
@@ -391,7 +421,7 @@ def charger_choices(region: str) -> list[str]:
     the source keys and ``none``."""
     reg = "osm" if str(region).lower().startswith("osm") else str(region).strip().lower()
     years = [y for y, t in YEAR_CHARGERS.items() if reg in t or "*" in t]
-    return [*years, *REGION_CHOICES.get(reg, {}), *READERS, *MERGED_CHARGERS, "none"]
+    return [*years, "tesla", *REGION_CHOICES.get(reg, {}), *READERS, *MERGED_CHARGERS, "none"]
 
 
 _DAMAGE = ("?", "\ufffd")
@@ -478,9 +508,15 @@ def load_chargers(source_key: str, countries: tuple[str, ...] | None = None,
     """Fetch (if needed) and read the charger source ``source_key``, optionally keeping ``countries``.
 
     For ``sc-csv-2022`` (whose non-ASCII characters were lost upstream) names are repaired with
-    :func:`repair_names` from :data:`NAME_REFERENCES` unless ``repair`` is false.
+    :func:`repair_names` from :data:`NAME_REFERENCES` unless ``repair`` is false. A charger file
+    (``file:PATH``, :func:`resolve_chargers`) is read by :func:`read_charger_file` and never filtered by
+    ``countries`` (its sites attach by distance to the region's roads).
     """
+    from vega_core.data import charger_files
     from vega_core.data.sources import fetch_file
+
+    if charger_files.is_file_key(source_key):
+        return read_charger_file(charger_files.key_path(source_key))
 
     if source_key in MERGED_CHARGERS:
         from vega_core.data.irve import read_irve

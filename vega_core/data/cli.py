@@ -13,8 +13,10 @@ Subcommands
 
 ``--chargers`` (build, info): a network year (``2022``, ``2026``), for fr ``irve`` (every DC site of the national
 IRVE file) or ``all`` (IRVE + the 2026 Tesla list, each Supercharger once), a source key (``vega data sources``)
-or ``none``; default: the most recent Tesla list covering the region. ``info`` reports the sites per network
-and, for IRVE, the reader's skip counts and the file's snapshot (date, sha256).
+or ``none``, or in any region a charger FILE (VEGA's CSV/JSON schema, a US DOE AFDC station CSV, Open Charge
+Map POI JSON); default: the most recent Tesla list covering the region. ``info`` reports the sites per network
+and, for IRVE, the reader's skip counts and the file's snapshot (date, sha256); for a charger file its format,
+sha256, the reader's skip and fix counts and the sites attached (``charger_file``).
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from vega_core.io import strict_json
 INFO_KEYS = ("region", "nodes", "edges", "chargers", "chargers_unattached", "charger_sites_considered",
              "charger_source", "charger_attach_mode", "charger_attach_max_km", "charger_attach_mean_km",
              "charger_attach_worst_km", "charger_edges_split", "charger_leg_detour_factor", "charger_leg_speed_kmh", "charger_networks",
-             "charger_connectors", "charger_irve", "charger_merge", "components_dropped",
+             "charger_connectors", "charger_irve", "charger_merge", "charger_file", "components_dropped",
              "nodes_dropped", "bbox", "total_km", "road_km", "build_s", "built_at", "source", "tm_commit",
              "road_classes", "terrain", "cache_file")
 
@@ -182,6 +184,10 @@ def _cmd_info(args) -> int:
             v = (f"{v.get('source')}: snapshot {snap.get('date')} sha256 {str(snap.get('sha256'))[:12]}… "
                  f"({'downloaded ' + str(dl.get('downloaded_at')) if dl else 'the mirror snapshot'}); "
                  + ", ".join(f"{n} {c:,}" for n, c in (v.get("counts") or {}).items()))
+        elif k == "charger_file" and isinstance(v, dict):
+            v = (f"{v.get('name')} ({v.get('format')} format, sha256 {str(v.get('sha256'))[:12]}…): "
+                 f"{v.get('attached', 0):,} of {v.get('considered', 0):,} sites attached; "
+                 + ", ".join(f"{n} {c:,}" for n, c in (v.get("counts") or {}).items()))
         elif isinstance(v, float):
             v = f"{v:,.1f}" if abs(v) >= 100 else f"{v:.3f}"
         elif isinstance(v, int):
@@ -218,16 +224,18 @@ def register(subparsers) -> None:
     b = sub.add_parser("build", help="build a region graph into the user cache")
     b.add_argument("region", help=REGION_NAMES)
     b.add_argument("--force", action="store_true", help="rebuild even when cached")
-    b.add_argument("--chargers", default=None,
-                   help="charger list: a year (2022, 2026), for fr 'irve' (every IRVE DC site) or 'all' (IRVE + "
-                        "the 2026 Tesla list), a source key, or 'none' (default: the most recent Tesla list "
-                        "covering the region)")
+    b.add_argument("--chargers", default=None, metavar="LIST|FILE",
+                   help="charger list: 'tesla', a year (2022, 2026), for fr 'irve' (every IRVE DC site) or 'all' "
+                        "(IRVE + the 2026 Tesla list), a source key, 'none', or in any region a charger FILE "
+                        "(CSV/JSON with lat, lon, ...; an AFDC station CSV; Open Charge Map JSON) (default: every "
+                        "fast charger mirrored for the region: fr all, elsewhere the most recent Tesla list)")
     b.set_defaults(func=_cmd_build)
 
     i = sub.add_parser("info", help="statistics of a region graph (builds it on first use)")
     i.add_argument("region", help=REGION_NAMES)
     i.add_argument("--json", action="store_true", help="print JSON (keys nodes, edges, chargers, bbox, total_km, ...)")
-    i.add_argument("--chargers", default=None,
-                   help="charger list: a year (2022, 2026), for fr 'irve' or 'all', a source key, or 'none' "
+    i.add_argument("--chargers", default=None, metavar="LIST|FILE",
+                   help="charger list: 'tesla', a year (2022, 2026), for fr 'irve' or 'all', a source key, 'none', or a "
+                        "charger FILE (CSV/JSON, AFDC CSV, Open Charge Map JSON; the reader's counts are shown) "
                         "(default per region)")
     i.set_defaults(func=_cmd_info)

@@ -31,10 +31,12 @@ profile parameters, and :data:`BUILD_VERSION` (stale caches rebuild automaticall
 Charger lists: ``chargers=None`` takes the region's most recent list
 (:data:`~vega_core.data.chargers.DEFAULT_CHARGERS`); a year (``"2022"``, ``"2026"``), for ``fr`` ``"irve"``
 (every DC site of the national IRVE file) or ``"all"`` (IRVE + the 2026 Tesla list, each Supercharger once), a
-source key or ``"none"`` pick another (:func:`~vega_core.data.chargers.resolve_chargers`). The graph meta then
-holds ``charger_networks`` (attached sites per network), ``charger_connectors`` (sites per connector) and, for
-IRVE, ``charger_irve`` (the reader's counts and the file's snapshot date and sha256, plus the download record
-when the file came from data.gouv.fr rather than the mirror) and for ``all`` ``charger_merge``. Every spelling is resolved to the
+source key, ``"none"`` or, in any region, the path of a charger file (:mod:`vega_core.data.charger_files`) pick
+another (:func:`~vega_core.data.chargers.resolve_chargers`). The graph meta then holds ``charger_networks``
+(attached sites per network), ``charger_connectors`` (sites per connector) and, for IRVE, ``charger_irve`` (the
+reader's counts and the file's snapshot date and sha256, plus the download record when the file came from
+data.gouv.fr rather than the mirror), for ``all`` ``charger_merge``, and for a charger file ``charger_file``
+(format, sha256, the reader's counts, the sites considered and attached). Every spelling is resolved to the
 source key first, so ``"2022"`` and ``"sc-csv-2022"`` share one cache entry and one in-process memo.
 
 Cache integrity: the arrays are covered by ``meta["content_hash"]`` (checked by :meth:`RoadGraph.load`) and the
@@ -171,17 +173,28 @@ def _charger_key(region: str, chargers: str | None) -> str | None:
 
 
 def _memo_key(region: str, chargers: str | None) -> tuple[str, str]:
-    """In-process memo key: the normalised region and the resolved charger source ('none' for none)."""
+    """In-process memo key: the normalised region and the resolved charger source ('none' for none); a charger
+    file's key carries its sha256, so an edited file is read again."""
+    from vega_core.data import charger_files
+
     region = normalize_region(region)
-    return region, _charger_key(region, chargers) or "none"
+    ck = _charger_key(region, chargers) or "none"
+    if charger_files.is_file_key(ck):
+        ck = f"{ck}@{charger_files.file_sha256(charger_files.key_path(ck))}"
+    return region, ck
 
 
 def _charger_identity(ck: str):
     """Cache-key part of charger source ``ck``: the source identity; for IRVE-based sets (``irve-fr``, the
-    merged ``all``) the identities of every source read and the reader's rules."""
-    from vega_core.data import irve
+    merged ``all``) the identities of every source read and the reader's rules; for a charger file
+    (``file:PATH``) its path, sha256 and the readers' rules (:func:`vega_core.data.charger_files.file_identity`:
+    an edited file rebuilds)."""
+    from vega_core.data import charger_files, irve
     from vega_core.data.chargers import MERGED_CHARGERS, TESLA_CONNECTORS
     from vega_core.data.sources import source_identity
+
+    if charger_files.is_file_key(ck):
+        return charger_files.file_identity(ck)
 
     keys = MERGED_CHARGERS.get(ck, (ck,))
     ident = [source_identity(k) for k in keys]
@@ -413,7 +426,8 @@ def _fixes(sites, code: int) -> int:
 
 def _site_meta(ck: str, sites, g: RoadGraph) -> dict:
     """Meta of what the attached sites say of themselves: sites per network and per connector; for IRVE-based
-    sets the reader's counts, the file's snapshot (date, sha256) and its download record; the merge counts."""
+    sets the reader's counts, the file's snapshot (date, sha256) and its download record; the merge counts; for
+    a charger file (``charger_file``) its format, sha256, the reader's counts and the sites attached."""
     from vega_core.data.chargers import MERGED_CHARGERS
     from vega_core.data.irve import CONNECTOR_NAMES
     from vega_core.data.sources import download_record
@@ -430,6 +444,8 @@ def _site_meta(ck: str, sites, g: RoadGraph) -> dict:
                                "downloaded": download_record(irve_key)}
     if "merge" in info:
         out["charger_merge"] = info["merge"]
+    if "file" in info:  # a charger file: what the reader did, and how many of its sites the roads took
+        out["charger_file"] = {**info["file"], "considered": len(sites), "attached": int(g.charger_node.size)}
     return out
 
 

@@ -27,11 +27,13 @@ def _add_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--overhead", type=finite_float, default=None,
                    help=f"minutes added per charging stop: park, plug, pay (default {d.stop_overhead_min:g}; "
                         f"paper {pp.stop_overhead_min:g})")
-    p.add_argument("--chargers", default=None, metavar="LIST",
-                   help="charger list: a Tesla year (2022, 2026), for fr also 'irve' (every DC site of the national "
-                        "IRVE file) or 'all' (IRVE + the 2026 Tesla list, each Supercharger once), or a source key "
-                        "(default: the most recent Tesla list that covers the region: us 2026, fr 2026, jp 2022; "
-                        "paper 2022)")
+    p.add_argument("--chargers", default=None, metavar="LIST|FILE",
+                   help="charger list: 'tesla' (the most recent Supercharger list of the region), a Tesla year "
+                        "(2022, 2026), for fr also 'irve' (every DC site of the national IRVE file) or 'all' (IRVE + "
+                        "the 2026 Tesla list, each Supercharger once), a source key, or in any region a charger "
+                        "FILE: CSV/JSON with lat, lon[, name, network, kw, stalls, connectors, id], a US DOE AFDC "
+                        "station CSV or Open Charge Map POI JSON (default: every fast charger mirrored for the "
+                        "region: fr all, us 2026, jp 2022 Tesla lists; paper 2022)")
     p.add_argument("--uniform-power", action="store_true",
                    help="one charging curve for every site (ignore each site's power; the paper's setting)")
     p.add_argument("--flat", action="store_true",
@@ -194,12 +196,23 @@ def cmd_plan(args) -> int:
             print(f"{head}: INFEASIBLE: {trip.reason}")
             print(f"  no plan reaches the goal with these options; {took}")
         for c in trip.charges() if trip.feasible else ():
-            where = c["name"] or f"a site {_describe(graph, c['lat'], c['lon'])}"
-            kw = f", {c['site_kw']:g} kW" if c.get("site_kw") else ""
-            stalls = f", {c['stalls']} stalls" if c.get("stalls") else ""
-            print(f"  charge at {where}{kw}{stalls}: {c['soc_in_pct']:.1f}% -> "
-                  f"{c['soc_out_pct']:.1f}% ({c['dwell_min']:.1f} min)")
+            print("  " + charge_line(c, c["name"] or f"a site {_describe(graph, c['lat'], c['lon'])}"))
     return 0 if trip.feasible else 1
+
+
+def charge_line(c: dict, where: str) -> str:
+    """One charging stop of the itinerary (a stop of :meth:`Trip.charges`), e.g. ``"charge at Aire de Nemours
+    (Ionity), 8 stalls: car gets 205 kW (site 350 kW, avg 148 kW): 12.0% -> 80.0% (24.5 min)"``."""
+    net = f" ({c['network']})" if c.get("network") else ""
+    stalls = f", {c['stalls']} stalls" if c.get("stalls") else ""
+    site = f"site {c['site_kw']:.0f} kW" if c.get("site_kw") else "site kW unknown"
+    if c.get("car_peak_kw"):
+        avg = f", avg {c['car_avg_kw']:.0f} kW" if c.get("car_avg_kw") else ""
+        power = f": car gets {c['car_peak_kw']:.0f} kW ({site}{avg})"
+    else:
+        power = f", {c['site_kw']:g} kW" if c.get("site_kw") else ""
+    return (f"charge at {where}{net}{stalls}{power}: {c['soc_in_pct']:.1f}% -> {c['soc_out_pct']:.1f}% "
+            f"({c['dwell_min']:.1f} min)")
 
 
 def _plan_trip(args, graph, a: int, b: int, opts, custom_search: bool):
