@@ -394,8 +394,29 @@ def test_station_corridor_is_a_road_path_never_faster_than_the_optimum(fr_trips,
         trip = build_trip(g2, "stations", small, opts, s, t, res[0])
         best = get_planner("optimal").fn(g2, s, t, small, opts)
         assert trip.feasible and trip.metrics()["total_h"] >= best.metrics()["total_h"] - 1e-6
+    # more chargers in the ellipse than the limit (the dense IRVE network): the most powerful of each cell
     monkeypatch.setattr(station_graph, "STATIONS_MAX_CHARGERS", 0)
-    assert station_corridor(g2, small, opts, *pairs[0]) is None
+    monkeypatch.setattr(station_graph, "STATIONS_THIN_TO_DENSE", 100)
+    path = station_corridor(g2, small, opts, *pairs[0])
+    assert_road_path(g2, path, *pairs[0])
+    assert best_charging(g2, small, opts, pairs[0][0], path) is not None
+
+
+def test_thin_chargers_keeps_the_most_powerful_of_each_cell(graph_fr):
+    """Dense networks: at most the asked number of chargers, each the most powerful for the car within its cell,
+    the same set every time; a set already small enough is kept whole."""
+    from vega_core.planners.simulate import charging_table
+
+    g, car = conditions(graph_fr, load_vehicle(None), PlanOptions())
+    table = charging_table(g, car, PlanOptions())
+    chg = np.flatnonzero(g.is_charger)
+    assert chg.size > 5000
+    kept = station_graph.thin_chargers(g, chg, table, 150)
+    assert 100 <= kept.size <= 150 and np.array_equal(kept, station_graph.thin_chargers(g, chg, table, 150))
+    assert np.all(np.isin(kept, chg)) and np.all(np.diff(kept) > 0)
+    power = table.cap_kw[table.curve_of[chg]]
+    assert np.median(table.cap_kw[table.curve_of[kept]]) >= np.median(power)  # the powerful ones are kept
+    assert np.array_equal(station_graph.thin_chargers(g, chg[:50], table, 150), np.sort(chg[:50]))
 
 
 def test_repair_tries_the_other_corridors_on_every_trip_up_to_the_always_distance(fr_trips, monkeypatch):

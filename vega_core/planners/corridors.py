@@ -17,11 +17,13 @@ from __future__ import annotations
 import heapq
 
 import numpy as np
+from numba import njit
 
 from vega_core.energy.charging import SiteCharging
 from vega_core.energy.physics import VehicleParams
 from vega_core.geo import EARTH_RADIUS_KM, haversine_km, unit_xyz
 from vega_core.graph.road_graph import RoadGraph
+from vega_core.planners import dense
 from vega_core.planners.fastest_stops import _hub_mask, _leaving_nodes, _site_options
 from vega_core.planners.kernels import tcum_interp
 from vega_core.planners.road_paths import (
@@ -50,6 +52,15 @@ CORRIDOR_REACH_FRACTIONS = (0.8, 0.6, 0.4)
 CORRIDOR_MAX_STOPS = 200
 #: :func:`charger_hops`: the most chargers its search expands before it gives up
 HOPS_MAX_EXPANSIONS = 400
+#: :func:`charger_hops`: where the trip's ellipse (:data:`HOPS_ELLIPSE`) holds more chargers than
+#: :data:`HOPS_MAX_EXPANSIONS` and they are dense (:func:`~vega_core.planners.dense.is_dense`: France's IRVE file),
+#: the chain is searched over the most powerful of each cell (:func:`~vega_core.planners.dense.thin_nodes`), at most
+#: this many (on the US Supercharger list, thinning the chain made one of six tracked trips 0.4 % slower)
+HOPS_THIN_TO = 300
+#: ... the ellipse ``d(start, c) + d(c, goal) <= HOPS_ELLIPSE x d(start, goal) + HOPS_ELLIPSE_PAD_KM`` (that of the
+#: station graph, :data:`~vega_core.planners.station_graph.STATIONS_ELLIPSE`)
+HOPS_ELLIPSE = 1.3
+HOPS_ELLIPSE_PAD_KM = 50.0
 
 
 def _node_xyz(graph: RoadGraph) -> np.ndarray:
@@ -160,7 +171,9 @@ def charger_hops(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions,
     """A road path to ``goal`` from charger to charger: Dijkstra over the chargers, each hop the fastest roads one
     charge covers (leaving at the cap; from the start at its SoC), priced as its driving plus the overhead and the
     minutes back to the cap at the charger it reaches (that charger's own curve); A* with the straight-line driving
-    time as the bound, at most :data:`HOPS_MAX_EXPANSIONS` chargers expanded. The corridor a planner built on a
+    time as the bound, at most :data:`HOPS_MAX_EXPANSIONS` chargers expanded. On a dense network (more chargers in
+    the trip's ellipse than that, and :func:`~vega_core.planners.dense.is_dense`) the chain goes over the most powerful
+    of each cell (:data:`HOPS_THIN_TO`, :func:`~vega_core.planners.dense.thin_nodes`). The corridor a planner built on a
     charging-station graph would take; the stops on it are left to :func:`best_charging`. None: no such chain."""
     em = edge_model(graph, vehicle)
     table = table or charging_table(graph, vehicle, options)
@@ -175,39 +188,73 @@ def charger_hops(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions,
     start, goal = int(start), int(goal)
     scale = _heuristic_scale(graph, em.time_h)  # h per km of straight line: A* over the chargers
     lat, lon = graph.lat_deg, graph.lon_deg
-    g_cost = {start: 0.0}
-    via: dict[int, tuple[int, list[int]]] = {}
+    # the charging curve of each hub's first charging option (the minutes back to the cap are priced on it)
+    first_curve = np.zeros(n, np.int64)
+    first_curve[is_hub] = table.curve_of[rows[ptr[:-1][is_hub], 0]]
+    stops = is_hub
+    hubs = np.flatnonzero(is_hub)
+    inside = hubs[dense.in_ellipse(graph, hubs, start, goal, HOPS_ELLIPSE, HOPS_ELLIPSE_PAD_KM)]
+    if inside.size > HOPS_MAX_EXPANSIONS and dense.is_dense(graph, inside.size, start, goal, HOPS_ELLIPSE,
+                                                            HOPS_ELLIPSE_PAD_KM):
+        stops = np.zeros(n, np.bool_)  # a dense network: the most powerful of each cell of the trip's ellipse
+        stops[dense.thin_nodes(graph, inside, table.cap_kw[first_curve[inside]], HOPS_THIN_TO)] = True
+    g_cost = np.full(n, np.inf)
+    g_cost[start] = 0.0
+    parent = np.full(n, -1, np.int64)  # the charger each is reached from (its hop is rebuilt at the end)
+    h_min = np.full(n, np.nan)  # straight-line minutes to the goal, computed once per charger
+    done = np.zeros(n, np.bool_)
+    costs = np.zeros(n)
     heap = [(0.0, start)]
-    done = set()
-    while heap and len(done) < HOPS_MAX_EXPANSIONS:
-        _, u = heapq.heappop(heap)
-        if u in done:
-            continue
-        done.add(u)
-        if u == goal:
-            out, v = [], goal
-            while v != start:
-                v, edges = via[v]
-                out = edges + out
-            return out
+    n_done = 0
+
+    def soc_from(u):
         b0 = float(options.initial_soc_pct) if u == start else cap
-        if is_hub[u]:
-            b0 = max(b0, cap)
-        nt = _charge_tree(graph.indptr, graph.indices, em.time_h, em.dsoc_pct, em.peak_pct, u, b0, reserve, dist,
-                          pedge, soc, touched, used, deep, everywhere)
+        return max(b0, cap) if is_hub[u] else b0
+
+    def tree(u):
+        return _charge_tree(graph.indptr, graph.indices, em.time_h, em.dsoc_pct, em.peak_pct, u, soc_from(u),
+                            reserve, dist, pedge, soc, touched, used, deep, everywhere)
+
+    while heap and n_done < HOPS_MAX_EXPANSIONS:
+        _, u = heapq.heappop(heap)
+        if done[u]:
+            continue
+        done[u] = True
+        n_done += 1
+        if u == goal:
+            chain = [goal]
+            while chain[-1] != start:
+                chain.append(int(parent[chain[-1]]))
+            out = []
+            for a, b in zip(chain[:0:-1], chain[-2::-1], strict=True):  # each hop again, from its tree
+                nt = tree(a)
+                out += tree_path(graph, pedge, a, b)
+                dist[touched[:nt]] = np.inf
+            return out
+        nt = tree(u)
         reached = touched[:nt]
-        ends = reached[is_hub[reached] | (reached == goal)]
-        for v in ends.tolist():
-            if v == u or v in done or (v == goal and soc[v] < floor - 1e-9):
-                continue
-            charge_min = 0.0
-            if v != goal:
-                grid = table.grids[table.curve_of[int(rows[ptr[v], 0])]]  # the first charging option at v
-                charge_min = ovh + max(0.0, tcum_interp(grid, cap) - tcum_interp(grid, soc[v]))
-            nc = g_cost[u] + 60.0 * dist[v] + charge_min
-            if nc < g_cost.get(v, np.inf) - 1e-9:
-                g_cost[v] = nc
-                via[v] = (u, tree_path(graph, pedge, u, v))
-                heapq.heappush(heap, (nc + 60.0 * scale * float(haversine_km(lat[v], lon[v], lat[goal], lon[goal])), v))
+        ends = reached[stops[reached] | (reached == goal)]
+        ends = ends[(ends != u) & ~done[ends] & ~((ends == goal) & (soc[ends] < floor - 1e-9))]
+        _hop_costs(ends, dist, soc, first_curve, table.grids, cap, ovh, goal, g_cost[u], costs)
+        better = costs[:ends.size] < g_cost[ends] - 1e-9
+        for v, nc in zip(ends[better].tolist(), costs[:ends.size][better].tolist(), strict=True):
+            g_cost[v] = nc
+            parent[v] = u
+            if np.isnan(h_min[v]):
+                h_min[v] = 60.0 * scale * float(haversine_km(lat[v], lon[v], lat[goal], lon[goal]))
+            heapq.heappush(heap, (nc + h_min[v], v))
         dist[reached] = np.inf
     return None
+
+
+@njit(cache=True, nogil=True)
+def _hop_costs(ends, dist, soc, first_curve, grids, cap, ovh, goal, g_u, out):
+    """:func:`charger_hops`' price of each hop ``u -> ends[k]`` into ``out[k]`` (minutes): ``g_u`` plus the
+    driving minutes plus, at a charger, the overhead and the minutes from its arrival SoC back to ``cap`` (%)."""
+    for k in range(ends.size):
+        v = ends[k]
+        charge_min = 0.0
+        if v != goal:
+            grid = grids[first_curve[v]]
+            charge_min = ovh + max(0.0, tcum_interp(grid, cap) - tcum_interp(grid, soc[v]))
+        out[k] = g_u + 60.0 * dist[v] + charge_min

@@ -24,7 +24,7 @@ from vega_core.energy.charging import SiteCharging
 from vega_core.energy.physics import VehicleParams
 from vega_core.geo import haversine_km
 from vega_core.graph.road_graph import RoadGraph
-from vega_core.planners import astar, label_kernel
+from vega_core.planners import astar, dense, label_kernel
 from vega_core.planners.road_paths import _charge_tree, tree_path
 from vega_core.planners.simulate import charging_table, edge_model
 from vega_core.planners.trip import PlanOptions
@@ -37,10 +37,17 @@ STATIONS_ELLIPSE_PAD_KM = 50.0
 #: the hops' roads stay inside the ellipse widened by this much, km (None: anywhere; tuning sets: the same plans,
 #: US planning median 0.164 -> 0.149 s)
 STATIONS_TREE_PAD_KM: float | None = 50.0
-#: no station graph (None) where the ellipse holds more chargers than this (one tree search each: ~0.15 s for 200
-#: chargers in France, 2-5 s for 1,000-1,400 on 2,000-2,900 km US trips, where it found the same plans; tuning sets:
-#: 300 and 600 give the same plans, US planning p90 0.79 / 0.88 s)
+#: the graph takes every charger of the ellipse up to this many (one tree search each: ~0.15 s for 200 chargers in
+#: France; tuning sets: 300 and 600 give the same plans, US planning p90 0.79 / 0.88 s); beyond it (2-5 s for
+#: 1,000-1,400 on 2,000-2,900 km US trips, ~5,000 on an 800 km French trip with every network) it thins them
+#: (:func:`thin_chargers`, :data:`STATIONS_THIN_TO_DENSE`; until issue 26 it gave up there)
 STATIONS_MAX_CHARGERS = 300
+#: where the ellipse holds more chargers than :data:`STATIONS_MAX_CHARGERS`, the graph keeps the most powerful charger
+#: (for this car) of each cell, that many; on a dense network (:func:`~vega_core.planners.dense.is_dense`: France's
+#: IRVE file) only this many (fr tuning: 10 random all-network pairs, 300 / 150 / 100: mean gap to optimal +0.036 /
+#: +0.034 / +0.034 %, planning median 0.34 / 0.24 / 0.22 s; on the six tracked US trips of the Supercharger list,
+#: not dense, 150 made the mean gap +0.58 % against +0.51 % for 300)
+STATIONS_THIN_TO_DENSE = 150
 #: the label search gives up (None) beyond this many labels
 STATIONS_MAX_LABELS = 300_000
 
@@ -48,8 +55,9 @@ STATIONS_MAX_LABELS = 300_000
 def station_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start: int, goal: int,
                      table: SiteCharging | None = None) -> list[int] | None:
     """The road path (edge ids) of the fastest plan on the charging-station graph of the trip (module docstring).
-    None where there is none, where the ellipse holds more than :data:`STATIONS_MAX_CHARGERS` chargers, or where the
-    search passes :data:`STATIONS_MAX_LABELS` labels."""
+    None where there is none or where the search passes :data:`STATIONS_MAX_LABELS` labels. Where the ellipse holds
+    more than :data:`STATIONS_MAX_CHARGERS` chargers, the graph has the most powerful of each cell
+    (:func:`thin_chargers`; :data:`STATIONS_THIN_TO_DENSE` of them on a dense network)."""
     start, goal = int(start), int(goal)
     em = edge_model(graph, vehicle)
     table = table or charging_table(graph, vehicle, options)
@@ -65,7 +73,8 @@ def station_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOpti
         allowed = np.ones(graph.n_nodes, np.bool_)
     chg = chg[inside[chg] & (chg != start) & (chg != goal)]
     if chg.size > STATIONS_MAX_CHARGERS:
-        return None
+        dense_net = dense.is_dense(graph, chg.size, start, goal, STATIONS_ELLIPSE, STATIONS_ELLIPSE_PAD_KM)
+        chg = thin_chargers(graph, chg, table, STATIONS_THIN_TO_DENSE if dense_net else STATIONS_MAX_CHARGERS)
     nodes = np.concatenate([[start], chg, [goal]]).astype(np.int64)
     k_n = nodes.size
     local = np.full(graph.n_nodes, -1, np.int64)
@@ -140,3 +149,10 @@ def station_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOpti
             out, hop = out[:-1], hop[1:]  # a site's access legs in and out: the road path passes its road node
         out += hop
     return out
+
+
+def thin_chargers(graph: RoadGraph, chg: np.ndarray, table: SiteCharging, max_count: int) -> np.ndarray:
+    """At most ``max_count`` of the charger nodes ``chg``: the most powerful for the car (``table.cap_kw`` of its
+    curve, the vehicle curve alone first) of each cell (:func:`~vega_core.planners.dense.thin_nodes`). Returns the kept nodes, ascending."""
+    chg = np.asarray(chg, np.int64)
+    return dense.thin_nodes(graph, chg, table.cap_kw[table.curve_of[chg]], max_count)
