@@ -235,7 +235,9 @@ def _row_button(page, row: dict):
     from vega_viz.itinerary import row_label
 
     words = row_label(row).split()
-    return page.get_by_role("button", name=re.compile("^" + r"\s+".join(map(re.escape, words)) + "$"))
+    # (a "/", as in "209/350 kW", is escaped too: playwright sends the pattern as /.../ to the page)
+    pattern = "^" + r"\s+".join(re.escape(w).replace("/", r"\/") for w in words) + "$"
+    return page.get_by_role("button", name=re.compile(pattern))
 
 
 def _stop_buttons(x: Explorer) -> list:
@@ -332,7 +334,9 @@ def test_plan_draws_every_planner_and_the_itinerary(explorer):
         btn = _row_button(page, row)
         btn.wait_for(timeout=10000)
         assert btn.count() == 1
-    assert stops[0][0]["name"] in stops[0][1].inner_text()
+    from vega_viz.itinerary import row_label
+
+    assert stops[0][1].inner_text().split() == row_label(stops[0][0]).split()  # (long names shortened with …)
     ys = [_row_button(page, r).bounding_box()["y"] for r in rows]
     assert ys == sorted(ys), ys
     # a click on the map away from every route keeps the routes and says how to start over
@@ -408,6 +412,32 @@ def test_changed_setting_asks_to_replan_and_changes_results(explorer):
         x.tab("Settings")
         type_into(page, label, f"{knob.default:g}", key_by_key=False)
         x.value_is(label, f"{knob.default:g}")
+
+
+# ---------------------------------------------------------------------------------------------- 5b. charger filter
+def test_charger_filter_in_settings(explorer):
+    """Settings' charging networks: a network added from the dropdown shows how many sites it keeps and reaches
+    the next plan's options; a typo is reported under the box (no traceback); "All networks" clears it."""
+    x, page = explorer, explorer.page
+    sess = x.session
+    p = sess.panels
+    entry = p.network_pick.options[2]  # the largest network of the map
+    name, n = entry.rsplit(" (", 1)[0], sess.app.graph.networks()[entry.rsplit(" (", 1)[0]]
+    x.tab("Settings")
+    try:
+        choose(page, "Add network", entry)
+        x.value_is("Networks", name)
+        x.see(f"{n:,} of {sess.app.graph.charger_node.size:,} sites ({name})")
+        assert sess.plan_options().networks == (name,)
+        type_into(page, "Networks", "Ionty", key_by_key=False)
+        x.see("Not applied")
+        assert "Ionty" in p.networks_info.content
+        x.shot("5b_charger_filter")
+    finally:
+        choose(page, "Add network", "All networks")
+        x.value_is("Networks", "")
+        poll(lambda: sess.plan_options().networks is None, 10.0, "the filter to clear")
+        x.tab("Trip")
 
 
 # ---------------------------------------------------------------------------------------------- 6. export

@@ -112,8 +112,9 @@ def test_cli_plan_json_geojson_gpx(tmp_path, capsys, graph_fr):
                                   "soc_pct", "leg", "elevation_m", "grade_pct", "climb_m", "descent_m"}
     assert d["start"]["elevation_m"] > 0 and d["steps"][0]["elevation_m"] is not None
     assert set(d["charges"][0]) == {"node", "lat", "lon", "name", "soc_in_pct", "soc_out_pct", "dwell_min",
-                                    "site_kw", "stalls", "power_cap_kw", "network", "connectors"}
-    assert d["charges"][0]["network"] == "Tesla" and d["charges"][0]["connectors"] == ["CCS2"]
+                                    "site_kw", "stalls", "power_cap_kw", "network", "connectors", "station_id",
+                                    "car_peak_kw", "car_avg_kw"}
+    assert d["charges"][0]["network"] and "CCS2" in d["charges"][0]["connectors"]  # every network: the car's plug
     # the defaults: stations reached over access legs, 10 % reserve and arrival
     assert d["options"]["reserve_pct"] == 10.0 and d["options"]["arrive_pct"] == 10.0
     assert d["metrics"]["arrival_soc_pct"] == d["steps"][-1]["soc_pct"] >= 10.0
@@ -151,8 +152,8 @@ def test_cli_bench_quick_and_sweep(tmp_path, capsys, graph_fr):
     res = json.loads((tmp_path / "planners_quick.json").read_text())
     assert list(res["settings"]) == ["paper", "flat", "default"]  # all three settings without an option flag
     for sname, options, source in (("paper", PlanOptions.paper(), "sc-csv-2022"),
-                                   ("flat", PlanOptions(terrain=False), "sc-eu-2026"),
-                                   ("default", PlanOptions(), "sc-eu-2026")):
+                                   ("flat", PlanOptions(terrain=False), "irve-fr+sc-eu-2026"),
+                                   ("default", PlanOptions(), "irve-fr+sc-eu-2026")):
         st = res["settings"][sname]
         assert st["options"] == json.loads(json.dumps(asdict(options)))
         rr = st["routes"]["paris-toulouse"]

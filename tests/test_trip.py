@@ -60,3 +60,32 @@ def test_exports():
     t.feasible, t.reason = False, "why"
     assert t.to_dict()["reason"] == "why"
     assert t.nodes == [0, 1, 2, 3, 4]
+
+
+def test_stop_power_fields_round_trip_json_and_geojson():
+    t = make_trip()
+    t.charger_sites = {3: {"name": "Here", "site_kw": 150.0, "stalls": 8, "power_cap_kw": None, "network": "Ionity",
+                           "connectors": ["CCS2"], "station_id": "FRIONE123"}}
+    t.charge_power = {4: {"car_peak_kw": 140.0, "car_avg_kw": 120.5}}
+    first, second = t.charges()
+    assert first["car_peak_kw"] is None and first["car_avg_kw"] is None and "station_id" not in first
+    assert second["station_id"] == "FRIONE123" and second["network"] == "Ionity"
+    assert second["car_peak_kw"] == 140.0 and second["car_avg_kw"] == 120.5
+    d = json.loads(t.to_json())
+    back = Trip.from_dict(d)
+    assert back.to_dict() == t.to_dict() and back.charges() == t.charges()
+    props = t.to_geojson()["features"][2]["properties"]
+    assert props["station_id"] == "FRIONE123" and props["network"] == "Ionity" and props["car_peak_kw"] == 140.0
+    assert props["car_avg_kw"] == 120.5 and props["power_cap_kw"] is None
+
+
+def test_cli_charge_line_names_operator_and_car_power():
+    from vega_core.planners.cli import charge_line
+
+    c = {"name": "Aire", "network": "Ionity", "stalls": 6, "site_kw": 350.0, "car_peak_kw": 209.4,
+         "car_avg_kw": 170.2, "soc_in_pct": 10.0, "soc_out_pct": 40.0, "dwell_min": 12.5}
+    line = charge_line(c, "Aire")
+    assert line == ("charge at Aire (Ionity), 6 stalls: car gets 209 kW (site 350 kW, avg 170 kW): 10.0% -> 40.0% "
+                    "(12.5 min)")
+    old = {**c, "network": None, "car_peak_kw": None, "car_avg_kw": None}  # a trip not re-simulated
+    assert charge_line(old, "Aire") == "charge at Aire, 6 stalls, 350 kW: 10.0% -> 40.0% (12.5 min)"

@@ -180,14 +180,18 @@ class ExplorerApp:
             return f"{lat:.4f}, {lon:.4f}"
 
     def charger_card(self, k: int) -> dict:
-        """What a charger's card shows: ``name``, ``stalls``, ``kw`` (None where unknown) and ``text``."""
+        """What a charger's card shows: ``name``, ``network``, ``stalls``, ``kw`` (None / "" where unknown) and
+        ``text``."""
         g = self.graph
         name = g.charger_name[k] if k < len(g.charger_name) and g.charger_name[k] else "Charging site"
+        network = g.site_network(k)
         stalls = int(g.charger_stalls[k]) if g.charger_stalls.size > k and g.charger_stalls[k] > 0 else None
         kw = float(g.charger_kw[k]) if g.charger_kw.size > k and np.isfinite(g.charger_kw[k]) and g.charger_kw[k] > 0 \
             else None
-        facts = " · ".join(x for x in (f"{stalls} stalls" if stalls else "", f"{kw:.0f} kW" if kw else "") if x)
-        return {"name": name, "stalls": stalls, "kw": kw, "text": name + (f"\n{facts}" if facts else "")}
+        facts = " · ".join(x for x in (network, f"{stalls} stalls" if stalls else "", f"{kw:.0f} kW" if kw else "")
+                           if x)
+        return {"name": name, "network": network, "stalls": stalls, "kw": kw,
+                "text": name + (f"\n{facts}" if facts else "")}
 
     def suggest(self, text: str, limit: int = 8) -> list[tuple[str, str]]:
         """Places of this region whose name starts with ``text``: ``(label, query)`` pairs, biggest first (the
@@ -232,7 +236,7 @@ class ExplorerApp:
         cam.position = (0.0, -1.4, 70.0)  # north-up over the whole region (it spans ~100 units)
         cam.look_at = (0.0, 0.0, 0.0)
         cam.up = (0.0, 0.0, 1.0)
-        draw_network(server.scene, self.drawing, self.frame)
+        draw_network(server.scene, self.drawing, self.frame, chargers=False)  # (the sites: per tab, by zoom)
         server.scene.add_light_ambient("/light", intensity=1.2)
 
         @server.on_client_connect

@@ -60,6 +60,8 @@ class CameraView:
         d = self.camera_distance() if distance is None else float(distance)
         if self.geography is not None:
             self.geography.update(d)
+        if getattr(self, "charger_view", None) is not None:
+            self.charger_view.update(d)
         if self.geoms and self._route_level(d) != self._route_tol:  # zoomed by 2x: the routes at that detail
             with self._atomic():
                 self._draw_routes(distance=d)

@@ -21,7 +21,8 @@ if TYPE_CHECKING:
     from vega_viz.scene import RouteGeometry
 
 DEFAULT_DEPART = "08:00"  #: departure clock time of a new trip (hh:mm)
-ROW_NAME_CHARS = 16  #: a site name longer than this is shortened in its itinerary row (the tooltip has it all)
+#: a stop's operator and site name longer than this are shortened in its itinerary row (the tooltip has it all)
+ROW_NAME_CHARS = 16
 
 
 def parse_clock(text) -> float:
@@ -79,11 +80,14 @@ def itinerary_rows(trip: Trip, geom: RouteGeometry, depart_h: float = 8.0, start
     ``km`` (distance driven, km), ``t_h`` (hours since departure when the car gets there: the timeline
     seeks here), ``arrive`` / ``depart`` (clock strings, "" where not applicable), ``soc_in_pct`` /
     ``soc_out_pct`` (%), ``dwell_min`` (min, overhead included), ``site_kw`` / ``stalls`` (None where
-    unknown), ``xy`` ((2,) scene position), ``lat`` / ``lon`` (degrees).
+    unknown), ``network`` (the operator, "" where unknown), ``car_peak_kw`` / ``car_avg_kw`` (the power the car
+    reaches there, its highest and its average: None where unknown), ``xy`` ((2,) scene position), ``lat`` /
+    ``lon`` (degrees).
     """
+    none = {"site_kw": None, "stalls": None, "network": "", "car_peak_kw": None, "car_avg_kw": None}
     rows = [{"kind": "start", "n": 0, "name": start_label, "km": 0.0, "t_h": 0.0, "arrive": "",
              "depart": clock(0.0, depart_h), "soc_in_pct": None, "soc_out_pct": float(geom.soc_pct[0]),
-             "dwell_min": 0.0, "site_kw": None, "stalls": None, "xy": geom.xy[0],
+             "dwell_min": 0.0, **none, "xy": geom.xy[0],
              "lat": float(trip.start["lat"]), "lon": float(trip.start["lon"])}]
     for k, st in enumerate(stops_with_index(trip, geom), start=1):
         t_in = float(geom.t_h[st["first_step"]])
@@ -93,37 +97,84 @@ def itinerary_rows(trip: Trip, geom: RouteGeometry, depart_h: float = 8.0, start
                      "arrive": clock(t_in, depart_h), "depart": clock(t_out, depart_h),
                      "soc_in_pct": float(st["soc_in_pct"]), "soc_out_pct": float(st["soc_out_pct"]),
                      "dwell_min": float(st["dwell_min"]),
-                     "site_kw": float(kw) if kw is not None and math.isfinite(float(kw)) else None,
-                     "stalls": int(st["stalls"]) if st.get("stalls") else None,
+                     "site_kw": _kw(kw), "stalls": int(st["stalls"]) if st.get("stalls") else None,
+                     "network": str(st.get("network") or ""), "car_peak_kw": _kw(st.get("car_peak_kw")),
+                     "car_avg_kw": _kw(st.get("car_avg_kw")),
                      "xy": geom.xy[st["first_step"]], "lat": float(st["lat"]), "lon": float(st["lon"])})
     t_end = float(geom.total_h)
     rows.append({"kind": "arrive", "n": 0, "name": goal_label, "km": float(geom.dist_km[-1]), "t_h": t_end,
                  "arrive": clock(t_end, depart_h), "depart": "", "soc_in_pct": float(geom.soc_pct[-1]),
-                 "soc_out_pct": None, "dwell_min": 0.0, "site_kw": None, "stalls": None, "xy": geom.xy[-1],
+                 "soc_out_pct": None, "dwell_min": 0.0, **none, "xy": geom.xy[-1],
                  "lat": float(trip.goal["lat"]), "lon": float(trip.goal["lon"])})
     return rows
 
 
+def _kw(v) -> float | None:
+    """A power as a float, None where unknown (None, NaN, <= 0)."""
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return None
+    return f if math.isfinite(f) and f > 0 else None
+
+
+def power_text(row: dict) -> str:
+    """The power at a stop as the row shows it: ``"209/350 kW"`` (the car's highest power there / the site's
+    rating), ``"350 kW"`` (the site's rating alone), ``"car 209 kW"`` (the car's alone) or ""."""
+    car, site = row.get("car_peak_kw"), row.get("site_kw")
+    if car and site:
+        return f"{car:.0f}/{site:.0f} kW"
+    if car:
+        return f"car {car:.0f} kW"
+    return f"{site:.0f} kW" if site else ""
+
+
+def _fold(text: str) -> str:
+    import unicodedata
+
+    return re.sub(r"[^0-9a-z]+", "", unicodedata.normalize("NFKD", text).encode("ascii", "ignore").decode().casefold())
+
+
+def stop_who(row: dict) -> str:
+    """Who runs a stop and where, as its row names it: the site's name when it names the operator already
+    (``"IONITY Val Neuvy"``), else ``"Power Dot: Action - Monéteau"``; the name alone where the network is
+    unknown."""
+    name, net = str(row.get("name") or ""), str(row.get("network") or "")
+    if not net or _fold(net) in _fold(name):
+        return name
+    return f"{net}: {name}"
+
+
 def site_text(row: dict) -> str:
-    """``"250 kW · 12 stalls"`` (what is known of the site), or ""."""
+    """``"Ionity · 350 kW · 12 stalls · car up to 209 kW, avg 170 kW"`` (what is known of the site and of the car's
+    power there), or ""."""
     parts = []
+    if row.get("network"):
+        parts.append(str(row["network"]))
     if row.get("site_kw"):
         parts.append(f"{row['site_kw']:.0f} kW")
     if row.get("stalls"):
         parts.append(f"{row['stalls']} stalls")
+    if row.get("car_peak_kw"):
+        avg = f", avg {row['car_avg_kw']:.0f} kW" if row.get("car_avg_kw") else ""
+        parts.append(f"car up to {row['car_peak_kw']:.0f} kW{avg}")
     return " · ".join(parts)
 
 
 def row_label(row: dict) -> str:
-    """One itinerary row as the text of its button, short enough for one line: arrival clock, stop number and
-    site, km, SoC in→out, dwell, site power (the departure clock and the stalls are in the row's tooltip)."""
+    """One itinerary row as the text of its button, short enough for one line of the route panel: arrival clock,
+    stop number, operator and site (:func:`stop_who`), SoC in→out, dwell, the car's power / the site's rating
+    (:func:`power_text`); the km, the departure clock, the stalls and the average power are in the row's
+    tooltip (:func:`row_hint`)."""
     if row["kind"] == "start":
         return f"{row['depart']} · depart {row['name']} · {row['soc_out_pct']:.0f} %"
     if row["kind"] == "arrive":
         return f"{row['arrive']} · arrive {row['name']} · {row['km']:,.0f} km · {row['soc_in_pct']:.0f} % left"
-    kw = f" · {row['site_kw']:.0f} kW" if row.get("site_kw") else ""
-    name = row["name"] if len(row["name"]) <= ROW_NAME_CHARS else row["name"][:ROW_NAME_CHARS - 1] + "…"
-    return (f"{row['arrive']} {row['n']}. {name} · {row['km']:,.0f} km · "
+    power = power_text(row)
+    kw = f" · {power}" if power else ""
+    who = stop_who(row)
+    who = who if len(who) <= ROW_NAME_CHARS else who[:ROW_NAME_CHARS - 1] + "…"
+    return (f"{row['arrive']} {row['n']}. {who} · "
             f"{row['soc_in_pct']:.0f}→{row['soc_out_pct']:.0f}% · {row['dwell_min']:.0f} min{kw}")
 
 
@@ -132,7 +183,7 @@ def row_hint(row: dict) -> str:
     if row["kind"] != "stop":
         return row_label(row)
     site = site_text(row)
-    return (f"Stop {row['n']}: {row['name']}, {row['km']:,.0f} km. Arrive {row['arrive']} with "
+    return (f"Stop {row['n']}: {stop_who(row)}, {row['km']:,.0f} km. Arrive {row['arrive']} with "
             f"{row['soc_in_pct']:.0f} %, leave {row['depart']} with {row['soc_out_pct']:.0f} % after "
             f"{row['dwell_min']:.0f} min" + (f" ({site})" if site else "") + ". Click: go there.")
 
@@ -159,5 +210,5 @@ def hour_ticks(t_max_h: float, max_ticks: int = 7) -> tuple[tuple[float, ...], t
     return pos, labels
 
 
-__all__ = ["DEFAULT_DEPART", "clock", "duration", "hour_ticks", "itinerary_rows", "parse_clock", "row_hint", "row_label",
-           "site_text", "stops_with_index", "summary_markdown"]
+__all__ = ["DEFAULT_DEPART", "clock", "duration", "hour_ticks", "itinerary_rows", "parse_clock", "power_text",
+           "row_hint", "row_label", "site_text", "stop_who", "stops_with_index", "summary_markdown"]

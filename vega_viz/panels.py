@@ -17,8 +17,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from vega_viz.charger_settings import ADD_PROMPT, filter_summary, network_counts, network_options
 from vega_viz.itinerary import DEFAULT_DEPART, hour_ticks
-from vega_viz.settings import AMBIENT_DEFAULT_C, AMBIENT_KNOB, KNOBS, SOC_KNOB
+from vega_viz.settings import AMBIENT_DEFAULT_C, AMBIENT_KNOB, KNOBS, MIN_KW_KNOB, SOC_KNOB
 
 if TYPE_CHECKING:
     from vega_core.planners.trip import Trip
@@ -194,6 +195,10 @@ class Panels:
     itinerary_buttons: list = field(default_factory=list)
     failures: Any = None  #: planner failures under the route summary
     status_history: list = field(default_factory=list)  #: the last status lines shown (tests, diagnostics)
+    network_pick: Any = None  #: "Add a network" dropdown (the graph's networks with their site counts)
+    networks_text: Any = None  #: the networks to use (or avoid), comma-separated; empty: every network
+    networks_exclude: Any = None  #: "Avoid these networks" checkbox
+    networks_info: Any = None  #: how many sites the filter keeps
 
     def planner_enabled(self, name: str) -> bool:
         box = self.enabled.get(name)
@@ -338,7 +343,7 @@ class Panels:
 def legend_html(app) -> str:
     """Header: the region, a colour legend (default planners, start, goal, chargers, roads, map lines) and the
     page CSS."""
-    from vega_viz.scene import CHARGER_RGB, GOAL_RGB, ROAD_SHADES, START_RGB, planner_color
+    from vega_viz.scene import GOAL_RGB, ROAD_SHADES, START_RGB, planner_color
 
     def sw(rgb, text, round_=False):
         r = "50%" if round_ else "2px"
@@ -348,11 +353,35 @@ def legend_html(app) -> str:
 
     g = app.graph
     items = "".join(sw(planner_color(n, i), n) for i, n in enumerate(app.planners) if n in DEFAULT_PLANNERS)
-    items += sw(START_RGB, "start", True) + sw(GOAL_RGB, "goal", True) + sw(CHARGER_RGB, "charger", True)
+    items += sw(START_RGB, "start", True) + sw(GOAL_RGB, "goal", True)
     items += sw(ROAD_SHADES[0], "roads")
     return (f'{PAGE_CSS}<div style="font-size:0.78em;line-height:1.6em;padding:0 2px">'
             f'<b>VEGA route explorer</b> · <b>{app.region}</b> · {g.n_nodes:,} nodes · '
-            f'{len(g.charger_node):,} chargers<br/>{items}</div>')
+            f'{len(g.charger_node):,} chargers<br/>{items}<br/>{charger_legend_html(app)}</div>')
+
+
+def charger_legend_html(app) -> str:
+    """The chargers' part of the legend: one dot per power class (sized and coloured as on the map) with its site
+    count, e.g. ``chargers: ● < 50 kW 2,013 ● 50–149 kW 1,520 …``; a single swatch where the drawing has no
+    classes."""
+    from vega_viz.power_classes import class_counts
+    from vega_viz.scene import CHARGER_RGB
+
+    classes = getattr(app.drawing, "charger_class", None)
+    counts = class_counts(classes) if classes is not None and len(classes) else []
+    if not counts:
+        return (f'<span style="white-space:nowrap"><span style="display:inline-block;width:10px;height:10px;'
+                f'border-radius:50%;background:{_hex(CHARGER_RGB)};margin:0 3px 0 8px;vertical-align:middle">'
+                '</span>chargers</span>')
+    biggest = max(c.size for c, _ in counts)
+    dots = []
+    for c, n in counts:
+        px = max(5, int(round(12 * c.size / biggest)))
+        dots.append(f'<span style="white-space:nowrap" title="{n:,} charging sites rated {c.label}">'
+                    f'<span style="display:inline-block;width:{px}px;height:{px}px;border-radius:50%;'
+                    f'background:{_hex(c.rgb)};margin:0 3px 0 8px;vertical-align:middle"></span>{c.label} '
+                    f'<span style="opacity:0.7">{n:,}</span></span> ')
+    return "chargers:" + "".join(dots)
 
 
 def is_variant(planner: str) -> bool:
@@ -407,6 +436,20 @@ def build_panels(gui, session: TabSession) -> Panels:
         ambient_on = gui.add_checkbox("Outside temperature", False, hint="Off: constant auxiliary power")
         ambient = gui.add_number(AMBIENT_KNOB.label, AMBIENT_DEFAULT_C, min=AMBIENT_KNOB.lo, max=AMBIENT_KNOB.hi,
                                  step=AMBIENT_KNOB.step, hint=AMBIENT_KNOB.hint, visible=False)
+        with gui.add_folder("Charging networks"):
+            nets = network_counts(app.graph)
+            network_pick = gui.add_dropdown("Add network", network_options(app.graph), initial_value=ADD_PROMPT,
+                                            disabled=not nets, hint="Add one of this map's networks (sites in "
+                                            "brackets) to the list below; 'All networks' clears it")
+            networks_text = gui.add_text("Networks", "", disabled=not nets,
+                                         hint="Comma-separated network names (empty: every network), e.g. "
+                                         "Ionity, Fastned")
+            networks_exclude = gui.add_checkbox("Avoid these networks", False, disabled=not nets,
+                                                hint="On: never charge at the networks listed (every other one "
+                                                "is used). Off: charge only at them")
+            knobs[MIN_KW_KNOB.key] = gui.add_number(MIN_KW_KNOB.label, MIN_KW_KNOB.default, min=MIN_KW_KNOB.lo,
+                                                    max=MIN_KW_KNOB.hi, step=MIN_KW_KNOB.step, hint=MIN_KW_KNOB.hint)
+            networks_info = gui.add_markdown(filter_summary(app.graph, {"networks": None, "min_kw": 0.0}))
         paper = gui.add_checkbox("Paper setting", False, hint=PAPER_HINT)
         view3d = gui.add_checkbox("3D view (SoC ribbon)", False,
                                   hint="Off: north-up map. On: the selected route's SoC as a wall, seen from the side")
@@ -433,7 +476,7 @@ def build_panels(gui, session: TabSession) -> Panels:
         route = gui.add_dropdown("Route", ("(no route)",), hint="The route shown (or click a route on the map)")
         summary = gui.add_markdown("_No route yet._")
         failures = gui.add_markdown("", visible=False)
-        itinerary = gui.add_folder("Stops (click one: timeline and map go there)")
+        itinerary = gui.add_folder("Stops · kW: car / site (click one: go there)")
         with gui.add_folder("Export", expand_by_default=False):
             export_format = gui.add_dropdown("Format", EXPORT_FORMATS, initial_value=EXPORT_FORMATS[0])
             export = gui.add_button("Download shown route", disabled=True)
@@ -458,7 +501,8 @@ def build_panels(gui, session: TabSession) -> Panels:
                     elev_chart=elev_chart, start_pick=start_pick, goal_pick=goal_pick, depart=depart,
                     vehicle_search=vehicle_search, knobs=knobs, terrain=terrain, ambient_on=ambient_on,
                     ambient=ambient, view3d=view3d, route_panel=route_panel, summary=summary,
-                    itinerary=itinerary, failures=failures)
+                    itinerary=itinerary, failures=failures, network_pick=network_pick, networks_text=networks_text,
+                    networks_exclude=networks_exclude, networks_info=networks_info)
 
     # every value a client sends is checked by the session (finite, in range, a known choice) before use
     preset.on_update(lambda _e: session.on_preset(preset.value))
@@ -480,6 +524,9 @@ def build_panels(gui, session: TabSession) -> Panels:
     ambient.on_update(lambda _e: session.on_knob("ambient_c", ambient.value))
     paper.on_update(lambda _e: session.on_paper(bool(paper.value)))
     view3d.on_update(lambda _e: session.set_view_3d(bool(view3d.value)))
+    network_pick.on_update(lambda e: e.client_id is None or session.on_network_pick(network_pick.value))
+    networks_text.on_update(lambda e: e.client_id is None or session.on_networks_text(networks_text.value))
+    networks_exclude.on_update(lambda _e: session.on_networks_exclude(bool(networks_exclude.value)))
     for box in enabled.values():
         box.on_update(lambda _e: session.settings_changed())
     time.on_update(lambda _e: session.on_time(time.value))

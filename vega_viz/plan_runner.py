@@ -98,15 +98,17 @@ class PlanRunner:
         return True
 
     def plan_options(self) -> PlanOptions:
-        """The :class:`PlanOptions` of this tab's settings (the last accepted value of each box; the paper's
-        lab setting when ticked). Raises ``ValueError`` for an inconsistent combination."""
+        """The :class:`PlanOptions` of this tab's settings (the last accepted value of each box, the charger
+        filter; the paper's lab setting when ticked). Raises ``ValueError`` for an inconsistent combination or
+        an unknown network."""
         from vega_viz.settings import KNOBS, plan_options
 
         p = self.panels
         values = {"initial_soc_pct": p.good["soc"], **{k.key: p.good[k.key] for k in KNOBS}}
         ambient = p.good["ambient"] if bool(p.ambient_on.value) else None
-        return plan_options(values, paper=bool(p.paper.value), terrain=bool(p.terrain.value) and
-                            bool(self.app.graph.has_terrain), ambient_c=ambient)
+        paper = bool(p.paper.value)
+        return plan_options(values, paper=paper, terrain=bool(p.terrain.value) and bool(self.app.graph.has_terrain),
+                            ambient_c=ambient, chargers=None if paper else self.charger_options())
 
     def cancel_plan(self) -> bool:
         """Drop this tab's waiting plan job (a running one is not interrupted)."""

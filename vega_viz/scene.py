@@ -162,11 +162,13 @@ def class_ranks(names: list[str], speed_kmh: dict[str, float] | None = None) -> 
 
 @dataclass
 class NetworkDrawing:
-    """The network as drawn: per shade level, the (S, 2, 3) scene segments, plus charger points."""
+    """The network as drawn: per shade level, the (S, 2, 3) scene segments, plus charger points and their power
+    classes (:func:`vega_viz.power_classes.power_class`: -1 unrated; None: every site one class)."""
 
     levels: list[tuple[np.ndarray, tuple[int, int, int], float]]
     chargers: np.ndarray  # (C, 3)
     lod: NetworkLod
+    charger_class: np.ndarray | None = None  # (C,) int
 
     @property
     def n_segments(self) -> int:
@@ -199,18 +201,35 @@ def build_network_drawing(graph: RoadGraph, frame: MapFrame, lod: LodConfig | No
         m = shade == lvl
         if m.any():
             levels.append((seg3[m].astype(np.float32), ROAD_SHADES[lvl], ROAD_THICKNESS_PX[lvl]))
+    from vega_viz.power_classes import power_class
+
     chargers = frame.to_scene(graph.charger_lat_deg, graph.charger_lon_deg, 0.02) if len(graph.charger_node) \
         else np.zeros((0, 3))
-    return NetworkDrawing(levels, chargers, net)
+    kw = np.asarray(graph.charger_kw, np.float64) if graph.charger_kw.size == chargers.shape[0] \
+        else np.zeros(chargers.shape[0])
+    return NetworkDrawing(levels, chargers, net, power_class(kw))
 
 
-def draw_network(scene, drawing: NetworkDrawing, frame: MapFrame) -> None:
-    """Add the network and chargers to ``scene`` (a viser ``SceneApi``) under ``/network``."""
+def draw_network(scene, drawing: NetworkDrawing, frame: MapFrame, chargers: bool = True) -> list[str]:
+    """Add the network and (with ``chargers``) the charging sites to ``scene`` (a viser ``SceneApi``) under
+    ``/network``: the roads by shade, the sites as one point cloud per power class (``/network/chargers/<class>``,
+    dots sized and coloured by class: :mod:`vega_viz.power_classes`). Returns the charger nodes' names. (The
+    explorer draws the sites per tab instead, sized by that tab's zoom: :class:`~vega_viz.power_classes.
+    ChargerView`.)"""
+    from vega_viz.power_classes import class_points
+
     for i, (seg, rgb, px) in enumerate(drawing.levels):
         scene.add_line_segments(f"/network/roads{i}", seg, rgb, thickness=px, thickness_units="screen")
-    if drawing.chargers.shape[0]:
-        scene.add_point_cloud("/network/chargers", drawing.chargers.astype(np.float32), CHARGER_RGB,
-                              point_size=0.25, point_shape="circle", point_shading="flat")
+    if not chargers or not drawing.chargers.shape[0]:
+        return []
+    classes = drawing.charger_class if drawing.charger_class is not None \
+        else np.full(drawing.chargers.shape[0], 2)
+    names = []
+    for cls, pts in class_points(drawing.chargers, classes):
+        name = f"/network/chargers/{cls.key}"
+        scene.add_point_cloud(name, pts, cls.rgb, point_size=cls.size, point_shape="circle", point_shading="flat")
+        names.append(name)
+    return names
 
 
 # ---------------------------------------------------------------------------- routes

@@ -3,6 +3,7 @@
 :class:`ExplorerSession` is made of rooms, one per concern, each a mixin in its own module:
 
 - :class:`~vega_viz.trip_inputs.TripInputs`: map clicks, place search, presets and the checked settings;
+- :class:`~vega_viz.charger_settings.ChargerSettings`: the charger filter (networks, min kW) of the Settings;
 - :class:`~vega_viz.plan_runner.PlanRunner`: the Plan job in the app's plan queue;
 - :class:`~vega_viz.camera.CameraView`: the camera, framing and the 3D view;
 - :class:`~vega_viz.route_drawing.RouteDrawing`: the scene nodes under ``/trip``;
@@ -21,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vega_viz.camera import CameraView
+from vega_viz.charger_settings import ChargerSettings
 from vega_viz.itinerary import itinerary_rows, parse_clock, stops_with_index
 from vega_viz.panels import build_panels
 from vega_viz.plan_runner import PlanRunner
@@ -34,7 +36,7 @@ if TYPE_CHECKING:
     from vega_viz.plan_runner import PlanJob
 
 
-class ExplorerSession(TripInputs, PlanRunner, CameraView, RouteDrawing):
+class ExplorerSession(TripInputs, ChargerSettings, PlanRunner, CameraView, RouteDrawing):
     """One browser tab: its trip, planned routes, timeline, scene nodes and panels.
 
     Parameters
@@ -78,6 +80,13 @@ class ExplorerSession(TripInputs, PlanRunner, CameraView, RouteDrawing):
         self._route_lods: dict[str, RouteLevels] = {}  #: simplified copies of each route, per tolerance level
         self._markers: dict[str, Any] = {}  #: start, goal and vehicle balls, rescaled on zoom
         self.panels = build_panels(gui, self)
+        from vega_viz.power_classes import ChargerView
+
+        #: the charging sites by power class, dots sized by this tab's zoom
+        self.charger_view = ChargerView(scene, app.drawing.chargers, app.drawing.charger_class
+                                        if app.drawing.charger_class is not None
+                                        else np.full(app.drawing.chargers.shape[0], 2))
+        self.charger_view.update(self.camera_distance())
         self.geography = None  #: coastlines, borders, city labels (swapped by zoom, per tab)
         if app.basemap is not None:
             from vega_viz.basemap import BasemapView

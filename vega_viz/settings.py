@@ -47,6 +47,11 @@ KNOBS: tuple[Knob, ...] = (
     Knob("stop_overhead_min", "Per-stop overhead (min)", 0.0, 60.0, 1.0,
          "Minutes added to every charging stop (parking, plugging in, paying)"),
 )
+#: the least rated power of the sites a plan may charge at (the Settings' charger filter; 0: every site)
+MIN_KW_KNOB = Knob("min_kw", "Min site power (kW)", 0.0, 400.0, 10.0,
+                   "Charge only at sites rated at least this power (0: every site; a site of unknown power fails "
+                   "any minimum above 0)")
+CHARGER_KNOBS: tuple[Knob, ...] = (MIN_KW_KNOB,)
 AMBIENT_KNOB = Knob("ambient_c", "Outside temperature (°C)", AMBIENT_RANGE_C[0], AMBIENT_RANGE_C[1], 1.0,
                     "Heating / air conditioning power from the outside temperature (fitted on BMW i3 drives)")
 AMBIENT_DEFAULT_C = 20.0  #: the temperature box's value when the user ticks "Outside temperature"
@@ -70,17 +75,19 @@ def clamp(knob: Knob, value) -> tuple[float | None, str | None]:
 
 
 def plan_options(values: dict[str, float], *, paper: bool = False, terrain: bool = True,
-                 ambient_c: float | None = None) -> PlanOptions:
-    """The :class:`PlanOptions` of the settings: ``values`` maps knob keys (and ``initial_soc_pct``) to numbers.
+                 ambient_c: float | None = None, chargers: dict | None = None) -> PlanOptions:
+    """The :class:`PlanOptions` of the settings: ``values`` maps knob keys (and ``initial_soc_pct``) to numbers;
+    ``chargers`` the charger filter's keywords (``networks``, ``exclude_networks``, ``min_kw``:
+    :func:`vega_viz.charger_settings.charger_options`).
 
     ``paper`` gives the paper's lab setting (only the initial SoC is taken from ``values``; the charger
-    network is the server's). Raises ``ValueError`` for an inconsistent combination (e.g. a reserve above the
-    cap), with PlanOptions' message."""
+    network is the server's, unfiltered). Raises ``ValueError`` for an inconsistent combination (e.g. a reserve
+    above the cap), with PlanOptions' message."""
     soc = float(values.get("initial_soc_pct", SOC_KNOB.default))
     if paper:
         return PlanOptions.paper(initial_soc_pct=soc, chargers=None)
     kw = {k.key: float(values.get(k.key, k.default)) for k in KNOBS}
-    return PlanOptions(initial_soc_pct=soc, terrain=bool(terrain), ambient_c=ambient_c, **kw)
+    return PlanOptions(initial_soc_pct=soc, terrain=bool(terrain), ambient_c=ambient_c, **kw, **(chargers or {}))
 
 
-__all__ = ["AMBIENT_DEFAULT_C", "AMBIENT_KNOB", "KNOBS", "Knob", "SOC_KNOB", "clamp", "plan_options"]
+__all__ = ["AMBIENT_DEFAULT_C", "AMBIENT_KNOB", "CHARGER_KNOBS", "KNOBS", "MIN_KW_KNOB", "Knob", "SOC_KNOB", "clamp", "plan_options"]

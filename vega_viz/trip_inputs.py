@@ -217,16 +217,19 @@ class TripInputs:
         return self._take_number(SOC_KNOB, value, self.panels.soc, "soc")
 
     def on_knob(self, key: str, value) -> bool:
-        """A numeric trip setting (reserve, arrival, cap, overhead, temperature) changed: clamped visibly to
+        """A numeric trip setting (reserve, arrival, cap, overhead, temperature, min site kW) changed: clamped visibly to
         its range; a non-number is reported and reverted."""
-        from vega_viz.settings import AMBIENT_KNOB, KNOBS
+        from vega_viz.settings import AMBIENT_KNOB, CHARGER_KNOBS, KNOBS
 
-        knobs = {k.key: k for k in KNOBS}
+        knobs = {k.key: k for k in KNOBS + CHARGER_KNOBS}
         if key == "ambient_c":
             return self._take_number(AMBIENT_KNOB, value, self.panels.ambient, "ambient")
-        if key not in knobs:
+        if key not in knobs or key not in self.panels.knobs:
             raise KeyError(f"unknown setting {key!r}")
-        return self._take_number(knobs[key], value, self.panels.knobs[key], key)
+        ok = self._take_number(knobs[key], value, self.panels.knobs[key], key)
+        if key == "min_kw":
+            self.show_filter_summary()
+        return ok
 
     def _take_number(self, knob, value, box, good_key: str, final: bool = False) -> bool:
         """Take a number box's value: in range, it is the setting; non-finite, reported and reverted; outside,
@@ -263,9 +266,16 @@ class TripInputs:
 
     def on_paper(self, on: bool) -> None:
         """"Paper setting" ticked: the knobs it overrides are disabled (their values are kept)."""
+        from vega_viz.charger_settings import network_counts
+
         p = self.panels
-        for box in (*p.knobs.values(), p.terrain, p.ambient_on, p.ambient):
-            box.disabled = bool(on) or (box is p.terrain and not self.app.graph.has_terrain)
+        nets = (p.network_pick, p.networks_text, p.networks_exclude)
+        no_networks = not network_counts(self.app.graph)
+        for box in (*p.knobs.values(), p.terrain, p.ambient_on, p.ambient, *nets):
+            if box is None:
+                continue
+            box.disabled = bool(on) or (box is p.terrain and not self.app.graph.has_terrain) or \
+                (no_networks and any(box is b for b in nets))
         self.settings_changed()
 
     def on_depart(self, text) -> bool:

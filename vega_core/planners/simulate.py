@@ -222,7 +222,7 @@ def access_edges(graph: RoadGraph) -> np.ndarray:
 def site_info(graph: RoadGraph, node: int, table: charging.SiteCharging | None = None) -> dict:
     """``{name, site_kw, stalls, site_lat, site_lon}`` of the charger site at ``node`` (the list's values;
     ``site_kw`` null when the list gives none, ``power_cap_kw`` the cap the plan used, null when uncapped), with
-    its ``network`` and ``connectors`` (socket names) where the graph carries them."""
+    its ``network``, ``connectors`` (socket names) and ``station_id`` where the graph carries them."""
     s = graph.charger_site_of_node.get(int(node))
     if s is None:
         return {"name": "", "site_kw": None, "stalls": None}
@@ -237,10 +237,29 @@ def site_info(graph: RoadGraph, node: int, table: charging.SiteCharging | None =
         from vega_core.data.irve import connector_names
 
         out["connectors"] = connector_names(sockets)
+    if s < len(graph.charger_station_id) and graph.charger_station_id[s]:
+        out["station_id"] = graph.charger_station_id[s]
     if table is not None:
         cap = float(table.cap_kw[table.curve_of[node]])
         out["power_cap_kw"] = cap if np.isfinite(cap) else None
     return out
+
+
+def stop_power(table: charging.SiteCharging, node: int, battery_kwh: float, soc_in_pct: float,
+               soc_out_pct: float, charge_min: float) -> dict:
+    """The power the car reaches at a stop charging from ``soc_in_pct`` to ``soc_out_pct`` at ``node``, from the
+    plan's own charging table (:meth:`~vega_core.energy.charging.SiteCharging.power_kw_at`, ``P = min(curve,
+    site, DC max)``): ``car_peak_kw``, the highest power over the SoCs charged through, and ``car_avg_kw``, the
+    energy into the battery (``(out - in) B / 100``) over ``charge_min`` (the charging minutes, no stop
+    overhead); None where nothing was charged."""
+    if not (soc_out_pct > soc_in_pct and charge_min > 0):
+        return {"car_peak_kw": None, "car_avg_kw": None}
+    socs = np.linspace(soc_in_pct, soc_out_pct, max(2, int(np.ceil((soc_out_pct - soc_in_pct)
+                                                                   / charging.GRID_PCT)) + 1))
+    # where the car's curve peaks is where the capped power peaks (the cap is one number per site)
+    at = float(socs[int(np.argmax(charging.power_kw(table.curve, battery_kwh, socs)))])
+    return {"car_peak_kw": float(table.power_kw_at(node, at, battery_kwh)),
+            "car_avg_kw": float((soc_out_pct - soc_in_pct) / 100.0 * battery_kwh / (charge_min / 60.0))}
 
 
 def check_endpoints(graph: RoadGraph, start: int, goal: int) -> None:
@@ -315,6 +334,7 @@ def build_trip(graph: RoadGraph, planner: str, vehicle: VehicleParams, options: 
     steps: list[Step] = []
     problems: list[str] = []
     prev_charge = False
+    stops: dict[int, list] = {}  # index of a stop's first charge step -> [node, soc in, soc out, charging min]
     for a in actions:
         target = None
         if isinstance(a, ChargeTo):
@@ -331,8 +351,11 @@ def build_trip(graph: RoadGraph, planner: str, vehicle: VehicleParams, options: 
                 continue  # masked in continuous SoC / nothing to charge
             nb = physics.charge_step(b, cap) if target is None else min(target, cap)
             dt_min = table.charge_time_min(node, b, nb)
+            if not prev_charge:  # a new stop
+                stop = stops[len(steps)] = [node, b, nb, 0.0]
+            stop[2], stop[3] = float(nb), stop[3] + dt_min  # its charging minutes (no overhead)
             if not prev_charge:
-                dt_min += options.stop_overhead_min
+                dt_min += options.stop_overhead_min  # once per stop, on its first action
             steps.append(Step("charge", node, float(graph.lat_deg[node]), float(graph.lon_deg[node]),
                               0.0, 0.0, 0.0, dt_min / 60.0, float(nb), elevation_m=_elevation(graph, node)))
             b = float(nb)
@@ -362,13 +385,15 @@ def build_trip(graph: RoadGraph, planner: str, vehicle: VehicleParams, options: 
         reason = "; ".join(problems)
     names = {s.node: graph.charger_label(s.node) for s in steps if s.action == "charge"}
     sites = {s.node: site_info(graph, s.node, table) for s in steps if s.action == "charge"}
+    power = {i: stop_power(table, n, vehicle.battery_kwh, s_in, s_out, mins)
+             for i, (n, s_in, s_out, mins) in stops.items()}
     opts = asdict(options)
     if extra_options:
         opts.update(extra_options)
     return Trip(planner=planner, region=graph.region, vehicle=vehicle.to_dict(), feasible=bool(feasible),
                 start=endpoint(graph, int(start)), goal=endpoint(graph, int(goal)),
                 initial_soc_pct=float(options.initial_soc_pct), steps=steps, planning_s=float(planning_s),
-                reason=reason, charger_names=names, charger_sites=sites, options=opts)
+                reason=reason, charger_names=names, charger_sites=sites, options=opts, charge_power=power)
 
 
 class Timer:

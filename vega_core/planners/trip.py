@@ -56,6 +56,9 @@ class Trip:
     charger_names: dict[int, str] = field(default_factory=dict)
     options: dict = field(default_factory=dict)
     charger_sites: dict[int, dict] = field(default_factory=dict)  # node -> simulate.site_info
+    #: index (into ``steps``) of each stop's first charge step -> ``{car_peak_kw, car_avg_kw}``
+    #: (:func:`vega_core.planners.simulate.stop_power`); empty for trips not re-simulated
+    charge_power: dict[int, dict] = field(default_factory=dict)
 
     # ------------------------------------------------------------------ derived
     @property
@@ -66,11 +69,16 @@ class Trip:
         return out
 
     def charges(self) -> list[dict]:
-        """Charging stops: consecutive charge actions at one node; dwell = their summed time."""
+        """Charging stops: consecutive charge actions at one node; dwell = their summed time.
+
+        Each stop: ``node``, ``lat``, ``lon``, ``name``, the site's ``site_kw``, ``stalls``, ``power_cap_kw`` (the
+        cap the plan used), ``network``, ``connectors`` and ``station_id`` (where known), ``car_peak_kw`` /
+        ``car_avg_kw`` (the power the car reaches there: its highest, and energy / charging time; None when
+        unknown), ``soc_in_pct``, ``soc_out_pct`` and ``dwell_min`` (stop overhead included)."""
         stops: list[dict] = []
         prev_soc = self.initial_soc_pct
         prev_action = None
-        for s in self.steps:
+        for i, s in enumerate(self.steps):
             if s.action == "charge":
                 if prev_action == "charge" and stops and stops[-1]["node"] == s.node:
                     stops[-1]["soc_out_pct"] = s.soc_pct
@@ -81,7 +89,8 @@ class Trip:
                                   "name": self.charger_names.get(s.node, "") or site.get("name", ""),
                                   "site_kw": site.get("site_kw"), "stalls": site.get("stalls"),
                                   "power_cap_kw": site.get("power_cap_kw"),
-                                  **{k: site[k] for k in ("network", "connectors") if k in site},
+                                  **{k: site[k] for k in SITE_EXTRAS if k in site},
+                                  "car_peak_kw": None, "car_avg_kw": None, **self.charge_power.get(i, {}),
                                   "soc_in_pct": prev_soc, "soc_out_pct": s.soc_pct,
                                   "dwell_min": s.dt_h * 60.0})
             prev_soc = s.soc_pct
@@ -128,6 +137,25 @@ class Trip:
             d["reason"] = self.reason
         return _json_safe(d)
 
+    @classmethod
+    def from_dict(cls, d: dict) -> Trip:
+        """The trip of :meth:`to_dict` (or of parsed :meth:`to_json`): steps, options and every stop's site and
+        power facts come back, so ``Trip.from_dict(t.to_dict()).to_dict() == t.to_dict()`` (metrics and stops are
+        derived again from the steps)."""
+        steps = [Step(**{k: v for k, v in st.items() if k in _STEP_FIELDS}) for st in d.get("steps", [])]
+        first = [i for i, st in enumerate(steps) if st.action == "charge"
+                 and not (i and steps[i - 1].action == "charge" and steps[i - 1].node == st.node)]
+        names, sites, power = {}, {}, {}
+        for i, c in zip(first, d.get("charges", []), strict=False):
+            node = int(c["node"])
+            names[node] = c.get("name", "")
+            sites[node] = {k: c[k] for k in ("name", "site_kw", "stalls", "power_cap_kw", *SITE_EXTRAS) if k in c}
+            power[i] = {k: c.get(k) for k in ("car_peak_kw", "car_avg_kw")}
+        return cls(planner=d["planner"], region=d["region"], vehicle=d["vehicle"], feasible=bool(d["feasible"]),
+                   start=d["start"], goal=d["goal"], initial_soc_pct=float(d["initial_soc_pct"]), steps=steps,
+                   planning_s=float((d.get("metrics") or {}).get("planning_s") or 0.0), reason=d.get("reason", ""),
+                   charger_names=names, options=d.get("options", {}), charger_sites=sites, charge_power=power)
+
     def to_json(self, indent: int | None = 2) -> str:
         """Strict JSON (no NaN/Infinity tokens): non-finite numbers are ``null``, listed in ``non_finite``."""
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
@@ -152,8 +180,7 @@ class Trip:
                   "properties": props}]
         for c in self.charges():
             feats.append({"type": "Feature", "geometry": {"type": "Point", "coordinates": [c["lon"], c["lat"]]},
-                          "properties": {k: c[k] for k in ("name", "site_kw", "stalls", "soc_in_pct", "soc_out_pct",
-                                                           "dwell_min")}})
+                          "properties": {k: c[k] for k in GEOJSON_STOP_KEYS if k in c}})
         return _json_safe({"type": "FeatureCollection", "feasible": bool(self.feasible), "features": feats})
 
     def to_gpx(self) -> str:
@@ -173,6 +200,14 @@ class Trip:
                 f'xmlns="http://www.topografix.com/GPX/1/1">\n  <metadata><desc>{desc}</desc></metadata>\n'
                 f'{wpts}\n  <trk><name>{escape(self.planner)}</name><desc>{desc}</desc>'
                 f'<trkseg>\n{trk}\n  </trkseg></trk>\n</gpx>\n')
+
+
+#: site facts a stop carries where the graph has them (:func:`vega_core.planners.simulate.site_info`)
+SITE_EXTRAS = ("network", "connectors", "station_id")
+#: properties of a charging stop's GeoJSON point
+GEOJSON_STOP_KEYS = ("name", "network", "station_id", "site_kw", "stalls", "power_cap_kw", "car_peak_kw", "car_avg_kw",
+                     "connectors", "soc_in_pct", "soc_out_pct", "dwell_min")
+_STEP_FIELDS = frozenset(Step.__dataclass_fields__)
 
 
 def _json_safe(d: dict) -> dict:
