@@ -34,10 +34,11 @@ EXT = env_kwargs("extended-need")
 
 
 @pytest.fixture(scope="module")
-def fr(graph_fr):
+def fr(graph_fr_tesla):
+    """The folded Tesla-only France graph (the policy's measurements of issue 15 were made on it)."""
     from vega_core.rl.policy_planner import folded_view
 
-    g = folded_view(graph_fr, VP, PlanOptions()).graph
+    g = folded_view(graph_fr_tesla, VP, PlanOptions()).graph
     return g, GraphTables.build(g, VP)
 
 
@@ -324,11 +325,13 @@ def test_loop_guard_repeat_breaks_a_two_node_cycle():
         EVRoutingEnv(tb, loop_guard="sometimes")
 
 
-def test_depletion_message_names_the_floor_the_policy_keeps(graph_fr):
+def test_depletion_message_names_the_floor_the_policy_keeps(graph_fr_tesla):
     """The deployed floor is the reserve plus the longest folded access leg; the message says so instead of
-    printing a SoC above the reserve as if it were below it."""
+    printing a SoC above the reserve as if it were below it (on the Tesla list: with every network the longest leg
+    is longer, the floor 15.3 %)."""
     from vega_core.planners.registry import get_planner
 
+    graph_fr = graph_fr_tesla
     a, _ = graph_fr.nearest_node(48.8566, 2.3522)
     b, _ = graph_fr.nearest_node(43.6047, 1.4442)
     trip = get_planner("vega-raw").fn(graph_fr, a, b, VP, PlanOptions(initial_soc_pct=11.0))

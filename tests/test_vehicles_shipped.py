@@ -125,12 +125,13 @@ def test_vehicle_commands_without_the_mirror(tmp_path):
     assert r.returncode == 2 and "mirror-only" in r.stderr and "VEGA_MIRROR" in r.stderr
 
 
-def test_plan_with_a_library_car_without_the_mirror(graph_fr, tmp_path):
+def test_plan_with_a_library_car_without_the_mirror(graph_fr_tesla, tmp_path):
     """``vega plan --vehicle "ioniq 5"`` with the mirror unset and an empty data folder: only the graph (built
-    into the cache beforehand) comes from the sources."""
+    into the cache beforehand) comes from the sources. (On the Tesla list: the IRVE file of the default graph is
+    identified by the sha256 of the local copy, so its graph needs that file in the data folder.)"""
     env = {**_env(tmp_path), "VEGA_CACHE": os.environ["VEGA_CACHE"]}
-    r = _vega(tmp_path, "plan", "--region", "fr", "--from", "Paris", "--to", "Lyon", "--vehicle", "ioniq 5",
-              "--json", env=env)
+    r = _vega(tmp_path, "plan", "--region", "fr", "--chargers", "tesla", "--from", "Paris", "--to", "Lyon",
+              "--vehicle", "ioniq 5", "--json", env=env)
     assert r.returncode == 0, r.stderr
     trip = json.loads(r.stdout)
     assert trip["feasible"] and trip["vehicle"]["name"] == "Hyundai Ioniq 5 Long Range RWD (2022)"
