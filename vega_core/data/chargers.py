@@ -139,6 +139,10 @@ class ChargerSites:
         ``''``.
     info : dict
         What the reader did (IRVE: ``counts`` and ``snapshot``; :func:`merge_irve_tesla`: ``merge``).
+    kw_ccs, kw_chademo : (C,) float32, optional
+        Peak power of the site's CCS / CHAdeMO points, kW (IRVE sites: :attr:`vega_core.data.irve.IrveSites.
+        kw_ccs`); 0: no such point or unknown, the site's ``kw`` applies (the Tesla lists' sites). None: the
+        list gives no power per plug.
     """
 
     name: list[str]
@@ -152,6 +156,8 @@ class ChargerSites:
     connectors: np.ndarray | None = None
     station_id: list[str] | None = None
     info: dict = field(default_factory=dict)
+    kw_ccs: np.ndarray | None = None
+    kw_chademo: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.name)
@@ -164,7 +170,8 @@ class ChargerSites:
                             None if self.network is None else [self.network[i] for i in idx],
                             None if self.connectors is None else self.connectors[idx],
                             None if self.station_id is None else [self.station_id[i] for i in idx],
-                            dict(self.info))
+                            dict(self.info), None if self.kw_ccs is None else self.kw_ccs[idx],
+                            None if self.kw_chademo is None else self.kw_chademo[idx])
 
     def per_network(self) -> dict[str, int]:
         """Network -> number of sites, largest first (ties by name; ``''`` for unknown)."""
@@ -279,7 +286,8 @@ def irve_to_sites(irve) -> ChargerSites:
                         irve.stalls.astype(np.int32), irve.kw.astype(np.float32), ["FR"] * n, None,
                         list(irve.network), irve.connectors.astype(np.int32), list(irve.station_id),
                         {"counts": dict(irve.counts), "snapshot": {k: v for k, v in irve.snapshot.items()
-                                                                   if k != "path"}})
+                                                                   if k != "path"}},
+                        irve.kw_ccs.astype(np.float32), irve.kw_chademo.astype(np.float32))
 
 
 def read_irve_sites(path: str | Path) -> ChargerSites:
@@ -318,7 +326,8 @@ def merge_irve_tesla(irve, tesla: ChargerSites, radius_m: float = TESLA_DEDUPE_R
     added (bitwise or) and its IRVE ``id_station_itinerance`` as ``station_id``. IRVE Tesla sites farther from
     every list site stay (sites the list lacks). Order: the Tesla list, then the remaining IRVE sites (file
     order). ``info["merge"]`` counts what was done; ``info["counts"]`` / ``["snapshot"]`` are the IRVE
-    reader's.
+    reader's. ``kw_ccs`` / ``kw_chademo``: the IRVE sites' own, 0 for the list's sites (their ``kw`` applies to
+    every plug).
     """
     from scipy.spatial import cKDTree
 
@@ -352,7 +361,9 @@ def merge_irve_tesla(irve, tesla: ChargerSites, radius_m: float = TESLA_DEDUPE_R
         np.concatenate([stalls, rest.stalls]).astype(np.int32), np.concatenate([kw, rest.kw]).astype(np.float32),
         t.country + rest.country, None,
         (t.network if t.network is not None else [TESLA] * len(t)) + rest.network,
-        np.concatenate([conn, rest.connectors]).astype(np.int32), sid + rest.station_id, dict(rest.info))
+        np.concatenate([conn, rest.connectors]).astype(np.int32), sid + rest.station_id, dict(rest.info),
+        np.concatenate([np.zeros(len(t), np.float32), rest.kw_ccs]).astype(np.float32),
+        np.concatenate([np.zeros(len(t), np.float32), rest.kw_chademo]).astype(np.float32))
     out.info["merge"] = {"radius_m": float(radius_m), "tesla_list_sites": len(t), "irve_sites": len(irve),
                          "irve_tesla_sites": int(irve.is_tesla.sum()), "irve_tesla_deduped": int(dup.sum()),
                          "tesla_list_sites_matched": int(matched.sum()),

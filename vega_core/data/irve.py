@@ -24,7 +24,9 @@ charging *sites* in five steps (every dropped or repaired row is counted in :att
    60-100 m, 130 at 100-150 m: neighbouring sites, e.g. both sides of a motorway).
 5. **Sites.** A site's position is the mean of its DC points, its ``kw`` the highest DC-point power, its
    ``stalls`` the number of its DC points, its ``connectors`` the bitmask union of the sockets of *all* its
-   points (AC points included, so a Type 2 AC point at a DC site shows as :data:`TYPE2`).
+   points (AC points included, so a Type 2 AC point at a DC site shows as :data:`TYPE2`). Per plug, ``kw_ccs``
+   is the highest power of its DC points with a CCS socket and ``kw_chademo`` of those with a CHAdeMO socket
+   (0: the site has no such point), so that a car charges at the power of the points it can plug into.
 
 Networks: the brand (``nom_enseigne``) falling back to the operator (``nom_operateur``), normalised by
 :func:`normalise_name` (case, accents, punctuation, whitespace, legal suffixes) and mapped through
@@ -245,6 +247,10 @@ class IrveSites:
         Mean position of the site's DC points.
     kw : (S,) float64
         Highest DC-point power, kW.
+    kw_ccs, kw_chademo : (S,) float64
+        Highest power of the site's DC points with a CCS (:data:`CCS2`) / a CHAdeMO (:data:`CHADEMO`) socket,
+        kW (0: no such point). A CHAdeMO point is often slower than the site (an Ionity site's 50 kW CHAdeMO
+        point beside its 350 kW CCS points).
     stalls : (S,) int32
         Number of DC points.
     connectors : (S,) int32
@@ -278,6 +284,15 @@ class IrveSites:
     is_tesla: np.ndarray
     counts: dict[str, int] = field(default_factory=dict)
     snapshot: dict = field(default_factory=dict)
+    kw_ccs: np.ndarray | None = None
+    kw_chademo: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        n = self.lat_deg.shape[0]
+        if self.kw_ccs is None:
+            self.kw_ccs = np.zeros(n, np.float64)
+        if self.kw_chademo is None:
+            self.kw_chademo = np.zeros(n, np.float64)
 
     def __len__(self) -> int:
         return int(self.lat_deg.shape[0])
@@ -301,7 +316,8 @@ class IrveSites:
             connectors=self.connectors[idx], n_stations=self.n_stations[idx],
             network=[self.network[i] for i in idx], operator=[self.operator[i] for i in idx],
             name=[self.name[i] for i in idx], station_id=[self.station_id[i] for i in idx],
-            is_tesla=self.is_tesla[idx], counts=dict(self.counts), snapshot=dict(self.snapshot))
+            is_tesla=self.is_tesla[idx], counts=dict(self.counts), snapshot=dict(self.snapshot),
+            kw_ccs=self.kw_ccs[idx], kw_chademo=self.kw_chademo[idx])
 
 
 def _open_text(path: Path):
@@ -498,6 +514,11 @@ def read_irve(path: str | Path, *, merge_radius_m: float = MERGE_RADIUS_M) -> Ir
     lon_s = np.bincount(site_of_dc, weights=lon_a[dc_rows], minlength=n_s) / np.maximum(stalls, 1)
     kw_s = np.zeros(n_s, dtype=np.float64)
     np.maximum.at(kw_s, site_of_dc, kw_a[dc_rows])
+    plug_kw = {}  # per plug: the highest power of the site's DC points with that socket (0: none)
+    for bit in (CCS2, CHADEMO):
+        has = (conn_a[dc_rows] & bit) != 0
+        plug_kw[bit] = np.zeros(n_s, dtype=np.float64)
+        np.maximum.at(plug_kw[bit], site_of_dc[has], kw_a[dc_rows][has])
     # connectors over all kept points of the DC stations (AC points too)
     st_site = np.full(n_st, -1, dtype=np.int64)
     st_site[np.flatnonzero(st_has_dc)] = site_of_d
@@ -515,7 +536,7 @@ def read_irve(path: str | Path, *, merge_radius_m: float = MERGE_RADIUS_M) -> Ir
         lat_deg=lat_s, lon_deg=lon_s, kw=kw_s, stalls=stalls, connectors=conn_s, n_stations=n_st_s,
         network=network, operator=[op[r].strip() for r in rows_s], name=[nm[r].strip() for r in rows_s],
         station_id=[sid[r] for r in rows_s], is_tesla=np.array([n == TESLA for n in network], dtype=bool),
-        counts=counts, snapshot=snapshot)
+        counts=counts, snapshot=snapshot, kw_ccs=plug_kw[CCS2], kw_chademo=plug_kw[CHADEMO])
 
 
 def dedupe_against(sites: IrveSites, other_lat, other_lon, radius_m: float, candidates=None) -> np.ndarray:

@@ -70,8 +70,9 @@ from vega_core.graph.road_graph import GraphCacheError, RoadGraph
 #: 4: names of the 2022 charger CSV repaired from reference lists; 5: meta under meta_sha256;
 #: 6: charger sites are their own nodes joined by access legs (edges split), not snapped to road nodes;
 #: 7: terrain (node elevations, per-edge sub-segment profiles, climb/descent) from the DEM grids;
-#: 8: charger sites carry their network, connectors and station id (``--chargers irve`` / ``all`` for fr)
-BUILD_VERSION = 8
+#: 8: charger sites carry their network, connectors and station id (``--chargers irve`` / ``all`` for fr);
+#: 9: IRVE sites carry the power of their CCS and CHAdeMO points (``charger_kw_ccs``, ``charger_kw_chademo``)
+BUILD_VERSION = 9
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,10 @@ Conventions
   the straight-line distance from the site to its road attach point. :attr:`is_charger` is the per-node
   boolean view. ``charger_network`` (operator, ``"Tesla"`` for the Tesla lists), ``charger_connectors``
   (bitmask of :mod:`vega_core.data.irve`'s ``CCS2``, ``CHADEMO``, ``TYPE2``, ``TYPE_EF``, ``OTHER``, ``NACS``)
-  and ``charger_station_id`` describe each site; they are empty on graphs built by hand (synthetic graphs,
-  subgraphs), and :meth:`RoadGraph.site_network` / :meth:`RoadGraph.site_connectors` read them safely.
+  and ``charger_station_id`` describe each site, ``charger_kw_ccs`` / ``charger_kw_chademo`` the power of its
+  CCS / CHAdeMO points (IRVE sites; 0: the site's ``charger_kw`` applies); they are empty on graphs built by
+  hand (synthetic graphs, subgraphs), and :meth:`RoadGraph.site_network` / :meth:`RoadGraph.site_connectors`
+  read them safely.
 - SI conversion happens in :mod:`vega_core.energy`; this container stores km and km/h as sources do.
 """
 
@@ -45,6 +47,8 @@ ARRAY_FIELDS: dict[str, str] = {
     "charger_kw": "float32",
     "charger_attach_km": "float64",
     "charger_connectors": "int32",
+    "charger_kw_ccs": "float32",
+    "charger_kw_chademo": "float32",
     "elev_m": "float32",
     "seg_ptr": "int64",
     "seg_len_km": "float32",
@@ -59,7 +63,8 @@ TERRAIN_FIELDS: tuple[str, ...] = ("elev_m", "seg_ptr", "seg_len_km", "seg_rise_
 
 #: arrays that older files may lack: loaded as empty arrays, and left out of the content hash while empty
 #: (so graphs without them hash, save and load exactly as before the field existed)
-OPTIONAL_ARRAY_FIELDS: frozenset[str] = frozenset({"charger_attach_km", "charger_connectors", *TERRAIN_FIELDS})
+OPTIONAL_ARRAY_FIELDS: frozenset[str] = frozenset({"charger_attach_km", "charger_connectors", "charger_kw_ccs",
+                                                   "charger_kw_chademo", *TERRAIN_FIELDS})
 
 #: per-site string lists saved with a graph beside ``charger_name``; optional like the arrays above (empty:
 #: not saved in the content hash, missing in older files)
@@ -110,6 +115,9 @@ class RoadGraph:
     charger_station_id : list[str]
         Station id of each site (IRVE ``id_station_itinerance``, ``supercharge.info:<id>`` or ``""``); empty
         when unknown.
+    charger_kw_ccs, charger_kw_chademo : (C,) float32
+        Peak power of each site's CCS / CHAdeMO points, kW (0: no such point or unknown, ``charger_kw``
+        applies); empty when the list gives no power per plug (the Tesla lists, charger files).
     elev_m : (N,) float32
         Node elevation above sea level, m (empty on a graph without terrain; see :attr:`has_terrain`).
     seg_ptr : (E+1,) int64
@@ -143,6 +151,8 @@ class RoadGraph:
     charger_network: list[str] = field(default_factory=list)
     charger_connectors: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int32))
     charger_station_id: list[str] = field(default_factory=list)
+    charger_kw_ccs: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
+    charger_kw_chademo: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
     elev_m: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
     seg_ptr: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     seg_len_km: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
@@ -212,6 +222,13 @@ class RoadGraph:
     def site_connectors(self, s: int) -> int:
         """Connector bitmask of charger site ``s`` (0 when the graph carries none)."""
         return int(self.charger_connectors[s]) if s < self.charger_connectors.size else 0
+
+    @property
+    def has_plug_kw(self) -> bool:
+        """True when every site carries the power of its CCS and CHAdeMO points (``charger_kw_ccs``,
+        ``charger_kw_chademo``)."""
+        c = int(self.charger_node.size)
+        return c > 0 and self.charger_kw_ccs.size == c and self.charger_kw_chademo.size == c
 
     def networks(self) -> dict[str, int]:
         """Network -> number of charger sites, largest first (ties by name; ``{}`` when none is known)."""

@@ -354,13 +354,16 @@ def attach_stations(graph: RoadGraph, sites: ChargerSites, road_classes: list[st
     g.charger_kw = att.kw
     g.charger_name = list(att.name)
     g.charger_attach_km = attach_km.astype(np.float64)
-    # what the sites say of themselves (network, connectors, id): carried when the reader gives them
+    # what the sites say of themselves (network, connectors, id, power per plug): carried when the reader gives them
     if att.network is not None:
         g.charger_network = list(att.network)
     if att.connectors is not None:
         g.charger_connectors = np.asarray(att.connectors, np.int32)
     if att.station_id is not None:
         g.charger_station_id = list(att.station_id)
+    if att.kw_ccs is not None and att.kw_chademo is not None:  # power per plug (IRVE sites)
+        g.charger_kw_ccs = np.asarray(att.kw_ccs, np.float32)
+        g.charger_kw_chademo = np.asarray(att.kw_chademo, np.float32)
     meta = {
         "chargers": c, "chargers_unattached": considered - c, "charger_sites_considered": considered,
         "charger_attach_mode": ATTACH_MODE, "charger_attach_max_km": max_km,

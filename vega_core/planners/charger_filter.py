@@ -42,6 +42,9 @@ from vega_core.vehicles import connectors as plugs
 
 #: vehicle plug name -> the DC socket bit of the sites (CCS1 and the AC plugs: none in the lists)
 PLUG_BITS: dict[str, int] = {plugs.CCS2: irve.CCS2, plugs.CHADEMO: irve.CHADEMO, plugs.NACS: irve.NACS}
+#: socket bit -> the graph's per-site power of that plug (:attr:`RoadGraph.charger_kw_ccs`, ...; 0 there, and any
+#: other plug such as NACS: the site's ``charger_kw``), read by :func:`vega_core.planners.simulate.node_site_kw`
+PLUG_KW_FIELDS: dict[int, str] = {irve.CCS2: "charger_kw_ccs", irve.CHADEMO: "charger_kw_chademo"}
 #: markets where a plan checks the car's own plugs without ``--connectors``: those whose charger lists state each
 #: site's sockets (France: the IRVE file and the EU Supercharger list, CCS2). In North America and Japan VEGA's
 #: only network is the Tesla list, whose sockets come from a rule, and the NACS adapter list is conservative
@@ -113,6 +116,12 @@ def plug_mask(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions) ->
     for n in names:
         mask |= PLUG_BITS.get(n, 0)
     return mask, names
+
+
+def usable_plugs(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions) -> int | None:
+    """The DC socket bits the car can plug into on ``graph`` by the filter's own plug rule (:func:`plug_mask`),
+    or None where its plugs are unknown or not checked (every site fits; its power is the site's)."""
+    return plug_mask(graph, vehicle, options)[0]
 
 
 def _in_networks(graph: RoadGraph, names: frozenset[str]) -> np.ndarray:
@@ -200,7 +209,7 @@ def _view(graph: RoadGraph, keep: np.ndarray, filters: dict) -> RoadGraph:
     c = int(graph.charger_node.size)
     per_site = {}
     for name in ("charger_node", "charger_lat_deg", "charger_lon_deg", "charger_stalls", "charger_kw",
-                 "charger_attach_km", "charger_connectors"):
+                 "charger_attach_km", "charger_connectors", "charger_kw_ccs", "charger_kw_chademo"):
         a = getattr(graph, name)
         if a.shape[0] == c:
             per_site[name] = a[rows]

@@ -171,16 +171,40 @@ def edge_chord_km(graph: RoadGraph) -> np.ndarray:
     return c["chord"]
 
 
-def node_site_kw(graph: RoadGraph) -> np.ndarray:
-    """(N,) rated power of the charger site at each node, kW (the largest when several share a node; 0 elsewhere)."""
+def node_site_kw(graph: RoadGraph, plugs: int | None = None) -> np.ndarray:
+    """(N,) power of the charger site at each node, kW (the largest when several share a node; 0 elsewhere).
+
+    ``plugs`` None: the site's rating (its highest DC point). ``plugs`` (the DC socket bits the car fits,
+    :func:`~vega_core.planners.charger_filter.usable_plugs`) on a graph with the power per plug
+    (:attr:`RoadGraph.has_plug_kw`): the highest power of the plugs the car can use there (CCS2 ->
+    ``charger_kw_ccs``, CHAdeMO -> ``charger_kw_chademo``; a plug of unknown power (0), NACS, and a site of
+    unknown sockets or with none of the car's: the rating)."""
     c = _cache(graph)
-    if "site_kw" not in c:
+    if plugs is not None and not graph.has_plug_kw:
+        plugs = None
+    key = "site_kw" if plugs is None else ("site_kw", int(plugs))
+    if key not in c:
         kw = np.zeros(graph.n_nodes)
         if graph.charger_node.size:
-            np.maximum.at(kw, graph.charger_node, np.asarray(graph.charger_kw, np.float64))
-            kw[graph.charger_node[np.asarray(graph.charger_kw) <= 0]] = np.nan  # unrated: the documented default
-        c["site_kw"] = kw
-    return c["site_kw"]
+            rated = np.asarray(graph.charger_kw, np.float64)
+            site = rated
+            if plugs is not None:
+                from vega_core.planners.charger_filter import PLUG_KW_FIELDS
+
+                conn = np.asarray(graph.charger_connectors, np.int64) if graph.charger_connectors.size == rated.size \
+                    else np.zeros(rated.size, np.int64)
+                usable = conn & int(plugs)  # the site's sockets the car fits (0: unknown sockets, or none)
+                site = np.where(usable == 0, rated, -np.inf)
+                own = 0
+                for bit, name in PLUG_KW_FIELDS.items():
+                    own |= bit
+                    p = np.asarray(getattr(graph, name), np.float64)
+                    site = np.where((usable & bit) != 0, np.maximum(site, np.where(p > 0, p, rated)), site)
+                site = np.where((usable & ~own) != 0, np.maximum(site, rated), site)  # a plug of no own power: NACS
+            np.maximum.at(kw, graph.charger_node, site)
+            kw[graph.charger_node[rated <= 0]] = np.nan  # unrated: the documented default
+        c[key] = kw
+    return c[key]
 
 
 def charging_table(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions,
@@ -190,17 +214,25 @@ def charging_table(graph: RoadGraph, vehicle: VehicleParams, options: PlanOption
 
     The curve is the vehicle's own (:func:`vega_core.energy.charging.vehicle_curve`, from its ``charge_curve``
     and battery) when it has one and ``curve`` is None or the paper's default; any other ``curve`` given wins.
-    Its DC maximum ``vehicle.dc_max_kw`` and each site's power cap it (``P = min(curve, site, DC max)``)."""
+    Its DC maximum ``vehicle.dc_max_kw`` and each site's power cap it (``P = min(curve, site, DC max)``), the
+    site's power being that of the plugs the car can use there where the graph gives the power per plug and
+    the car's plugs are checked (:func:`node_site_kw`, :func:`~vega_core.planners.charger_filter.usable_plugs`:
+    a CHAdeMO car at a site whose CHAdeMO point is slower than its CCS points gets the CHAdeMO power)."""
     if curve is None or curve is physics.DEFAULT_CHARGING_CURVE:
         curve = charging.vehicle_curve(vehicle) or physics.DEFAULT_CHARGING_CURVE
     c = _cache(graph)
-    key = ("charging", vehicle.battery_kwh, vehicle.dc_max_kw, bool(options.site_power), curve)
+    plugs = None
+    if options.site_power and graph.has_plug_kw:
+        from vega_core.planners.charger_filter import usable_plugs
+
+        plugs = usable_plugs(graph, vehicle, options)
+    key = ("charging", vehicle.battery_kwh, vehicle.dc_max_kw, bool(options.site_power), curve, plugs)
     try:
         hit = c.get(key)
     except TypeError:  # unhashable custom curve
         key, hit = None, None
     if hit is None:
-        hit = charging.site_charging(node_site_kw(graph), vehicle.battery_kwh, curve, vehicle.dc_max_kw,
+        hit = charging.site_charging(node_site_kw(graph, plugs), vehicle.battery_kwh, curve, vehicle.dc_max_kw,
                                      bool(options.site_power))
         if key is not None:
             for k in [k for k in c if isinstance(k, tuple) and k[0] == "charging"][:-7]:
