@@ -55,6 +55,17 @@ near-identical alternatives (parallel roads a fraction of a second apart) multip
 2,800 km US trip 1e-4 h takes 2 s and 380 k labels, 2.5e-5 h 26 s and 730 k labels, all three the same
 plan cost.
 
+The dominance scans: a node's labels sit in blocks of :data:`DOM_BLOCK` (newest block first, newest label
+first inside a block, so the scan order, which the prefix rule's cuts depend on, is the order of a plain list)
+and every block keeps the range of its labels' least cost ``cmin`` and highest SoC ``shi``. A block is skipped
+when none of its labels can pass the scan's own first tests (to drop or cut the new label: ``cmin`` within
+``dom_abs`` of the new one's, and ``shi`` at least its ``shi`` or above the cut; to be removed by it: ``cmin``
+no lower, ``shi`` no higher), so exactly the same labels are compared, in the same order, with the same
+outcome. It matters on long trips before the first charger, where (time, SoC) fronts reach tens of thousands
+of labels per node: the tail trip of the US fuzz (2,488 km, cap 75.7 %, no overhead, 857 k labels, 37 k at
+one node) went from 24 s to 3.7 s (``astar`` from 39 s to 4.1 s; medians of three, before and after taken in
+turn, 2-core machine, 2026-12-23), with the same labels, expansions and plan.
+
 The search is label-setting A* on ``key = cost at xlo + h(v)`` with a consistent heuristic ``h`` (exact
 remaining driving cost, charging ignored): the first goal label taken from the heap is optimal.
 """
@@ -74,6 +85,9 @@ GOLDEN_ITERS = 24
 COST_EPS = 1e-12
 #: the prefix rule cuts a new label's curve only where that removes more than this much SoC (%)
 PREFIX_MIN_PCT = 1e-6
+#: labels per block of a node's label list (each block keeps the range of its labels' cmin and highest SoC,
+#: so the dominance scans skip whole blocks that cannot hold a dominating or a dominated label)
+DOM_BLOCK = 32
 
 
 @njit(cache=True, nogil=True)
@@ -404,6 +418,14 @@ def _grow(arr, n):
 
 
 @njit(cache=True, nogil=True)
+def _grow_rows(arr, n):
+    """``arr`` (R, K) copied into the first rows of a new (n, K) array."""
+    out = np.empty((n, arr.shape[1]), arr.dtype)
+    out[:arr.shape[0]] = arr
+    return out
+
+
+@njit(cache=True, nogil=True)
 def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, edge_peak, is_charger, curve_of, grids, h_node,
                         lat_rad, lon_rad, start, goal, soc0, reserve, arrive, cap, overhead_cost,
                         charge_cost_per_min, cand_step, dom_step, max_labels, rmax_blk, rmin_blk, r2,
@@ -467,11 +489,18 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, edge_peak, is_cha
     l_edge = np.empty(capL, np.int32)
     l_xfix = np.empty(capL)
     l_alive = np.empty(capL, np.bool_)
-    l_next = np.empty(capL, np.int32)
     l_cmin = np.empty(capL)  # cost at xlo (least cost of the label)
     l_shi = np.empty(capL)  # highest SoC the label reaches at its node (xhi - C)
-    head = np.full(n_nodes, -1, np.int32)
+    # the labels of a node, newest first, in blocks of DOM_BLOCK (newest block first; ids rise inside a block),
+    # each block with the range of its labels' cmin and shi (dead labels included: the ranges stay bounds)
+    B = DOM_BLOCK
+    capB = max(16, capL // 4)
+    b_ids = np.empty(capB * B, np.int32)
+    b_i = np.empty((capB, 3), np.int32)  # labels in the block, alive ones, next (older) block of the node
+    b_f = np.empty((capB, 4))  # least / highest cmin, least / highest shi of the block's labels
+    head = np.full(n_nodes, -1, np.int32)  # newest block of each node
     n = 0
+    nb = 0
     # start label: pending at the start when it is a charger
     c0 = start if is_charger[start] else -1
     l_node[0] = start
@@ -486,10 +515,18 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, edge_peak, is_cha
     l_edge[0] = -2
     l_xfix[0] = np.nan
     l_alive[0] = True
-    l_next[0] = -1
     l_cmin[0] = 0.0
     l_shi[0] = l_xhi[0]
+    b_ids[0] = 0
+    b_i[0, 0] = 1
+    b_i[0, 1] = 1
+    b_i[0, 2] = -1
+    b_f[0, 0] = 0.0
+    b_f[0, 1] = 0.0
+    b_f[0, 2] = l_shi[0]
+    b_f[0, 3] = l_shi[0]
     head[start] = 0
+    nb = 1
     n = 1
     window = cap - reserve
     nbuf = int(np.ceil(100.0 / cand_step)) + 3
@@ -546,7 +583,6 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, edge_peak, is_cha
             l_edge = _grow(l_edge, newcap)
             l_xfix = _grow(l_xfix, newcap)
             l_alive = _grow(l_alive, newcap)
-            l_next = _grow(l_next, newcap)
             l_cmin = _grow(l_cmin, newcap)
             l_shi = _grow(l_shi, newcap)
             capL = newcap
@@ -624,30 +660,41 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, edge_peak, is_cha
             dominated = False
             s_lo_n = l_xlo[n] - l_C[n]
             s_cut = s_lo_n  # j's curve below s_cut is dominated by a label at v
-            prev = -1
-            t = head[v]
-            while t >= 0:
-                if not l_alive[t]:  # unlink dead labels lazily
-                    t = l_next[t]
-                    if prev >= 0:
-                        l_next[prev] = t
+            # the labels are visited newest first (the order of the prefix rule's cuts); a block is skipped
+            # when none of its labels passes the two tests below (cmin, then shi against shi_n or s_cut)
+            prevb = -1
+            b = head[v]
+            while b >= 0:
+                if b_i[b, 1] == 0:  # unlink dead blocks lazily
+                    b = b_i[b, 2]
+                    if prevb >= 0:
+                        b_i[prevb, 2] = b
                     else:
-                        head[v] = t
+                        head[v] = b
                     continue
-                if l_cmin[t] <= cmin_n + dom_abs:
-                    top = l_shi[t]
-                    if top >= shi_n - SOC_EPS:
-                        if _dominates(t, n, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, overhead_cost,
-                                      charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step,
-                                      dom_abs, np.inf):
-                            dominated = True
-                            break
-                    elif top > s_cut + PREFIX_MIN_PCT and _dominates(
-                            t, n, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, overhead_cost,
-                            charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step, dom_abs, top):
-                        s_cut = top
-                prev = t
-                t = l_next[t]
+                if b_f[b, 0] <= cmin_n + dom_abs and (b_f[b, 3] >= shi_n - SOC_EPS
+                                                      or b_f[b, 3] > s_cut + PREFIX_MIN_PCT):
+                    for k in range(b_i[b, 0] - 1, -1, -1):
+                        t = b_ids[b * B + k]
+                        if not l_alive[t]:
+                            continue
+                        if l_cmin[t] <= cmin_n + dom_abs:
+                            top = l_shi[t]
+                            if top >= shi_n - SOC_EPS:
+                                if _dominates(t, n, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of,
+                                              overhead_cost, charge_cost_per_min, dom_step, rmax_blk, rmin_blk,
+                                              r2, grid_step, dom_abs, np.inf):
+                                    dominated = True
+                                    break
+                            elif top > s_cut + PREFIX_MIN_PCT and _dominates(
+                                    t, n, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, overhead_cost,
+                                    charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step, dom_abs,
+                                    top):
+                                s_cut = top
+                    if dominated:
+                        break
+                prevb = b
+                b = b_i[b, 2]
             if dominated:
                 continue
             if s_cut > s_lo_n:  # keep only the part of the curve above s_cut (its lowest departure rises)
@@ -658,17 +705,47 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, edge_peak, is_cha
                 key = _key(l_G[n], l_c[n], l_a[n], l_C[n], l_xlo[n], l_xhi[n], h_node[v], emin_node[v], arrive,
                            rmin_cost, overhead_cost, window, grids, curve_of, charge_cost_per_min, rstar_cost,
                            hlam_node[v])
-            t = head[v]
-            while t >= 0:
-                if (l_alive[t] and cmin_n <= l_cmin[t] and shi_n >= l_shi[t] - SOC_EPS
-                        and _dominates(n, t, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of, overhead_cost,
-                                       charge_cost_per_min, dom_step, rmax_blk, rmin_blk, r2, grid_step,
-                                       0.0, np.inf)):
-                    l_alive[t] = False
-                t = l_next[t]
+            b = head[v]
+            while b >= 0:
+                if b_i[b, 1] > 0 and cmin_n <= b_f[b, 1] and shi_n >= b_f[b, 2] - SOC_EPS:
+                    for k in range(b_i[b, 0] - 1, -1, -1):
+                        t = b_ids[b * B + k]
+                        if (l_alive[t] and cmin_n <= l_cmin[t] and shi_n >= l_shi[t] - SOC_EPS
+                                and _dominates(n, t, l_G, l_c, l_a, l_C, l_xlo, l_xhi, grids, curve_of,
+                                               overhead_cost, charge_cost_per_min, dom_step, rmax_blk, rmin_blk,
+                                               r2, grid_step, 0.0, np.inf)):
+                            l_alive[t] = False
+                            b_i[b, 1] -= 1
+                b = b_i[b, 2]
             l_alive[n] = True
-            l_next[n] = head[v]
-            head[v] = n
+            b = head[v]
+            if b < 0 or b_i[b, 0] == B:  # a new block at the head of v's list
+                if nb == capB:
+                    capB = 2 * capB
+                    b_ids = _grow(b_ids, capB * B)
+                    b_i = _grow_rows(b_i, capB)
+                    b_f = _grow_rows(b_f, capB)
+                b_i[nb, 0] = 0
+                b_i[nb, 1] = 0
+                b_i[nb, 2] = b
+                b_f[nb, 0] = cmin_n
+                b_f[nb, 1] = cmin_n
+                b_f[nb, 2] = shi_n
+                b_f[nb, 3] = shi_n
+                head[v] = nb
+                b = nb
+                nb += 1
+            b_ids[b * B + b_i[b, 0]] = n
+            b_i[b, 0] += 1
+            b_i[b, 1] += 1
+            if cmin_n < b_f[b, 0]:
+                b_f[b, 0] = cmin_n
+            if cmin_n > b_f[b, 1]:
+                b_f[b, 1] = cmin_n
+            if shi_n < b_f[b, 2]:
+                b_f[b, 2] = shi_n
+            if shi_n > b_f[b, 3]:
+                b_f[b, 3] = shi_n
             heapq.heappush(heap, (key, np.int32(n)))
             n += 1
     last = final if status == 1 else best_lab
