@@ -362,12 +362,15 @@ def main(argv=None) -> int:
     if a.pairs > 0:
         g = load_region(a.region, chargers=opts.chargers)
         rows, draw = [], {}
+        load0 = os.getloadavg()
         pairs = benchmark_pairs(g, a.pairs, a.min_km, a.max_km, a.seed, stats=draw)
         for s, t, d in track(pairs, description=f"random {a.region} pairs"):
             row = {p: ref.run(g, p, s, t, vp, opts) for p in a.planners}
             row["pair"] = pair_record(g, s, t, d, row, vp, opts)
             rows.append(row)
         result["pairs"] = {"region": a.region, "n": a.pairs, "min_km": a.min_km, "max_km": a.max_km, "seed": a.seed,
+                           "charger_source": g.meta.get("charger_source"), "chargers": int(g.charger_node.size),
+                           "load_before": load0, "load_after": os.getloadavg(),
                            "redraws": draw.get("redraws", 0), "reused_rows": ref.hits, "summary": summarise(rows, a.planners),
                            "worst": worst_pairs(rows, a.planners), "rows": rows}
         print(json.dumps(result["pairs"]["summary"], indent=1))
@@ -397,6 +400,9 @@ def markdown(r: dict) -> str:
         region = pr.get("region", "us")
         lines.append(f"\n## {pr['n']} random {region.upper()} pairs "
                      f"({pr['min_km']:.0f}-{pr['max_km']:.0f} km, seed {pr['seed']})\n")
+        if pr.get("charger_source"):
+            lines.append(f"chargers `{pr['charger_source']}` ({pr['chargers']:,} sites); load average before "
+                         f"{pr['load_before'][0]:.2f}, after {pr['load_after'][0]:.2f}\n")
         lines.append("| planner | success | mean stops | gap vs astar (mean / median) | gap vs optimal (mean / median / max) | plan s (median) |")
         lines.append("|---|---|---|---|---|---|")
         for p, x in s.items():
