@@ -397,9 +397,11 @@ def test_station_corridor_is_a_road_path_never_faster_than_the_optimum(fr_trips,
     # more chargers in the ellipse than the limit (the dense IRVE network): the most powerful of each cell
     monkeypatch.setattr(station_graph, "STATIONS_MAX_CHARGERS", 0)
     monkeypatch.setattr(station_graph, "STATIONS_THIN_TO_DENSE", 100)
-    path = station_corridor(g2, small, opts, *pairs[0])
+    info = {}
+    path = station_corridor(g2, small, opts, *pairs[0], info=info)
     assert_road_path(g2, path, *pairs[0])
     assert best_charging(g2, small, opts, pairs[0][0], path) is not None
+    assert info == {"thinned": "dense"}  # France's every network: > 5 chargers per 1,000 km²
 
 
 def test_thin_chargers_keeps_the_most_powerful_of_each_cell(graph_fr):

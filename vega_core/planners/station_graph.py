@@ -53,11 +53,13 @@ STATIONS_MAX_LABELS = 300_000
 
 
 def station_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions, start: int, goal: int,
-                     table: SiteCharging | None = None) -> list[int] | None:
+                     table: SiteCharging | None = None, info: dict | None = None) -> list[int] | None:
     """The road path (edge ids) of the fastest plan on the charging-station graph of the trip (module docstring).
     None where there is none or where the search passes :data:`STATIONS_MAX_LABELS` labels. Where the ellipse holds
     more than :data:`STATIONS_MAX_CHARGERS` chargers, the graph has the most powerful of each cell
-    (:func:`thin_chargers`; :data:`STATIONS_THIN_TO_DENSE` of them on a dense network)."""
+    (:func:`thin_chargers`; :data:`STATIONS_THIN_TO_DENSE` of them on a dense network). ``info`` (a dict) receives
+    ``"thinned"``: None (every charger of the ellipse), ``"dense"`` or ``"sparse"`` (thinned, on a dense network or
+    not)."""
     start, goal = int(start), int(goal)
     em = edge_model(graph, vehicle)
     table = table or charging_table(graph, vehicle, options)
@@ -75,6 +77,8 @@ def station_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOpti
     if chg.size > STATIONS_MAX_CHARGERS:
         dense_net = dense.is_dense(graph, chg.size, start, goal, STATIONS_ELLIPSE, STATIONS_ELLIPSE_PAD_KM)
         chg = thin_chargers(graph, chg, table, STATIONS_THIN_TO_DENSE if dense_net else STATIONS_MAX_CHARGERS)
+        if info is not None:
+            info["thinned"] = "dense" if dense_net else "sparse"
     nodes = np.concatenate([[start], chg, [goal]]).astype(np.int64)
     k_n = nodes.size
     local = np.full(graph.n_nodes, -1, np.int64)
