@@ -88,9 +88,7 @@ HOPS = True
 #: US 21.299 h both (its ellipse holds too many chargers on most US trips). Instead of :data:`HOPS`: fr 11.035 h
 STATIONS = True
 #: ... the chain only where the station graph gave no plan (tuning sets: the same plans, planning median fr 0.116 ->
-#: 0.073 s, jp 0.247 -> 0.182 s, US 0.149 -> 0.138 s), or gave one on a thinned graph of a network that is not dense
-#: (long US trips, where the chain ran before the station graph thinned: one fuzz trip with a 35 % cap was 3.8x
-#: slower without it)
+#: 0.073 s, jp 0.247 -> 0.182 s, US 0.149 -> 0.138 s)
 HOPS_ONLY_WITHOUT_STATIONS = True
 
 
@@ -269,7 +267,7 @@ class _Repair:
         graph's plan (with :data:`STATIONS`)."""
         from vega_core.planners.station_graph import station_corridor
 
-        out, stations_info = [], {}
+        out = []
         for name in ("fastest", "walk", "stations", "hops"):
             if name == "fastest":
                 path = self.fastest(self.start, self.goal)
@@ -278,15 +276,13 @@ class _Repair:
                     continue
                 path = fastest_corridor(self.graph, self.vehicle, self.options, self.start, self.goal, self.work)
             elif name == "hops":
-                complete = stations_info.get("thinned") != "sparse"  # every charger, or the dense network's best
-                if not HOPS or (HOPS_ONLY_WITHOUT_STATIONS and out and out[-1][0] == "stations" and complete):
+                if not HOPS or (HOPS_ONLY_WITHOUT_STATIONS and out and out[-1][0] == "stations"):
                     continue
                 path = charger_hops(self.graph, self.vehicle, self.options, self.start, self.goal, self.table)
             else:
                 if not STATIONS:
                     continue
-                path = station_corridor(self.graph, self.vehicle, self.options, self.start, self.goal, self.table,
-                                        stations_info)
+                path = station_corridor(self.graph, self.vehicle, self.options, self.start, self.goal, self.table)
             if path is None:
                 continue
             det = detour_options(self.graph, self.vehicle, self.start, path, fastest=self.fastest) if DETOUR else None

@@ -39,14 +39,15 @@ STATIONS_ELLIPSE_PAD_KM = 50.0
 STATIONS_TREE_PAD_KM: float | None = 50.0
 #: the graph takes every charger of the ellipse up to this many (one tree search each: ~0.15 s for 200 chargers in
 #: France; tuning sets: 300 and 600 give the same plans, US planning p90 0.79 / 0.88 s); beyond it (2-5 s for
-#: 1,000-1,400 on 2,000-2,900 km US trips, ~5,000 on an 800 km French trip with every network) it thins them
-#: (:func:`thin_chargers`, :data:`STATIONS_THIN_TO_DENSE`; until issue 26 it gave up there)
+#: 1,000-1,400 on 2,000-2,900 km US trips, ~5,000 on an 800 km French trip with every network) it thins them on a
+#: dense network (:func:`thin_chargers`, :data:`STATIONS_THIN_TO_DENSE`) and gives up elsewhere
 STATIONS_MAX_CHARGERS = 300
-#: where the ellipse holds more chargers than :data:`STATIONS_MAX_CHARGERS`, the graph keeps the most powerful charger
-#: (for this car) of each cell, that many; on a dense network (:func:`~vega_core.planners.dense.is_dense`: France's
-#: IRVE file) only this many (fr tuning: 10 random all-network pairs, 300 / 150 / 100: mean gap to optimal +0.036 /
-#: +0.034 / +0.034 %, planning median 0.34 / 0.24 / 0.22 s; on the six tracked US trips of the Supercharger list,
-#: not dense, 150 made the mean gap +0.58 % against +0.51 % for 300)
+#: where the ellipse holds more chargers than :data:`STATIONS_MAX_CHARGERS` and they are dense
+#: (:func:`~vega_core.planners.dense.is_dense`: France's IRVE file), the graph keeps the most powerful charger (for
+#: this car) of each cell, this many (fr tuning: 10 random all-network pairs, 300 / 150 / 100: mean gap to optimal
+#: +0.036 / +0.034 / +0.034 %, planning median 0.34 / 0.24 / 0.22 s). On a sparse network (the US Supercharger list)
+#: there is no graph then, as before: thinned to 300 it changed one of six tracked US trips by -0.04 % but made
+#: `vega`'s slowest trip of the 200-pair fuzz take 4.8 s, and 8.0 s with the chain of chargers run beside it
 STATIONS_THIN_TO_DENSE = 150
 #: the label search gives up (None) beyond this many labels
 STATIONS_MAX_LABELS = 300_000
@@ -57,9 +58,8 @@ def station_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOpti
     """The road path (edge ids) of the fastest plan on the charging-station graph of the trip (module docstring).
     None where there is none or where the search passes :data:`STATIONS_MAX_LABELS` labels. Where the ellipse holds
     more than :data:`STATIONS_MAX_CHARGERS` chargers, the graph has the most powerful of each cell
-    (:func:`thin_chargers`; :data:`STATIONS_THIN_TO_DENSE` of them on a dense network). ``info`` (a dict) receives
-    ``"thinned"``: None (every charger of the ellipse), ``"dense"`` or ``"sparse"`` (thinned, on a dense network or
-    not)."""
+    (:func:`thin_chargers`, :data:`STATIONS_THIN_TO_DENSE` of them) on a dense network and no graph (None)
+    elsewhere. ``info`` (a dict) receives ``"thinned": True`` where the graph was thinned."""
     start, goal = int(start), int(goal)
     em = edge_model(graph, vehicle)
     table = table or charging_table(graph, vehicle, options)
@@ -75,10 +75,11 @@ def station_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOpti
         allowed = np.ones(graph.n_nodes, np.bool_)
     chg = chg[inside[chg] & (chg != start) & (chg != goal)]
     if chg.size > STATIONS_MAX_CHARGERS:
-        dense_net = dense.is_dense(graph, chg.size, start, goal, STATIONS_ELLIPSE, STATIONS_ELLIPSE_PAD_KM)
-        chg = thin_chargers(graph, chg, table, STATIONS_THIN_TO_DENSE if dense_net else STATIONS_MAX_CHARGERS)
+        if not dense.is_dense(graph, chg.size, start, goal, STATIONS_ELLIPSE, STATIONS_ELLIPSE_PAD_KM):
+            return None  # long trips on a sparse network (US): the chain of chargers does better there
+        chg = thin_chargers(graph, chg, table, STATIONS_THIN_TO_DENSE)
         if info is not None:
-            info["thinned"] = "dense" if dense_net else "sparse"
+            info["thinned"] = True
     nodes = np.concatenate([[start], chg, [goal]]).astype(np.int64)
     k_n = nodes.size
     local = np.full(graph.n_nodes, -1, np.int64)
