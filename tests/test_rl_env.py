@@ -387,7 +387,7 @@ def test_charge_exit_margin_guard(hand, fr):
     env = EVRoutingEnv(tb, charge_exit_margin_pct=5.0, **env_kwargs("extended-need"))
     assert env.plan_options == PlanOptions() and env.efficient_level_pct() == 0.0
     chargers = np.flatnonzero(tb.is_charger)
-    far = [(int(c), int(d)) for c in chargers for d in chargers if tb.dist_km(int(c), int(d)) > 600.0][0]
+    far = next((int(c), int(d)) for c in chargers for d in chargers if tb.dist_km(int(c), int(d)) > 600.0)
     env.reset(options={"start": far[0], "goal": far[1], "soc": 20.0})
     assert 10.0 + 5.0 + env.need_goal() > 80.0
     assert env.charge_exit_level_pct() == pytest.approx(10.0 + 5.0 + env.need_ahead()[0])
