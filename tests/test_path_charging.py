@@ -401,7 +401,7 @@ def test_station_corridor_is_a_road_path_never_faster_than_the_optimum(fr_trips,
     path = station_corridor(g2, small, opts, *pairs[0], info=info)
     assert_road_path(g2, path, *pairs[0])
     assert best_charging(g2, small, opts, pairs[0][0], path) is not None
-    assert info == {"thinned": True}  # France's every network: > 5 chargers per 1,000 km²
+    assert info == {"thinned": True}  # France's every network: > 2 chargers per 1,000 km²
 
 
 def test_thin_chargers_keeps_the_most_powerful_of_each_cell(graph_fr):

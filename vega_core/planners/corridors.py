@@ -43,6 +43,11 @@ from vega_core.planners.trip import PlanOptions
 #: :func:`detour_options`: the farthest a candidate lies off the path (straight line, km; jp tuning set 5 / 15 / 30 km:
 #: 11.684 / 11.647 / 11.624 h with one corridor; 15 kept)
 DETOUR_KM = 15.0
+#: :func:`detour_options`: on a dense network (more chargers within :data:`DETOUR_KM` of the path than this, and
+#: more than :data:`~vega_core.planners.dense.DENSE_BAND_PER_1000_KM2` per 1,000 km² of that band: France's IRVE file) the
+#: detours go to the most powerful charger of each cell (:func:`~vega_core.planners.dense.thin_nodes`), this many: the
+#: stops on the path are all still candidates
+DETOUR_THIN_TO = 60
 #: :func:`fastest_corridor`: off the fastest roads, the walk tries this many chargers per ring
 INSERT_TRIES = 4
 #: :func:`fastest_corridor`: off the fastest roads, chargers within these fractions of the distance the charge
@@ -73,12 +78,14 @@ def _node_xyz(graph: RoadGraph) -> np.ndarray:
 
 
 def detour_options(graph: RoadGraph, vehicle: VehicleParams, start: int, edges: list[int],
-                   max_km: float | None = None, work: _Workspace | None = None, fastest=None) -> list:
+                   max_km: float | None = None, work: _Workspace | None = None, fastest=None,
+                   power_kw: np.ndarray | None = None) -> list:
     """Stops off the road path ``edges`` for :func:`best_charging`: every road node with stop options within
     ``max_km`` (straight line; default :data:`DETOUR_KM`) of the path and not on it, reached from its nearest path
     node by the fastest roads there and back (``fastest(u, v)``, default :func:`fastest_path` on the car's edge
-    times; a caller with several paths passes a remembering one). Returns ``[(position, roads out, site option row,
-    roads back), ...]``."""
+    times; a caller with several paths passes a remembering one). With ``power_kw`` ((N,) kW the car gets at each
+    road node with stop options), on a dense network only the most powerful of each cell (:data:`DETOUR_THIN_TO`).
+    Returns ``[(position, roads out, site option row, roads back), ...]``."""
     from scipy.spatial import cKDTree
 
     max_km = DETOUR_KM if max_km is None else float(max_km)
@@ -96,13 +103,28 @@ def detour_options(graph: RoadGraph, vehicle: VehicleParams, start: int, edges: 
     xyz = _node_xyz(graph)
     chord = 2.0 * np.sin(max_km / (2.0 * EARTH_RADIUS_KM))
     d, k = cKDTree(xyz[nodes]).query(xyz[hubs], distance_upper_bound=chord)
+    near, k = hubs[np.isfinite(d)], k[np.isfinite(d)]
+    if (power_kw is not None and near.size > DETOUR_THIN_TO
+            and dense.is_dense_band(near.size, float(graph.length_km[np.asarray(edges, np.int64)].sum()), max_km)):
+        keep = np.isin(near, dense.thin_nodes(graph, near, power_kw[near], DETOUR_THIN_TO))
+        near, k = near[keep], k[keep]
     out = []
-    for h, p in zip(hubs[np.isfinite(d)], k[np.isfinite(d)], strict=True):
+    for h, p in zip(near, k, strict=True):
         a = int(nodes[p])
         there = fastest(a, int(h))
         back = fastest(int(h), a) if there is not None else None
         if back is not None:
             out += [(int(p), there, r, back) for r in range(int(ptr[h]), int(ptr[h + 1]))]
+    return out
+
+
+def hub_power_kw(graph: RoadGraph, table: SiteCharging) -> np.ndarray:
+    """(N,) the power cap (kW, ``inf``: the car's curve alone) of the first stop option of each road node with
+    stop options (0 elsewhere): the ranking of :func:`detour_options`' thinning."""
+    ptr, rows = _site_options(graph)
+    hub = _hub_mask(graph)
+    out = np.zeros(graph.n_nodes)
+    out[hub] = table.cap_kw[table.curve_of[rows[ptr[:-1][hub], 0]]]
     return out
 
 

@@ -14,9 +14,13 @@ import numpy as np
 
 from vega_core.geo import EARTH_RADIUS_KM, haversine_km
 
-#: :func:`is_dense`: more chargers than this per 1,000 km² of a trip's ellipse make a dense network (France's
-#: IRVE file: ~11 DC sites per 1,000 km² of France; the US Supercharger list: ~0.4 over the US, ~2 in California)
-DENSE_PER_1000_KM2 = 5.0
+#: :func:`is_dense`: more chargers than this per 1,000 km² of a trip's ellipse make a dense network. Measured on
+#: the trips' ellipses (x 1.3 + 50 km): France with every DC network 4-11 (10 random 300-1,000 km pairs), France's
+#: CHAdeMO sites (a Nissan Leaf) 1.8-4.4, median 3.5; the US Supercharger list at most 1.4 on the trips whose
+#: ellipse holds more than 300 of them (where thinning starts; 200 random 100-3,000 km pairs), and Japan's below 1
+DENSE_PER_1000_KM2 = 2.0
+#: :func:`is_dense_band`: the same for the band along a road path (chargers cluster along roads)
+DENSE_BAND_PER_1000_KM2 = 10.0
 #: :func:`thin_nodes`: the first cell size tried, km
 THIN_START_KM = 5.0
 #: :func:`thin_nodes`: the factor of each growth step of the cells
@@ -39,6 +43,12 @@ def is_dense(graph, count: int, start: int, goal: int, factor: float, pad_km: fl
     a = 0.5 * (factor * d + pad_km)  # semi-axes of the ellipse, km
     b = float(np.sqrt(max(a * a - 0.25 * d * d, 0.0)))
     return count > DENSE_PER_1000_KM2 * np.pi * a * b / 1000.0
+
+
+def is_dense_band(count: int, length_km: float, half_width_km: float) -> bool:
+    """Whether ``count`` chargers within ``half_width_km`` of a road path ``length_km`` long are more than
+    :data:`DENSE_BAND_PER_1000_KM2` per 1,000 km² of that band (``2 x half_width x length``)."""
+    return count > DENSE_BAND_PER_1000_KM2 * 2.0 * float(half_width_km) * float(length_km) / 1000.0
 
 
 def thin_nodes(graph, nodes: np.ndarray, power: np.ndarray, max_count: int) -> np.ndarray:

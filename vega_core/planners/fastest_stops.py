@@ -280,6 +280,19 @@ def _sweep(path, dsoc, peak, opt_ptr, opt, legs, grids, curve_of, targets, soc0,
                             continue
                         nt += legs[li, 2]
                         nb = min(100.0, nb - legs[li, 0])
+                    # a label that one here without a stop beats (more SoC in no more minutes) is one
+                    # :func:`_pareto` drops: left out now (the labels before any stop are a front sorted by SoC,
+                    # descending, their minutes falling; the most SoC above ``nb`` at the least minutes is the
+                    # last of those above it)
+                    lo_k, hi_k = 0, n0
+                    while lo_k < hi_k:
+                        mid = (lo_k + hi_k) // 2
+                        if b[mid] > nb:
+                            lo_k = mid + 1
+                        else:
+                            hi_k = mid
+                    if lo_k > 0 and t[lo_k - 1] <= nt:
+                        continue
                     rec_prev[nr], rec_pos[nr], rec_opt[nr], rec_tgt[nr] = src[arg], pos, o, tg
                     t[n], b[n], ids[n] = nt, nb, nr
                     n += 1

@@ -16,7 +16,7 @@ import numpy as np
 from vega_core.energy.physics import VehicleParams
 from vega_core.geo import haversine_km
 from vega_core.graph.road_graph import RoadGraph
-from vega_core.planners.corridors import charger_hops, detour_options, fastest_corridor
+from vega_core.planners.corridors import charger_hops, detour_options, fastest_corridor, hub_power_kw
 from vega_core.planners.fastest_stops import _hub_mask, best_charging, road_edges
 from vega_core.planners.road_paths import (
     _budget_path,
@@ -220,6 +220,11 @@ class _Repair:
         self.work = _Workspace.of(graph)
         self.is_hub = _hub_mask(graph)
         self._fast: dict[tuple[int, int], list[int] | None] = {}
+        # the moves and the corridors ask for the same road paths again (the corridors of a trip often share the
+        # fastest roads): schedules and refinements are remembered by road path (a plan is a function of its road
+        # path: every plan here comes from :meth:`schedule`), which keeps the plans as they were
+        self._sched: dict[tuple[int, ...], _Plan | None] = {}
+        self._refined: dict[tuple[tuple[int, ...], int, int], _Plan] = {}
 
     def driving_h(self, path: list[int]) -> float:
         """Driving hours of a road path."""
@@ -248,9 +253,13 @@ class _Repair:
         return self._fast[key]
 
     def schedule(self, path: list[int]) -> _Plan | None:
-        """The fastest stops on ``path`` (:func:`best_charging`) and the trip's total minutes; None: none."""
-        res = best_charging(self.graph, self.vehicle, self.options, self.start, path, self.table)
-        return None if res is None else (res[0], 60.0 * self.driving_h(path) + res[1], path)
+        """The fastest stops on ``path`` (:func:`best_charging`) and the trip's total minutes; None: none
+        (remembered per road path)."""
+        key = tuple(path)
+        if key not in self._sched:
+            res = best_charging(self.graph, self.vehicle, self.options, self.start, path, self.table)
+            self._sched[key] = None if res is None else (res[0], 60.0 * self.driving_h(path) + res[1], list(path))
+        return self._sched[key]
 
     def best_of(self, paths: list[list[int]]) -> _Plan | None:
         out = None
@@ -268,6 +277,8 @@ class _Repair:
         from vega_core.planners.station_graph import station_corridor
 
         out = []
+        seen: dict[tuple[int, ...], _Plan | None] = {}  # a corridor on the road path of an earlier one: its plan
+        power = None
         for name in ("fastest", "walk", "stations", "hops"):
             if name == "fastest":
                 path = self.fastest(self.start, self.goal)
@@ -285,10 +296,20 @@ class _Repair:
                 path = station_corridor(self.graph, self.vehicle, self.options, self.start, self.goal, self.table)
             if path is None:
                 continue
-            det = detour_options(self.graph, self.vehicle, self.start, path, fastest=self.fastest) if DETOUR else None
+            key = tuple(path)
+            if key in seen:
+                if seen[key] is not None:
+                    out.append((name, seen[key]))
+                continue
+            seen[key] = None
+            det = None
+            if DETOUR:
+                if power is None:
+                    power = hub_power_kw(self.graph, self.table)
+                det = detour_options(self.graph, self.vehicle, self.start, path, fastest=self.fastest, power_kw=power)
             res = best_charging(self.graph, self.vehicle, self.options, self.start, path, self.table, det)
             if res is not None:  # the detours driven become part of the road path
-                plan = self.schedule(road_edges(self.graph, res[0]))
+                plan = seen[key] = self.schedule(road_edges(self.graph, res[0]))
                 if plan is not None:
                     out.append((name, plan))
         return out
@@ -333,7 +354,13 @@ class _Repair:
         return [(self.start, 0)] + stop_positions(self.graph, self.start, plan[0]) + [(self.goal, len(plan[2]))]
 
     def refine(self, best: _Plan, rounds: int, drops: int) -> _Plan:
-        """Steps 2 to 4 of :func:`repair`."""
+        """Steps 2 to 4 of :func:`repair` (remembered per road path of ``best``)."""
+        key = (tuple(best[2]), int(rounds), int(drops))
+        if key not in self._refined:
+            self._refined[key] = self._refine(best, rounds, drops)
+        return self._refined[key]
+
+    def _refine(self, best: _Plan, rounds: int, drops: int) -> _Plan:
         for _ in range(rounds):
             new: list[int] = []
             way = self.way(best)

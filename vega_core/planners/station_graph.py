@@ -45,10 +45,11 @@ STATIONS_MAX_CHARGERS = 300
 #: where the ellipse holds more chargers than :data:`STATIONS_MAX_CHARGERS` and they are dense
 #: (:func:`~vega_core.planners.dense.is_dense`: France's IRVE file), the graph keeps the most powerful charger (for
 #: this car) of each cell, this many (fr tuning: 10 random all-network pairs, 300 / 150 / 100: mean gap to optimal
-#: +0.036 / +0.034 / +0.034 %, planning median 0.34 / 0.24 / 0.22 s). On a sparse network (the US Supercharger list)
+#: +0.036 / +0.034 / +0.034 %, planning median 0.34 / 0.24 / 0.22 s; 100 since the 40-pair x 3-car check of
+#: ``bench_networks``: vega's median 0.30 -> 0.28 s at a high load, the same or better plans). On a sparse network (the US Supercharger list)
 #: there is no graph then, as before: thinned to 300 it changed one of six tracked US trips by -0.04 % but made
 #: `vega`'s slowest trip of the 200-pair fuzz take 4.8 s, and 8.0 s with the chain of chargers run beside it
-STATIONS_THIN_TO_DENSE = 150
+STATIONS_THIN_TO_DENSE = 100
 #: the label search gives up (None) beyond this many labels
 STATIONS_MAX_LABELS = 300_000
 
