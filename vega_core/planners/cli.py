@@ -12,7 +12,7 @@ from vega_core import REGION_NAMES
 def _add_options(p: argparse.ArgumentParser) -> None:
     """Trip options; every default is :class:`~vega_core.planners.trip.PlanOptions`' (shown in ``--help``)."""
     from vega_core.io import finite_float
-    from vega_core.planners.options import PlanOptions
+    from vega_core.planners.options import BATTERY_HEALTH_RANGE_PCT, PAYLOAD_MAX_KG, PlanOptions
 
     d, pp = PlanOptions(), PlanOptions.paper()
     p.add_argument("--soc", type=finite_float, default=None,
@@ -54,6 +54,12 @@ def _add_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--connectors", default=None, metavar="PLUGS",
                    help="the plugs the car can use, e.g. CCS2,CHAdeMO (default: the vehicle's own plugs for the "
                         "region, with the NACS adapter rule in North America)")
+    p.add_argument("--payload-kg", type=finite_float, default=None, metavar="KG",
+                   help=f"people and cargo on board, kg, added to the car's mass (default {d.payload_kg:g}; at most "
+                        f"{PAYLOAD_MAX_KG:g})")
+    p.add_argument("--battery-health", type=finite_float, default=None, metavar="PCT",
+                   help=f"usable battery capacity left, %% of new (default {d.battery_health_pct:g}; "
+                        f"{BATTERY_HEALTH_RANGE_PCT[0]:g}-{BATTERY_HEALTH_RANGE_PCT[1]:g})")
     p.add_argument("--paper", action="store_true",
                    help="the paper's setting: reserve 0, arrival 0, overhead 0, the 2022 chargers, one curve for "
                         "all sites, flat roads (flags given with it still apply)")
@@ -77,9 +83,11 @@ def _options(args):
         changes["terrain"] = False
     if getattr(args, "ambient_c", None) is not None:
         changes["ambient_c"] = args.ambient_c
-    for a in ("networks", "exclude_networks", "min_kw", "min_stalls", "connectors"):
+    for a in ("networks", "exclude_networks", "min_kw", "min_stalls", "connectors", "payload_kg"):
         if getattr(args, a, None) is not None:
             changes[a] = getattr(args, a)
+    if getattr(args, "battery_health", None) is not None:
+        changes["battery_health_pct"] = args.battery_health
     from dataclasses import replace
 
     return replace(base, **changes)
@@ -90,7 +98,7 @@ def custom_flags(args) -> bool:
     return args.uniform_power or args.flat or any(
         getattr(args, a, None) is not None for a in ("soc", "reserve", "arrive", "cap", "overhead", "chargers", "ambient_c",
                                                      "networks", "exclude_networks", "min_kw", "min_stalls",
-                                                     "connectors"))
+                                                     "connectors", "payload_kg", "battery_health"))
 
 
 def _check_exports(args) -> None:

@@ -34,6 +34,10 @@ _NON_NUMERIC = frozenset({"networks", "exclude_networks", "connectors", "min_sta
 
 #: ambient temperatures :class:`PlanOptions` accepts, deg C (outside: a unit mistake, e.g. Fahrenheit or K)
 AMBIENT_RANGE_C = (-40.0, 55.0)
+#: the most payload (people and cargo) a trip may add to the vehicle's mass, kg
+PAYLOAD_MAX_KG = 2000.0
+#: the battery health (usable capacity, % of new) a trip may give
+BATTERY_HEALTH_RANGE_PCT = (50.0, 100.0)
 
 
 @dataclass(frozen=True)
@@ -76,6 +80,12 @@ class PlanOptions:
                               rule in North America; no plug check for a vehicle of unknown plugs or a region of
                               no known market). The filters are applied in one place:
                               :mod:`vega_core.planners.charger_filter`.
+    payload_kg : float        people and cargo on board, kg, added to the vehicle's mass (default 0; at most
+                              :data:`PAYLOAD_MAX_KG`)
+    battery_health_pct : float  the battery's usable capacity as % of the vehicle's (state of health; default 100,
+                              within :data:`BATTERY_HEALTH_RANGE_PCT`): a worn battery holds less, so each % of SoC
+                              is less energy and charges in proportionally fewer minutes at the same power
+    Both are applied to the vehicle in one place, :func:`vega_core.planners.simulate.conditions`.
     """
 
     initial_soc_pct: float = 80.0
@@ -92,6 +102,8 @@ class PlanOptions:
     min_kw: float = 0.0
     min_stalls: int = 0
     connectors: tuple[str, ...] | None = None
+    payload_kg: float = 0.0
+    battery_health_pct: float = 100.0
 
     def __post_init__(self) -> None:
         for name in ("networks", "exclude_networks"):
@@ -145,6 +157,13 @@ class PlanOptions:
             raise ValueError(f"PlanOptions.min_kw must be >= 0 kW, got {self.min_kw!r}")
         if not 0.0 <= self.arrive_pct <= 100.0:
             raise ValueError(f"arrival minimum {self.arrive_pct}% is outside 0-100 %")
+        if not 0.0 <= self.payload_kg <= PAYLOAD_MAX_KG:
+            raise ValueError(f"payload {self.payload_kg:g} kg is outside 0-{PAYLOAD_MAX_KG:g} kg (people and cargo "
+                             "added to the car's mass; a heavier load is not a car's)")
+        lo, hi = BATTERY_HEALTH_RANGE_PCT
+        if not lo <= self.battery_health_pct <= hi:
+            raise ValueError(f"battery health {self.battery_health_pct:g} % is outside {lo:g}-{hi:g} % (the usable "
+                             "capacity left, as a % of the new battery's)")
         if self.ambient_c is not None and not AMBIENT_RANGE_C[0] <= self.ambient_c <= AMBIENT_RANGE_C[1]:
             raise ValueError(f"ambient temperature {self.ambient_c} deg C is outside {AMBIENT_RANGE_C[0]:g} to "
                              f"{AMBIENT_RANGE_C[1]:g} deg C (give degrees Celsius)")

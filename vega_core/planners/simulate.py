@@ -128,9 +128,8 @@ def flat_view(graph: RoadGraph) -> RoadGraph:
 
 def conditions(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions) -> tuple[RoadGraph, VehicleParams]:
     """The graph and vehicle a plan runs on under ``options``: the flat view when ``options.terrain`` is off,
-    and the vehicle's auxiliary power at ``options.ambient_c`` (:func:`vega_core.energy.climate.aux_power_w`)
-    when a temperature is given, and only the charging sites that pass the charger filters (``networks``,
-    ``exclude_networks``, ``min_kw``, ``min_stalls``, the car's plugs:
+    the vehicle of :func:`vehicle_conditions` (temperature, payload, battery health), and only the charging sites
+    that pass the charger filters (``networks``, ``exclude_networks``, ``min_kw``, ``min_stalls``, the car's plugs:
     :func:`vega_core.planners.charger_filter.charger_view`, the graph itself when every site passes). Every
     registered planner applies this (see ``registry.register_planner``)."""
     from vega_core.planners.charger_filter import charger_view
@@ -142,11 +141,30 @@ def conditions(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions) -
                          "plan with --flat (PlanOptions(terrain=False)), or make the elevation grids available "
                          "and the graph rebuilds")
     graph = charger_view(graph, vehicle, options)
+    return graph, vehicle_conditions(vehicle, options)
+
+
+def vehicle_conditions(vehicle: VehicleParams, options: PlanOptions) -> VehicleParams:
+    """The vehicle a plan runs with under ``options``: its auxiliary power at ``options.ambient_c``
+    (:func:`vega_core.energy.climate.aux_power_w`), ``options.payload_kg`` added to its mass and its usable
+    battery at ``options.battery_health_pct`` % (the one place these apply). Idempotent: a vehicle this returned is
+    returned as it is for the same options (a planner called on a vehicle already conditioned, as the registry
+    does, applies nothing twice)."""
+    key = (options.ambient_c, float(options.payload_kg), float(options.battery_health_pct))
+    if key == (None, 0.0, 100.0) or getattr(vehicle, "_vega_conditions", None) == key:
+        return vehicle
+    changes = {}
     if options.ambient_c is not None:
         from vega_core.energy import climate
 
-        vehicle = vehicle.with_(P_aux_w=float(climate.aux_power_w(vehicle.P_aux_w, float(options.ambient_c))))
-    return graph, vehicle
+        changes["P_aux_w"] = float(climate.aux_power_w(vehicle.P_aux_w, float(options.ambient_c)))
+    if options.payload_kg:
+        changes["m_kg"] = float(vehicle.m_kg) + float(options.payload_kg)
+    if options.battery_health_pct != 100.0:
+        changes["battery_kwh"] = float(vehicle.battery_kwh) * float(options.battery_health_pct) / 100.0
+    out = vehicle.with_(**changes)
+    object.__setattr__(out, "_vega_conditions", key)  # (not a field: equality and hashing are the vehicle's)
+    return out
 
 
 def reversed_graph(graph: RoadGraph) -> ReversedGraph:
