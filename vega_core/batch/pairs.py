@@ -36,7 +36,8 @@ if TYPE_CHECKING:
 #: per-row numeric trip options: input field -> :class:`~vega_core.planners.trip.PlanOptions` field
 OPTION_FIELDS: dict[str, str] = {"soc": "initial_soc_pct", "reserve": "reserve_pct", "arrive": "arrive_pct",
                                  "cap": "charge_cap_pct", "overhead": "stop_overhead_min", "payload_kg": "payload_kg",
-                                 "battery_health": "battery_health_pct"}
+                                 "battery_health": "battery_health_pct", "speed_factor": "speed_factor",
+                                 "max_speed_kmh": "max_speed_kmh"}
 #: every field an input row may have
 KNOWN_FIELDS = ("id", "from", "to", *OPTION_FIELDS, "vehicle")
 _RANDOM_CHUNK = 1024  #: node pairs drawn per round by :func:`random_pairs`

@@ -13,6 +13,7 @@ def _add_options(p: argparse.ArgumentParser) -> None:
     """Trip options; every default is :class:`~vega_core.planners.trip.PlanOptions`' (shown in ``--help``)."""
     from vega_core.io import finite_float
     from vega_core.planners.options import BATTERY_HEALTH_RANGE_PCT, PAYLOAD_MAX_KG, PlanOptions
+    from vega_core.planners.speed_view import SPEED_FACTOR_RANGE
 
     d, pp = PlanOptions(), PlanOptions.paper()
     p.add_argument("--soc", type=finite_float, default=None,
@@ -60,6 +61,11 @@ def _add_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--battery-health", type=finite_float, default=None, metavar="PCT",
                    help=f"usable battery capacity left, %% of new (default {d.battery_health_pct:g}; "
                         f"{BATTERY_HEALTH_RANGE_PCT[0]:g}-{BATTERY_HEALTH_RANGE_PCT[1]:g})")
+    p.add_argument("--speed-factor", type=finite_float, default=None, metavar="F",
+                   help=f"drive every road at F x its speed (ABRP's speed factor: 0.9 = 10 %% slower; default "
+                        f"{d.speed_factor:g}; {SPEED_FACTOR_RANGE[0]:g}-{SPEED_FACTOR_RANGE[1]:g})")
+    p.add_argument("--max-speed-kmh", type=finite_float, default=None, metavar="V",
+                   help="never drive faster than V km/h (default: no cap); time and energy both follow")
     p.add_argument("--paper", action="store_true",
                    help="the paper's setting: reserve 0, arrival 0, overhead 0, the 2022 chargers, one curve for "
                         "all sites, flat roads (flags given with it still apply)")
@@ -83,7 +89,8 @@ def _options(args):
         changes["terrain"] = False
     if getattr(args, "ambient_c", None) is not None:
         changes["ambient_c"] = args.ambient_c
-    for a in ("networks", "exclude_networks", "min_kw", "min_stalls", "connectors", "payload_kg"):
+    for a in ("networks", "exclude_networks", "min_kw", "min_stalls", "connectors", "payload_kg", "speed_factor",
+              "max_speed_kmh"):
         if getattr(args, a, None) is not None:
             changes[a] = getattr(args, a)
     if getattr(args, "battery_health", None) is not None:
@@ -98,7 +105,8 @@ def custom_flags(args) -> bool:
     return args.uniform_power or args.flat or any(
         getattr(args, a, None) is not None for a in ("soc", "reserve", "arrive", "cap", "overhead", "chargers", "ambient_c",
                                                      "networks", "exclude_networks", "min_kw", "min_stalls",
-                                                     "connectors", "payload_kg", "battery_health"))
+                                                     "connectors", "payload_kg", "battery_health", "speed_factor",
+                                                     "max_speed_kmh"))
 
 
 def _check_exports(args) -> None:

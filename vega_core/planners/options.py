@@ -86,6 +86,11 @@ class PlanOptions:
                               within :data:`BATTERY_HEALTH_RANGE_PCT`): a worn battery holds less, so each % of SoC
                               is less energy and charges in proportionally fewer minutes at the same power
     Both are applied to the vehicle in one place, :func:`vega_core.planners.simulate.conditions`.
+    speed_factor : float      every edge driven at this multiple of the graph's speed (ABRP's speed factor; default
+                              1.0, within :data:`~vega_core.planners.speed_view.SPEED_FACTOR_RANGE`)
+    max_speed_kmh : float or None  never faster than this, km/h (default None: no cap; within
+                              :data:`~vega_core.planners.speed_view.MAX_SPEED_RANGE_KMH`). Both change time and
+                              energy (:func:`vega_core.planners.speed_view.speed_view`).
     """
 
     initial_soc_pct: float = 80.0
@@ -104,6 +109,8 @@ class PlanOptions:
     connectors: tuple[str, ...] | None = None
     payload_kg: float = 0.0
     battery_health_pct: float = 100.0
+    speed_factor: float = 1.0
+    max_speed_kmh: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("networks", "exclude_networks"):
@@ -130,7 +137,7 @@ class PlanOptions:
                 if not isinstance(v, (bool, *_np_types('bool_'))):
                     raise ValueError(f"PlanOptions.{f.name} must be true or false, got {v!r}")
                 continue
-            if f.name == "ambient_c" and v is None:
+            if f.name in ("ambient_c", "max_speed_kmh") and v is None:
                 continue
             if f.name == "chargers":
                 if v is not None and not (isinstance(v, str) and v.strip()):
@@ -164,6 +171,14 @@ class PlanOptions:
         if not lo <= self.battery_health_pct <= hi:
             raise ValueError(f"battery health {self.battery_health_pct:g} % is outside {lo:g}-{hi:g} % (the usable "
                              "capacity left, as a % of the new battery's)")
+        from vega_core.planners.speed_view import MAX_SPEED_RANGE_KMH, SPEED_FACTOR_RANGE
+
+        if not SPEED_FACTOR_RANGE[0] <= self.speed_factor <= SPEED_FACTOR_RANGE[1]:
+            raise ValueError(f"speed factor {self.speed_factor:g} is outside {SPEED_FACTOR_RANGE[0]:g}-"
+                             f"{SPEED_FACTOR_RANGE[1]:g} (1.0 drives the roads' typical speeds)")
+        if self.max_speed_kmh is not None and not MAX_SPEED_RANGE_KMH[0] <= self.max_speed_kmh <= MAX_SPEED_RANGE_KMH[1]:
+            raise ValueError(f"maximum speed {self.max_speed_kmh:g} km/h is outside {MAX_SPEED_RANGE_KMH[0]:g}-"
+                             f"{MAX_SPEED_RANGE_KMH[1]:g} km/h")
         if self.ambient_c is not None and not AMBIENT_RANGE_C[0] <= self.ambient_c <= AMBIENT_RANGE_C[1]:
             raise ValueError(f"ambient temperature {self.ambient_c} deg C is outside {AMBIENT_RANGE_C[0]:g} to "
                              f"{AMBIENT_RANGE_C[1]:g} deg C (give degrees Celsius)")

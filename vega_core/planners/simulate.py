@@ -128,11 +128,13 @@ def flat_view(graph: RoadGraph) -> RoadGraph:
 
 def conditions(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions) -> tuple[RoadGraph, VehicleParams]:
     """The graph and vehicle a plan runs on under ``options``: the flat view when ``options.terrain`` is off,
-    the vehicle of :func:`vehicle_conditions` (temperature, payload, battery health), and only the charging sites
+    the speeds the driver drives (:func:`~vega_core.planners.speed_view.speed_view`: ``speed_factor``,
+    ``max_speed_kmh``), the vehicle of :func:`vehicle_conditions` (temperature, payload, battery health), and only the charging sites
     that pass the charger filters (``networks``, ``exclude_networks``, ``min_kw``, ``min_stalls``, the car's plugs:
     :func:`vega_core.planners.charger_filter.charger_view`, the graph itself when every site passes). Every
     registered planner applies this (see ``registry.register_planner``)."""
     from vega_core.planners.charger_filter import charger_view
+    from vega_core.planners.speed_view import speed_view
 
     if not options.terrain:
         graph = flat_view(graph)
@@ -140,6 +142,7 @@ def conditions(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions) -
         raise ValueError(f"the {graph.region} graph was built without terrain ({graph.meta['terrain']['error']}): "
                          "plan with --flat (PlanOptions(terrain=False)), or make the elevation grids available "
                          "and the graph rebuilds")
+    graph = speed_view(graph, options.speed_factor, options.max_speed_kmh)
     graph = charger_view(graph, vehicle, options)
     return graph, vehicle_conditions(vehicle, options)
 
