@@ -73,7 +73,7 @@ def test_training_vehicles_spread_and_held_out(cars):
     from vega_core.vehicles.library import catalog
 
     pool = [vehicle_features(e.vehicle)[0] for e in catalog() if not e.shipped
-            and not any(h in e.name.lower() for h in HELD_OUT)]
+            and not any(h in e.name.lower() for h in HELD_OUT) and "market" not in e.info]  # (EPA road load)
     assert cons[0] == pytest.approx(min(pool)) and cons[-1] == pytest.approx(max(pool))  # the extremes are in
     assert [c.name for c in training_vehicles("model3-pino, model3-factory")] == [
         load_vehicle("model3-pino").name, load_vehicle("model3-factory").name]

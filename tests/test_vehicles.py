@@ -125,12 +125,13 @@ def test_library_is_complete_and_sourced(lib):
                  ("Polestar", "Polestar 2"), ("BMW", "i4"), ("BMW", "iX"), ("Nissan", "Leaf"), ("Nissan", "Ariya")]:
         assert want in models, want
     for p in presets:
-        assert 2019 <= p["model_year"] <= 2024
+        eu = p.get("market") == "europe"  # issue 27: European presets, road load by the rule (no EPA row)
+        assert 2019 <= p["model_year"] <= 2024 or p["key"] == "bmw-i3-60-ah-2015"  # the TUM i3: EPA MY 2015
         v = VehicleParams.from_dict(p["vehicle"])
         assert v.charge_curve and v.dc_max_kw and v.charger_efficiency
-        assert v.Cd * v.A_m2 == pytest.approx(p["CdA_m2"], rel=1e-9)  # the coast-down's product is kept
+        assert v.Cd * v.A_m2 == pytest.approx(p["CdA_m2"], rel=1e-9)  # the coast-down's (or the rule's) product
         epa = [s for s in p["sources"] if s.get("source") == "vehicles-epa"]
-        assert epa and all(isinstance(s["row"], int) for s in epa)
+        assert (not epa) if eu else (epa and all(isinstance(s["row"], int) for s in epa))
         assert any("battery_kwh" in s["fields"] for s in p["sources"])
     left = {(x["make"], x["model"]): x["reason"] for x in lib["left_out"]}
     assert "ambiguous" in left[("AUDI", "e-tron S")]
@@ -162,18 +163,20 @@ def test_names_resolve_uniquely_or_refuse(lib, tmp_path):
 
 
 def test_word_prefixes_find_a_vehicle(lib):
-    """Issue 29: every query word starts a word of the make, model, variant or key ("BMW i3" finds the i3s);
-    exact keys, model names and whole words still come first; ambiguous and unknown names fail clearly."""
+    """Issue 29: every query word starts a word of the make, model, variant or key ("BMW i3s" finds the i3s);
+    exact keys, model names and whole words still come first; ambiguous and unknown names fail clearly. Since
+    issue 27 the library has the BMW i3 60 Ah (model "i3"): "BMW i3" and "i3" are that model's name."""
     from vega_core.vehicles.library import catalog, resolve, search
 
-    assert resolve("BMW i3").key == resolve("i3").key == resolve("bmw i3s").key == "bmw-i3s-120-ah-2020"
+    assert resolve("BMW i3").key == resolve("i3").key == resolve("bmw i3 60 ah").key == "bmw-i3-60-ah-2015"
+    assert resolve("bmw i3s").key == resolve("i3s").key == "bmw-i3s-120-ah-2020"
     assert resolve("bmw i3s 120 ah").key == "bmw-i3s-120-ah-2020"
     assert resolve("ioniq 5").key == "hyundai-ioniq-5-long-range-rwd-2022"  # the model's default, as before
     assert resolve("model 3").key == "tesla-model-3-long-range-awd-2024"
     assert resolve("i4 m50 20").name == 'BMW i4 M50 20" (2024)'  # whole words before prefixes: not "2024"
     assert resolve("hyund ioni 5 long range rwd 2022").key == "hyundai-ioniq-5-long-range-rwd-2022"
     assert resolve("kia-ev6-gt-awd-2023").key == "kia-ev6-gt-awd-2023"  # an exact key
-    assert [e.key for e in search("BMW i3")] == ["bmw-i3s-120-ah-2020"]
+    assert [e.key for e in search("BMW i3")] == ["bmw-i3s-120-ah-2020", "bmw-i3-60-ah-2015"]
     assert {e.key for e in search("ioniq 5")} == {e.key for e in catalog() if e.model == "Ioniq 5"}
     assert {e.key for e in search("model 3")} >= {e.key for e in catalog() if e.model == "Model 3"}
     assert all(e.make == "Tesla" for e in search("tesla mod"))

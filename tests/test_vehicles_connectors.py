@@ -31,8 +31,8 @@ def _plug_sources(e) -> list[dict]:
 
 
 def test_every_library_car_has_its_plugs_and_their_source():
-    lib = [e for e in catalog() if not e.shipped]
-    assert len(lib) == 136
+    lib = [e for e in catalog() if not e.shipped and e.info.get("market") != "europe"]
+    assert len(lib) == 137  # the EPA-tested cars (136 + the BMW i3 60 Ah of issue 27); European ones: test_vehicles_eu
     for e in lib:
         c = e.vehicle.connectors
         assert c and set(c) <= set(CONNECTORS) and len([p for p in c if p in DC_CONNECTORS]) == 1, e.key
@@ -42,7 +42,7 @@ def test_every_library_car_has_its_plugs_and_their_source():
     counts: dict[tuple, int] = {}
     for e in lib:
         counts[e.vehicle.connectors] = counts.get(e.vehicle.connectors, 0) + 1
-    assert counts == {("CCS1", T1): 111, ("NACS",): 23, ("CHAdeMO", T1): 2}  # docs/vehicles.md, "Plugs"
+    assert counts == {("CCS1", T1): 112, ("NACS",): 23, ("CHAdeMO", T1): 2}  # docs/vehicles.md, "Plugs"
 
 
 def test_nissan_leaf_is_chademo_from_the_data():
@@ -145,7 +145,7 @@ def test_library_rows_carry_plugs_in_the_vehicle_record():
     from vega_core.vehicles.library import load_library
 
     lib = load_library()
-    assert all(p["vehicle"]["connectors"] for p in lib["presets"]) and lib["build_version"] == 2
+    assert all(p["vehicle"]["connectors"] for p in lib["presets"]) and lib["build_version"] == 3  # 3: issue 27
 
 
 def test_vehicles_show_and_list_print_the_plugs(capsys, monkeypatch):

@@ -47,14 +47,14 @@ def test_rebuild_from_the_mirror_is_the_shipped_library(built):
 
 
 def test_every_vehicle_is_the_in_memory_build(built):
-    """Shipping the library changes no vehicle: all 136 library cars (and the 2 presets) are identical to the
+    """Shipping the library changes no vehicle: all 152 library cars (and the 2 presets) are identical to the
     in-memory build's, parameter by parameter, curve point by curve point, source row by source row."""
     from vega_core.vehicles.library import catalog, library_entries, resolve, shipped_entries
     from vega_core.vehicles.load import load_vehicle
 
     mem = library_entries(built)
     entries = catalog()
-    assert len(mem) == 136 and len(entries) == 138
+    assert len(mem) == 152 and len(entries) == 154  # 136 + the BMW i3 60 Ah + 15 European presets (issue 27)
     assert [e.key for e in entries] == [e.key for e in shipped_entries()] + [e.key for e in mem]
     by_key = {e.key: e for e in entries}
     for m in mem:
@@ -111,12 +111,13 @@ def test_vehicle_commands_without_the_mirror(tmp_path):
     assert show["key"] == "hyundai-ioniq-5-long-range-rwd-2022" and show["B_kwh"] == 72.6
     assert {"vehicles-epa", "charging-chargeprice"} <= {s.get("source") for s in show["sources"]}
     r = _vega(tmp_path, "vehicles", "list", "--search", "BMW i3")
-    assert r.returncode == 0 and [ln.split()[0] for ln in r.stdout.splitlines()[1:]] == ["bmw-i3s-120-ah-2020"]
+    assert r.returncode == 0 and [ln.split()[0] for ln in r.stdout.splitlines()[1:]] == ["bmw-i3s-120-ah-2020",
+                                                                                         "bmw-i3-60-ah-2015"]
     code = ("from vega_core.vehicles.load import load_vehicle; from vega_core.rl.conditions import "
             "training_vehicles; print(load_vehicle('BMW i3').name); print(len(training_vehicles('library:24')))")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=_env(tmp_path),
                        cwd=tmp_path, timeout=300)
-    assert r.returncode == 0 and r.stdout.split("\n")[:2] == ["BMW i3s 120 Ah (2020)", "24"], r.stderr
+    assert r.returncode == 0 and r.stdout.split("\n")[:2] == ["BMW i3 60 Ah (2015)", "24"], r.stderr
     # nothing was fetched or built: no source file, no vehicle cache
     assert not [p for p in (tmp_path / "data").rglob("*") if p.is_file()]
     assert not (tmp_path / "cache" / "vehicles").exists()
@@ -148,7 +149,7 @@ def test_build_compares_and_writes_only_to_out(built, monkeypatch, tmp_path, cap
     before = library_file().stat().st_mtime_ns
     assert main(["vehicles", "build"]) == 0
     out = capsys.readouterr().out
-    assert "136 presets" in out and "identical to the shipped library" in out
+    assert "152 presets" in out and "identical to the shipped library" in out
     changed = copy.deepcopy(built)
     changed["presets"][3]["vehicle"]["m_kg"] += 1.0
     monkeypatch.setattr(build, "build_library", lambda: changed)

@@ -81,7 +81,8 @@ def training_vehicles(spec: str) -> list[VehicleParams]:
     """The cars of a training run.
 
     ``spec``: ``"library:N"`` (N library cars at evenly spaced quantiles of the flat-road consumption at
-    100 km/h, the :data:`HELD_OUT` cars and their variants excluded; the shipped presets are not library cars),
+    100 km/h, the :data:`HELD_OUT` cars and their variants excluded; the shipped presets are not library cars, nor
+    the European presets of the road-load rule),
     or a comma-separated list of vehicle names / preset keys / JSON files (:func:`load_vehicle`).
     """
     from vega_core.vehicles.load import load_vehicle
@@ -97,7 +98,9 @@ def training_vehicles(spec: str) -> list[VehicleParams]:
         raise ValueError(f"training vehicles {spec!r}: use 'library:N' with N a whole number") from None
     from vega_core.vehicles.library import catalog
 
-    pool = [e.vehicle for e in catalog() if not e.shipped and not _held_out(e.name)]
+    # the cars with measured (EPA coast-down) road load: the European presets of the rule (issue 27) are left out,
+    # so the training set is what it was when the shipped policy was trained
+    pool = [e.vehicle for e in catalog() if not e.shipped and not _held_out(e.name) and "market" not in e.info]
     if not 1 <= n <= len(pool):
         raise ValueError(f"training vehicles {spec!r}: the library has {len(pool)} cars outside the held-out "
                          f"benchmark ones; ask for 1 to {len(pool)}")

@@ -25,6 +25,9 @@ For every resolved :class:`vega_core.vehicles.join.Decision`:
 5. ``connectors``: the North American plugs (:func:`vega_core.vehicles.connectors.library_connectors`): the DC
    plug family of the joined chargeprice record (``dc_charger.ports``), else the rule; Tesla NACS; AC Type 1.
 
+Then the European presets (:mod:`vega_core.vehicles.eu`: open-ev-data records without an EPA curve, road load by
+one rule whose medians come from the EPA presets above), appended after them.
+
 Every preset lists its sources row by row (file, row id, fields taken); ``inputs`` records the size and sha256
 of each source file. :func:`library_text` is the shipped file's one serialisation (the build's time and
 duration left out, one record a line), so a rebuild of unchanged inputs gives the same bytes.
@@ -44,6 +47,7 @@ from vega_core.energy.physics import VehicleParams
 from vega_core.io import atomic_write_text, strict_json
 from vega_core.vehicles import rules
 from vega_core.vehicles.connectors import library_connectors
+from vega_core.vehicles.eu import build_eu_presets
 from vega_core.vehicles.join import JoinReport, Resolved, join_all
 from vega_core.vehicles.roadload import LB_KG, V_FIT_HI_MS, V_FIT_LO_MS, fit_roadload
 from vega_core.vehicles.sources import (
@@ -60,7 +64,7 @@ from vega_core.vehicles.sources import (
 )
 
 #: bump when the built presets change for the same inputs (then rebuild the shipped library with --out)
-BUILD_VERSION = 2
+BUILD_VERSION = 3  # 3: the BMW i3 60 Ah and the European presets (issue 27)
 #: keys of :func:`build_library`'s result that describe the run, not the vehicles (not in the shipped file)
 RUN_KEYS = ("built_at", "build_s")
 #: top-level lists of the library written one record a line (:func:`library_text`)
@@ -246,7 +250,9 @@ def build_library(src: Sources | None = None) -> dict:
             e["area_rule"] += f" ({e['vehicle_type']})"
             e["sources"].append({"rule": "frontal area", "fields": ["A_m2"],
                                  "key": f"median A of the library's {e['vehicle_type']} presets with dimensions"})
-    presets = [_finish(e) for e in presets]
+    eu, eu_refused, eu_rule = build_eu_presets(src, presets, generic)  # the rule from the EPA presets only
+    presets = [_finish(e) for e in presets + eu]
+    refused += eu_refused
     keys = [e["key"] for e in presets]
     dup = sorted({k for k in keys if keys.count(k) > 1})
     if dup:
@@ -256,7 +262,7 @@ def build_library(src: Sources | None = None) -> dict:
         "build_s": round(time.perf_counter() - t0, 3), "inputs": src.identity,
         "rules": {"drivetrain": {k: dataclasses.asdict(v) for k, v in rules.DRIVETRAIN_RULES.items()},
                   "frontal_area_factor": rules.FRONTAL_AREA_FACTOR, "test_aux_w": rules.TEST_AUX_W,
-                  "fit_speed_range_kmh": [V_FIT_LO_MS * 3.6, V_FIT_HI_MS * 3.6]},
+                  "fit_speed_range_kmh": [V_FIT_LO_MS * 3.6, V_FIT_HI_MS * 3.6], "eu_roadload": eu_rule},
         "generic_curve": generic, "presets": presets, "refused": refused,
         "left_out": [dataclasses.asdict(x) for x in rep.left_out],
     }

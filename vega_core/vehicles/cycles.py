@@ -55,7 +55,7 @@ def read_cycle(path: str | Path, name: str | None = None) -> Cycle:
     """A FASTSim-format cycle CSV (columns ``cycSecs`` s, ``cycMps`` m/s, optional ``cycGrade``)."""
     path = Path(path)
     t, v, g = [], [], []
-    with open(path, newline="", encoding="utf-8") as f:
+    with open(path, newline="", encoding="utf-8-sig") as f:  # the WLTC file starts with a byte-order mark
         for line, r in enumerate(csv.DictReader(f), start=2):
             try:
                 t.append(float(r["cycSecs"]))
@@ -85,6 +85,39 @@ def load_cycle(name: str) -> Cycle:
     if name not in CYCLES:
         raise ValueError(f"unknown cycle {name!r}; known: {', '.join(CYCLES)}")
     return read_cycle(fetch_file("cycles-epa", CYCLES[name]), name)
+
+
+#: the WLTC class 3b cycle (UNECE GTR 15, the European WLTP test cycle, 1,800 s, 23.3 km) in the mirror: a file
+#: of the same ``fastsim`` 2.1.5 wheel as the EPA cycles (``fastsim/resources/cycles/wltc_3b.csv``), not (yet) a
+#: registered source, so it is read from ``$VEGA_MIRROR`` with its size and sha256 checked here
+WLTC_MIRROR_PATH = "cycles/wltc_3b.csv"
+WLTC_SIZE = 35006
+WLTC_SHA256 = "a60c5cd56a226ae1561b5667e7c6a07aecb2d9d833e0ab59675d1ea559ea78ad"
+
+
+def load_wltc(mirror: str | Path | None = None) -> Cycle:
+    """The WLTC class 3b cycle from the mirror (``mirror``, else ``$VEGA_MIRROR``), size and sha256 checked.
+
+    Raises
+    ------
+    FileNotFoundError
+        when no mirror is given or the file is not in it; ValueError when the file is not the expected one.
+    """
+    import hashlib
+    import os
+
+    root = mirror or os.environ.get("VEGA_MIRROR")
+    if not root:
+        raise FileNotFoundError(f"the WLTC cycle is read from the data mirror: set VEGA_MIRROR (it holds "
+                                f"{WLTC_MIRROR_PATH})")
+    path = Path(root) / WLTC_MIRROR_PATH
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} is missing: VEGA_MIRROR={root} holds no WLTC cycle")
+    data = path.read_bytes()
+    if len(data) != WLTC_SIZE or hashlib.sha256(data).hexdigest() != WLTC_SHA256:
+        raise ValueError(f"{path} is not the mirror's WLTC class 3b file (size {len(data)}, expected {WLTC_SIZE}; "
+                         "sha256 differs)")
+    return read_cycle(path, "wltc_3b")
 
 
 @dataclass(frozen=True)

@@ -508,6 +508,12 @@ DECISIONS: tuple[Decision, ...] = (
     _d("Rimac", "Nevera", "", E("Bugatti Rimac", "Nevera", 2024), oed=O("Rimac", "Nevera", 2024, ""), default=True),
     _d("Faraday Future", "FF 91", "", E("Faraday", "FF 91", 2023), oed=O("Faraday Future", "FF 91", 2023, ""),
        default=True),
+    # ------------------------------------------------------------------ issue 27: the TUM drives' BMW i3
+    _d("BMW", "i3", "60 Ah", E("BMW", "I3 BEV", 2015), cp=C("BMW", "i3", "60 Ah"), default=True,
+       note="the first BMW i3 (60 Ah cells, model years 2014-2016: 21.6 kWh gross = 96 cells x 60 Ah x 3.75 V, "
+            "18.8 kWh usable), the car of the TUM drive logs (driving/bmw_i3); EPA MY 2015 row (the MY 2016 row "
+            "is the same test vehicle and curve); battery, DC maximum (47 kW measured peak on a 50 kW CCS "
+            "charger) and curve of the chargeprice 60 Ah record; no open-ev-data record (area: the Car median)"),
 )
 
 

@@ -17,7 +17,8 @@ takes a shipped preset (``assets/vehicles.json``) or a JSON file first and asks 
 3. words: the one preset whose key, name, make, model, variant and year contain every word of the query
    (``"i4 m50 20"``);
 4. word prefixes: the one preset where every word of the query starts a word of its key, name, make, model,
-   variant or year (``"BMW i3"`` and ``"i3"`` find ``bmw-i3s-120-ah-2020``).
+   variant or year (``"i3 120"`` finds ``bmw-i3s-120-ah-2020``; ``"BMW i3"`` and ``"i3"`` are the model name of the
+   BMW i3 60 Ah, tier 2).
 
 Several matches at the first tier that has any raise ``ValueError`` listing the candidates; none raises
 ``ValueError`` with the closest names. Nothing is guessed. ``vega vehicles list --search TEXT`` lists the
@@ -88,8 +89,8 @@ class Entry:
                "charge_curve_kind": kind, "charger_efficiency": v.charger_efficiency,
                "connectors": list(v.connectors), "default": self.default,
                "sources": self.sources}
-        for k in ("fit", "area_rule", "cd_published", "note"):
-            if k in self.info:
+        for k in ("fit", "area_rule", "cd_published", "note", "market", "roadload_rule", "rating"):
+            if k in self.info:  # market / roadload_rule / rating: the European presets only (issue 27)
                 out[k] = self.info[k]
         return out
 
@@ -113,7 +114,7 @@ def library_entries(lib: dict) -> list[Entry]:
     out = []
     for e in lib["presets"]:
         info = {k: e[k] for k in ("fit", "area_rule", "cd_published", "note", "charge_curve_kind", "CdA_m2",
-                                  "vehicle_type") if k in e}
+                                  "vehicle_type", "market", "roadload_rule", "rating") if k in e}
         out.append(Entry(key=e["key"], name=e["name"], vehicle=VehicleParams.from_dict(e["vehicle"]),
                          sources=e["sources"], make=e["make"], model=e["model"], variant=e["variant"],
                          model_year=e["model_year"], drivetrain=e["drivetrain"], default=bool(e["default"]),

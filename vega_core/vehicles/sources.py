@@ -10,7 +10,8 @@ source key                  what a row gives                                    
                             test weight (lb), coast-down A (lbf), B (lbf/mph),      = line 1) and the EPA test
                             C (lbf/mph^2)                                            vehicle id
 ``vehicles-open-ev-data``   make, model, year, variant, trim, Cd, curb kg, width     the record's ``src_file``
-                            and height (mm), usable kWh, DC / AC max (kW)           (unique)
+                            and height (mm), usable / gross kWh, DC / AC max (kW),  (unique)
+                            WLTP range (km)
 ``charging-chargeprice``    brand, model, variant, release year, usable kWh, DC      the record's ``id`` (UUID)
                             max (kW), DC charging curve [(SoC %, kW)], whether the
                             curve is chargeprice's generic default
@@ -88,6 +89,9 @@ class OedRow:
     batt_net_kwh: float | None
     dc_max_kw: float | None
     ac_max_kw: float | None
+    wltp_range_km: float | None = None
+    """the WLTP range, km (the rating the European presets are validated against)"""
+    batt_gross_kwh: float | None = None
 
 
 @dataclass(frozen=True)
@@ -166,7 +170,8 @@ def read_oed(path: str | Path) -> list[OedRow]:
                 year=int(year) if year is not None else None, variant=r["variant"].strip(), trim=r["trim"].strip(),
                 drag_cd=_num(r["drag_cd"]), curb_kg=_num(r["curb_kg"]), width_mm=_num(r["width_mm"]),
                 height_mm=_num(r["height_mm"]), batt_net_kwh=_num(r["batt_net_kwh"]), dc_max_kw=_num(r["dc_max_kw"]),
-                ac_max_kw=_num(r["ac_max_kw"])))
+                ac_max_kw=_num(r["ac_max_kw"]), wltp_range_km=_num(r.get("wltp_range_km")),
+                batt_gross_kwh=_num(r.get("batt_gross_kwh"))))
     return out
 
 
