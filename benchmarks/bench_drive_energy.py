@@ -55,17 +55,19 @@ def main(argv=None) -> int:
     rows = []
     for f in track(files, description="BMW i3 drives", transient=True):
         r = drive_energy(f, vp, vehicle_name=a.vehicle)
+        steady = drive_energy(f, vp, vehicle_name=a.vehicle, speed_changes=False)
         row = {"trip": Path(f).name.split(".")[0], "season": "summer" if "TripA" in Path(f).name else "winter",
                **{k: getattr(r, k) for k in ("energy_kwh", "segments_kwh", "measured_kwh", "ambient_c",
-                                             "distance_km", "duration_min")}}
-        for k in ("energy", "segments"):
+                                             "distance_km", "duration_min")},
+               "steady_kwh": steady.segments_kwh}
+        for k in ("energy", "segments", "steady"):
             m = r.measured_kwh
             row[k + "_err_pct"] = 100.0 * (row[k + "_kwh"] / m - 1.0) if m and m > 0.05 else None
         rows.append(row)
     doc = {"benchmark": "drive_energy_bmw", "vehicle": a.vehicle, "vehicle_params": vp.to_dict(),
            "trips": len(rows), "wall_s": time.perf_counter() - t0, "machine": machine_info(),
            "summary": {sel: {k: _summary([r for r in rows if sel == "all" or r["season"] == sel], k)
-                             for k in ("energy", "segments")} for sel in ("all", "summer", "winter")},
+                             for k in ("energy", "segments", "steady")} for sel in ("all", "summer", "winter")},
            "rows": rows}
     out = Path(a.out) if a.out else runs_dir() / "bench_drive_energy" / "drive_energy_bmw.json"
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -73,30 +75,31 @@ def main(argv=None) -> int:
     lines = [f"# `vega energy` on the {len(rows)} BMW i3 drives of the mirror ({a.vehicle})", "",
              "Error = model / measured battery energy - 1 (measured: `-V x I` of the log integrated). `trace`: the "
              "logged speed sample by sample (acceleration and grade included); `segments`: ~1 km pieces at their "
-             "mean speed and net rise, the planner's edge energy (steady speed: no acceleration term yet). Each "
+             "mean speed and net rise, the planner's edge energy with its speed-change energy (each piece from the "
+             "one before, town stop-and-go on pieces at town speed); `steady`: the same pieces at steady speed "
+             "(before the speed-change term, the paper's model). Each "
              "drive at its own logged mean ambient temperature. Nothing is fitted to these drives (the HVAC curve "
              "of `--ambient-c` was fitted on the heating / A/C power columns of the same 47 trips, not on their "
              "battery energy).", "",
-             "| drives | n | trace: median \\|err\\| | worst | median signed | segments: median \\|err\\| | worst | "
-             "median signed |", "|---|---|---|---|---|---|---|---|"]
+             "| drives | model | n | median \\|err\\| | worst \\|err\\| | median signed |", "|---|---|---|---|---|---|"]
     for sel, s in doc["summary"].items():
-        e, g = s["energy"], s["segments"]
-        if not e.get("n"):
-            continue
-        lines.append(f"| {sel} | {e['n']} | {e['median_abs_pct']:.1f} % | {e['worst_abs_pct']:.1f} % | "
-                     f"{e['median_pct']:+.1f} % | {g['median_abs_pct']:.1f} % | {g['worst_abs_pct']:.1f} % | "
-                     f"{g['median_pct']:+.1f} % |")
-    lines += ["", "| trip | season | km | min | ambient deg C | measured kWh | trace kWh | err | segments kWh | err |",
-              "|---|---|---|---|---|---|---|---|---|---|"]
+        for k, label in (("energy", "trace"), ("segments", "segments (planner)"), ("steady", "segments, steady speed")):
+            e = s[k]
+            if e.get("n"):
+                lines.append(f"| {sel} | {label} | {e['n']} | {e['median_abs_pct']:.1f} % | {e['worst_abs_pct']:.1f} % "
+                             f"| {e['median_pct']:+.1f} % |")
+    lines += ["", "| trip | season | km | min | ambient deg C | measured kWh | trace kWh | err | segments kWh | err | "
+              "steady kWh | err |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         def pct(v):
             return "" if v is None else f"{v:+.1f} %"
         lines.append(f"| {r['trip']} | {r['season']} | {r['distance_km']:.1f} | {r['duration_min']:.0f} | "
                      f"{r['ambient_c']:.1f} | {r['measured_kwh']:.3f} | {r['energy_kwh']:.3f} | "
-                     f"{pct(r['energy_err_pct'])} | {r['segments_kwh']:.3f} | {pct(r['segments_err_pct'])} |")
+                     f"{pct(r['energy_err_pct'])} | {r['segments_kwh']:.3f} | {pct(r['segments_err_pct'])} | "
+                     f"{r['steady_kwh']:.3f} | {pct(r['steady_err_pct'])} |")
     lines += ["", f"Wall {doc['wall_s']:.0f} s; {doc['machine']}"]
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines[:12]))
+    print("\n".join(lines[:16]))
     print(f"wrote {out} and {out.with_suffix('.md')}", file=sys.stderr)
     return 0
 

@@ -30,6 +30,8 @@ DEFAULTS = {"initial_soc_pct": 80.0, "reserve_pct": 10.0, "charge_cap_pct": 80.0
             "arrive_pct": 10.0, "site_power": True, "chargers": None, "terrain": True, "ambient_c": None}
 #: the charger filters (issue 26): off in both (every network, every site, the vehicle's own plugs)
 FILTERS = {"networks": None, "exclude_networks": (), "min_kw": 0.0, "min_stalls": 0, "connectors": None}
+#: the driver and car options (issue 27): no payload, a new battery, the roads' speeds
+DRIVER = {"payload_kg": 0.0, "battery_health_pct": 100.0, "speed_factor": 1.0, "max_speed_kmh": None}
 
 
 @pytest.fixture(scope="module")
@@ -139,8 +141,8 @@ def test_every_planner_under_the_defaults_and_the_paper(planner, raw_sites):
 
 # ------------------------------------------------------------------------------------------------ PlanOptions
 def test_plan_options_defaults_paper_and_validation(graph_fr):
-    assert asdict(PlanOptions()) == {**DEFAULTS, **FILTERS}
-    assert asdict(PlanOptions.paper()) == {**PAPER, **FILTERS}
+    assert asdict(PlanOptions()) == {**DEFAULTS, **FILTERS, **DRIVER, "speed_changes": True}
+    assert asdict(PlanOptions.paper()) == {**PAPER, **FILTERS, **DRIVER, "speed_changes": False}  # steady speeds
     assert PlanOptions.paper().is_paper() and PlanOptions.paper(initial_soc_pct=50.0).is_paper()
     assert not PlanOptions().is_paper() and not PlanOptions.paper(reserve_pct=5.0).is_paper()
     assert PlanOptions.paper(stop_overhead_min=3.0).stop_overhead_min == 3.0

@@ -42,9 +42,11 @@ CAR = load_vehicle().with_(battery_kwh=20.0, name="small test battery")  # ~75 k
 def lyon(graph_fr_tesla):
     """A 100 km cut-out about Lyon of the Tesla-only graph (where the one-label-per-bin gaps below were measured;
     with every network's sites the binned search misses the optimum by up to ~2 %: docs/results.md)."""
+    from vega_core.planners.simulate import steady_view
+
     sub, _ = cutout(graph_fr_tesla, 45.76, 4.84, 100.0)
     assert sub.n_nodes > 300 and sub.is_charger.sum() >= 10
-    return sub
+    return steady_view(sub)  # the paper's steady speeds, as its options say (the searches here skip `conditions`)
 
 
 def pairs(g, n=5, seed=0):

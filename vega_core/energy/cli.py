@@ -11,7 +11,8 @@ def _cmd_energy(args) -> int:
     from vega_core.energy.drive_energy import drive_energy
     from vega_core.io import sanitize_json
 
-    res = drive_energy(args.log, args.vehicle, ambient_c=args.ambient_c, vehicle_name=args.vehicle)
+    res = drive_energy(args.log, args.vehicle, ambient_c=args.ambient_c, vehicle_name=args.vehicle,
+                       speed_changes=not args.steady_speed)
     if args.json:
         print(json.dumps(sanitize_json(res.to_dict()), allow_nan=False))
         return 0
@@ -40,6 +41,8 @@ def register(subparsers) -> None:
                    help="vehicle: a preset, a library name (vega vehicles list) or a JSON file (default model3-pino)")
     p.add_argument("--ambient-c", type=finite_float, default=None, metavar="T",
                    help="ambient temperature, deg C (default: the log's own, else the vehicle's constant P_aux)")
+    p.add_argument("--steady-speed", action="store_true",
+                   help="segments_kwh at steady speed (the paper's model), without the speed-change energy")
     p.add_argument("--json", action="store_true", help="print one JSON object (energy_kwh, segments_kwh, "
                    "measured_kwh, ambient_c, distance_km, ...)")
     p.set_defaults(func=_cmd_energy)

@@ -8,7 +8,8 @@ Three numbers for one log, kWh (battery side, > 0 = used):
   elevation (:func:`vega_core.pino.logs.road_grade`), integrated over the valid samples;
 - ``segments_kwh``: the same drive as the planner prices it: the distance driven cut into :data:`SEGMENT_KM`
   pieces, each at its mean speed (length over time, stops included) and its net rise, priced by the planner's own
-  edge energy (:func:`~vega_core.energy.physics.edge_energy_kwh`, the function of every plan's edges);
+  edge energy (:func:`~vega_core.energy.physics.edge_energy_kwh`, the function of every plan's edges) plus its
+  speed-change energy (:mod:`vega_core.energy.speed_change`);
 - ``measured_kwh``: the log's battery power integrated, when it has one (BMW i3: ``-V x I``; Tesla: the
   ``BatteryPower`` column).
 
@@ -169,10 +170,14 @@ def _segments(log, seg_km: float):
 
 
 def drive_energy(path: str | Path, vehicle, ambient_c: float | None = None, seg_km: float = SEGMENT_KM,
-                 vehicle_name: str | None = None) -> DriveEnergy:
+                 vehicle_name: str | None = None, speed_changes: bool = True) -> DriveEnergy:
     """The energies of the drive logged in ``path`` for ``vehicle`` (a :class:`VehicleParams` or a name for
     :func:`~vega_core.vehicles.load.load_vehicle`), at ``ambient_c`` (deg C; default the log's own mean ambient
-    temperature, else the vehicle's constant auxiliary power)."""
+    temperature, else the vehicle's constant auxiliary power). ``speed_changes`` (default True): ``segments_kwh``
+    includes the planner's speed-change energy (:mod:`vega_core.energy.speed_change`: each piece accelerates
+    from the speed of the one before, the first from rest; a piece whose mean speed is a town's,
+    :data:`~vega_core.energy.speed_change.URBAN_MAX_KMH` or less, gets the town streets' stop-and-go); False:
+    steady speed, as the paper."""
     from vega_core.energy import physics
     from vega_core.planners.options import PlanOptions
     from vega_core.planners.simulate import vehicle_conditions
@@ -193,6 +198,13 @@ def drive_energy(path: str | Path, vehicle, ambient_c: float | None = None, seg_
     n = length.size
     e, _ = physics.edge_energy_kwh(vp, length, speed, np.arange(n + 1, dtype=np.int64), length.astype(np.float32),
                                    rise.astype(np.float32))
+    if speed_changes:  # the planner's speed-change energy: each piece from the one before (the first from rest)
+        from vega_core.energy import speed_change
+
+        e = e + physics.speed_change_loss_kwh(vp, np.concatenate([[0.0], speed[:-1]]), speed)
+        urban = speed <= speed_change.URBAN_MAX_KMH  # a piece at town speed: priced as a town street
+        e[urban] += (speed_change.URBAN_STOPS_PER_KM * length[urban]
+                     * physics.speed_change_loss_kwh(vp, 0.0, speed[urban]))
     measured = None
     if log.source in ("bmw", "tesla"):
         pm = log.p_bat_w[log.valid & np.isfinite(log.p_bat_w)]

@@ -247,6 +247,20 @@ def vehicle_battery_power_w(vp: VehicleParams, v_ms, a_ms2, sin_alpha=0.0):
     return battery_power_w(v_ms, a_ms2, vp.Cd, vp.Crr, vp.m_kg, vp.A_m2, vp.P_aux_w, vp.eta, vp.mu, sin_alpha)
 
 
+def speed_change_loss_kwh(vp: VehicleParams, v_from_kmh, v_to_kmh):
+    """Battery energy a speed change loses, kWh (>= 0; vectorised): ``(1/eta - mu) x m/2 x [v_to^2 - v_from^2]+``.
+
+    Accelerating from ``v_from`` to ``v_to`` takes the kinetic energy ``m/2 (v_to^2 - v_from^2)`` through the
+    drivetrain (``/ eta``); slowing down again gives ``mu`` of it back. Over a drive the two balance out (it ends
+    about as fast as it began), so each acceleration is charged its loss ``1/eta - mu`` and a deceleration
+    nothing: the sum over a drive is the drive's, and every term stays >= 0 (the planners' energy bounds rely on
+    that). ``mu`` is the recovery of the rest of the model: regenerative braking, the same factor as for descents."""
+    v0 = np.asarray(v_from_kmh, dtype=np.float64) / KMH_PER_MS
+    v1 = np.asarray(v_to_kmh, dtype=np.float64) / KMH_PER_MS
+    dk_j = 0.5 * vp.m_kg * np.maximum(v1 * v1 - v0 * v0, 0.0)
+    return (1.0 / vp.eta - vp.mu) * dk_j / J_PER_KWH
+
+
 def segment_power_w(vp: VehicleParams, v_ms):
     """Constant-speed, flat-road battery power, W (paper eq. P_seg)."""
     return (0.5 * RHO_AIR_KG_M3 * vp.A_m2 * vp.Cd * v_ms**3 + vp.Crr * vp.m_kg * G_M_S2 * v_ms) / vp.eta \

@@ -40,6 +40,9 @@ def _add_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--flat", action="store_true",
                    help="flat roads: ignore the terrain (the paper's assumption; default: grade-aware energy from "
                         "the graph's elevation model)")
+    p.add_argument("--steady-speed", action="store_true",
+                   help="price every road at steady speed (the paper's model; default: the accelerations between "
+                        "roads of different speeds, out of each charging stop and in town traffic count too)")
     p.add_argument("--ambient-c", type=finite_float, default=None, metavar="T",
                    help="ambient temperature, deg C: auxiliary power from the fitted HVAC curve (default: the "
                         "vehicle's constant P_aux)")
@@ -68,7 +71,7 @@ def _add_options(p: argparse.ArgumentParser) -> None:
                    help="never drive faster than V km/h (default: no cap); time and energy both follow")
     p.add_argument("--paper", action="store_true",
                    help="the paper's setting: reserve 0, arrival 0, overhead 0, the 2022 chargers, one curve for "
-                        "all sites, flat roads (flags given with it still apply)")
+                        "all sites, flat roads, steady speeds (flags given with it still apply)")
     p.add_argument("--vehicle", default="model3-pino",
                    help="vehicle: a preset, a library name such as \"ioniq 5\" (vega vehicles list) or a JSON file "
                         "(default model3-pino)")
@@ -87,6 +90,8 @@ def _options(args):
         changes["site_power"] = False
     if getattr(args, "flat", False):
         changes["terrain"] = False
+    if getattr(args, "steady_speed", False):
+        changes["speed_changes"] = False
     if getattr(args, "ambient_c", None) is not None:
         changes["ambient_c"] = args.ambient_c
     for a in ("networks", "exclude_networks", "min_kw", "min_stalls", "connectors", "payload_kg", "speed_factor",
@@ -102,7 +107,7 @@ def _options(args):
 
 def custom_flags(args) -> bool:
     """Whether any trip option flag other than ``--paper`` was given."""
-    return args.uniform_power or args.flat or any(
+    return args.uniform_power or args.flat or getattr(args, "steady_speed", False) or any(
         getattr(args, a, None) is not None for a in ("soc", "reserve", "arrive", "cap", "overhead", "chargers", "ambient_c",
                                                      "networks", "exclude_networks", "min_kw", "min_stalls",
                                                      "connectors", "payload_kg", "battery_health", "speed_factor",

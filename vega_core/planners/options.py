@@ -86,6 +86,9 @@ class PlanOptions:
                               within :data:`BATTERY_HEALTH_RANGE_PCT`): a worn battery holds less, so each % of SoC
                               is less energy and charges in proportionally fewer minutes at the same power
     Both are applied to the vehicle in one place, :func:`vega_core.planners.simulate.conditions`.
+    speed_changes : bool      the edge energies include the accelerations a steady-speed price leaves out (speed
+                              rises between roads, charger exits, town stop-and-go: :mod:`vega_core.energy.speed_change`;
+                              default True; paper and ``--steady-speed``: False)
     speed_factor : float      every edge driven at this multiple of the graph's speed (ABRP's speed factor; default
                               1.0, within :data:`~vega_core.planners.speed_view.SPEED_FACTOR_RANGE`)
     max_speed_kmh : float or None  never faster than this, km/h (default None: no cap; within
@@ -111,6 +114,7 @@ class PlanOptions:
     battery_health_pct: float = 100.0
     speed_factor: float = 1.0
     max_speed_kmh: float | None = None
+    speed_changes: bool = True
 
     def __post_init__(self) -> None:
         for name in ("networks", "exclude_networks"):
@@ -133,7 +137,7 @@ class PlanOptions:
             v = getattr(self, f.name)
             if f.name in _NON_NUMERIC:
                 continue
-            if f.name in ("site_power", "terrain"):
+            if f.name in ("site_power", "terrain", "speed_changes"):
                 if not isinstance(v, (bool, *_np_types('bool_'))):
                     raise ValueError(f"PlanOptions.{f.name} must be true or false, got {v!r}")
                 continue
@@ -191,9 +195,10 @@ class PlanOptions:
     @classmethod
     def paper(cls, **changes) -> PlanOptions:
         """The paper's setting: reserve 0, arrival 0, no per-stop overhead, cap 80 %, start 80 %, the 2022
-        charger list, one charging curve for every site, flat roads, constant auxiliary power. ``changes`` override fields (e.g. the start SoC)."""
+        charger list, one charging curve for every site, flat roads, steady speeds, constant auxiliary power. ``changes`` override fields (e.g. the start SoC)."""
         base = dict(initial_soc_pct=80.0, reserve_pct=0.0, charge_cap_pct=80.0, stop_overhead_min=0.0,
-                    arrive_pct=0.0, site_power=False, chargers="2022", terrain=False, ambient_c=None)
+                    arrive_pct=0.0, site_power=False, chargers="2022", terrain=False, ambient_c=None,
+                    speed_changes=False)
         base.update(changes)
         return cls(**base)
 

@@ -97,6 +97,11 @@ def edge_model(graph: RoadGraph, vehicle: VehicleParams) -> EdgeModel:
         terrain = graph.has_terrain
         prof = (graph.seg_ptr, graph.seg_len_km, graph.seg_rise_m) if terrain else (None, None, None)
         e, peak = physics.edge_energy_kwh(vehicle, graph.length_km, graph.speed_kmh, *prof)
+        if graph.meta.get("speed_changes", True):  # the accelerations onto each edge (>= 0, at its start: peak too)
+            from vega_core.energy.speed_change import speed_change_kwh
+
+            extra = speed_change_kwh(graph, vehicle)
+            e, peak = e + extra, peak + extra
         d = np.asarray(physics.energy_to_soc_pct(e, vehicle.battery_kwh), dtype=np.float64)
         pk = np.asarray(physics.energy_to_soc_pct(peak, vehicle.battery_kwh), dtype=np.float64)
         pot = np.zeros(graph.n_nodes)
@@ -126,9 +131,23 @@ def flat_view(graph: RoadGraph) -> RoadGraph:
     return c["flat"]
 
 
+def steady_view(graph: RoadGraph) -> RoadGraph:
+    """``graph`` priced at steady speed: its edge energies without the speed-change energy
+    (:mod:`vega_core.energy.speed_change`; the paper's model, ``PlanOptions(speed_changes=False)``); cached on the
+    graph."""
+    if not graph.meta.get("speed_changes", True):
+        return graph
+    c = _cache(graph)
+    if "steady" not in c:
+        from dataclasses import replace
+
+        c["steady"] = replace(graph, meta={**graph.meta, "speed_changes": False})
+    return c["steady"]
+
+
 def conditions(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions) -> tuple[RoadGraph, VehicleParams]:
     """The graph and vehicle a plan runs on under ``options``: the flat view when ``options.terrain`` is off,
-    the speeds the driver drives (:func:`~vega_core.planners.speed_view.speed_view`: ``speed_factor``,
+    the steady-speed view when ``options.speed_changes`` is off (:func:`steady_view`), the speeds the driver drives (:func:`~vega_core.planners.speed_view.speed_view`: ``speed_factor``,
     ``max_speed_kmh``), the vehicle of :func:`vehicle_conditions` (temperature, payload, battery health), and only the charging sites
     that pass the charger filters (``networks``, ``exclude_networks``, ``min_kw``, ``min_stalls``, the car's plugs:
     :func:`vega_core.planners.charger_filter.charger_view`, the graph itself when every site passes). Every
@@ -142,6 +161,8 @@ def conditions(graph: RoadGraph, vehicle: VehicleParams, options: PlanOptions) -
         raise ValueError(f"the {graph.region} graph was built without terrain ({graph.meta['terrain']['error']}): "
                          "plan with --flat (PlanOptions(terrain=False)), or make the elevation grids available "
                          "and the graph rebuilds")
+    if not options.speed_changes:
+        graph = steady_view(graph)
     graph = speed_view(graph, options.speed_factor, options.max_speed_kmh)
     graph = charger_view(graph, vehicle, options)
     return graph, vehicle_conditions(vehicle, options)

@@ -1,0 +1,124 @@
+"""Speed-change energy on the planner's edges: the acceleration a steady-speed edge price leaves out.
+
+The edge energy of :func:`~vega_core.energy.physics.edge_energy_kwh` drives each edge at one constant speed.
+Real driving also accelerates: where the road's speed rises (a national road joining an autoroute, the end of an
+urban section), out of a charging stop back onto the road, and in towns from every traffic light. This module
+adds, per edge, the battery energy those accelerations lose
+(:func:`~vega_core.energy.physics.speed_change_loss_kwh`, ``(1/eta - mu) x m/2 x [v^2 - v_before^2]+``):
+
+- **speed changes**: from the speed of the edge the car comes from, taken as the in-edge that continues it
+  most straight (the smallest change of bearing at the node; a U-turn and the station access legs are never
+  that edge): :func:`predecessor_speed_kmh`;
+- **charger exits**: the access leg out of a station accelerates from rest to the speed of the road it joins
+  (the fastest road out of its attach point), once per stop;
+- **stop-and-go**: on urban streets (OpenStreetMap's classes of :data:`URBAN_CLASSES` with a speed of at most
+  :data:`URBAN_MAX_KMH`), :data:`URBAN_STOPS_PER_KM` stops per km, each from rest to the road's speed. The
+  highway graphs of Travel Mapping (fr, us, jp) have no such class: which of their sections run through towns is
+  not known to them, so they get none.
+
+Every term is >= 0 and belongs to one edge, so a plan's energy is still a sum over its edges and the exact
+search stays exact (its bounds need no change). Decelerations are charged nothing: each acceleration is charged
+its loss, so a drive's sum is right (module docstring of the physics function). The start of a trip (from rest)
+and its end are not charged (one acceleration per trip, the same for every plan's first road). One place: the
+edge model (:func:`vega_core.planners.simulate.edge_model`) adds :func:`speed_change_kwh` to every edge.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+#: stop-and-go stops per km on urban roads: the EPA UDDS city cycle's (17 stops in 11.99 km; the cycle file of
+#: the mirror, ``cycles/udds.csv``, as shipped in ``fastsim``); its accelerations peak at 50 km/h (root mean square)
+URBAN_STOPS_PER_KM = 17.0 / 11.99
+#: urban roads: a speed at most this (km/h; the urban limit is 50 km/h in France and Japan, 25-45 mph in US towns)
+URBAN_MAX_KMH = 60.0
+#: the road classes of town streets with traffic lights (OpenStreetMap ``highway`` values)
+URBAN_CLASSES = frozenset({"primary", "primary_link", "secondary", "secondary_link", "tertiary", "tertiary_link",
+                           "residential", "unclassified", "living_street"})
+#: the station access legs' road class (:mod:`vega_core.graph.stations`)
+ACCESS_CLASS = "access"
+
+
+@njit(cache=True)
+def _predecessor_speed(indptr, indices, src, rev_ptr, rev_edge, lat, lon, speed, excluded):
+    """(E,) speed (km/h) of the in-edge that continues each edge most straight (itself where none)."""
+    n_e = indices.shape[0]
+    out = speed.astype(np.float64).copy()
+    for e in range(n_e):
+        u = src[e]
+        w = indices[e]
+        b_out = _bearing(lat[u], lon[u], lat[w], lon[w])
+        best = 10.0
+        for r in range(rev_ptr[u], rev_ptr[u + 1]):
+            i = rev_edge[r]
+            t = src[i]
+            if excluded[i] or t == w:
+                continue
+            d = abs(_bearing(lat[t], lon[t], lat[u], lon[u]) - b_out)
+            if d > np.pi:
+                d = 2.0 * np.pi - d
+            if d < best:
+                best = d
+                out[e] = speed[i]
+    return out
+
+
+@njit(cache=True)
+def _bearing(la1, lo1, la2, lo2):
+    """Initial bearing from point 1 to point 2, radians (degrees in)."""
+    p1, p2 = np.radians(la1), np.radians(la2)
+    dl = np.radians(lo2 - lo1)
+    return np.arctan2(np.sin(dl) * np.cos(p2), np.cos(p1) * np.sin(p2) - np.sin(p1) * np.cos(p2) * np.cos(dl))
+
+
+def _classes(graph) -> list[str]:
+    return list(graph.meta.get("road_classes") or [])
+
+
+def _class_mask(graph, names) -> np.ndarray:
+    """(E,) bool: the edges whose road class is one of ``names``."""
+    cls = _classes(graph)
+    ids = [k for k, c in enumerate(cls) if c in names]
+    rc = getattr(graph, "road_class", None)
+    if rc is None or not len(rc) or not ids:
+        return np.zeros(graph.indices.size, np.bool_)
+    return np.isin(np.asarray(rc), ids)
+
+
+def predecessor_speed_kmh(graph) -> np.ndarray:
+    """(E,) the speed (km/h) of the edge each edge is entered from: the in-edge of its tail node that continues it
+    most straight, the access legs and the edge's own reverse never; its own speed where there is none. Cached on
+    the graph (geometry and speeds only)."""
+    c = graph.__dict__.setdefault("_vega_planner_cache", {})
+    if "pred_speed" not in c:
+        from vega_core.planners.simulate import reversed_graph
+
+        rev = reversed_graph(graph)
+        c["pred_speed"] = _predecessor_speed(
+            graph.indptr, graph.indices, np.asarray(graph.edge_source, np.int64), rev.indptr,
+            np.asarray(rev.fwd_edge, np.int64), np.asarray(graph.lat_deg, np.float64),
+            np.asarray(graph.lon_deg, np.float64), np.asarray(graph.speed_kmh, np.float64),
+            _class_mask(graph, {ACCESS_CLASS}))
+    return c["pred_speed"]
+
+
+def speed_change_kwh(graph, vehicle) -> np.ndarray:
+    """(E,) battery energy (kWh, >= 0) each edge adds for the accelerations the module docstring lists."""
+    from vega_core.energy.physics import speed_change_loss_kwh
+
+    speed = np.asarray(graph.speed_kmh, np.float64)
+    access = _class_mask(graph, {ACCESS_CLASS})
+    out = np.asarray(speed_change_loss_kwh(vehicle, predecessor_speed_kmh(graph), speed), np.float64)
+    out[access] = 0.0
+    if access.any():  # a leg out of a station: from rest to the fastest road out of its attach point
+        src, dst = np.asarray(graph.edge_source, np.int64), np.asarray(graph.indices, np.int64)
+        road_out = np.zeros(graph.n_nodes)
+        np.maximum.at(road_out, src[~access], speed[~access])
+        leaving = access & np.asarray(graph.is_site_node, bool)[src]
+        out[leaving] = speed_change_loss_kwh(vehicle, 0.0, road_out[dst[leaving]])
+    urban = (speed <= URBAN_MAX_KMH) & _class_mask(graph, URBAN_CLASSES)
+    if urban.any():
+        stops = URBAN_STOPS_PER_KM * np.asarray(graph.length_km, np.float64)[urban]
+        out[urban] += stops * speed_change_loss_kwh(vehicle, 0.0, speed[urban])
+    return out
