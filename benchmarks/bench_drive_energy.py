@@ -4,7 +4,7 @@ logged drive against the battery energy the car measured, nothing fitted to them
 For every trip of ``driving/bmw_i3`` (47: TripA = summer, TripB = winter; each at its own logged ambient
 temperature): ``energy_kwh`` (the trace, sample by sample), ``segments_kwh`` (the drive cut into ~1 km pieces at
 their mean speed, as the planner prices edges) and ``measured_kwh`` (``-V x I`` integrated), from
-:func:`vega_core.energy.drive_energy.drive_energy`. Reports per trip and, overall / summer / winter, the median
+:func:`vega_core.drives.energy.drive_energy`. Reports per trip and, overall / summer / winter, the median
 and worst |error| of each against the measured energy, and the median signed error.
 
 Usage::
@@ -42,8 +42,8 @@ def main(argv=None) -> int:
 
     from rich.progress import track
 
+    from vega_core.drives.energy import drive_energy
     from vega_core.energy.climate import bmw_trip_files
-    from vega_core.energy.drive_energy import drive_energy
     from vega_core.paths import runs_dir
     from vega_core.planners.bench import machine_info
     from vega_core.vehicles.load import load_vehicle

@@ -11,7 +11,7 @@ import sys
 import numpy as np
 import pytest
 
-from vega_core.energy.drive_energy import drive_energy, read_plain_csv
+from vega_core.drives.energy import drive_energy, read_plain_csv
 from vega_core.vehicles.load import load_vehicle
 
 

@@ -26,6 +26,9 @@ EU_KEYS = (
     "tesla-model-y-long-range-awd-eu-2024",
 )
 
+#: sha256 of the 136 presets of the library before issue 27 (commit 9a191af), JSON sorted by key
+OLD_LIBRARY_SHA256 = "446c8534161b38d18b0f2cc3642c5a91f3a152b8cdc12dcf4142c5b15df564a5"
+
 
 @pytest.fixture(scope="module")
 def src(mirror):
@@ -136,17 +139,11 @@ def test_existing_vehicles_are_unchanged(records):
     i3s = records["bmw-i3s-120-ah-2020"]
     assert i3s["fit"]["epa_abc"] == [29.0, 0.297, 0.0178] and i3s["vehicle"]["m_kg"] == round(3375 * LB_KG, 1)
     assert load_vehicle("model3-pino").Cd == 0.235
-    # every old record is the same JSON text as the one it was (git HEAD's shipped file, when git has it)
-    import subprocess
-    from pathlib import Path
+    # every record of the library before issue 27 (136 EPA presets, commit 9a191af) is the same JSON as it was:
+    # their sha256, sorted by key, taken from that commit's assets/vehicles/library.json
+    import hashlib
 
-    repo = Path(__file__).resolve().parent.parent
-    r = subprocess.run(["git", "show", "HEAD:assets/vehicles/library.json"], capture_output=True, text=True,
-                       cwd=repo)
-    if r.returncode != 0:
-        pytest.skip("no git history to compare the shipped library with")
-    before = json.loads(r.stdout)["presets"]
-    if len(before) != 136:
-        pytest.skip("HEAD already has the issue 27 library")
-    for b in before:
-        assert json.dumps(records[b["key"]], sort_keys=True) == json.dumps(b, sort_keys=True), b["key"]
+    old = sorted((r for r in records.values() if "market" not in r and r["key"] != "bmw-i3-60-ah-2015"),
+                 key=lambda r: r["key"])
+    assert len(old) == 136
+    assert hashlib.sha256(json.dumps(old, sort_keys=True).encode()).hexdigest() == OLD_LIBRARY_SHA256

@@ -12,7 +12,7 @@ group          what                                            module
 ``pino``       train / estimate / convergence of the PINO       :mod:`vega_core.pino.cli`
 ``train``      train the VEGA policy (BC + PPO)                 :mod:`vega_core.rl.cli`
 ``vehicles``   the vehicle library: build, list, show, validate :mod:`vega_core.vehicles.cli`
-``energy``     the battery energy of a logged drive             :mod:`vega_core.energy.cli`
+``energy``     the battery energy of a logged drive             :mod:`vega_core.drives.cli`
 ``serve``      the route explorer web app                       :mod:`vega_viz.cli`
 =============  ==============================================  ==================================
 
@@ -52,7 +52,7 @@ COMMAND_MODULES = (
     "vega_core.pino.cli",
     "vega_core.rl.cli",
     "vega_core.vehicles.cli",
-    "vega_core.energy.cli",
+    "vega_core.drives.cli",
     "vega_viz.cli",
 )
 

@@ -92,12 +92,12 @@ def predecessor_speed_kmh(graph) -> np.ndarray:
     the graph (geometry and speeds only)."""
     c = graph.__dict__.setdefault("_vega_planner_cache", {})
     if "pred_speed" not in c:
-        from vega_core.planners.simulate import reversed_graph
-
-        rev = reversed_graph(graph)
+        rev_edge = np.argsort(graph.indices, kind="stable").astype(np.int64)  # in-edges of each node, in order
+        rev_ptr = np.zeros(graph.n_nodes + 1, np.int64)
+        np.cumsum(np.bincount(graph.indices, minlength=graph.n_nodes), out=rev_ptr[1:])
         c["pred_speed"] = _predecessor_speed(
-            graph.indptr, graph.indices, np.asarray(graph.edge_source, np.int64), rev.indptr,
-            np.asarray(rev.fwd_edge, np.int64), np.asarray(graph.lat_deg, np.float64),
+            graph.indptr, graph.indices, np.asarray(graph.edge_source, np.int64), rev_ptr, rev_edge,
+            np.asarray(graph.lat_deg, np.float64),
             np.asarray(graph.lon_deg, np.float64), np.asarray(graph.speed_kmh, np.float64),
             _class_mask(graph, {ACCESS_CLASS}))
     return c["pred_speed"]

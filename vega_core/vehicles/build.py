@@ -85,7 +85,7 @@ def generic_curve_shape(cp_rows: list[CpRow]) -> dict:
         if r.curve in seen:
             continue
         seen.add(r.curve)
-        pts = _clean_curve(r.curve)
+        pts = rules.clean_curve(r.curve)
         p = np.interp(soc, [s for s, _ in pts], [k for _, k in pts])
         shapes.append(p / p.max())
         ids.append(r.id)
@@ -94,14 +94,6 @@ def generic_curve_shape(cp_rows: list[CpRow]) -> dict:
     frac = np.median(np.array(shapes), axis=0)
     return {"soc_pct": [float(s) for s in soc], "fraction": [round(float(f), 4) for f in frac],
             "n_curves": len(shapes), "ids": ids}
-
-
-def _clean_curve(curve) -> tuple[tuple[float, float], ...]:
-    """Curve points sorted by SoC, one per SoC (the last power given there), SoC clipped to 0..100 %."""
-    by_soc: dict[float, float] = {}
-    for s, p in curve:
-        by_soc[min(max(float(s), 0.0), 100.0)] = max(float(p), 0.0)
-    return tuple(sorted(by_soc.items()))
 
 
 # ---------------------------------------------------------------------------- one preset
@@ -149,7 +141,7 @@ def build_preset(res: Resolved, generic: dict) -> dict:
     if cp is not None and cp.measured_curve:
         if cp.usable_kwh is None or cp.dc_max_kw is None:
             raise Refused(f"chargeprice record {cp.id} has a curve but no battery or DC maximum")
-        battery, dc_max, curve = cp.usable_kwh, cp.dc_max_kw, _clean_curve(cp.curve)
+        battery, dc_max, curve = cp.usable_kwh, cp.dc_max_kw, rules.clean_curve(cp.curve)
         kind = "measured"
         sources.append(_src(CP_SOURCE, CP_FILE, cp.id, f"{cp.brand} {cp.model} {cp.variant} ({cp.release_year})",
                             ["battery_kwh", "dc_max_kw", "charge_curve"]))

@@ -197,9 +197,7 @@ def build_eu_preset(d: EuDecision, src: Sources, rule: dict, generic: dict) -> d
         raise ValueError(f"{d.name}: {d.oed.describe()} gives no WLTP range or usable kWh to validate against")
     sources = []
     if cp is not None and cp.measured_curve and cp.usable_kwh is not None and cp.dc_max_kw is not None:
-        from vega_core.vehicles.build import _clean_curve
-
-        battery, dc_max, curve, kind = cp.usable_kwh, cp.dc_max_kw, _clean_curve(cp.curve), "measured"
+        battery, dc_max, curve, kind = cp.usable_kwh, cp.dc_max_kw, rules.clean_curve(cp.curve), "measured"
         sources.append({"source": CP_SOURCE, "file": CP_FILE, "row": cp.id,
                         "key": f"{cp.brand} {cp.model} {cp.variant} ({cp.release_year})",
                         "fields": ["battery_kwh", "dc_max_kw", "charge_curve"]})

@@ -106,3 +106,12 @@ def frontal_area_m2(width_mm: float, height_mm: float) -> float:
 GENERIC_CURVE_SOC = tuple(float(s) for s in range(0, 101, 5))
 #: chargeprice curves with a DC maximum below this are left out of the generic shape (motorbikes, old cars), kW
 GENERIC_CURVE_MIN_KW = 40.0
+
+
+def clean_curve(curve) -> tuple[tuple[float, float], ...]:
+    """DC curve points (SoC %, kW) sorted by SoC, one per SoC (the last power given there), SoC clipped to
+    0..100 %, power to >= 0 (the library's rule for every chargeprice curve)."""
+    by_soc: dict[float, float] = {}
+    for s, p in curve:
+        by_soc[min(max(float(s), 0.0), 100.0)] = max(float(p), 0.0)
+    return tuple(sorted(by_soc.items()))

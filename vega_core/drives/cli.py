@@ -1,5 +1,5 @@
 """``vega energy``: the battery energy of a logged drive, as the trace and as the planner prices it
-(:mod:`vega_core.energy.drive_energy`)."""
+(:mod:`vega_core.drives.energy`)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import json
 
 
 def _cmd_energy(args) -> int:
-    from vega_core.energy.drive_energy import drive_energy
+    from vega_core.drives.energy import drive_energy
     from vega_core.io import sanitize_json
 
     res = drive_energy(args.log, args.vehicle, ambient_c=args.ambient_c, vehicle_name=args.vehicle,
