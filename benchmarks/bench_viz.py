@@ -19,6 +19,11 @@ Reported per run and as medians over ``--repeat N`` runs (fresh server and brows
   ``client_s`` (``click_to_all_routes_s - click_to_sent_s``: the browser receiving and drawing);
 - ``sent_bytes`` by message type during the plan, and the load average (1 min) at the start and end of each run.
 
+Screenshots cover only the map box (``--map-box``, default :data:`MAP_BOX`): the canvas between the route panel
+and the control panel. Since 2026-12 the box starts right of the route panel (x = 452 CSS px, was 420: 20 px of
+the panel were in it, so panel content changing delayed the "two equal screenshots" check of
+``click_to_routes_s``); the record and its summary name the box used.
+
 Usage::
 
     VEGA_MIRROR=../shared/data nice .venv/bin/python benchmarks/bench_viz.py --region us --repeat 3 \\
@@ -46,9 +51,13 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-#: the map between the route panel (docked left once routes exist) and the control panel (right), below the
-#: notifications, in CSS pixels of the 1400 x 860 page: (x0, y0, x1, y1)
-MAP_BOX = (420, 160, 980, 860)
+#: the map between the route panel (docked left once routes exist, ``vega_viz.panels.ROUTE_PANEL_WIDTH_PX`` = 440
+#: px wide, plus a 12 px margin for its edge) and the control panel (right), below the notifications, in CSS
+#: pixels of the 1400 x 860 page: (x0, y0, x1, y1). Until 2026-12 the box began at x = 420, 20 px inside the route
+#: panel, so the panel's own content (the itinerary filling in) kept the "map stable" check waiting; pass
+#: ``--map-box 420,160,980,860`` to measure the old way.
+MAP_BOX = (452, 160, 980, 860)
+OLD_MAP_BOX = (420, 160, 980, 860)  #: the box before 2026-12 (it overlapped the route panel)
 #: pixels of a planner's colour (beyond those before the click) that count as its route drawn: routes run side by
 #: side, a few pixels apart at the overview, and the selected one (wider, on top) hides much of the others
 ROUTE_PX = 40
@@ -308,6 +317,11 @@ def markdown(rec: dict) -> str:
              f"{rec['renderer']}; host {rec['host']}, {rec['cpu_count']} cores; load average (1 min) "
              f"{f(med['load_avg_1min_at_start'])} at the start, {f(med['load_avg_1min_at_end'])} at the end "
              f"(medians); `uptime` at the start: {rec.get('uptime_start', '')}", "",
+             f"Map box polled (CSS px, x0,y0,x1,y1): {','.join(str(v) for v in rec.get('map_box') or [])}"
+             + (" (the route panel excluded; the box before 2026-12 was 420,160,980,860, 20 px inside the panel)"
+                if tuple(rec.get('map_box') or ()) == MAP_BOX else
+                " (the old box, 20 px inside the route panel)" if tuple(rec.get('map_box') or ()) == OLD_MAP_BOX
+                else ""), "",
              "| stage (s) | median | runs |", "|---|---:|---|"]
     for k in SUMMARY_KEYS:
         if k.startswith("load_avg"):

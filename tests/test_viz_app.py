@@ -16,7 +16,7 @@ from vega_core.planners.registry import PlannerInfo
 from vega_viz.app import ExplorerApp, ExplorerSession, timeline_state
 from vega_viz.lod import LodConfig, simplify_network, undirected_edges
 from vega_viz.panels import CUSTOM_TRIP, chart_data, compare_markdown
-from vega_viz.scene import MapFrame, RouteGeometry, class_ranks, ray_plane_hit, soc_ribbon
+from vega_viz.scene import ROAD_SHADES, MapFrame, RouteGeometry, class_ranks, ray_plane_hit, soc_ribbon
 
 viser = pytest.importorskip("viser")
 from viz_standin import LaeaProjection, grid_graph, toy_planner  # noqa: E402
@@ -75,6 +75,38 @@ def test_network_drawing_on_real_fr(fr_app):
     assert d.chargers.shape == (fr_app.graph.charger_node.size, 3) and d.chargers.shape[0] > 50
     pts = np.concatenate([s.reshape(-1, 3) for s, _, _ in d.levels])
     assert np.abs(pts[:, :2]).max() <= 51.0  # the region spans ~100 scene units, centred
+
+
+def test_network_is_lighter_zoomed_out(fr_app, server):
+    """A national or regional zoom draws the overview budget (motorways kept), zoomed in the full network."""
+    over, full = fr_app.network_levels
+    assert full is fr_app.drawing and full.n_segments <= LodConfig().max_segments < full.lod.n_input
+    assert over.n_segments <= LodConfig().overview_segments < full.n_segments and over.lod.cell_km > full.lod.cell_km
+    motorway = [s.shape[0] for s, rgb, _ in over.levels if rgb == ROAD_SHADES[0]]
+    assert motorway and motorway[0] > 0.4 * over.n_segments  # the motorways stay, on top (drawn last)
+    assert over.levels[-1][1] == ROAD_SHADES[0]
+    with pytest.raises(ValueError, match="overview_segments"):
+        LodConfig(overview_segments=0)
+    assert LodConfig(max_segments=3000).overview_budget == 3000
+    s = new_session(fr_app, server)
+    v = s.network_view
+    assert v.level == 0 and v.n_segments == over.n_segments  # the overview (no client: 80 units away)
+    d = LodConfig().overview_distance
+    s.on_camera(d * 0.95)  # within the hysteresis: unchanged
+    assert v.level == 0
+    s.on_camera(d * 0.5)
+    assert v.level == 1 and v.n_segments == full.n_segments
+    s.on_camera(d * 1.05)
+    assert v.level == 1
+    s.on_camera(d * 1.3)  # e.g. the framed view of a 700 km trip (~54 units)
+    assert v.level == 0
+
+
+def test_small_network_has_one_level(toy_app, server):
+    assert len(toy_app.network_levels) == 1
+    s = new_session(toy_app, server)
+    s.on_camera(5.0)
+    assert s.network_view.level == 0 and not s.network_view.update(200.0)
 
 
 # ------------------------------------------------------------------ picking

@@ -233,7 +233,7 @@ def test_dot_sizes_follow_the_zoom_by_levels():
     assert size_scale(REGIONAL_DISTANCE / 4) == 0.25 and size_scale(1e-6) == 1 / 64
     cls = power_class([30.0, 100.0, 300.0, 350.0])
     sc = Scene()
-    v = ChargerView(sc, np.zeros((4, 3)), cls)
+    v = ChargerView(sc, np.array([[0.0, 0, 0], [10, 0, 0], [20, 0, 0], [30, 0, 0]]), cls)  # (far apart: all drawn)
     assert v.update(70.0) and len(sc.clouds) == 3 and not v.update(60.0)  # drawn once; same level: nothing sent
     big = sc.handles["/chargers/kw250"]
     assert big.point_size == POWER_CLASSES[3].size and sc.clouds["/chargers/kw250"][0] == 2
@@ -288,3 +288,73 @@ def test_graph_without_networks_keeps_the_filter_off(server):
     stops = [r for r in s.itinerary() if r["kind"] == "stop"]
     assert stops and all(r["car_peak_kw"] is None and row_label(r).endswith(" min") for r in stops)
     toy.shutdown()
+
+
+# ------------------------------------------------------------------ level of detail of the sites
+def test_thin_points_keeps_the_most_powerful_site_per_cell():
+    from vega_viz.lod import grid_cells, points_near_polylines, thin_points
+
+    xy = np.array([[0.1, 0.1], [0.9, 0.2], [0.5, 0.5], [1.5, 0.5], [-0.5, 0.5], [5.0, 5.0]])
+    kw = np.array([50.0, 300.0, 300.0, 22.0, float("nan"), 0.0])
+    inv, n = grid_cells(xy, 1.0)
+    assert n == 4 and inv[0] == inv[1] == inv[2] and len({inv[0], inv[3], inv[4], inv[5]}) == 4
+    assert thin_points(xy, 1.0, kw).tolist() == [1, 3, 4, 5]  # 300 kW wins its cell (tie: the lower index)
+    assert thin_points(xy, 1.0, kw, keep=[0, 99]).tolist() == [0, 1, 3, 4, 5]
+    assert thin_points(xy, 0.0, kw).tolist() == list(range(6))  # no cell: every point
+    assert thin_points(xy[[0, 1, 2, 3, 5]], 100.0).tolist() == [0]  # (no priority: the first of the cell)
+    line = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 2.0]])
+    assert points_near_polylines(xy, [line], 0.3).tolist() == [0, 1]
+    assert points_near_polylines(xy, [line[:1], line], 0.55).tolist() == [0, 1, 2, 3]
+
+
+def test_overview_draws_a_bounded_set_with_every_class():
+    from vega_viz.power_classes import THIN_CELL_PX, thin_cell
+
+    assert thin_cell(REGIONAL_DISTANCE * 0.99) == 0.0 and thin_cell(float("nan")) == 0.0
+    assert thin_cell(70.0) == thin_cell(50.0) > 0.0  # the overview and a framed 700 km trip: one level
+    assert thin_cell(140.0) == 2 * thin_cell(70.0)
+    from vega_viz.lod import view_tolerance
+
+    for d in (30.0, 50.0, 70.0, 200.0):  # between half and the whole nominal cell
+        px = view_tolerance(d, 75.0, 860, THIN_CELL_PX)
+        assert px / 2 < thin_cell(d) <= px
+    rng = np.random.default_rng(0)
+    pts = np.column_stack([rng.uniform(-50, 50, (20000, 2)), np.zeros(20000)])
+    cls = power_class(rng.choice([0.0, 22.0, 100.0, 200.0, 300.0], 20000))
+    sc = Scene()
+    v = ChargerView(sc, pts, cls)
+    assert v.update(70.0) and v.cell > 0
+    cell = v.cell
+    assert len(v.drawn) <= (100 / cell + 1) ** 2 < 20000 and sum(n for n, _, _ in sc.clouds.values()) == len(v.drawn)
+    assert len(sc.clouds) == 5  # every class keeps its colour on the overview
+    v.update(REGIONAL_DISTANCE / 2)
+    assert v.cell == 0.0 and len(v.drawn) == 20000 and sum(n for n, _, _ in sc.clouds.values()) == 20000
+
+
+def test_framed_trip_draws_the_routes_sites_and_zoomed_in_every_site(app, server, fr_all):
+    s = session(app, server)
+    v = s.charger_view
+    n = fr_all.charger_node.size
+    assert v.cell > 0 and len(v.drawn) < 0.4 * n  # the overview (no client: 80 units away)
+    s.apply_preset("Paris → Toulouse")
+    assert s.request_plan(blocking=True) and "optimal" in s.geoms, (s.errors, s.messages)
+    framed = float(np.linalg.norm(np.subtract(*s.camera_pose())))
+    assert framed > REGIONAL_DISTANCE
+    s.on_camera(framed)
+    nodes = {int(st.node) for st in s.trips["optimal"].steps if st.action == "charge"}
+    stops = np.flatnonzero(np.isin(fr_all.charger_node, list(nodes)))
+    assert stops.size and set(stops.tolist()) <= set(v.drawn.tolist())  # every stop's site is on the map
+    near = s.route_chargers()
+    assert set(near.tolist()) <= set(v.drawn.tolist()) and near.size > stops.size
+    assert v.cell > 0 and len(v.drawn) < 0.45 * n, len(v.drawn)  # the framed view: thinned
+    # a click on a site drawn shows its card; a site left out at this zoom is never picked
+    hidden = np.setdiff1d(np.arange(n), v.drawn)
+    k = int(hidden[0])
+    card = s._charger_card(app.drawing.chargers[k, :2], 1e-6)
+    assert card is None
+    s.on_camera(REGIONAL_DISTANCE / 3)  # zoomed in: every site
+    assert v.cell == 0.0 and len(v.drawn) == n
+    assert s._charger_card(app.drawing.chargers[k, :2], 1e-6) is not None
+    s.on_camera(framed)
+    s._clear_routes()  # new trip: the routes' sites no longer forced
+    assert v.keep.size == 0 and len(v.drawn) < len(set(v.drawn.tolist()) | set(near.tolist()))

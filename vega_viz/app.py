@@ -3,8 +3,10 @@
 :class:`ExplorerApp` holds what all tabs share: the graph, its map frame, the simplified network drawing,
 the vehicles, the planners and the process-wide :class:`~vega_viz.plan_queue.PlanQueue` (``plan_workers``
 worker threads, default one per core, shared by all tabs; the planners of every job run in one shared pool of
-as many threads, so memory does not grow with the number of tabs). :meth:`ExplorerApp.attach` draws the
-network once on ``server.scene`` and wires the server's callbacks (a tab connects: its session, or the token
+as many threads, so memory does not grow with the number of tabs). :meth:`ExplorerApp.attach` sets up
+``server.scene`` (lights, the initial camera; each tab draws the network and the charging sites in its own scene,
+by its zoom: :class:`~vega_viz.scene.NetworkView`, :class:`~vega_viz.power_classes.ChargerView`) and wires the
+server's callbacks (a tab connects: its session, or the token
 gate first; disconnects; clicks the map); :meth:`ExplorerApp.serve` starts the server, :meth:`ExplorerApp.shutdown`
 stops it with everything the app started.
 
@@ -44,8 +46,7 @@ from vega_viz.scene import (
     GOAL_RGB,
     START_RGB,
     MapFrame,
-    build_network_drawing,
-    draw_network,
+    build_network_levels,
     ray_plane_hit,
 )
 from vega_viz.session import ExplorerSession
@@ -101,7 +102,11 @@ class ExplorerApp:
         node_xy_km = self.frame.xy_km(graph.lat_deg, graph.lon_deg)
         self.node_xy = node_xy_km / self.frame.km_per_unit
         self._tree = cKDTree(self.node_xy)
-        self.drawing = build_network_drawing(graph, self.frame, lod, node_xy_km=node_xy_km)
+        self.lod = lod or LodConfig()
+        #: the network's drawings, overview first (each tab swaps them by zoom: ``NetworkView``); ``drawing``: the
+        #: full detail (and the charging sites)
+        self.network_levels = build_network_levels(graph, self.frame, self.lod, node_xy_km=node_xy_km)
+        self.drawing = self.network_levels[-1]
         self.basemap, self.city_labels = _geography(graph, self.frame)
         if vehicles is None:
             vehicles = default_vehicles()
@@ -236,7 +241,7 @@ class ExplorerApp:
         cam.position = (0.0, -1.4, 70.0)  # north-up over the whole region (it spans ~100 units)
         cam.look_at = (0.0, 0.0, 0.0)
         cam.up = (0.0, 0.0, 1.0)
-        draw_network(server.scene, self.drawing, self.frame, chargers=False)  # (the sites: per tab, by zoom)
+        # (the network and the sites: per tab, by zoom)
         server.scene.add_light_ambient("/light", intensity=1.2)
 
         @server.on_client_connect

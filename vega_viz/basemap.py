@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from vega_viz.lod import point_segment_distance
+from vega_viz.lod import zoom_level as _zoom_level
 
 if TYPE_CHECKING:
     from vega_viz.scene import MapFrame
@@ -635,30 +636,8 @@ def basemap_legend() -> list[tuple[str, tuple[int, int, int], float, bool]]:
 # ---------------------------------------------------------------------------------------------- zoom, labels
 def zoom_level(camera_distance_units: float, thresholds: Sequence[float] = LABEL_ZOOM_DISTANCES,
                current: int | None = None, hysteresis: float = 0.1) -> int:
-    """Zoom level for a camera at this distance from its look-at point (scene units).
-
-    Level k + 1 starts below ``thresholds[k]`` (decreasing distances), so the overview (60-90 units away)
-    is level 0. With ``current``, the level changes only once the distance is ``hysteresis`` (relative)
-    past a threshold, so a camera resting near one does not flicker between levels.
-    """
-    d = float(camera_distance_units)
-    th = [float(t) for t in thresholds]
-    level = sum(d < t for t in th)
-    if current is None or level == current:
-        return level
-    cur = min(max(int(current), 0), len(th))
-    new = cur
-    if level > cur:  # zooming in: past each threshold by the margin
-        for k in range(cur, level):
-            if d >= th[k] * (1.0 - hysteresis):
-                break
-            new = k + 1
-    else:  # zooming out
-        for k in range(cur - 1, level - 1, -1):
-            if d < th[k] * (1.0 + hysteresis):
-                break
-            new = k
-    return new
+    """:func:`vega_viz.lod.zoom_level` with the city labels' thresholds by default."""
+    return _zoom_level(camera_distance_units, thresholds, current, hysteresis)
 
 
 def label_levels(xy_scene: np.ndarray, population: np.ndarray, names: Sequence[str] | None = None,

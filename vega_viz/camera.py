@@ -1,6 +1,6 @@
 """The tab's camera and view: zoom-dependent pick tolerance, framing the routes (north-up map or the 3D side
 view with the SoC ribbon), centring on a point, and what follows a camera move (markers keep their size on
-screen, routes and stop labels by zoom, the basemap's level of detail).
+screen, routes and stop labels by zoom, the basemap's and the charging sites' level of detail).
 
 :class:`CameraView` is that part of :class:`~vega_viz.session.ExplorerSession` (a mixin).
 """
@@ -60,14 +60,24 @@ class CameraView:
         d = self.camera_distance() if distance is None else float(distance)
         if self.geography is not None:
             self.geography.update(d)
-        if getattr(self, "charger_view", None) is not None:
-            self.charger_view.update(d)
+        if getattr(self, "network_view", None) is not None:  # the overview's network or the full one
+            self.network_view.update(d)
+        if getattr(self, "charger_view", None) is not None:  # dot sizes; thinned or every site
+            self.charger_view.update(d, float(np.degrees(self._camera_fov()[0])))
         if self.geoms and self._route_level(d) != self._route_tol:  # zoomed by 2x: the routes at that detail
             with self._atomic():
                 self._draw_routes(distance=d)
-        scale = float(np.clip(d / 80.0, 0.02, 3.0))
+        with self._atomic():
+            if self._rescale_markers(d):
+                self._draw_stop_points()
+                self._label_stops()
+
+    def _rescale_markers(self, distance: float) -> bool:
+        """Markers (start, goal, vehicle) sized for a camera ``distance`` units away (constant on screen); False
+        (nothing sent) when their size is within 15 % of that already."""
+        scale = float(np.clip(distance / 80.0, 0.02, 3.0))
         if abs(scale - self._marker_scale) / self._marker_scale < 0.15:
-            return
+            return False
         self._marker_scale = scale
         with self._atomic():
             for h in self._markers.values():
@@ -75,8 +85,7 @@ class CameraView:
                     h.scale = (scale, scale, scale)
                 except Exception:  # noqa: BLE001 - a node removed meanwhile
                     pass
-            self._draw_stop_points()
-            self._label_stops()
+        return True
 
     def _side(self) -> np.ndarray:
         """The horizontal unit vector towards a 3D camera: perpendicular to the trip's main direction, on its
@@ -122,16 +131,18 @@ class CameraView:
     def _camera_fov(self) -> tuple[float, float]:
         """(vertical field of view, rad; width / height) of the tab's canvas (viser's defaults without one).
 
-        While the route panel is hidden, the aspect is the one the canvas will have once it shows (it docks
-        left and narrows the canvas by its width)."""
+        While the route panel is hidden, and after it opened until the tab reports its narrower canvas, the aspect
+        is the one the canvas has with the panel (it docks left and narrows the canvas by its width)."""
         from vega_viz.panels import ROUTE_PANEL_WIDTH_PX
 
         cam = getattr(self.client, "camera", None)
         try:
             fov, aspect = float(cam.fov), float(cam.aspect)
             rp = self.panels.route_panel
-            if rp is not None and not rp.visible and self.geoms:
-                w, h = float(cam.image_width), float(cam.image_height)
+            w, h = float(cam.image_width), float(cam.image_height)
+            wide = getattr(self.panels, "wide_canvas_w", None)
+            if rp is not None and ((not rp.visible and self.geoms) or (rp.visible and wide is not None
+                                                                        and w >= wide - 0.5)):
                 if w > ROUTE_PANEL_WIDTH_PX + 200 and h > 0:
                     aspect = (w - ROUTE_PANEL_WIDTH_PX) / h
         except (AttributeError, AssertionError, TypeError, ValueError):  # (no camera state yet)

@@ -135,7 +135,8 @@ def _serve(args: argparse.Namespace) -> int:
         host = "localhost" if args.host in ("127.0.0.1", "localhost") else args.host
         d = app.drawing
         print(f"VEGA explorer for {args.region!r}: {app.graph.n_nodes:,} nodes, network drawn with "
-              f"{d.n_segments:,} of {d.lod.n_input:,} segments, {len(app.planners)} planner(s), "
+              f"{d.n_segments:,} of {d.lod.n_input:,} segments ({app.network_levels[0].n_segments:,} zoomed out), "
+              f"{len(app.planners)} planner(s), "
               f"ready in {time.perf_counter() - t0:.1f} s")
         q = app.queue
         print(f"Plan queue: {q.workers} worker(s), up to {q.max_pending} waiting" +

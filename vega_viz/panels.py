@@ -199,6 +199,8 @@ class Panels:
     networks_text: Any = None  #: the networks to use (or avoid), comma-separated; empty: every network
     networks_exclude: Any = None  #: "Avoid these networks" checkbox
     networks_info: Any = None  #: how many sites the filter keeps
+    quiet_route: bool = False  #: the panels set the route dropdown themselves (its callback does nothing)
+    wide_canvas_w: float | None = None  #: the tab's canvas width before the route panel opened (None: unknown)
 
     def planner_enabled(self, name: str) -> bool:
         box = self.enabled.get(name)
@@ -237,11 +239,17 @@ class Panels:
         names = list(session.geoms)
         self.compare.content = compare_markdown(session.trips, session.errors)
         if names:
-            self.route.options = tuple(names)
-            if self.route.value not in names:
-                self.route.value = names[0]
-            if session.selected in names and self.route.value != session.selected:
-                self.route.value = session.selected
+            # (the dropdown's callback would select the route again: a second timeline move and chart; the
+            # caller shows the selected route itself)
+            self.quiet_route = True
+            try:
+                self.route.options = tuple(names)
+                if self.route.value not in names:
+                    self.route.value = names[0]
+                if session.selected in names and self.route.value != session.selected:
+                    self.route.value = session.selected
+            finally:
+                self.quiet_route = False
             t_max = max(g.total_h for g in session.geoms.values())
             self.time.max = max(round(t_max, 2), 0.01)
             self.time.disabled = False
@@ -258,11 +266,25 @@ class Panels:
         if self.failures is not None:
             self.failures.content = "".join(f"\n- **{n}**: {msg}" for n, msg in bad.items()) if bad else ""
             self.failures.visible = bool(bad)
-        if self.route_panel is not None:
-            self.route_panel.visible = bool(names)
+        self.show_route_panel(bool(names), session)
         self.show_itinerary(session)
         if chart or not names:
             self.set_chart(session)
+
+    def show_route_panel(self, on: bool, session: TabSession | None = None) -> None:
+        """Show or hide the left-docked route panel. Opening it narrows the map's canvas: the canvas width the
+        tab reported before is kept in ``wide_canvas_w`` (the camera framing expects the narrower canvas until
+        the tab reports it; :meth:`~vega_viz.camera.CameraView._camera_fov`)."""
+        rp = self.route_panel
+        if rp is None or bool(rp.visible) == bool(on):
+            return
+        self.wide_canvas_w = None
+        if on:
+            try:
+                self.wide_canvas_w = float(session.client.camera.image_width)
+            except (AttributeError, AssertionError, TypeError, ValueError):  # (no client or no camera state yet)
+                self.wide_canvas_w = None
+        rp.visible = bool(on)
 
     def show_itinerary(self, session: TabSession) -> None:
         """One button per itinerary row of the selected route (a click seeks the timeline and the camera)."""
@@ -327,17 +349,35 @@ class Panels:
             self.elev_chart.series = tuple(series + tail)
             self.elev_chart.axes = axes
             self.chart_names = key
-        self.chart.data = (*data[:-1], *extra, data[-1])
+        _set_data(self.chart, (*data[:-1], *extra, data[-1]))
         self.chart.visible = True
         if rng is None:
             self.elev_chart.visible = False
         else:
-            self.elev_chart.scales = {"x": {"time": False}, "y": {"auto": False, "range": rng}}
-            self.elev_chart.data = chart_data(session.geoms, t_now, quantity="elev_m", cursor_range=rng)
+            scales = {"x": {"time": False}, "y": {"auto": False, "range": rng}}
+            if self.elev_chart.scales != scales:
+                self.elev_chart.scales = scales
+            _set_data(self.elev_chart, chart_data(session.geoms, t_now, quantity="elev_m", cursor_range=rng))
             self.elev_chart.visible = True
 
     def show_readout(self, planner: str, state: TimelineState | None) -> None:
         self.readout.content = readout_markdown(planner, state)
+
+
+def same_series(a, b) -> bool:
+    """Two uPlot data tuples hold the same series (NaN equal to NaN)."""
+    try:
+        return len(a) == len(b) and all(np.shape(x) == np.shape(y) and np.array_equal(x, y, equal_nan=True)
+                                        for x, y in zip(a, b, strict=True))
+    except (TypeError, ValueError):
+        return False
+
+
+def _set_data(chart, data) -> None:
+    """Send a chart's data only when it changed (viser resends a tuple of arrays on every assignment: tens of
+    KB a chart, re-rendered by the tab)."""
+    if not same_series(chart.data, data):
+        chart.data = data
 
 
 def legend_html(app) -> str:
@@ -530,6 +570,6 @@ def build_panels(gui, session: TabSession) -> Panels:
     for box in enabled.values():
         box.on_update(lambda _e: session.settings_changed())
     time.on_update(lambda _e: session.on_time(time.value))
-    route.on_update(lambda _e: session.select_route(route.value))
+    route.on_update(lambda _e: panels.quiet_route or session.select_route(route.value))
     export.on_click(lambda _e: session.download(export_format.value))
     return panels

@@ -16,6 +16,8 @@ from concurrent.futures import as_completed
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
 from vega_core.planners.trip import PlanOptions, Trip
 from vega_viz.plan_queue import QueueRefused
 from vega_viz.scene import RouteGeometry
@@ -146,6 +148,10 @@ class PlanRunner:
                 return
             job.state = "running"
         self.panels.set_planning(True, 0.0, "Planning …")
+        # the route panel opens now (it narrows the map): the tab resizes its canvas, and renders the map at the
+        # new size, while the planners run, not after the routes arrived (each frame of a software-rendered map
+        # takes a large part of a second)
+        self.panels.show_route_panel(True, self)
         trips: dict[str, Trip] = {}
         errors: dict[str, str] = {}
         names = job.names
@@ -201,20 +207,30 @@ class PlanRunner:
                     msg = ("**No route**: " + "; ".join(f"**{n}**: {r}" for n, r in bad.items())) if bad \
                         else "**No route.**"
                 self.panels.set_planning(True, 1.0, f"Drawing {len(self.geoms)} route(s) …")
-                with self._atomic():  # the browser applies routes and camera in one go ...
+                with self._atomic():  # the browser applies routes, markers and camera in one go (one frame) ...
                     self._remove_vehicle()  # never a pin of the last routes (e.g. when every planner failed)
-                    self._draw_routes(self.camera_pose())
+                    pose = self.camera_pose()
+                    if pose is not None and self.client is not None:  # markers sized for the framed view at once
+                        self._rescale_markers(float(np.linalg.norm(pose[0] - pose[1])))  # (not redrawn after)
+                    self._keep_route_chargers()  # (drawn with the framed view's sites, below)
+                    self._draw_routes(pose)
                     self.frame_routes()
-                if self.client is not None:
-                    self.client.flush()  # ... before the panels (charts, itinerary: heavy DOM work in the tab)
-                with self._atomic():
-                    self.panels.show_results(self, chart=False)  # (the chart once, with the timeline below)
+                    self._show_route_chargers(None if pose is None else float(np.linalg.norm(pose[0] - pose[1])))
                     self.panels.good["time"] = 0.0
                     self._quiet_time = True
                     try:
                         self.panels.time.value = 0.0
                     finally:
                         self._quiet_time = False
+                    st = self.state(t_h=0.0)  # the vehicle at the start (the chart comes with the panels)
+                    if st is not None:
+                        self._move_vehicle(float(st.xy[0]), float(st.xy[1]),
+                                           st.soc_pct * self.app.frame.units_per_pct if self.view_3d else 0.0,
+                                           f"{st.soc_pct:.0f} %")
+                if self.client is not None:
+                    self.client.flush()  # ... before the panels (charts, itinerary: heavy DOM work in the tab)
+                with self._atomic():
+                    self.panels.show_results(self, chart=False)  # (the chart once, with the timeline below)
                     self.set_time(0.0)
                 if self.client is not None:
                     self.client.flush()  # "Planned" only once the routes have left for the browser
@@ -225,10 +241,15 @@ class PlanRunner:
                 self.timings["total_s"] = time.perf_counter() - t_job
                 self.timings["request_to_routes_s"] = time.perf_counter() - job.t_request
             else:
+                self.panels.show_route_panel(bool(self.geoms), self)
                 self.panels.set_planning(False, 0.0, "Trip changed while planning: results discarded. " + self.prompt())
         except Exception as exc:  # keep the tab usable whatever happens
             self.panels.set_planning(False, 0.0, f"Plan failed: {exc}")
             self.notify("Plan failed", str(exc), error=True)
+            try:
+                self.panels.show_route_panel(bool(self.geoms), self)
+            except Exception:  # noqa: BLE001 - the tab may have closed
+                pass
         finally:
             with self._lock:
                 job.state = "done"

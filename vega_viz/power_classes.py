@@ -8,6 +8,12 @@ units across the canvas) a dot is 1-4 px and the classes read as density along t
 region (:data:`REGIONAL_DISTANCE` units away) the bigger, brighter dots of the high-power sites stand out at 3-7 px,
 and closer still the dots shrink in scene units by powers of two so they stay that size on screen (never blobs
 over a city). A site of unknown power (0 kW in its list) is its own class, drawn only where there is one.
+
+Level of detail: from :data:`REGIONAL_DISTANCE` out (a region or the whole country on the canvas) the view draws
+a thinned set, the most powerful site of every grid cell of about ten screen pixels (:func:`thin_cell`, on the
+network drawing's grid: :func:`~vega_viz.lod.thin_points`), so every class keeps its colour and size, the dense
+corridors still read as such and the fast sites stand out; the sites of the planned routes' stops and those along
+the routes are always drawn. Nearer, every site is drawn. The legend counts every site of each class.
 """
 
 from __future__ import annotations
@@ -93,10 +99,34 @@ def size_scale(camera_distance_units: float) -> float:
     return float(max(2.0 ** np.round(np.log2(max(d, 1e-9) / REGIONAL_DISTANCE)), 1.0 / 64.0))
 
 
+#: charging-site thinning at a regional or national zoom (camera :data:`REGIONAL_DISTANCE` or farther): one site per
+#: grid cell of about this many screen pixels (rounded down to a level :data:`THIN_BASE_UNITS` times a power of two,
+#: so 5-10 px, and a zoom redraws only when the level changes)
+THIN_CELL_PX = 10.0
+THIN_BASE_UNITS = 0.1  #: the cell levels' base, scene units
+
+
+def thin_cell(camera_distance_units: float, fov_deg: float = 75.0, viewport_px: int = 860) -> float:
+    """Grid cell (scene units) of the charging sites drawn for a camera this far from what it looks at: 0 (every
+    site) nearer than :data:`REGIONAL_DISTANCE`, where dots shrink to keep their size on screen; from there out,
+    :data:`THIN_CELL_PX` pixels (:func:`~vega_viz.lod.view_tolerance`) rounded down to a level
+    (:func:`~vega_viz.lod.tolerance_level`, the route drawing's zoom levels)."""
+    from vega_viz.lod import tolerance_level, view_tolerance
+
+    d = float(camera_distance_units)
+    if not np.isfinite(d) or d < REGIONAL_DISTANCE:
+        return 0.0
+    return tolerance_level(view_tolerance(d, fov_deg, viewport_px, THIN_CELL_PX), THIN_BASE_UNITS)
+
+
 class ChargerView:
     """One scene's charging sites: a point cloud per power class under ``/chargers`` (a handful of draw calls
     for thousands of sites), whose dot size follows the camera's distance (:func:`size_scale`; only the clouds'
-    ``point_size`` changes, the points are sent once).
+    ``point_size`` changes) and whose sites are thinned at a regional or national zoom (:func:`thin_cell`): the
+    most powerful site of every cell of ~10 px (:func:`~vega_viz.lod.thin_points`, so the power classes' colours
+    and the corridors' density still read), plus the sites in :meth:`set_keep` (the planned routes' stops and the
+    sites along them), always. Nearer than :data:`REGIONAL_DISTANCE` every site is drawn. A software renderer
+    pays for every dot in every frame: France's 6,071 sites cost ~150 ms a frame; thinned, ~1,300 of them.
 
     Parameters
     ----------
@@ -106,26 +136,70 @@ class ChargerView:
         Site positions, scene units (``NetworkDrawing.chargers``).
     classes : (C,) int
         :func:`power_class` of each site.
+    priority : (C,) float, optional
+        Which site of a cell is drawn when thinned (highest first; default the power class, then the lower index):
+        the rated kW (``NetworkDrawing.charger_kw``).
     """
 
-    def __init__(self, scene, points: np.ndarray, classes: np.ndarray) -> None:
+    def __init__(self, scene, points: np.ndarray, classes: np.ndarray, priority: np.ndarray | None = None) -> None:
         self.scene = scene
         self.scale: float | None = None
+        self.cell: float | None = None  #: grid cell of the sites drawn (0: every site); None before the first draw
         self.handles: dict[str, tuple[PowerClass, object]] = {}
-        self._groups = class_points(points, classes)
+        self.points = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+        self.classes = np.asarray(classes).reshape(-1)
+        if self.classes.shape[0] != self.points.shape[0]:
+            raise ValueError(f"{self.points.shape[0]} sites but {self.classes.shape[0]} power classes")
+        pr = self.classes.astype(np.float64) if priority is None else np.asarray(priority, np.float64).reshape(-1)
+        self.priority = pr
+        self.keep = np.zeros(0, dtype=np.int64)  #: sites always drawn (the routes' stops and the sites along them)
+        self.drawn = np.arange(self.points.shape[0], dtype=np.int64)  #: indices of the sites drawn now
+        self._thinned: dict[float, np.ndarray] = {}  #: cell -> its thinned sites (without ``keep``)
+        self._dirty = False  #: ``keep`` changed since the last draw
+        self._groups = class_points(self.points, self.classes)
 
-    def update(self, camera_distance_units: float) -> bool:
-        """Draw the sites (first call) or resize their dots for this camera distance; True when anything changed."""
-        s = size_scale(camera_distance_units)
-        if s == self.scale and self.handles:
+    def selection(self, cell: float) -> np.ndarray:
+        """The sites drawn with grid ``cell`` (0: all): the thinned set plus :attr:`keep`, increasing."""
+        n = self.points.shape[0]
+        if not cell > 0.0:
+            return np.arange(n, dtype=np.int64)
+        if cell not in self._thinned:
+            from vega_viz.lod import thin_points
+
+            self._thinned[cell] = thin_points(self.points[:, :2], cell, self.priority)
+        sel = self._thinned[cell]
+        return np.union1d(sel, self.keep).astype(np.int64) if self.keep.size else sel
+
+    def set_keep(self, indices) -> bool:
+        """Sites always drawn, whatever the zoom (e.g. the planned routes' stops and the sites along them); they
+        show with the next :meth:`update`. True when the set changed."""
+        kk = np.unique(np.asarray(indices, dtype=np.int64).reshape(-1))
+        kk = kk[(kk >= 0) & (kk < self.points.shape[0])]
+        if np.array_equal(kk, self.keep):
             return False
+        self.keep = kk
+        self._dirty = True
+        return True
+
+    def update(self, camera_distance_units: float, fov_deg: float = 75.0) -> bool:
+        """Draw the sites for this camera distance (first call, a new thinning level or a new :attr:`keep`) or
+        resize their dots; True when anything changed (False: nothing sent)."""
+        s = size_scale(camera_distance_units)
+        cell = thin_cell(camera_distance_units, fov_deg)
+        redraw = not self.handles or cell != self.cell or (self._dirty and cell > 0.0)
+        if not redraw and s == self.scale:
+            return False
+        if redraw:
+            sel = self.selection(cell)
+            if self.handles and np.array_equal(sel, self.drawn):  # the same sites: at most a resize
+                self.cell, self._dirty = cell, False
+                redraw = False
+                if s == self.scale:
+                    return False
         self.scale = s
-        if not self.handles:
-            for cls, pts in self._groups:
-                name = f"/chargers/{cls.key}"
-                self.handles[name] = (cls, self.scene.add_point_cloud(name, pts, cls.rgb, point_size=cls.size * s,
-                                                                      point_shape="circle", point_shading="flat"))
-            return bool(self.handles)
+        if redraw:
+            self._draw(cell, sel)
+            return True
         for cls, h in self.handles.values():
             try:
                 h.point_size = cls.size * s
@@ -133,11 +207,28 @@ class ChargerView:
                 pass
         return True
 
+    def _draw(self, cell: float, sel: np.ndarray) -> None:
+        self.cell, self.drawn, self._dirty = cell, sel, False
+        mask = np.zeros(self.points.shape[0], dtype=bool)
+        mask[sel] = True
+        for i in (-1, *range(len(POWER_CLASSES))):
+            cls = class_of(i)
+            name = f"/chargers/{cls.key}"
+            m = mask & (self.classes == i)
+            if not m.any():
+                old = self.handles.pop(name, None)
+                if old is not None:
+                    old[1].remove()
+                continue
+            self.handles[name] = (cls, self.scene.add_point_cloud(
+                name, np.ascontiguousarray(self.points[m]), cls.rgb, point_size=cls.size * self.scale,
+                point_shape="circle", point_shading="flat"))
+
     def remove(self) -> None:
         for _, h in self.handles.values():
             h.remove()
         self.handles.clear()
-        self.scale = None
+        self.scale = self.cell = None
 
 
-__all__ = ["POWER_CLASSES", "REGIONAL_DISTANCE", "ChargerView", "size_scale", "UNRATED", "PowerClass", "class_counts", "class_of", "class_points", "power_class"]
+__all__ = ["POWER_CLASSES", "REGIONAL_DISTANCE", "THIN_BASE_UNITS", "THIN_CELL_PX", "ChargerView", "size_scale", "thin_cell", "UNRATED", "PowerClass", "class_counts", "class_of", "class_points", "power_class"]

@@ -14,6 +14,7 @@ from contextlib import contextmanager, nullcontext
 
 import numpy as np
 
+from vega_viz.lod import points_near_polylines
 from vega_viz.scene import (
     GOAL_RGB,
     ROUTE_SPACING_UNITS,
@@ -28,6 +29,9 @@ from vega_viz.scene import (
     route_tolerance,
     soc_ribbon,
 )
+
+#: charging sites this close to a planned route (km) are drawn at every zoom, as are the routes' stops
+ROUTE_CHARGER_KM = 3.0
 
 _SCENE_LOCKS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 _SCENE_LOCKS_GUARD = threading.Lock()
@@ -115,8 +119,39 @@ class RouteDrawing:
             self.scene.remove_by_name("/trip/ribbon")
             self.scene.remove_by_name("/trip/stops")
             self._remove_vehicle()
+            self._keep_route_chargers()
+            self._show_route_chargers()
         self.panels.show_results(self)
         self.panels.show_readout("", None)
+
+    def route_chargers(self) -> np.ndarray:
+        """Indices of the charging sites of the planned routes: every stop's site and the sites within
+        :data:`ROUTE_CHARGER_KM` of a route (drawn at every zoom: :meth:`ChargerView.set_keep
+        <vega_viz.power_classes.ChargerView.set_keep>`); empty without routes."""
+        view = getattr(self, "charger_view", None)
+        if view is None or not self.geoms:
+            return np.zeros(0, dtype=np.int64)
+        nodes = [int(s.node) for n in self.geoms for s in self.trips[n].steps if s.action == "charge"]
+        g = self.app.graph
+        stops = np.flatnonzero(np.isin(np.asarray(g.charger_node), nodes)) if nodes else np.zeros(0, np.int64)
+        stops = stops[stops < view.points.shape[0]]
+        near = points_near_polylines(view.points[:, :2], [geom.xy for geom in self.geoms.values()],
+                                     ROUTE_CHARGER_KM / self.app.frame.km_per_unit)
+        return np.union1d(stops, near).astype(np.int64)
+
+    def _keep_route_chargers(self) -> None:
+        """Mark the routes' sites (:meth:`route_chargers`) to be drawn at every zoom (shown by the next update)."""
+        view = getattr(self, "charger_view", None)
+        if view is not None:
+            view.set_keep(self.route_chargers())
+
+    def _show_route_chargers(self, distance: float | None = None) -> None:
+        """Draw the sites for the camera ``distance`` (default the tab's now) if they changed (e.g. the routes'
+        sites after a plan, where the camera did not move)."""
+        view = getattr(self, "charger_view", None)
+        if view is not None:
+            d = self.camera_distance() if distance is None else float(distance)
+            view.update(d, float(np.degrees(self._camera_fov()[0])))
 
     def _route_level(self, distance: float) -> float:
         """Route tolerance level (scene units) for a camera ``distance`` units away: about half a pixel."""

@@ -7,8 +7,8 @@ Scene conventions
   about :data:`MAP_SPAN_UNITS` units (cameras and marker sizes then work for the US and for France).
 - Height is SoC: a route's ribbon rises to ``soc_pct * MapFrame.units_per_pct`` above the map, with the
   80 % charge cap and the 0 % floor drawn alongside.
-- The network is shared by all browser tabs (``server.scene``); trips live in each tab's own
-  ``client.scene`` under ``/trip``.
+- Each browser tab draws the network in its own ``client.scene`` (:class:`NetworkView`: a lighter copy at a
+  national or regional zoom, the full budget zoomed in); trips live there too, under ``/trip``.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from vega_viz.lod import (
     simplify_polyline,
     tolerance_level,
     view_tolerance,
+    zoom_level,
 )
 
 if TYPE_CHECKING:
@@ -162,13 +163,15 @@ def class_ranks(names: list[str], speed_kmh: dict[str, float] | None = None) -> 
 
 @dataclass
 class NetworkDrawing:
-    """The network as drawn: per shade level, the (S, 2, 3) scene segments, plus charger points and their power
-    classes (:func:`vega_viz.power_classes.power_class`: -1 unrated; None: every site one class)."""
+    """The network as drawn: per shade level, the (S, 2, 3) scene segments, plus charger points, their power
+    classes (:func:`vega_viz.power_classes.power_class`: -1 unrated; None: every site one class) and rated kW (0
+    where unknown; which site of a cell the thinned overview draws)."""
 
     levels: list[tuple[np.ndarray, tuple[int, int, int], float]]
     chargers: np.ndarray  # (C, 3)
     lod: NetworkLod
     charger_class: np.ndarray | None = None  # (C,) int
+    charger_kw: np.ndarray | None = None  # (C,) float
 
     @property
     def n_segments(self) -> int:
@@ -207,7 +210,7 @@ def build_network_drawing(graph: RoadGraph, frame: MapFrame, lod: LodConfig | No
         else np.zeros((0, 3))
     kw = np.asarray(graph.charger_kw, np.float64) if graph.charger_kw.size == chargers.shape[0] \
         else np.zeros(chargers.shape[0])
-    return NetworkDrawing(levels, chargers, net, power_class(kw))
+    return NetworkDrawing(levels, chargers, net, power_class(kw), np.nan_to_num(kw, nan=0.0))
 
 
 def draw_network(scene, drawing: NetworkDrawing, frame: MapFrame, chargers: bool = True) -> list[str]:
@@ -230,6 +233,61 @@ def draw_network(scene, drawing: NetworkDrawing, frame: MapFrame, chargers: bool
         scene.add_point_cloud(name, pts, cls.rgb, point_size=cls.size, point_shape="circle", point_shading="flat")
         names.append(name)
     return names
+
+
+def build_network_levels(graph: RoadGraph, frame: MapFrame, lod: LodConfig | None = None,
+                         node_xy_km: np.ndarray | None = None) -> list[NetworkDrawing]:
+    """The network's drawings from the overview to full detail: ``[overview, full]`` (``lod.overview_budget`` and
+    ``lod.max_segments`` segments), or ``[full]`` alone where the full drawing fits the overview's budget."""
+    cfg = lod or LodConfig()
+    xy = frame.xy_km(graph.lat_deg, graph.lon_deg) if node_xy_km is None else node_xy_km
+    full = build_network_drawing(graph, frame, cfg, node_xy_km=xy)
+    if full.n_segments <= cfg.overview_budget:
+        return [full]
+    from dataclasses import replace
+
+    over = build_network_drawing(graph, frame, replace(cfg, max_segments=cfg.overview_budget), node_xy_km=xy)
+    return [over, full]
+
+
+class NetworkView:
+    """One scene's road network (``/network``), swapped between the overview and the full drawing as its camera
+    moves (level k + 1 below ``zoom_distances[k]``, with hysteresis: :func:`~vega_viz.lod.zoom_level`); a software
+    renderer pays for every segment in every frame, and at a national zoom half the segments look the same.
+
+    Parameters
+    ----------
+    scene : viser ``SceneApi``
+        Typically a tab's ``client.scene``.
+    frame : MapFrame
+    drawings : list of NetworkDrawing
+        Coarsest first (:func:`build_network_levels`).
+    zoom_distances : tuple of float
+        ``len(drawings) - 1`` camera distances, decreasing (``(LodConfig.overview_distance,)``).
+    """
+
+    def __init__(self, scene, frame: MapFrame, drawings: list[NetworkDrawing], zoom_distances=()) -> None:
+        if not drawings:
+            raise ValueError("NetworkView needs at least one drawing")
+        self.scene, self.frame, self.drawings = scene, frame, list(drawings)
+        self.zoom_distances = tuple(float(d) for d in zoom_distances)[: len(self.drawings) - 1]
+        self.level: int | None = None
+
+    @property
+    def n_segments(self) -> int:
+        """Segments drawn now (0 before the first :meth:`update`)."""
+        return 0 if self.level is None else self.drawings[self.level].n_segments
+
+    def update(self, camera_distance_units: float) -> bool:
+        """Draw the level for this camera distance; True when it changed (False: nothing sent)."""
+        lvl = min(zoom_level(camera_distance_units, self.zoom_distances, self.level), len(self.drawings) - 1)
+        if lvl == self.level:
+            return False
+        if self.level is not None:
+            self.scene.remove_by_name("/network")
+        draw_network(self.scene, self.drawings[lvl], self.frame, chargers=False)
+        self.level = lvl
+        return True
 
 
 # ---------------------------------------------------------------------------- routes
@@ -455,7 +513,7 @@ class RouteLevels:
 
 
 __all__ = ["CHARGER_RGB", "MAP_SPAN_UNITS", "ROUTE_SPACING_UNITS", "ROUTE_THICKNESS_PX", "ROUTE_TOL_UNITS",
-           "MapFrame", "NetworkDrawing", "RibbonMesh", "RouteGeometry", "RouteLevels", "build_network_drawing",
-           "cap_lines", "class_ranks", "dash_segments", "draw_network", "offset_polyline", "planner_color",
+           "MapFrame", "NetworkDrawing", "NetworkView", "RibbonMesh", "RouteGeometry", "RouteLevels", "build_network_drawing",
+           "build_network_levels", "cap_lines", "class_ranks", "dash_segments", "draw_network", "offset_polyline", "planner_color",
            "polyline_deviation", "ray_plane_hit", "route_lod", "route_segments", "route_tolerance",
            "simplify_polyline", "soc_ribbon", "stop_points", "view_tolerance"]

@@ -82,11 +82,21 @@ class ExplorerSession(TripInputs, ChargerSettings, PlanRunner, CameraView, Route
         self.panels = build_panels(gui, self)
         from vega_viz.power_classes import ChargerView
 
-        #: the charging sites by power class, dots sized by this tab's zoom
+        #: the charging sites by power class, dots sized (and, at a regional zoom, thinned) by this tab's zoom
         self.charger_view = ChargerView(scene, app.drawing.chargers, app.drawing.charger_class
                                         if app.drawing.charger_class is not None
-                                        else np.full(app.drawing.chargers.shape[0], 2))
-        self.charger_view.update(self.camera_distance())
+                                        else np.full(app.drawing.chargers.shape[0], 2),
+                                        priority=app.drawing.charger_kw)
+        self.charger_view.update(self.camera_distance(), float(np.degrees(self._camera_fov()[0])))
+        from vega_viz.scene import NetworkView
+
+        #: the road network, lighter at a national or regional zoom (swapped by this tab's zoom)
+        self.network_view = None
+        if getattr(app, "network_levels", None):
+            lod = getattr(app, "lod", None)
+            self.network_view = NetworkView(scene, app.frame, app.network_levels,
+                                            (lod.overview_distance,) if lod is not None else ())
+            self.network_view.update(self.camera_distance())
         self.geography = None  #: coastlines, borders, city labels (swapped by zoom, per tab)
         if app.basemap is not None:
             from vega_viz.basemap import BasemapView

@@ -88,11 +88,14 @@ class TripInputs:
         """A click within ``tol`` of a charger: show its card (name, stalls, kW) on the map and in a
         notification. Returns the card (None when no charger is that close)."""
         pts = self.app.drawing.chargers
-        if not pts.shape[0]:
+        view = getattr(self, "charger_view", None)
+        cand = view.drawn if view is not None and view.drawn.size else np.arange(pts.shape[0])
+        if not pts.shape[0] or not cand.size:
             return None
-        d = np.hypot(pts[:, 0] - xy[0], pts[:, 1] - xy[1])
-        k = int(np.argmin(d))
-        if d[k] > tol:
+        d = np.hypot(pts[cand, 0] - xy[0], pts[cand, 1] - xy[1])  # (only the sites on the map at this zoom)
+        j = int(np.argmin(d))
+        k = int(cand[j])
+        if d[j] > tol:
             self.scene.remove_by_name("/trip/charger_card")
             return None
         card = self.app.charger_card(k)
