@@ -236,3 +236,17 @@ def test_click_far_from_roads_and_goal_on_start_are_refused(app, server):
     assert s.start.node == 5 and s.goal is None
     x9, y9 = app.node_xy[9]
     assert s.click_ray((x9, y9, 30.0), (0.0, 0.0, -1.0)) == 9 and s.goal.node == 9
+
+
+def test_settings_carry_payload_battery_health_and_speed_factor():
+    """Issue 27: the explorer's Settings give the payload, the battery health and the speed factor to the plan
+    (the same PlanOptions fields as the CLI), clamped to the ranges the options accept."""
+    from vega_viz.settings import KNOBS, clamp, plan_options
+
+    by = {k.key: k for k in KNOBS}
+    assert {"payload_kg", "battery_health_pct", "speed_factor"} <= set(by)
+    o = plan_options({"payload_kg": 250.0, "battery_health_pct": 90.0, "speed_factor": 0.9})
+    assert (o.payload_kg, o.battery_health_pct, o.speed_factor) == (250.0, 90.0, 0.9)
+    assert clamp(by["payload_kg"], 5000)[0] == by["payload_kg"].hi == 2000.0
+    assert clamp(by["battery_health_pct"], 20)[0] == 50.0 and clamp(by["speed_factor"], 3)[0] == 1.5
+    assert plan_options({}).payload_kg == 0.0 and plan_options({}, paper=True).speed_factor == 1.0

@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from vega_core.planners.options import BATTERY_HEALTH_RANGE_PCT, PAYLOAD_MAX_KG
+from vega_core.planners.speed_view import SPEED_FACTOR_RANGE
 from vega_core.planners.trip import AMBIENT_RANGE_C, PlanOptions
 
 
@@ -46,6 +48,12 @@ KNOBS: tuple[Knob, ...] = (
     Knob("charge_cap_pct", "Charge cap (%)", 50.0, 100.0, 1.0, "Charge at most to this SoC at a stop"),
     Knob("stop_overhead_min", "Per-stop overhead (min)", 0.0, 60.0, 1.0,
          "Minutes added to every charging stop (parking, plugging in, paying)"),
+    Knob("payload_kg", "Payload (kg)", 0.0, PAYLOAD_MAX_KG, 10.0,
+         "People and cargo on board, added to the car's mass (more energy on every climb and acceleration)"),
+    Knob("battery_health_pct", "Battery health (%)", BATTERY_HEALTH_RANGE_PCT[0], BATTERY_HEALTH_RANGE_PCT[1], 1.0,
+         "Usable battery capacity left, % of new: a worn battery holds less, so more stops"),
+    Knob("speed_factor", "Speed factor", SPEED_FACTOR_RANGE[0], SPEED_FACTOR_RANGE[1], 0.05,
+         "Drive every road at this multiple of its speed (0.9: 10 % slower); time and energy both follow"),
 )
 #: the least rated power of the sites a plan may charge at (the Settings' charger filter; 0: every site)
 MIN_KW_KNOB = Knob("min_kw", "Min site power (kW)", 0.0, 400.0, 10.0,
