@@ -10,8 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from vega_core.planners.options import BATTERY_HEALTH_RANGE_PCT, PAYLOAD_MAX_KG
-from vega_core.planners.speed_view import SPEED_FACTOR_RANGE
+from vega_core.planners.options import BATTERY_HEALTH_RANGE_PCT, PAYLOAD_MAX_KG, SPEED_FACTOR_RANGE
 from vega_core.planners.trip import AMBIENT_RANGE_C, PlanOptions
 
 

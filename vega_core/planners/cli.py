@@ -12,8 +12,12 @@ from vega_core import REGION_NAMES
 def _add_options(p: argparse.ArgumentParser) -> None:
     """Trip options; every default is :class:`~vega_core.planners.trip.PlanOptions`' (shown in ``--help``)."""
     from vega_core.io import finite_float
-    from vega_core.planners.options import BATTERY_HEALTH_RANGE_PCT, PAYLOAD_MAX_KG, PlanOptions
-    from vega_core.planners.speed_view import SPEED_FACTOR_RANGE
+    from vega_core.planners.options import (
+        BATTERY_HEALTH_RANGE_PCT,
+        PAYLOAD_MAX_KG,
+        SPEED_FACTOR_RANGE,
+        PlanOptions,
+    )
 
     d, pp = PlanOptions(), PlanOptions.paper()
     p.add_argument("--soc", type=finite_float, default=None,

@@ -38,6 +38,10 @@ AMBIENT_RANGE_C = (-40.0, 55.0)
 PAYLOAD_MAX_KG = 2000.0
 #: the battery health (usable capacity, % of new) a trip may give
 BATTERY_HEALTH_RANGE_PCT = (50.0, 100.0)
+#: the speed factors a trip may give (ABRP offers about this range; :mod:`vega_core.planners.speed_view`)
+SPEED_FACTOR_RANGE = (0.5, 1.5)
+#: the speed caps a trip may give, km/h
+MAX_SPEED_RANGE_KMH = (20.0, 200.0)
 
 
 @dataclass(frozen=True)
@@ -90,9 +94,9 @@ class PlanOptions:
                               rises between roads, charger exits, town stop-and-go: :mod:`vega_core.energy.speed_change`;
                               default True; paper and ``--steady-speed``: False)
     speed_factor : float      every edge driven at this multiple of the graph's speed (ABRP's speed factor; default
-                              1.0, within :data:`~vega_core.planners.speed_view.SPEED_FACTOR_RANGE`)
+                              1.0, within :data:`SPEED_FACTOR_RANGE`)
     max_speed_kmh : float or None  never faster than this, km/h (default None: no cap; within
-                              :data:`~vega_core.planners.speed_view.MAX_SPEED_RANGE_KMH`). Both change time and
+                              :data:`MAX_SPEED_RANGE_KMH`). Both change time and
                               energy (:func:`vega_core.planners.speed_view.speed_view`).
     """
 
@@ -175,8 +179,6 @@ class PlanOptions:
         if not lo <= self.battery_health_pct <= hi:
             raise ValueError(f"battery health {self.battery_health_pct:g} % is outside {lo:g}-{hi:g} % (the usable "
                              "capacity left, as a % of the new battery's)")
-        from vega_core.planners.speed_view import MAX_SPEED_RANGE_KMH, SPEED_FACTOR_RANGE
-
         if not SPEED_FACTOR_RANGE[0] <= self.speed_factor <= SPEED_FACTOR_RANGE[1]:
             raise ValueError(f"speed factor {self.speed_factor:g} is outside {SPEED_FACTOR_RANGE[0]:g}-"
                              f"{SPEED_FACTOR_RANGE[1]:g} (1.0 drives the roads' typical speeds)")

@@ -11,10 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-#: the speed factors a trip may give (ABRP offers about this range)
-SPEED_FACTOR_RANGE = (0.5, 1.5)
-#: the caps a trip may give, km/h
-MAX_SPEED_RANGE_KMH = (20.0, 200.0)
+from vega_core.planners.options import MAX_SPEED_RANGE_KMH, SPEED_FACTOR_RANGE  # noqa: F401  (the ranges' home)
+
 #: views kept per graph (each holds one speed array)
 _KEEP = 4
 
