@@ -79,8 +79,8 @@ def _number(name: str, value) -> float | None:
         raise ValueError(f"{name} must be a number, got {value!r}")
     try:
         x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a number, got {value!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{name} must be a number, got {str(value)[:40]!r}") from None
     if not math.isfinite(x):
         raise ValueError(f"{name} must be a finite number, got {value!r}")
     return x
@@ -128,11 +128,23 @@ def _csv_records(path: Path) -> Iterator[tuple[int, dict | str]]:
         if header is None:
             return
         header = [h.strip() for h in header]
+        dup = sorted({h for h in header if h and header.count(h) > 1})
+        if dup:
+            raise ValueError(f"{path}: the CSV header names {', '.join(repr(d) for d in dup)} more than once: "
+                             "give each column once")
         if "from" not in header or "to" not in header:
             raise ValueError(f"{path}: the CSV header must name the columns 'from' and 'to' (got "
                              f"{','.join(header) or 'nothing'}); e.g. 'from,to,soc'")
         n = 0
-        for cells in reader:
+        while True:
+            try:
+                cells = next(reader)
+            except StopIteration:
+                break
+            except csv.Error as exc:  # e.g. a cell over the csv module's field limit: that row is an error row
+                n += 1
+                yield n, f"unreadable CSV row ({exc})"
+                continue
             if not any(c.strip() for c in cells):
                 continue
             n += 1
@@ -144,7 +156,7 @@ def _csv_records(path: Path) -> Iterator[tuple[int, dict | str]]:
 
 
 def _jsonl_records(path: Path) -> Iterator[tuple[int, dict | str]]:
-    with open(path, encoding="utf-8") as f:
+    with open(path, encoding="utf-8-sig") as f:  # (a byte-order mark before the first row is accepted)
         n = 0
         for line in f:
             if not line.strip():
@@ -154,6 +166,9 @@ def _jsonl_records(path: Path) -> Iterator[tuple[int, dict | str]]:
                 rec = json.loads(line)
             except json.JSONDecodeError as exc:
                 yield n, f"not a JSON object ({exc.msg} at column {exc.colno})"
+                continue
+            except (RecursionError, ValueError) as exc:  # nesting too deep, an integer of too many digits
+                yield n, f"not a usable JSON object ({type(exc).__name__}: nested too deep or a number too long)"
                 continue
             yield n, rec if isinstance(rec, dict) else f"not a JSON object (a {type(rec).__name__})"
 

@@ -503,6 +503,12 @@ def run_batch(pairs: Iterable[Pair | Mapping | tuple] | str | Path, *, region: s
     skipped = sum((q.pair.id, p) in done for q in queries for p in names)
     new: dict[tuple[str, str], dict] = {}
     n_workers = workers or default_workers()
+    if backend == "local" and n_workers > default_workers():  # more processes than cores only cost memory
+        import warnings
+
+        warnings.warn(f"--workers {n_workers}: this machine runs {default_workers()} at once; using "
+                      f"{default_workers()}", RuntimeWarning, stacklevel=2)
+        n_workers = default_workers()
     order = [(q.pair.id, p) for q in queries for p in names]
     with ExitStack() as stack:
         stack.callback(sink.close, order)

@@ -34,6 +34,8 @@ _NON_NUMERIC = frozenset({"networks", "exclude_networks", "connectors", "min_sta
 
 #: ambient temperatures :class:`PlanOptions` accepts, deg C (outside: a unit mistake, e.g. Fahrenheit or K)
 AMBIENT_RANGE_C = (-40.0, 55.0)
+#: the most a charging stop may add to its charging time, min (a day)
+MAX_OVERHEAD_MIN = 1440.0
 #: the most payload (people and cargo) a trip may add to the vehicle's mass, kg
 PAYLOAD_MAX_KG = 2000.0
 #: the battery health (usable capacity, % of new) a trip may give
@@ -166,8 +168,9 @@ class PlanOptions:
             raise ValueError(f"reserve {self.reserve_pct}% must be below the charge cap {self.charge_cap_pct}%")
         if self.initial_soc_pct < self.reserve_pct:
             raise ValueError(f"initial SoC {self.initial_soc_pct}% is below the reserve {self.reserve_pct}%")
-        if self.stop_overhead_min < 0:
-            raise ValueError("stop overhead must be >= 0 minutes")
+        if not 0 <= self.stop_overhead_min <= MAX_OVERHEAD_MIN:
+            raise ValueError(f"stop overhead {self.stop_overhead_min:g} min is outside 0-{MAX_OVERHEAD_MIN:g} minutes "
+                             "(the minutes a stop adds to its charging: parking, plugging in, paying)")
         if self.min_kw < 0:
             raise ValueError(f"PlanOptions.min_kw must be >= 0 kW, got {self.min_kw!r}")
         if not 0.0 <= self.arrive_pct <= 100.0:

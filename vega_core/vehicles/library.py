@@ -274,6 +274,9 @@ def resolve(spec: str) -> Entry:
     ValueError
         for an unknown or ambiguous name (the message lists candidates).
     """
+    if not any(ch.isalnum() for ch in str(spec)):
+        raise ValueError(f"vehicle name {str(spec)[:40]!r} has no letters or digits: give a name such as \"ioniq 5\" "
+                         "(vega vehicles list)")
     shipped = shipped_entries()
     s = " ".join(str(spec).split()).casefold()
     for e in shipped:  # a shipped preset by key or name needs no library

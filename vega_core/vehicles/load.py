@@ -26,7 +26,11 @@ def load_vehicle(spec: str | Path | None = None) -> VehicleParams:
     of ``eta``, ``mu`` and ``P_aux_w``). Default: the paper's PINO estimate.
     """
     presets = json.loads(PRESETS_FILE.read_text())["presets"]
-    spec = spec or "model3-pino"
+    if spec is None:
+        spec = "model3-pino"
+    elif not str(spec).strip():
+        raise ValueError("empty vehicle name: give a preset (model3-pino), a library name such as \"ioniq 5\" "
+                         "(vega vehicles list) or a JSON file")
     if str(spec) in presets:
         return preset_vehicle(str(spec), presets)
     p = Path(spec)
