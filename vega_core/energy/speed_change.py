@@ -26,7 +26,6 @@ edge model (:func:`vega_core.planners.simulate.edge_model`) adds :func:`speed_ch
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 #: stop-and-go stops per km on urban roads: the EPA UDDS city cycle's (17 stops in 11.99 km; the cycle file of
 #: the mirror, ``cycles/udds.csv``, as shipped in ``fastsim``); its accelerations peak at 50 km/h (root mean square)
@@ -40,36 +39,35 @@ URBAN_CLASSES = frozenset({"primary", "primary_link", "secondary", "secondary_li
 ACCESS_CLASS = "access"
 
 
-@njit(cache=True)
-def _predecessor_speed(indptr, indices, src, rev_ptr, rev_edge, lat, lon, speed, excluded):
-    """(E,) speed (km/h) of the in-edge that continues each edge most straight (itself where none)."""
-    n_e = indices.shape[0]
-    out = speed.astype(np.float64).copy()
-    for e in range(n_e):
-        u = src[e]
-        w = indices[e]
-        b_out = _bearing(lat[u], lon[u], lat[w], lon[w])
-        best = 10.0
-        for r in range(rev_ptr[u], rev_ptr[u + 1]):
-            i = rev_edge[r]
-            t = src[i]
-            if excluded[i] or t == w:
-                continue
-            d = abs(_bearing(lat[t], lon[t], lat[u], lon[u]) - b_out)
-            if d > np.pi:
-                d = 2.0 * np.pi - d
-            if d < best:
-                best = d
-                out[e] = speed[i]
-    return out
-
-
-@njit(cache=True)
 def _bearing(la1, lo1, la2, lo2):
-    """Initial bearing from point 1 to point 2, radians (degrees in)."""
+    """Initial bearing from point 1 to point 2, radians (degrees in; arrays)."""
     p1, p2 = np.radians(la1), np.radians(la2)
     dl = np.radians(lo2 - lo1)
     return np.arctan2(np.sin(dl) * np.cos(p2), np.cos(p1) * np.sin(p2) - np.sin(p1) * np.cos(p2) * np.cos(dl))
+
+
+def _predecessor_speed(src, dst, n_nodes, lat, lon, speed, excluded):
+    """(E,) speed (km/h) of the in-edge that continues each edge most straight (itself where none); of equally
+    straight ones the first in-edge in edge order. Plain numpy (no compiled kernel: a first plan compiles
+    nothing here, so a server's warm-up stays interruptible)."""
+    n_e = dst.size
+    bearing = _bearing(lat[src], lon[src], lat[dst], lon[dst])
+    order_in = np.argsort(dst, kind="stable")  # in-edges of each node, in edge order
+    in_ptr = np.zeros(n_nodes + 1, np.int64)
+    np.cumsum(np.bincount(dst, minlength=n_nodes), out=in_ptr[1:])
+    cnt = np.diff(in_ptr)[src]  # candidates of each edge: the in-edges of its tail
+    e_rep = np.repeat(np.arange(n_e), cnt)
+    pos = np.arange(e_rep.size) - np.repeat(np.cumsum(cnt) - cnt, cnt)
+    cand = order_in[np.repeat(in_ptr[src], cnt) + pos]
+    ok = ~excluded[cand] & (src[cand] != dst[e_rep])  # never a station leg, never the U-turn
+    e_rep, pos, cand = e_rep[ok], pos[ok], cand[ok]
+    d = np.abs(bearing[cand] - bearing[e_rep])
+    d = np.where(d > np.pi, 2.0 * np.pi - d, d)
+    order = np.lexsort((pos, d, e_rep))
+    first = order[np.r_[True, e_rep[order][1:] != e_rep[order][:-1]]] if order.size else order
+    out = speed.astype(np.float64).copy()
+    out[e_rep[first]] = speed[cand[first]]
+    return out
 
 
 def _classes(graph) -> list[str]:
@@ -92,11 +90,8 @@ def predecessor_speed_kmh(graph) -> np.ndarray:
     the graph (geometry and speeds only)."""
     c = graph.__dict__.setdefault("_vega_planner_cache", {})
     if "pred_speed" not in c:
-        rev_edge = np.argsort(graph.indices, kind="stable").astype(np.int64)  # in-edges of each node, in order
-        rev_ptr = np.zeros(graph.n_nodes + 1, np.int64)
-        np.cumsum(np.bincount(graph.indices, minlength=graph.n_nodes), out=rev_ptr[1:])
         c["pred_speed"] = _predecessor_speed(
-            graph.indptr, graph.indices, np.asarray(graph.edge_source, np.int64), rev_ptr, rev_edge,
+            np.asarray(graph.edge_source, np.int64), np.asarray(graph.indices, np.int64), int(graph.n_nodes),
             np.asarray(graph.lat_deg, np.float64),
             np.asarray(graph.lon_deg, np.float64), np.asarray(graph.speed_kmh, np.float64),
             _class_mask(graph, {ACCESS_CLASS}))
