@@ -42,7 +42,7 @@ def main(argv=None) -> int:
 
     from rich.progress import track
 
-    from vega_core.drives.energy import drive_energy
+    from vega_core.drives.energy import drive_energy, read_drive
     from vega_core.energy.climate import bmw_trip_files
     from vega_core.paths import runs_dir
     from vega_core.planners.bench import machine_info
@@ -54,8 +54,9 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     rows = []
     for f in track(files, description="BMW i3 drives", transient=True):
-        r = drive_energy(f, vp, vehicle_name=a.vehicle)
-        steady = drive_energy(f, vp, vehicle_name=a.vehicle, speed_changes=False)
+        log = read_drive(f)  # read once, priced both ways
+        r = drive_energy(log, vp, vehicle_name=a.vehicle)
+        steady = drive_energy(log, vp, vehicle_name=a.vehicle, speed_changes=False)
         row = {"trip": Path(f).name.split(".")[0], "season": "summer" if "TripA" in Path(f).name else "winter",
                **{k: getattr(r, k) for k in ("energy_kwh", "segments_kwh", "measured_kwh", "ambient_c",
                                              "distance_km", "duration_min")},

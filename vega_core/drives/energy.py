@@ -169,9 +169,10 @@ def _segments(log, seg_km: float):
     return length, np.maximum(time_h, 1e-9), rise
 
 
-def drive_energy(path: str | Path, vehicle, ambient_c: float | None = None, seg_km: float = SEGMENT_KM,
+def drive_energy(path, vehicle, ambient_c: float | None = None, seg_km: float = SEGMENT_KM,
                  vehicle_name: str | None = None, speed_changes: bool = True) -> DriveEnergy:
-    """The energies of the drive logged in ``path`` for ``vehicle`` (a :class:`VehicleParams` or a name for
+    """The energies of the drive logged in ``path`` (a file, or a :class:`~vega_core.pino.logs.DriveLog` that
+    :func:`read_drive` already read: a caller pricing one log several ways reads it once) for ``vehicle`` (a :class:`VehicleParams` or a name for
     :func:`~vega_core.vehicles.load.load_vehicle`), at ``ambient_c`` (deg C; default the log's own mean ambient
     temperature, else the vehicle's constant auxiliary power). ``speed_changes`` (default True): ``segments_kwh``
     includes the planner's speed-change energy (:mod:`vega_core.energy.speed_change`: each piece accelerates
@@ -183,8 +184,10 @@ def drive_energy(path: str | Path, vehicle, ambient_c: float | None = None, seg_
     from vega_core.planners.simulate import vehicle_conditions
     from vega_core.vehicles.load import load_vehicle
 
+    from vega_core.pino.logs import DriveLog
+
     vp = vehicle if isinstance(vehicle, physics.VehicleParams) else load_vehicle(vehicle)
-    log = read_drive(path)
+    log = path if isinstance(path, DriveLog) else read_drive(path)
     if ambient_c is None and log.ambient_c is not None and np.any(np.isfinite(log.ambient_c)):
         ambient_c = float(np.nanmean(log.ambient_c[log.valid]))
     vp = vehicle_conditions(vp, PlanOptions(ambient_c=ambient_c))
@@ -209,7 +212,7 @@ def drive_energy(path: str | Path, vehicle, ambient_c: float | None = None, seg_
     if log.source in ("bmw", "tesla"):
         pm = log.p_bat_w[log.valid & np.isfinite(log.p_bat_w)]
         measured = float(np.sum(pm) * dt / physics.J_PER_KWH)
-    return DriveEnergy(log=str(path), source=log.source, vehicle=vehicle_name or vp.name, energy_kwh=energy,
+    return DriveEnergy(log=log.name if isinstance(path, DriveLog) else str(path), source=log.source, vehicle=vehicle_name or vp.name, energy_kwh=energy,
                        segments_kwh=float(np.sum(e)), measured_kwh=measured, ambient_c=ambient_c,
                        distance_km=float(length.sum()), duration_min=float(ok.sum() * dt / 60.0), segments=int(n),
                        grade=log.grade is not None)
