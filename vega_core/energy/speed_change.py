@@ -84,18 +84,29 @@ def _class_mask(graph, names) -> np.ndarray:
     return np.isin(np.asarray(rc), ids)
 
 
+#: :func:`predecessor_speed_kmh` by the arrays it reads: the graph's views (flat, steady-speed, charger filters)
+#: share them, so one computation serves all of them (0.5 s on the US graph); the entries hold those arrays, so
+#: their ids stay theirs
+_PRED: dict[tuple, tuple[tuple, np.ndarray]] = {}
+_PRED_KEEP = 8
+
+
 def predecessor_speed_kmh(graph) -> np.ndarray:
     """(E,) the speed (km/h) of the edge each edge is entered from: the in-edge of its tail node that continues it
-    most straight, the access legs and the edge's own reverse never; its own speed where there is none. Cached on
-    the graph (geometry and speeds only)."""
-    c = graph.__dict__.setdefault("_vega_planner_cache", {})
-    if "pred_speed" not in c:
-        c["pred_speed"] = _predecessor_speed(
+    most straight, the access legs and the edge's own reverse never; its own speed where there is none. Cached by
+    the arrays it depends on (geometry, speeds and road classes), so a view of the graph that keeps them reuses it."""
+    arrays = (graph.indptr, graph.indices, graph.lat_deg, graph.lon_deg, graph.speed_kmh, graph.road_class)
+    key = (*(id(a) for a in arrays), tuple(_classes(graph)))
+    hit = _PRED.get(key)
+    if hit is None:
+        if len(_PRED) >= _PRED_KEEP:
+            _PRED.pop(next(iter(_PRED)))
+        hit = _PRED[key] = (arrays, _predecessor_speed(
             np.asarray(graph.edge_source, np.int64), np.asarray(graph.indices, np.int64), int(graph.n_nodes),
             np.asarray(graph.lat_deg, np.float64),
             np.asarray(graph.lon_deg, np.float64), np.asarray(graph.speed_kmh, np.float64),
-            _class_mask(graph, {ACCESS_CLASS}))
-    return c["pred_speed"]
+            _class_mask(graph, {ACCESS_CLASS})))
+    return hit[1]
 
 
 def speed_change_kwh(graph, vehicle) -> np.ndarray:
