@@ -180,11 +180,10 @@ def drive_energy(path, vehicle, ambient_c: float | None = None, seg_km: float = 
     :data:`~vega_core.energy.speed_change.URBAN_MAX_KMH` or less, gets the town streets' stop-and-go); False:
     steady speed, as the paper."""
     from vega_core.energy import physics
+    from vega_core.pino.logs import DriveLog
     from vega_core.planners.options import PlanOptions
     from vega_core.planners.simulate import vehicle_conditions
     from vega_core.vehicles.load import load_vehicle
-
-    from vega_core.pino.logs import DriveLog
 
     vp = vehicle if isinstance(vehicle, physics.VehicleParams) else load_vehicle(vehicle)
     log = path if isinstance(path, DriveLog) else read_drive(path)
