@@ -52,7 +52,7 @@ def test_efficient_stop_level_is_the_marginal_value_optimum():
 
 
 def test_stop_rate_bound_is_a_lower_bound():
-    from vega_core.planners.label_kernel import stop_rate_bound
+    from vega_core.planners.label_bounds import stop_rate_bound
 
     sc = charging.site_charging(np.array([72.0, 150.0, 250.0]), 75.0)
     s = charging.soc_grid()

@@ -63,7 +63,7 @@ from vega_core.energy import physics
 from vega_core.energy.physics import VehicleParams
 from vega_core.geo import haversine_km
 from vega_core.graph.road_graph import RoadGraph
-from vega_core.planners import kernels, label_kernel
+from vega_core.planners import kernels, label_bounds, label_kernel
 from vega_core.planners.registry import register_planner
 from vega_core.planners.simulate import (
     CHARGE,
@@ -389,7 +389,7 @@ class LabelCosts(NamedTuple):
     overhead_cost: float  #: cost of one stop's overhead
     cost_per_min: float  #: cost per charging minute (``w_t / 60``)
     rmin_cost: float  #: fastest charging rate of any curve below the cap, cost per %
-    rstar: float  #: the stop-rate bound (:func:`label_kernel.stop_rate_bound`), never below ``rmin_cost``
+    rstar: float  #: the stop-rate bound (:func:`label_bounds.stop_rate_bound`), never below ``rmin_cost``
 
 
 def label_costs(grids: np.ndarray, options: PlanOptions, cfg: SearchConfig) -> LabelCosts:
@@ -414,10 +414,10 @@ def _search_labels(graph, start, goal, vehicle, options, cfg, curve, cost, h) ->
     arrive = options.arrive_floor_pct
     emin = _min_soc_to_goal(graph, vehicle, goal, em)
     rev = reversed_graph(graph)
-    need = label_kernel.need_soc_kernel(rev.indptr, rev.indices, rev.fwd_edge, em.dsoc_pct, em.peak_pct,
+    need = label_bounds.need_soc_kernel(rev.indptr, rev.indices, rev.fwd_edge, em.dsoc_pct, em.peak_pct,
                                         graph.is_charger, int(goal), float(options.reserve_pct), arrive, cap)
     if not need[start] <= soc0 + kernels.SOC_EPS:  # no plan at all: say so without a search
-        best = label_kernel.reach_kernel(graph.indptr, graph.indices, em.dsoc_pct, em.peak_pct, graph.is_charger,
+        best = label_bounds.reach_kernel(graph.indptr, graph.indices, em.dsoc_pct, em.peak_pct, graph.is_charger,
                                          int(start), soc0, float(options.reserve_pct), cap)
         ok = np.flatnonzero(np.isfinite(best))
         d = haversine_km(graph.lat_deg[ok], graph.lon_deg[ok], graph.lat_deg[goal], graph.lon_deg[goal])
@@ -480,8 +480,8 @@ def _from_grids(fn, grids: np.ndarray, *args):
 
 
 def _stop_rate_cached(grids: np.ndarray, reserve: float, cap: float, ovh_cost: float, cpm: float) -> float:
-    """:func:`label_kernel.stop_rate_bound` of the grids and options, cached."""
-    return _from_grids(label_kernel.stop_rate_bound, grids, reserve, cap, ovh_cost, cpm)
+    """:func:`label_bounds.stop_rate_bound` of the grids and options, cached."""
+    return _from_grids(label_bounds.stop_rate_bound, grids, reserve, cap, ovh_cost, cpm)
 
 
 def _priced_cost_to_goal(graph: RoadGraph, vehicle: VehicleParams, goal: int, cost: np.ndarray, em,

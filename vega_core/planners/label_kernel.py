@@ -303,7 +303,7 @@ def _h_charge(emin, sigma, room, arrive, rmin_cost, ovh, window, rstar_cost):
     - ``d`` at the fastest rate of any curve (``rmin_cost``, h per %), plus one overhead per further stop (a
       stop adds at most ``window = cap - reserve``);
     - the part the pending stop can add (``min(d, room)``) at ``rmin_cost``, the rest at ``rstar_cost``: the
-      least cost per % of any stop, overhead included (:func:`stop_rate_bound`), since every new stop costs at
+      least cost per % of any stop, overhead included (:func:`~.label_bounds.stop_rate_bound`), since every new stop costs at
       least ``rstar_cost`` times what it adds.
 
     Both are admissible (never above the true remaining charging cost), so the first goal label taken from the
@@ -344,70 +344,6 @@ def _key(G, c, a, C, xlo, xhi, hv, emin, arrive, rmin_cost, ovh, window, grids, 
     if lb2 > lb:
         lb = lb2
     return _cost_at(G, c, a, xlo, grids, curve_of, ovh, cpm) + lb
-
-
-@njit(cache=True, nogil=True)
-def need_soc_kernel(rev_indptr, rev_indices, rev_fwd, edge_dsoc, edge_peak, is_charger, goal, reserve, arrive,
-                    cap):
-    """(N,) least SoC (%) on *arrival* at each node from which the goal is still reachable when every charger
-    on the way may charge up to ``cap`` (``inf``: never). Backward label-correcting search from the goal: an
-    edge ``u -> v`` needs ``need[v] + dsoc`` on departure from ``u``, and ``reserve + peak`` for its deepest
-    point; a charger whose departure need is within the cap needs only the reserve on arrival. Label-correcting
-    (a descent's negative ``dsoc`` may lower a settled need; cycles use energy, so it ends)."""
-    n = rev_indptr.shape[0] - 1
-    need = np.full(n, np.inf)
-    need[goal] = arrive
-    heap = [(arrive, np.int64(goal))]
-    while len(heap) > 0:
-        item = heapq.heappop(heap)
-        v = item[1]
-        if item[0] > need[v]:
-            continue
-        for r in range(rev_indptr[v], rev_indptr[v + 1]):
-            u = np.int64(rev_indices[r])
-            if u == goal:
-                continue
-            e = rev_fwd[r]
-            nu = need[v] + edge_dsoc[e]
-            if nu < reserve + edge_peak[e]:
-                nu = reserve + edge_peak[e]
-            if is_charger[u] and nu <= cap + SOC_EPS:
-                nu = reserve
-            if nu > 100.0 + SOC_EPS:
-                continue
-            if nu < need[u] - 1e-12:
-                need[u] = nu
-                heapq.heappush(heap, (nu, u))
-    return need
-
-
-@njit(cache=True, nogil=True)
-def reach_kernel(indptr, indices, edge_dsoc, edge_peak, is_charger, start, soc0, reserve, cap):
-    """(N,) highest SoC (%) on arrival at each node reachable from the start when every charger on the way
-    charges up to ``cap`` (``-inf``: unreachable above the reserve). Used to explain infeasible trips."""
-    n = indptr.shape[0] - 1
-    best = np.full(n, -np.inf)
-    best[start] = soc0
-    heap = [(-soc0, np.int64(start))]
-    while len(heap) > 0:
-        item = heapq.heappop(heap)
-        u = item[1]
-        b = -item[0]
-        if b < best[u]:
-            continue
-        if is_charger[u] and b < cap:
-            b = cap
-        for e in range(indptr[u], indptr[u + 1]):
-            if b - edge_peak[e] < reserve:
-                continue
-            nb = b - edge_dsoc[e]
-            if nb > 100.0:
-                nb = 100.0
-            j = np.int64(indices[e])
-            if nb > best[j] + 1e-12:
-                best[j] = nb
-                heapq.heappush(heap, (-nb, j))
-    return best
 
 
 @njit(cache=True, nogil=True)
@@ -455,9 +391,9 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, edge_peak, is_cha
     grid_step : float           tabulation step of ``grids`` (%)
     emin_node : (N,) float64    least SoC (%) any road path from the node to the goal uses (0 = no bound)
     rmin_cost : float           fastest charging rate of any curve, h per % (``w_t / 60`` x min per %)
-    rstar_cost : float          least cost per % of any stop, overhead included (h per %, :func:`stop_rate_bound`)
+    rstar_cost : float          least cost per % of any stop, overhead included (h per %, :func:`~.label_bounds.stop_rate_bound`)
     hlam_node : (N,) float64    least ``move cost + rstar_cost x SoC used`` of any path to the goal (h; see _key)
-    need_node : (N,) float64    least arrival SoC from which the goal is reachable (:func:`need_soc_kernel`):
+    need_node : (N,) float64    least arrival SoC from which the goal is reachable (:func:`~.label_bounds.need_soc_kernel`):
                                 a label that cannot reach it even charging to the cap is dropped
     site_node : (N,) bool       the node is a station of its own whose only road is its access leg back:
                                 a label that reached it without stopping there only stops (driving back
@@ -769,41 +705,3 @@ def label_search_kernel(indptr, indices, edge_cost, edge_dsoc, edge_peak, is_cha
         cost = _cost_at(l_G[last], l_c[last], l_a[last], l_xlo[last], grids, curve_of, overhead_cost,
                         charge_cost_per_min)
     return status, cost, n, n_exp, nodes, edges, depart
-
-
-def stop_rate_bound(grids: np.ndarray, reserve: float, cap: float, overhead_cost: float, cost_per_min: float,
-                    x_step: float = 0.1) -> float:
-    """A lower bound on the cost per % of any stop (h per %), overhead included:
-    ``min over curves k and reserve <= x < y <= cap of (overhead + cpm (T_k(y) - T_k(x))) / (y - x)``.
-
-    Exact over ``y`` on the tabulation grid; for ``x`` in ``[x_i, x_i + x_step]`` the cost is bounded below by
-    ``T(y) - T(x_i + x_step)`` over ``y - x_i`` (T non-decreasing), so the returned value never exceeds the
-    true minimum (with a linear interpolation between grid points, ``T(y) - T(x)`` on a grid cell is linear in
-    ``y`` and the ratio is monotone there, so grid values of ``y`` suffice).
-    """
-    g = np.asarray(grids, dtype=np.float64)
-    n = g.shape[1]
-    step = 100.0 / (n - 1)
-    lo = int(np.floor(reserve / step + 1e-9))
-    hi = int(np.ceil(cap / step - 1e-9))
-    if hi <= lo:
-        return 0.0
-    ys = np.arange(lo, hi + 1) * step
-    if overhead_cost <= 0.0:  # no overhead: the least average slope of any interval is the least slope
-        return max(0.0, cost_per_min * float((np.diff(g[:, lo:hi + 1], axis=1) / step).min()))
-    xs = np.arange(ys[0], ys[-1], x_step)
-    xr = np.minimum(xs + x_step, ys[-1])
-    best = np.inf
-    for k in range(g.shape[0]):
-        t = g[k, lo:hi + 1]
-        slope_min = float((np.diff(t) / step).min())  # bounds the average slope of every interval
-        # y in (x, x_i + x_step]: the stop adds at most x_step and costs at least the overhead
-        best = min(best, overhead_cost / x_step + cost_per_min * slope_min)
-        t_xr = np.interp(xr, ys, t)
-        for a in range(0, xs.size, 64):  # blocks of x values: (64, G) at a time
-            xa, ta, ra = xs[a:a + 64, None], t_xr[a:a + 64, None], xr[a:a + 64, None]
-            with np.errstate(divide="ignore", invalid="ignore"):
-                r = np.where(ys[None, :] > ra + 1e-12,
-                             (overhead_cost + cost_per_min * (t[None, :] - ta)) / (ys[None, :] - xa), np.inf)
-            best = min(best, float(r.min()))
-    return max(0.0, best)

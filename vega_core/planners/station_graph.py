@@ -24,7 +24,7 @@ from vega_core.energy.charging import SiteCharging
 from vega_core.energy.physics import VehicleParams
 from vega_core.geo import haversine_km
 from vega_core.graph.road_graph import RoadGraph
-from vega_core.planners import astar, dense, label_kernel
+from vega_core.planners import astar, dense, label_bounds, label_kernel
 from vega_core.planners.road_paths import _charge_tree, tree_path
 from vega_core.planners.simulate import charging_table, edge_model
 from vega_core.planners.trip import PlanOptions
@@ -129,7 +129,7 @@ def station_corridor(graph: RoadGraph, vehicle: VehicleParams, options: PlanOpti
     h = dijkstra(rev, indices=k_n - 1)
     order = np.argsort(dst, kind="stable")
     rev_ptr = np.concatenate([[0], np.cumsum(np.bincount(dst, minlength=k_n))]).astype(np.int64)
-    need = label_kernel.need_soc_kernel(rev_ptr, src[order].astype(np.int32), order.astype(np.int64), dsoc, peak,
+    need = label_bounds.need_soc_kernel(rev_ptr, src[order].astype(np.int32), order.astype(np.int64), dsoc, peak,
                                         is_charger, k_n - 1, reserve, options.arrive_floor_pct, cap)
     cfg = astar.OPTIMAL_CONFIG
     lc = astar.label_costs(table.grids, options, cfg)
