@@ -5,7 +5,7 @@ Three numbers for one log, kWh (battery side, > 0 = used):
 
 - ``energy_kwh``: the trace itself, sample by sample: :func:`~vega_core.energy.physics.vehicle_battery_power_w` at
   the logged speed, its acceleration (Savitzky-Golay derivative of the speed) and the road grade from the logged
-  elevation (:func:`vega_core.pino.logs.road_grade`), integrated over the valid samples;
+  elevation (:func:`vega_core.pino.grade.road_grade`), integrated over the valid samples;
 - ``segments_kwh``: the same drive as the planner prices it: the distance driven cut into :data:`SEGMENT_KM`
   pieces, each at its mean speed (length over time, stops included) and its net rise, priced by the planner's own
   edge energy (:func:`~vega_core.energy.physics.edge_energy_kwh`, the function of every plan's edges) plus its
