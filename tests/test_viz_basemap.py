@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from vega_viz import basemap as bm
+from vega_viz import ragged_lines as rl
 from vega_viz.lod import point_segment_distance
 from vega_viz.scene import MapFrame
 
@@ -105,7 +106,7 @@ def test_data_files_found_from_the_installed_distribution(monkeypatch):
 def test_clip_cuts_at_the_box_edge():
     pts = np.array([[-2.0, 0.5], [0.5, 0.5], [0.5, 3.0], [5.0, 5.0], [0.2, 0.2], [0.8, 0.8]])
     offs = np.array([0, 4, 6])
-    out, o = bm._clip_lines(pts, offs, (0.0, 0.0), (1.0, 1.0))
+    out, o = rl.clip_lines(pts, offs, (0.0, 0.0), (1.0, 1.0))
     lines = [out[a:b] for a, b in zip(o[:-1], o[1:], strict=True)]
     assert len(lines) == 2
     np.testing.assert_allclose(lines[0], [[0.0, 0.5], [0.5, 0.5], [0.5, 1.0]])
@@ -134,16 +135,16 @@ def test_douglas_peucker_matches_the_recursive_definition():
     lines.append(np.array([[0, 0], [1, 0], [1, 1], [0, 1], [0, 0]], float))  # a closed ring
     pts = np.concatenate(lines)
     offs = np.concatenate([[0], np.cumsum([len(p) for p in lines])])
-    imp = bm.dp_importance(pts, offs, 0.2)
+    imp = rl.dp_importance(pts, offs, 0.2)
     for tol in (0.2, 1.0, 3.0):
         want = np.concatenate([reference(p, tol) for p in lines])
         np.testing.assert_array_equal(imp > tol, want)
-        np.testing.assert_array_equal(bm.douglas_peucker(pts, offs, tol), want)
+        np.testing.assert_array_equal(rl.douglas_peucker(pts, offs, tol), want)
 
 
 def test_dashes_follow_the_line():
     pts = np.array([[0.0, 0.0], [10.0, 0.0]])
-    seg = bm._dashes(pts, np.array([0, 2]), 0.6, 0.4)
+    seg = rl.dashed_segments(pts, np.array([0, 2]), 0.6, 0.4)
     assert seg.shape == (10, 2, 2)
     np.testing.assert_allclose(seg[:, 1, 0] - seg[:, 0, 0], 0.6)
     np.testing.assert_allclose(seg[:, 0, 0], np.arange(10.0))
